@@ -1,0 +1,9 @@
+#include <pybind11/pybind11.h>
+
+namespace py = pybind11;
+
+namespace hrc::py_bindings {
+
+void init_estimation(py::module_ m) { (void)m; }
+
+}  // namespace hrc::py_bindings

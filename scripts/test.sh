@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# Set up, then run every test: ctest on the release build, ctest again under
+# AddressSanitizer + UndefinedBehaviorSanitizer, and pytest on the installed package.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh
+
+echo "== ctest (release)"
+ctest --test-dir build/py --output-on-failure -j2
+
+echo "== ctest (address,undefined sanitizers)"
+cmake -S . -B build/asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DHRC_BUILD_PYTHON=OFF \
+  -DHRC_BUILD_TESTS=ON -DHRC_WERROR=ON -DHRC_SANITIZE=address,undefined > /dev/null
+cmake --build build/asan -j2
+ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
+  ctest --test-dir build/asan --output-on-failure -j2
+
+echo "== pytest"
+.venv/bin/python -m pytest -q

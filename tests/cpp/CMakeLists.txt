@@ -1,0 +1,14 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# One test executable per area: tests/cpp/<area>/*_test.cc, labelled with the area.
+foreach(area skt estimation learning selection robot sim runtime)
+  file(GLOB _tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/*_test.cc)
+  if(_tests)
+    add_executable(${area}_test ${_tests})
+    target_link_libraries(${area}_test PRIVATE hrc::${area} GTest::gtest GTest::gtest_main)
+    target_compile_definitions(${area}_test PRIVATE
+      HRC_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../data")
+    gtest_discover_tests(${area}_test DISCOVERY_MODE PRE_TEST PROPERTIES LABELS ${area})
+  endif()
+endforeach()

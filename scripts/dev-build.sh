@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# Development build in build/<name> (default: dev), with tests and the Python module, staged
+# as an importable package in build/<name>/stage. Needs scripts/setup.sh to have run once.
+#   scripts/dev-build.sh NAME [cmake --build args, e.g. --target skt_test]
+#   PYTHONPATH=build/NAME/stage .venv/bin/python -m pytest tests/python/...
+set -euo pipefail
+cd "$(dirname "$0")/.."
+name=${1:-dev}; shift || true
+dir=build/$name
+PY=$PWD/.venv/bin/python
+if [ ! -f "$dir/CMakeCache.txt" ]; then
+  cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=Release -DHRC_BUILD_TESTS=ON \
+    -DHRC_BUILD_PYTHON=ON -DPython_EXECUTABLE="$PY" \
+    -Dpybind11_DIR="$($PY -m pybind11 --cmakedir)" > /dev/null
+fi
+cmake --build "$dir" -j2 "$@"
+if [ $# -eq 0 ]; then
+  cmake --install "$dir" --prefix "$dir/stage" > /dev/null
+fi

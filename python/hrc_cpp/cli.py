@@ -1,16 +1,31 @@
-"""The ``hrc`` command."""
+"""The ``hrc`` command: fit a cell model, inspect it, run the cell, read its logs."""
 
 from __future__ import annotations
 
 import argparse
 import sys
 
+from hrc_cpp import HrcError
+
+
+def build_parser() -> argparse.ArgumentParser:
+    # Each group of subcommands lives beside the code it drives and registers itself here.
+    from hrc_cpp import cli_cell, cli_model
+
+    parser = argparse.ArgumentParser(prog="hrc", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    cli_model.register(sub)  # fit, show, worklog
+    cli_cell.register(sub)  # demo, run, log, spy
+    return parser
+
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="hrc", description=__doc__)
-    parser.add_subparsers(dest="command", required=True)
-    parser.parse_args(argv)
-    return 0
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except (HrcError, ValueError, OSError) as e:
+        print(f"hrc {args.command}: error: {e}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -1,0 +1,109 @@
+#include "runtime/bus.h"
+
+#include <cstdio>
+#include <cstring>
+#include <lcm/lcm-cpp.hpp>
+
+namespace hrc::runtime {
+
+struct LcmBus::Sub {
+  RawHandler handler;
+  static void dispatch(const lcm::ReceiveBuffer* rbuf, const std::string& channel, Sub* self) {
+    self->handler(channel, rbuf->data, static_cast<int>(rbuf->data_size));
+  }
+};
+
+LcmBus::LcmBus(const std::string& url, const std::string& log_path, TimeSource log_time)
+    : url_(url), log_time_(std::move(log_time)) {
+  if (url.find("://") == std::string::npos) {
+    throw InputError("LCM URL '" + url +
+                     "' has no provider: use memq://, file://PATH?mode=r, "
+                     "tcpq://127.0.0.1:PORT or udpm://GROUP:PORT");
+  }
+  lcm_ = std::make_unique<lcm::LCM>(url);
+  if (!lcm_->good()) {
+    throw InputError("could not open LCM on '" + url +
+                     "': check the provider and, for tcpq://, that the hub is running");
+  }
+  if (!log_path.empty()) {
+    log_ = std::make_unique<lcm::LogFile>(log_path, "w");
+    if (!log_->good()) {
+      throw Error("could not open the LCM log '" + log_path +
+                  "' for writing: check the directory exists and is writable");
+    }
+    if (!log_time_) {
+      throw InputError("an LCM log needs a time source for its event timestamps");
+    }
+  }
+  subscribe(".*", [this](const std::string& channel, const void* data, int size) {
+    on_any(channel, data, size);
+  });
+}
+
+LcmBus::~LcmBus() {
+  // Reverse creation order: the log closes before LCM, subscriptions die with LCM.
+  log_.reset();
+  lcm_.reset();
+}
+
+void LcmBus::publish(const std::string& channel, const void* data, int size) {
+  if (lcm_->publish(channel, data, static_cast<unsigned>(size)) != 0) {
+    throw Error("LCM could not publish on " + channel + " (" + url_ +
+                "): is the tcpq hub still running?");
+  }
+  ++stats_[channel].published;
+}
+
+void LcmBus::subscribe(const std::string& channel_regex, RawHandler handler) {
+  auto sub = std::make_unique<Sub>();
+  sub->handler = std::move(handler);
+  if (lcm_->subscribeFunction(channel_regex, &Sub::dispatch, sub.get()) == nullptr) {
+    throw InputError("LCM refused the subscription '" + channel_regex +
+                     "': is it a valid POSIX regular expression?");
+  }
+  subs_.push_back(std::move(sub));
+}
+
+int LcmBus::handle_pending(int timeout_ms) {
+  int handled = 0;
+  int wait = timeout_ms;
+  for (;;) {
+    const int r = lcm_->handleTimeout(wait);
+    if (r < 0) throw Error("LCM handle failed on " + url_ + ": the connection was lost");
+    if (r == 0) break;
+    ++handled;
+    wait = 0;
+  }
+  return handled;
+}
+
+std::map<std::string, ChannelStats> LcmBus::stats() const { return stats_; }
+
+void LcmBus::count_decode_error(const std::string& channel) {
+  if (stats_[channel].decode_errors++ == 0) {
+    std::fprintf(stderr,
+                 "hrc: a message on %s could not be decoded (wrong type or truncated); "
+                 "further ones on this channel are counted silently\n",
+                 channel.c_str());
+  }
+}
+
+void LcmBus::flush_log() {
+  if (log_) std::fflush(log_->getFilePtr());
+}
+
+void LcmBus::on_any(const std::string& channel, const void* data, int size) {
+  ++stats_[channel].received;
+  if (!log_) return;
+  lcm::LogEvent ev;
+  ev.eventnum = log_events_++;
+  ev.timestamp = log_time_();
+  ev.channel = channel;
+  ev.datalen = size;
+  ev.data = const_cast<void*>(data);
+  if (log_->writeEvent(&ev) != 0) {
+    throw Error("could not write to the LCM log: is the disk full?");
+  }
+}
+
+}  // namespace hrc::runtime

@@ -1,0 +1,337 @@
+"""The run configuration of ``hrc run``: a TOML file, validated into a RunConfig.
+
+A run has two phases per worker profile (paper 000 §VI.B): a *demonstration* phase, the
+robot driven by a skilled operator, whose skeleton logs the cell model (SKTs, thresholds)
+is fitted from; then an *evaluation* phase in ``mode``. With ``model_dir`` naming a fitted
+model the demonstration phase is skipped.
+
+.. code-block:: toml
+
+    mode = "rule_based"         # evaluation phase: operator | rule_based
+    seed = 7                    # every task's seed derives from it
+    lcm_url = "memq://"         # memq:// | tcpq://HOST:PORT | udpm://ADDR:PORT | file://PATH
+    task_time_limit_s = 420.0   # a task stops after this much simulated time [s]
+    model_dir = ""              # a fitted cell model; empty: fit one from the demonstrations
+    out_dir = "out/run"         # logs, pictures and the fitted model go here
+
+    [tasks]                     # tasks per profile and phase
+    demonstration = 2
+    evaluation = 2
+
+    [[profiles]]                # a shipped profile by name ...
+    name = "skilled"
+
+    [[profiles]]                # ... or one derived from a shipped profile
+    base = "average"
+    name = "shaky"
+    wrist_noise = 0.02
+    dwell_ws1 = { median = 5.0 }   # nested tables are dotted keys: dwell_ws1.median
+
+``profiles = ["skilled", "average"]`` is the short form. Relative paths are relative to
+the working directory. Every error names the file, the key and what is allowed.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import os
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from hrc_cpp import ModelError
+
+MODES = ("operator", "rule_based")
+URL_SCHEMES = ("memq", "tcpq", "udpm", "file")
+MAX_TASKS_PER_PHASE = 1000
+MAX_TASK_TIME_LIMIT_S = 24 * 3600.0
+
+# The sim's shipped profiles and their keys (cpp/sim/profile.h). Used when the sim binding
+# is not in this build; the bound list wins when it is (tests check the two agree).
+SHIPPED_PROFILES = (
+    "average", "careless", "close_skts", "late_error", "skilled", "slow", "small_skt",
+)
+_LOGNORMALS = ("dwell_ws1", "dwell_ws2_small", "dwell_ws2_large", "dwell_place",
+               "error_dwell_fraction", "pass_over_linger", "neighbour_rest", "notice_delay")
+PROFILE_KEYS = tuple(sorted(
+    ["hand_speed", "reach_time_min", "reach_jitter", "lift_height", "tremor", "wrist_noise",
+     "dropout_rate", "station_offset", "visit_scatter", "demo_tasks", "drift_per_task",
+     "drift_max", "scatter_after_demo", "error_rate", "error_leave_distance",
+     "pass_over_prob", "pass_over_radius", "neighbour_rest_prob", "notice_prob"]
+    + [f"{n}.{p}" for n in _LOGNORMALS for p in ("median", "spread")]
+))
+
+
+class ConfigError(ModelError):
+    """A run configuration that cannot be used; the message names file, key and fix."""
+
+
+def _sim() -> Any | None:
+    try:
+        from hrc_cpp._core import sim
+    except ImportError:
+        return None
+    return sim if hasattr(sim, "profiles") else None
+
+
+def shipped_profiles() -> tuple[str, ...]:
+    """Names of the simulated-worker profiles hrc ships, sorted."""
+    sim = _sim()
+    if sim is None:
+        return SHIPPED_PROFILES
+    return tuple(sorted(sim.profiles()))
+
+
+def profile_keys() -> tuple[str, ...]:
+    """The numeric fields a profile table may override (dotted for lognormals)."""
+    sim = _sim()
+    if sim is None:
+        return PROFILE_KEYS
+    any_profile = next(iter(sim.profiles().values()))
+    return tuple(sorted(any_profile.to_map()))
+
+
+@dataclass(frozen=True)
+class ProfileSpec:
+    """One worker profile of a run: a shipped profile and the fields it overrides.
+
+    Attributes
+    ----------
+    name : str
+        Name in reports and log file names.
+    base : str
+        The shipped profile it starts from.
+    overrides : dict of str to float
+        Field key (``hand_speed``, ``dwell_ws1.median``) to value, in the field's unit.
+    """
+
+    name: str
+    base: str
+    overrides: dict[str, float] = field(default_factory=dict)
+
+    def as_kv(self) -> dict[str, str]:
+        """The key/value table hrc_cpp._core.sim.parse_profile takes."""
+        kv = {"base": self.base, "name": self.name}
+        kv.update({k: repr(float(v)) for k, v in self.overrides.items()})
+        return kv
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """What ``hrc run`` does; see the module docstring for the TOML form.
+
+    Attributes
+    ----------
+    profiles : list of ProfileSpec
+        Simulated workers, each run for the tasks below.
+    mode : str
+        The robot in the evaluation phase: ``operator`` (the skilled-operator oracle) or
+        ``rule_based`` (paper 000 §IV, before learning).
+    seed : int
+        Base seed; task seeds derive from it, the profile index and the task index.
+    demonstration_tasks, evaluation_tasks : int
+        Tasks per profile in each phase [-].
+    lcm_url : str
+        LCM provider URL of the run's bus.
+    task_time_limit_s : float
+        A task ends after this much (simulated) time [s].
+    model_dir : Path or None
+        A fitted cell model; None fits one from the demonstration phase.
+    out_dir : Path
+        Where logs, pictures and the fitted model are written.
+    source : str
+        The file the configuration came from (for messages).
+    """
+
+    profiles: tuple[ProfileSpec, ...]
+    mode: str = "rule_based"
+    seed: int = 1
+    demonstration_tasks: int = 2
+    evaluation_tasks: int = 2
+    lcm_url: str = "memq://"
+    task_time_limit_s: float = 600.0
+    model_dir: Path | None = None
+    out_dir: Path = Path("out/run")
+    source: str = "<config>"
+
+    def task_seed(self, phase: str, profile_index: int, task_index: int) -> int:
+        """The seed of one task: distinct per phase, profile and task, fixed by ``seed``."""
+        phase_code = {"demonstration": 1, "evaluation": 2}[phase]
+        return (self.seed * 1_000_003 + phase_code * 10_007 + profile_index * 101
+                + task_index) % (2**63)
+
+
+_TOP_KEYS = ("mode", "seed", "lcm_url", "task_time_limit_s", "model_dir", "out_dir", "tasks",
+             "profiles")
+_TASK_KEYS = ("demonstration", "evaluation")
+
+
+def _fail(source: str, key: str, what: str) -> ConfigError:
+    return ConfigError(f"{source}: {key}: {what}")
+
+
+def _unknown(source: str, prefix: str, key: str, allowed: tuple[str, ...]) -> ConfigError:
+    near = difflib.get_close_matches(key, allowed, n=1, cutoff=0.6)
+    hint = f"did you mean '{near[0]}'? " if near else ""
+    return _fail(source, prefix + key,
+                 f"unknown key; {hint}allowed: {', '.join(allowed)}")
+
+
+def _int(source: str, key: str, v: Any, lo: int, hi: int) -> int:
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise _fail(source, key, f"must be an integer in [{lo}, {hi}], got {v!r}")
+    if not lo <= v <= hi:
+        raise _fail(source, key, f"must be in [{lo}, {hi}], got {v}")
+    return v
+
+
+def _str(source: str, key: str, v: Any) -> str:
+    if not isinstance(v, str):
+        raise _fail(source, key, f"must be a string, got {type(v).__name__} {v!r}")
+    return v
+
+
+def check_lcm_url(url: str, source: str = "<config>", key: str = "lcm_url") -> str:
+    """Return ``url`` if it is an LCM provider URL hrc can use, else raise ConfigError."""
+    scheme, sep, rest = url.partition("://")
+    if not sep or scheme not in URL_SCHEMES:
+        raise _fail(source, key, f"{url!r} is not an LCM URL: the scheme must be one of "
+                    f"{', '.join(s + '://' for s in URL_SCHEMES)} (e.g. memq://)")
+    target = rest.split("?", 1)[0]
+    if scheme in ("tcpq", "udpm"):
+        host, colon, port = target.rpartition(":")
+        if not colon or not host or not port.isdigit() or not 0 < int(port) < 65536:
+            raise _fail(source, key, f"{url!r}: {scheme}:// needs HOST:PORT with a port in "
+                        f"1..65535, e.g. {scheme}://127.0.0.1:7700")
+    if scheme == "file" and not target:
+        raise _fail(source, key, f"{url!r}: file:// needs a path, e.g. file:///tmp/run.lcmlog")
+    return url
+
+
+def _flatten_profile(source: str, key: str, table: dict[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in table.items():
+        if isinstance(v, dict):
+            for k2, v2 in _flatten_profile(source, f"{key}.{k}", v).items():
+                out[f"{k}.{k2}"] = v2
+        else:
+            out[k] = v
+    return out
+
+
+def _profile(source: str, i: int, item: Any, shipped: tuple[str, ...],
+             keys: tuple[str, ...]) -> ProfileSpec:
+    key = f"profiles[{i}]"
+    if isinstance(item, str):
+        item = {"name": item}
+    if not isinstance(item, dict):
+        raise _fail(source, key, "must be a profile name or a table with base / name and "
+                    f"fields to override, got {type(item).__name__} {item!r}")
+    flat = _flatten_profile(source, key, item)
+    name = _str(source, f"{key}.name", flat.pop("name", flat.get("base", "")))
+    base = _str(source, f"{key}.base", flat.pop("base", name))
+    if not name:
+        raise _fail(source, key, "needs a name (a shipped profile) or a base")
+    if base not in shipped:
+        near = difflib.get_close_matches(base, shipped, n=1, cutoff=0.5)
+        hint = f"did you mean '{near[0]}'? " if near else ""
+        what = "base" if "base" in item else "name"
+        raise _fail(source, f"{key}.{what}",
+                    f"unknown worker profile '{base}'; {hint}shipped profiles: "
+                    f"{', '.join(shipped)} (a new name needs base = one of them)")
+    overrides: dict[str, float] = {}
+    for k, v in flat.items():
+        if k not in keys:
+            raise _unknown(source, f"{key}.", k, ("base", "name", *keys))
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise _fail(source, f"{key}.{k}", f"must be a finite number, got {v!r}")
+        overrides[k] = float(v)
+    spec = ProfileSpec(name=name, base=base, overrides=overrides)
+    sim = _sim()
+    if sim is not None and hasattr(sim, "parse_profile"):
+        try:
+            sim.parse_profile(spec.as_kv())
+        except ValueError as e:  # InputError / ModelError from the C++ validate()
+            raise _fail(source, key, str(e)) from e
+    return spec
+
+
+def from_dict(data: dict[str, Any], source: str = "<config>") -> RunConfig:
+    """Validate a parsed TOML table into a RunConfig; raises ConfigError."""
+    for k in data:
+        if k not in _TOP_KEYS:
+            raise _unknown(source, "", k, _TOP_KEYS)
+    kw: dict[str, Any] = {"source": source}
+    if "mode" in data:
+        mode = _str(source, "mode", data["mode"])
+        if mode not in MODES:
+            raise _fail(source, "mode", f"{mode!r} is not a mode; use one of {', '.join(MODES)}")
+        kw["mode"] = mode
+    if "seed" in data:
+        kw["seed"] = _int(source, "seed", data["seed"], 0, 2**63 - 1)
+    if "lcm_url" in data:
+        kw["lcm_url"] = check_lcm_url(_str(source, "lcm_url", data["lcm_url"]), source)
+    if "task_time_limit_s" in data:
+        v = data["task_time_limit_s"]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
+                or not 0 < v <= MAX_TASK_TIME_LIMIT_S:
+            raise _fail(source, "task_time_limit_s",
+                        f"must be a number of seconds in (0, {MAX_TASK_TIME_LIMIT_S:g}], "
+                        f"got {v!r}")
+        kw["task_time_limit_s"] = float(v)
+    if "model_dir" in data:
+        md = _str(source, "model_dir", data["model_dir"])
+        kw["model_dir"] = Path(md) if md else None
+    if "out_dir" in data:
+        od = _str(source, "out_dir", data["out_dir"])
+        if not od:
+            raise _fail(source, "out_dir", "must not be empty; give a directory")
+        kw["out_dir"] = Path(od)
+    tasks = data.get("tasks", {})
+    if not isinstance(tasks, dict):
+        raise _fail(source, "tasks", f"must be a table with {', '.join(_TASK_KEYS)}")
+    for k, v in tasks.items():
+        if k not in _TASK_KEYS:
+            raise _unknown(source, "tasks.", k, _TASK_KEYS)
+        kw[f"{k}_tasks"] = _int(source, f"tasks.{k}", v, 0, MAX_TASKS_PER_PHASE)
+    profiles = data.get("profiles")
+    if profiles is None:
+        raise _fail(source, "profiles", "missing; list at least one worker profile, e.g. "
+                    'profiles = ["skilled"]')
+    if not isinstance(profiles, list) or not profiles:
+        raise _fail(source, "profiles", "must be a non-empty list of profile names or tables")
+    shipped, keys = shipped_profiles(), profile_keys()
+    specs = tuple(_profile(source, i, p, shipped, keys) for i, p in enumerate(profiles))
+    names = [s.name for s in specs]
+    for n in names:
+        if names.count(n) > 1:
+            raise _fail(source, "profiles", f"profile name '{n}' appears twice; give each "
+                        "a distinct name (logs are named after it)")
+    kw["profiles"] = specs
+    cfg = RunConfig(**kw)
+    if cfg.model_dir is None and cfg.demonstration_tasks == 0 and cfg.mode == "rule_based":
+        raise _fail(source, "tasks.demonstration",
+                    "is 0 and model_dir is empty: rule_based needs a cell model; give "
+                    "model_dir or at least one demonstration task")
+    return cfg
+
+
+def loads(text: str, source: str = "<string>") -> RunConfig:
+    """Parse and validate TOML text."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"{source}: not valid TOML: {e}") from e
+    return from_dict(data, source)
+
+
+def load(path: str | os.PathLike) -> RunConfig:
+    """Read and validate a TOML run configuration file."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise ConfigError(f"{path}: cannot read the run configuration: {e.strerror}") from e
+    return loads(text, str(path))

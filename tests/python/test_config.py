@@ -1,0 +1,212 @@
+"""Run configuration: known-good files, then each kind of bad input and its message."""
+
+from __future__ import annotations
+
+import random
+from pathlib import Path
+
+import pytest
+
+from hrc_cpp import ModelError, config
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+
+
+def test_minimal_defaults():
+    cfg = config.loads('profiles = ["skilled"]')
+    assert cfg.mode == "rule_based"
+    assert cfg.lcm_url == "memq://"
+    assert cfg.model_dir is None
+    assert cfg.profiles == (config.ProfileSpec("skilled", "skilled", {}),)
+
+
+def test_full_file_round_trip(tmp_path):
+    p = tmp_path / "run.toml"
+    p.write_text(
+        """
+mode = "operator"
+seed = 42
+lcm_url = "tcpq://127.0.0.1:7700"
+task_time_limit_s = 120
+model_dir = "m"
+out_dir = "o"
+[tasks]
+demonstration = 3
+evaluation = 0
+[[profiles]]
+name = "average"
+[[profiles]]
+base = "average"
+name = "shaky"
+wrist_noise = 0.02
+dwell_ws1 = { median = 5.0 }
+"""
+    )
+    cfg = config.load(p)
+    assert (cfg.mode, cfg.seed, cfg.demonstration_tasks, cfg.evaluation_tasks) == (
+        "operator", 42, 3, 0)
+    assert cfg.task_time_limit_s == 120.0
+    assert cfg.model_dir == Path("m") and cfg.out_dir == Path("o")
+    shaky = cfg.profiles[1]
+    assert (shaky.name, shaky.base) == ("shaky", "average")
+    assert shaky.overrides == {"wrist_noise": 0.02, "dwell_ws1.median": 5.0}
+    assert shaky.as_kv()["dwell_ws1.median"] == "5.0"
+    assert cfg.source == str(p)
+
+
+@pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.toml")), ids=lambda p: p.name)
+def test_examples_validate(path):
+    cfg = config.load(path)
+    assert cfg.profiles
+
+
+def test_examples_exist():
+    assert len(list(EXAMPLES.glob("*.toml"))) >= 2
+
+
+def _err(text: str) -> str:
+    with pytest.raises(config.ConfigError) as e:
+        config.loads(text, "cfg.toml")
+    assert isinstance(e.value, ModelError) and isinstance(e.value, ValueError)
+    return str(e.value)
+
+
+def test_unknown_top_key_names_nearest():
+    msg = _err('profiles = ["skilled"]\nmodee = "operator"')
+    assert msg.startswith("cfg.toml: modee: unknown key; did you mean 'mode'?")
+    assert "allowed: mode, seed" in msg
+
+
+def test_unknown_task_key():
+    msg = _err('profiles = ["skilled"]\n[tasks]\ndemonstraton = 2')
+    assert "tasks.demonstraton" in msg and "did you mean 'demonstration'" in msg
+
+
+def test_unknown_profile_field():
+    msg = _err('[[profiles]]\nname = "average"\nhand_sped = 1.0')
+    assert "profiles[0].hand_sped" in msg and "did you mean 'hand_speed'" in msg
+
+
+def test_unknown_profile_nested_field():
+    msg = _err('[[profiles]]\nname = "average"\ndwell_ws1 = { medain = 1.0 }')
+    assert "profiles[0].dwell_ws1.medain" in msg and "dwell_ws1.median" in msg
+
+
+@pytest.mark.parametrize(
+    ("text", "key", "words"),
+    [
+        ('profiles = ["skilled"]\nseed = "7"', "seed", "integer"),
+        ('profiles = ["skilled"]\nseed = 1.5', "seed", "integer"),
+        ('profiles = ["skilled"]\nseed = -1', "seed", "in [0,"),
+        ('profiles = ["skilled"]\nseed = true', "seed", "integer"),
+        ('profiles = ["skilled"]\nmode = 3', "mode", "string"),
+        ('profiles = ["skilled"]\ntask_time_limit_s = "long"', "task_time_limit_s", "seconds"),
+        ('profiles = ["skilled"]\ntask_time_limit_s = 0', "task_time_limit_s", "seconds"),
+        ('profiles = ["skilled"]\ntask_time_limit_s = nan', "task_time_limit_s", "seconds"),
+        ('profiles = ["skilled"]\ntask_time_limit_s = inf', "task_time_limit_s", "seconds"),
+        ('profiles = ["skilled"]\n[tasks]\nevaluation = 2.5', "tasks.evaluation", "integer"),
+        ('profiles = ["skilled"]\n[tasks]\nevaluation = 1001', "tasks.evaluation", "[0, 1000]"),
+        ('profiles = ["skilled"]\ntasks = 3', "tasks", "table"),
+        ('profiles = "skilled"', "profiles", "list"),
+        ("profiles = []", "profiles", "non-empty"),
+        ("profiles = [3]", "profiles[0]", "profile name or a table"),
+        ('[[profiles]]\nname = "average"\nwrist_noise = "high"', "profiles[0].wrist_noise",
+         "finite number"),
+        ('[[profiles]]\nname = "average"\nwrist_noise = nan', "profiles[0].wrist_noise",
+         "finite number"),
+        ('profiles = ["skilled"]\nout_dir = ""', "out_dir", "empty"),
+        ('profiles = ["skilled"]\nmodel_dir = 5', "model_dir", "string"),
+    ],
+)
+def test_bad_types_and_values(text, key, words):
+    msg = _err(text)
+    assert msg.startswith(f"cfg.toml: {key}: "), msg
+    assert words in msg
+
+
+def test_missing_profiles():
+    assert "profiles: missing" in _err('mode = "operator"')
+
+
+def test_bad_mode():
+    msg = _err('profiles = ["skilled"]\nmode = "after_learning"')
+    assert "mode: 'after_learning' is not a mode; use one of operator, rule_based" in msg
+
+
+def test_bad_profile_name_suggests():
+    msg = _err('profiles = ["skiled"]')
+    assert "profiles[0].name: unknown worker profile 'skiled'; did you mean 'skilled'?" in msg
+    for name in config.shipped_profiles():
+        assert name in msg
+
+
+def test_new_profile_name_needs_base():
+    msg = _err('[[profiles]]\nname = "mine"\nhand_speed = 0.5')
+    assert "unknown worker profile 'mine'" in msg and "base =" in msg
+
+
+def test_bad_base():
+    assert "profiles[0].base: unknown worker profile 'quick'" in _err(
+        '[[profiles]]\nbase = "quick"\nname = "x"')
+
+
+def test_duplicate_profile_names():
+    assert "appears twice" in _err('profiles = ["skilled", "skilled"]')
+
+
+def test_rule_based_needs_model_or_demonstrations():
+    msg = _err('profiles = ["skilled"]\n[tasks]\ndemonstration = 0')
+    assert "tasks.demonstration" in msg and "model_dir" in msg
+    config.loads('profiles = ["skilled"]\nmodel_dir = "m"\n[tasks]\ndemonstration = 0')
+
+
+@pytest.mark.parametrize(
+    "url", ["memq://", "tcpq://127.0.0.1:7700", "udpm://239.255.76.67:7667?ttl=0",
+            "file:///tmp/x.lcmlog?mode=w"])
+def test_good_urls(url):
+    assert config.loads(f'profiles = ["skilled"]\nlcm_url = "{url}"').lcm_url == url
+
+
+@pytest.mark.parametrize(
+    "url", ["http://127.0.0.1:80", "memq", "tcp://127.0.0.1:7700", "tcpq://127.0.0.1",
+            "tcpq://:7700", "tcpq://127.0.0.1:0", "tcpq://127.0.0.1:70000", "file://", ""])
+def test_bad_urls(url):
+    msg = _err(f'profiles = ["skilled"]\nlcm_url = "{url}"')
+    assert msg.startswith("cfg.toml: lcm_url: ")
+
+
+def test_not_toml():
+    assert "not valid TOML" in _err("profiles = [")
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(config.ConfigError, match="cannot read the run configuration"):
+        config.load(tmp_path / "none.toml")
+
+
+def test_task_seeds_distinct():
+    cfg = config.loads('profiles = ["skilled", "average"]\nseed = 3')
+    seeds = {cfg.task_seed(ph, p, t) for ph in ("demonstration", "evaluation")
+             for p in range(2) for t in range(50)}
+    assert len(seeds) == 200
+
+
+def test_shipped_profiles_match_sim_binding():
+    from hrc_cpp._core import sim
+
+    if not hasattr(sim, "profiles"):
+        pytest.skip("hrc_cpp._core.sim.profiles is not bound in this build")
+    assert set(sim.profiles()) == set(config.SHIPPED_PROFILES)
+    keys = set(next(iter(sim.profiles().values())).to_map())
+    assert keys == set(config.PROFILE_KEYS)
+
+
+def test_random_unknown_keys_always_rejected():
+    rng = random.Random(1234)
+    alphabet = "abcdefghijklmnopqrstuvwxyz_"
+    for _ in range(200):
+        k = "".join(rng.choice(alphabet) for _ in range(rng.randint(1, 14)))
+        if k in config._TOP_KEYS:
+            continue
+        with pytest.raises(config.ConfigError, match=f"{k}: unknown key"):
+            config.from_dict({"profiles": ["skilled"], k: 1}, "r.toml")

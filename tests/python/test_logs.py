@@ -1,0 +1,196 @@
+"""LCM log reading, summary and export on the committed fixture (tests/data/make_fixtures.py)."""
+
+from __future__ import annotations
+
+import csv
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hrc_cpp import InputError, logs, msg
+
+DATA = Path(__file__).resolve().parents[1] / "data"
+FIXTURE = DATA / "cell_small.lcmlog"
+
+# channel: (type, count, rate [Hz], decode errors), as make_fixtures.py writes them
+EXPECTED = {
+    "FOREIGN_PING": ("?", 1, 0.0, 1),
+    "HRC_ACCESS": ("access_event_t", 4, 3 / 0.9, 0),
+    "HRC_CELL": ("cell_state_t", 6, 1.0, 1),
+    "HRC_DECISION": ("selection_decision_t", 2, 0.5, 0),
+    "HRC_FEEDBACK": ("feedback_t", 1, 0.0, 0),
+    "HRC_ROBOT_CMD": ("robot_cmd_t", 2, 0.5, 0),
+    "HRC_ROBOT_STATE": ("robot_state_t", 20, 100.0, 0),
+    "HRC_SKELETON": ("skeleton_t", 30, 25.0, 0),
+    "HRC_TASK_ESTIMATE": ("task_estimate_t", 3, 2.0, 0),
+}
+
+
+def test_summary_exact_counts():
+    s = logs.summary(FIXTURE)
+    assert s.events == 69
+    assert s.decode_errors == 2
+    assert not s.truncated
+    assert [c.channel for c in s.channels] == sorted(EXPECTED)
+    for c in s.channels:
+        type_name, count, rate, errors = EXPECTED[c.channel]
+        assert (c.type_name, c.count, c.decode_errors) == (type_name, count, errors), c
+        assert c.rate_hz == pytest.approx(rate, rel=1e-9)
+    cell = next(c for c in s.channels if c.channel == "HRC_CELL")
+    assert (cell.first_utime, cell.last_utime) == (1_000_000, 6_000_000)
+    assert s.duration_s == pytest.approx(5.0)
+
+
+def test_format_summary_table():
+    text = logs.format_summary(logs.summary(FIXTURE))
+    lines = text.splitlines()
+    assert "69 events" in lines[0] and "2 decode errors" in lines[0]
+    row = next(line for line in lines if line.startswith("HRC_SKELETON"))
+    assert row.split() == ["HRC_SKELETON", "skeleton_t", "30", "25.00", "0.000", "1.160", "0"]
+
+
+def test_shared_fingerprint_resolved_by_channel():
+    # feedback_t and robot_cmd_t have the same fields, hence the same LCM fingerprint.
+    assert msg.feedback_t._get_packed_fingerprint() == msg.robot_cmd_t._get_packed_fingerprint()
+    log = logs.read(FIXTURE)
+    (fb,) = log.messages("HRC_FEEDBACK")
+    assert type(fb).__name__ == "feedback_t"
+    assert (fb.decision_id, fb.task) == (2, 4)
+    assert all(type(m).__name__ == "robot_cmd_t" for m in log.messages("HRC_ROBOT_CMD"))
+
+
+def test_read_values_and_columns():
+    log = logs.read(FIXTURE)
+    sk = log.channels["HRC_SKELETON"].columns()
+    assert sk["utime"].tolist() == [1_000_000 + 40_000 * i for i in range(30)]
+    assert sk["log_utime"].dtype == np.int64
+    assert np.all(np.isnan(sk["position_17_2"]))
+    assert sk["confidence_17"].tolist() == [0.0] * 30
+    assert sk["position_4_0"][0] == pytest.approx(0.0, abs=0.03)
+    assert sk["position_4_0"][-1] == pytest.approx(-0.40, abs=0.03)
+    d = log.channels["HRC_DECISION"].columns()
+    assert d["executable_2"].tolist() == [False, True]
+    assert d["human_error"].dtype == bool
+    assert d["reason"].tolist() == ["fixture decision 1", "fixture decision 2"]
+    # the map objects lcm-gen returns for boolean arrays are materialised: read twice
+    assert log.channels["HRC_DECISION"].columns()["executable_0"].tolist() == [True, True]
+
+
+def test_read_only_some_channels_keeps_counts():
+    log = logs.read(FIXTURE, channels={"HRC_CELL"})
+    assert len(log.messages("HRC_CELL")) == 5
+    assert log.messages("HRC_SKELETON") == []
+    assert log.channels["HRC_SKELETON"].count == 30
+
+
+def test_decode_errors_not_raised_but_decode_is_strict():
+    good = msg.cell_state_t().encode()
+    with pytest.raises(InputError, match="malformed cell_state_t"):
+        logs.decode(good[:-3])
+    with pytest.raises(InputError, match="left over"):
+        logs.decode(good + b"\0")
+    with pytest.raises(InputError, match="unknown message fingerprint 0123456789abcdef"):
+        logs.decode(bytes.fromhex("0123456789abcdef"))
+    assert logs.decode(good).assemblies_total == 0
+
+
+def test_truncated_file_tail_counts_one_error(tmp_path):
+    cut = tmp_path / "cut.lcmlog"
+    data = FIXTURE.read_bytes()
+    cut.write_bytes(data[:-40])
+    s = logs.summary(cut)
+    assert s.truncated
+    assert s.events == 68
+    assert s.decode_errors == 2  # the foreign message + the cut-off tail (the last event)
+    assert "file cut short" in logs.format_summary(s)
+
+
+def test_not_a_log(tmp_path):
+    junk = tmp_path / "junk.lcmlog"
+    junk.write_bytes(b"this is not an lcm log\n" * 10)
+    with pytest.raises(InputError, match="is not an LCM log"):
+        logs.summary(junk)
+    with pytest.raises(InputError, match="no LCM log at"):
+        logs.summary(tmp_path / "missing.lcmlog")
+
+
+def test_empty_log_is_empty(tmp_path):
+    import lcm
+
+    p = tmp_path / "empty.lcmlog"
+    lcm.EventLog(str(p), "w").close()
+    s = logs.summary(p)
+    assert (s.events, s.decode_errors, s.channels, s.duration_s) == (0, 0, [], 0.0)
+
+
+def test_export_csv(tmp_path):
+    files = logs.export(FIXTURE, tmp_path / "csv", "csv")
+    names = [f.name for f in files]
+    assert names == sorted(f"{c}.csv" for c in EXPECTED if c != "FOREIGN_PING")
+    with open(tmp_path / "csv" / "HRC_CELL.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 5  # the truncated sixth did not decode
+    assert [int(r["blocks_ws1"]) for r in rows] == [20, 17, 14, 11, 8]
+    assert rows[0]["finished"] == "False"
+    with open(tmp_path / "csv" / "HRC_SKELETON.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 30
+    assert len(rows[0]) == 1 + 4 + 18 * 3 + 18  # log_utime, scalars, position, confidence
+    assert math.isnan(float(rows[0]["position_17_1"]))
+    with open(tmp_path / "csv" / "HRC_ROBOT_STATE.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert float(rows[19]["q_0"]) == pytest.approx(1.9)
+
+
+def test_export_parquet(tmp_path):
+    pq = pytest.importorskip("pyarrow.parquet")
+    files = logs.export(FIXTURE, tmp_path, "parquet")
+    assert len(files) == 8
+    t = pq.read_table(tmp_path / "HRC_DECISION.parquet")
+    assert t.num_rows == 2
+    assert t.column("reason").to_pylist() == ["fixture decision 1", "fixture decision 2"]
+    assert t.column("executable_2").to_pylist() == [False, True]
+
+
+def test_export_bad_format(tmp_path):
+    with pytest.raises(InputError, match="use one of csv, parquet"):
+        logs.export(FIXTURE, tmp_path, "xlsx")
+
+
+def test_fixture_is_reproducible(tmp_path):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("make_fixtures", DATA / "make_fixtures.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    mod.cell_small(tmp_path / "again.lcmlog")
+    assert (tmp_path / "again.lcmlog").read_bytes() == FIXTURE.read_bytes()
+
+
+def test_random_payload_corruption_never_raises(tmp_path):
+    """Seeded sweep: flip bytes in payloads; read() counts errors, never crashes."""
+    import lcm
+
+    rng = np.random.default_rng(7)
+    src = list(lcm.EventLog(str(FIXTURE), "r"))
+    for trial in range(20):
+        p = tmp_path / f"c{trial}.lcmlog"
+        out = lcm.EventLog(str(p), "w")
+        for ev in src:
+            data = bytearray(ev.data)
+            if rng.random() < 0.3:
+                i = int(rng.integers(0, len(data)))
+                data[i] ^= int(rng.integers(1, 256))
+            if rng.random() < 0.1:
+                data = data[: int(rng.integers(0, len(data) + 1))]
+            out.write_event(ev.timestamp, ev.channel, bytes(data))
+        out.close()
+        log = logs.read(p)
+        assert log.events == 69
+        assert sum(c.count for c in log.channels.values()) == 69
+        decoded = sum(len(c.messages) for c in log.channels.values())
+        assert decoded + log.decode_errors == 69
+    shutil.rmtree(tmp_path)

@@ -1,0 +1,124 @@
+#pragma once
+/// @file Tabular Q-learning with external rewards and an ε-greedy policy, shared by
+/// paper 000 §V.B (learning from the worker's feedback) and paper 001 §IV.A (re-planning).
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <random>
+#include <string>
+#include <vector>
+
+namespace hrc::learning {
+
+/// A table of action values Q(s, a): num_states rows × num_actions columns.
+class QTable {
+ public:
+  /// A table of the given size with every entry set to `initial_value`.
+  /// Throws InputError unless both sizes are positive and the value is finite.
+  QTable(int num_states, int num_actions, double initial_value = 0.0);
+
+  /// A table holding a copy of `values` (states × actions). Throws InputError for an
+  /// empty matrix or any non-finite entry.
+  explicit QTable(const Eigen::Ref<const Eigen::MatrixXd>& values);
+
+  int num_states() const { return static_cast<int>(q_.rows()); }
+  int num_actions() const { return static_cast<int>(q_.cols()); }
+
+  /// Q(s, a). Throws InputError for an index out of range.
+  double value(int state, int action) const;
+  /// Sets Q(s, a). Throws InputError for an index out of range or a non-finite value.
+  void set_value(int state, int action, double value);
+
+  /// max_a Q(s, a).
+  double max_value(int state) const;
+  /// argmax_a Q(s, a); ties go to the lowest action index (deterministic).
+  int greedy_action(int state) const;
+  /// The greedy action among the actions with `allowed[a]` true (size num_actions);
+  /// ties to the lowest index. Throws InputError if the mask has the wrong size or
+  /// allows nothing.
+  int greedy_action(int state, const std::vector<bool>& allowed) const;
+  /// The greedy action of every state (deterministic ties as above).
+  std::vector<int> greedy_policy() const;
+
+  /// All values, states × actions.
+  const Eigen::MatrixXd& values() const { return q_; }
+
+  void check_state(int state) const;
+  void check_action(int action) const;
+
+ private:
+  Eigen::MatrixXd q_;
+};
+
+/// Parameters of Q-learning. Defaults are paper 001 §IV.A (α = 0.1, γ = 0.6, ε = 0.1
+/// initially and reduced gradually until the policy is deterministic).
+struct QLearningParams {
+  double alpha = 0.1;            ///< learning rate, 0 < α ≤ 1 [-]
+  double gamma = 0.6;            ///< discount rate, 0 ≤ γ ≤ 1 [-]
+  double epsilon_initial = 0.1;  ///< ε of the first episode, 0 ≤ ε ≤ 1 [-]
+  double epsilon_decay = 0.99;   ///< ε is multiplied by this per episode, 0 < d ≤ 1 [-]
+  double epsilon_min = 0.0;      ///< ε never falls below this, 0 ≤ min ≤ initial [-]
+
+  /// Throws ModelError naming the first parameter out of range and its valid range.
+  void validate() const;
+  /// ε after `episodes` completed episodes: max(min, initial · decay^episodes).
+  double epsilon_at(int64_t episodes) const;
+  std::string to_string() const;
+};
+
+/// Tabular Q-learning: Q ← Q + α (R + γ max_a' Q(s′, a′) − Q), paper 000 eq. (3), the
+/// same update as paper 001 §IV.A written as (1 − α) Q + α [r + γ max Q]. Rewards come
+/// from outside (the worker's feedback, or the environment); exploration is ε-greedy
+/// with a seeded std::mt19937_64.
+class QLearning {
+ public:
+  /// Throws InputError for non-positive sizes, ModelError for invalid parameters.
+  QLearning(int num_states, int num_actions, const QLearningParams& params,
+            uint64_t seed, double initial_q = 0.0);
+
+  /// One update of Q(s, a) after taking `action` in `state`, receiving `reward` and
+  /// arriving in `next_state`. On a terminal transition the target is the reward alone
+  /// (no bootstrap; next_state is still range-checked). Returns the TD error
+  /// R + γ max Q(s′) − Q(s, a) before the update. Throws InputError for indices out of
+  /// range or a non-finite reward.
+  double update(int state, int action, double reward, int next_state, bool terminal = false);
+
+  /// ε-greedy choice (paper 001 §IV.A): with probability ε a uniformly random action,
+  /// otherwise a greedy action with ties broken uniformly at random (seeded).
+  int select_action(int state);
+  /// The same restricted to the actions with `allowed[a]` true (size num_actions).
+  int select_action(int state, const std::vector<bool>& allowed);
+
+  /// The greedy action (paper 000 §V.B "the policy is to use the greedy policy"),
+  /// ties to the lowest index.
+  int greedy_action(int state) const { return q_.greedy_action(state); }
+
+  /// Marks the end of an episode: ε decays once (QLearningParams::epsilon_at).
+  void end_episode() { ++episodes_; }
+  /// Episodes completed so far.
+  int64_t episodes() const { return episodes_; }
+  /// Sets the number of completed episodes (e.g. after loading a saved table).
+  void set_episodes(int64_t episodes);
+  /// The current exploration rate [-].
+  double epsilon() const { return params_.epsilon_at(episodes_); }
+  /// Updates done so far.
+  int64_t num_updates() const { return updates_; }
+  /// Sets the update count (e.g. after loading a saved table).
+  void set_num_updates(int64_t updates);
+
+  const QLearningParams& params() const { return params_; }
+  const QTable& q_table() const { return q_; }
+  /// Replaces the table (e.g. one loaded from a file); the size must match.
+  void set_q_table(const QTable& table);
+
+ private:
+  int random_among(const std::vector<int>& candidates);
+
+  QLearningParams params_;
+  QTable q_;
+  std::mt19937_64 rng_;
+  int64_t episodes_ = 0;
+  int64_t updates_ = 0;
+};
+
+}  // namespace hrc::learning

@@ -1,0 +1,476 @@
+#include "robot/scara_world.h"
+
+#include <btBulletDynamicsCommon.h>
+
+#include <BulletDynamics/Featherstone/btMultiBody.h>
+#include <BulletDynamics/Featherstone/btMultiBodyConstraintSolver.h>
+#include <BulletDynamics/Featherstone/btMultiBodyDynamicsWorld.h>
+#include <BulletDynamics/Featherstone/btMultiBodyFixedConstraint.h>
+#include <BulletDynamics/Featherstone/btMultiBodyLinkCollider.h>
+#include <cmath>
+#include <map>
+#include <sstream>
+
+#include "common/error.h"
+#include "robot/kinematics.h"
+
+namespace hrc::robot {
+namespace {
+
+// Collision groups: arm links touch only walls; objects touch table, walls, objects.
+constexpr int kGroupArm = 1 << 6;
+constexpr int kGroupTable = 1 << 7;
+constexpr int kGroupObject = 1 << 8;
+constexpr int kGroupWall = 1 << 9;
+constexpr int kMaskArm = kGroupWall;
+constexpr int kMaskTable = kGroupObject;
+constexpr int kMaskObject = kGroupTable | kGroupObject | kGroupWall;
+constexpr int kMaskWall = kGroupArm | kGroupObject;
+
+btVector3 bt(const Eigen::Vector3d& v) { return btVector3(v.x(), v.y(), v.z()); }
+Eigen::Vector3d eig(const btVector3& v) { return Eigen::Vector3d(v.x(), v.y(), v.z()); }
+
+void require_finite(const Eigen::Vector3d& v, const std::string& what) {
+  if (!v.allFinite()) {
+    std::ostringstream os;
+    os << what << " (" << v.transpose() << ") is not finite: pass three finite numbers";
+    throw InputError(os.str());
+  }
+}
+
+void require_box(const Eigen::Vector3d& center, const Eigen::Vector3d& half_extents,
+                 double yaw, const char* what) {
+  require_finite(center, std::string(what) + " centre [m]");
+  require_finite(half_extents, std::string(what) + " half extents [m]");
+  if ((half_extents.array() <= 0.0).any()) {
+    std::ostringstream os;
+    os << what << " half extents (" << half_extents.transpose() << ") must all be > 0 m";
+    throw InputError(os.str());
+  }
+  if (!std::isfinite(yaw)) throw InputError(std::string(what) + " yaw is not finite [rad]");
+}
+
+}  // namespace
+
+const char* object_kind_name(ObjectKind kind) {
+  switch (kind) {
+    case ObjectKind::kBlocks: return "blocks";
+    case ObjectKind::kContainer: return "container";
+    case ObjectKind::kProduct7: return "product7";
+    case ObjectKind::kProduct13: return "product13";
+    case ObjectKind::kOther: break;
+  }
+  return "other";
+}
+
+ObjectSize default_object_size(ObjectKind kind) {
+  switch (kind) {
+    case ObjectKind::kBlocks: return {{0.05, 0.04, 0.02}, 0.40};
+    case ObjectKind::kContainer: return {{0.05, 0.05, 0.025}, 0.20};
+    case ObjectKind::kProduct7: return {{0.04, 0.04, 0.03}, 0.30};
+    case ObjectKind::kProduct13: return {{0.045, 0.045, 0.035}, 0.45};
+    case ObjectKind::kOther: break;
+  }
+  return {{0.03, 0.03, 0.03}, 0.20};
+}
+
+struct ScaraWorld::Impl {
+  // Declaration order is creation order; members are destroyed in reverse.
+  std::unique_ptr<btDefaultCollisionConfiguration> config;
+  std::unique_ptr<btCollisionDispatcher> dispatcher;
+  std::unique_ptr<btDbvtBroadphase> broadphase;
+  std::unique_ptr<btMultiBodyConstraintSolver> solver;
+  std::unique_ptr<btMultiBodyDynamicsWorld> world;
+  std::vector<std::unique_ptr<btCollisionShape>> shapes;
+  std::unique_ptr<btRigidBody> table;
+  std::unique_ptr<btMultiBody> arm;
+  std::vector<std::unique_ptr<btMultiBodyLinkCollider>> link_colliders;
+  std::vector<std::unique_ptr<btRigidBody>> walls;
+  struct Object {
+    ObjectKind kind;
+    Eigen::Vector3d half_extents;
+    std::unique_ptr<btDefaultMotionState> motion;
+    std::unique_ptr<btRigidBody> body;
+  };
+  std::map<int, Object> objects;
+  std::unique_ptr<btMultiBodyFixedConstraint> grasp;
+  int held = -1;
+  btVector3 grasp_pivot{0, 0, 0};
+  int next_id = 0;
+  btAlignedObjectArray<btQuaternion> scratch_q;
+  btAlignedObjectArray<btVector3> scratch_m;
+
+  ~Impl() {
+    if (grasp) world->removeMultiBodyConstraint(grasp.get());
+    grasp.reset();
+    for (auto& [id, o] : objects) world->removeRigidBody(o.body.get());
+    objects.clear();
+    for (auto& w : walls) world->removeRigidBody(w.get());
+    walls.clear();
+    for (auto& c : link_colliders) world->removeCollisionObject(c.get());
+    link_colliders.clear();
+    if (arm) world->removeMultiBody(arm.get());
+    arm.reset();
+    if (table) world->removeRigidBody(table.get());
+    table.reset();
+    shapes.clear();
+    world.reset();
+    solver.reset();
+    broadphase.reset();
+    dispatcher.reset();
+    config.reset();
+  }
+
+  btCollisionShape* box_shape(const Eigen::Vector3d& half_extents) {
+    auto shape = std::make_unique<btBoxShape>(bt(half_extents));
+    shape->setMargin(0.001);
+    shapes.push_back(std::move(shape));
+    return shapes.back().get();
+  }
+
+  Object& find(int id) {
+    auto it = objects.find(id);
+    if (it == objects.end()) {
+      throw InputError("no object with id " + std::to_string(id) +
+                       " in the world: use an id returned by add_box/add_object");
+    }
+    return it->second;
+  }
+};
+
+ScaraWorld::ScaraWorld(const ScaraParams& arm, const std::optional<Eigen::Vector3d>& q0,
+                       double dt, double table_height)
+    : arm_(arm), dt_(dt), table_height_(table_height), impl_(std::make_unique<Impl>()) {
+  arm_.validate();
+  if (!std::isfinite(dt) || dt <= 0.0 || dt > 0.01) {
+    throw ModelError("physics step dt " + std::to_string(dt) +
+                     " s must be in (0, 0.01] s; the controller runs at 1 kHz (dt = 0.001)");
+  }
+  if (!std::isfinite(table_height) ||
+      arm_.base_position.z() - 0.5 * arm_.link_height <= table_height) {
+    throw ModelError("the arm plane (base_position.z = " + std::to_string(arm_.base_position.z()) +
+                     " m) must lie above the table top (" + std::to_string(table_height) +
+                     " m) by more than half the link height");
+  }
+  const Eigen::Vector3d q_init = q0 ? *q0 : home_joint_angles(arm_);
+  require_finite(q_init, "initial joint angles q0 [rad]");
+
+  Impl& w = *impl_;
+  w.config = std::make_unique<btDefaultCollisionConfiguration>();
+  w.dispatcher = std::make_unique<btCollisionDispatcher>(w.config.get());
+  w.broadphase = std::make_unique<btDbvtBroadphase>();
+  w.solver = std::make_unique<btMultiBodyConstraintSolver>();
+  w.world = std::make_unique<btMultiBodyDynamicsWorld>(w.dispatcher.get(), w.broadphase.get(),
+                                                       w.solver.get(), w.config.get());
+  w.world->setGravity(btVector3(0, 0, -9.81));
+  w.world->getSolverInfo().m_numIterations = 20;
+
+  // Table: a static slab whose top face is at table_height.
+  {
+    const Eigen::Vector3d half(2.0, 2.0, 0.05);
+    btTransform tr;
+    tr.setIdentity();
+    tr.setOrigin(btVector3(0, 0, table_height - half.z()));
+    btRigidBody::btRigidBodyConstructionInfo info(0.0, nullptr, w.box_shape(half));
+    info.m_startWorldTransform = tr;
+    info.m_friction = 0.6;
+    w.table = std::make_unique<btRigidBody>(info);
+    w.world->addRigidBody(w.table.get(), kGroupTable, kMaskTable);
+  }
+
+  // The arm: fixed base at joint 1's axis, three revolute links about z
+  // (paper 001 §V.B: 3-link SCARA). Link frames sit at the links' centres of mass.
+  {
+    const Eigen::Vector3d& l = arm_.link_length;
+    w.arm = std::make_unique<btMultiBody>(kNumJoints, 0.0, btVector3(0, 0, 0), true, false);
+    btTransform base;
+    base.setIdentity();
+    base.setOrigin(bt(arm_.base_position));
+    w.arm->setBaseWorldTransform(base);
+    for (int i = 0; i < kNumJoints; ++i) {
+      const btVector3 parent_com_to_pivot = i == 0 ? btVector3(0, 0, 0)
+                                                   : btVector3(0.5 * l(i - 1), 0, 0);
+      w.arm->setupRevolute(i, arm_.link_mass(i), bt(arm_.link_inertia.row(i).transpose()),
+                           i - 1, btQuaternion::getIdentity(), btVector3(0, 0, 1),
+                           parent_com_to_pivot, btVector3(0.5 * l(i), 0, 0), true);
+    }
+    w.arm->finalizeMultiDof();
+    w.arm->setLinearDamping(0.0);
+    w.arm->setAngularDamping(0.0);
+    w.arm->setHasSelfCollision(false);
+    w.arm->setUseGyroTerm(true);
+    w.world->addMultiBody(w.arm.get(), kGroupArm, kMaskArm);
+    for (int i = 0; i < kNumJoints; ++i) {
+      auto col = std::make_unique<btMultiBodyLinkCollider>(w.arm.get(), i);
+      col->setCollisionShape(w.box_shape(
+          Eigen::Vector3d(0.5 * l(i), 0.5 * arm_.link_width, 0.5 * arm_.link_height)));
+      col->setFriction(0.5);
+      w.world->addCollisionObject(col.get(), kGroupArm, kMaskArm);
+      w.arm->getLink(i).m_collider = col.get();
+      w.link_colliders.push_back(std::move(col));
+    }
+  }
+  set_joint_state(q_init, Eigen::Vector3d::Zero());
+}
+
+ScaraWorld::~ScaraWorld() = default;
+
+int ScaraWorld::add_wall(const Eigen::Vector3d& center, const Eigen::Vector3d& half_extents,
+                         double yaw) {
+  ++revision_;
+  require_box(center, half_extents, yaw, "wall");
+  Impl& w = *impl_;
+  btTransform tr(btQuaternion(btVector3(0, 0, 1), yaw), bt(center));
+  btRigidBody::btRigidBodyConstructionInfo info(0.0, nullptr, w.box_shape(half_extents));
+  info.m_startWorldTransform = tr;
+  info.m_friction = 0.5;
+  w.walls.push_back(std::make_unique<btRigidBody>(info));
+  w.world->addRigidBody(w.walls.back().get(), kGroupWall, kMaskWall);
+  return static_cast<int>(w.walls.size()) - 1;
+}
+
+int ScaraWorld::add_box(ObjectKind kind, const Eigen::Vector3d& center,
+                        const Eigen::Vector3d& half_extents, double mass, double yaw) {
+  ++revision_;
+  require_box(center, half_extents, yaw, "box");
+  if (!std::isfinite(mass) || mass <= 0.0) {
+    throw InputError("box mass " + std::to_string(mass) + " kg must be finite and > 0; "
+                     "use add_wall for static boxes");
+  }
+  Impl& w = *impl_;
+  btCollisionShape* shape = w.box_shape(half_extents);
+  btVector3 inertia(0, 0, 0);
+  shape->calculateLocalInertia(mass, inertia);
+  Impl::Object o;
+  o.kind = kind;
+  o.half_extents = half_extents;
+  o.motion = std::make_unique<btDefaultMotionState>(
+      btTransform(btQuaternion(btVector3(0, 0, 1), yaw), bt(center)));
+  btRigidBody::btRigidBodyConstructionInfo info(mass, o.motion.get(), shape, inertia);
+  info.m_friction = 0.6;
+  o.body = std::make_unique<btRigidBody>(info);
+  w.world->addRigidBody(o.body.get(), kGroupObject, kMaskObject);
+  const int id = w.next_id++;
+  w.objects.emplace(id, std::move(o));
+  return id;
+}
+
+int ScaraWorld::add_object(ObjectKind kind, const Eigen::Vector2d& xy, double yaw) {
+  if (!xy.allFinite()) throw InputError("object position (x, y) [m] is not finite");
+  const ObjectSize size = default_object_size(kind);
+  return add_box(kind, Eigen::Vector3d(xy.x(), xy.y(), table_height_ + size.half_extents.z()),
+                 size.half_extents, size.mass, yaw);
+}
+
+void ScaraWorld::remove_object(int id) {
+  ++revision_;
+  Impl& w = *impl_;
+  Impl::Object& o = w.find(id);
+  if (w.held == id) release();
+  w.world->removeRigidBody(o.body.get());
+  w.objects.erase(id);
+}
+
+std::vector<ObjectInfo> ScaraWorld::objects() const {
+  std::vector<ObjectInfo> out;
+  out.reserve(impl_->objects.size());
+  for (const auto& [id, o] : impl_->objects) out.push_back(object(id));
+  return out;
+}
+
+ObjectInfo ScaraWorld::object(int id) const {
+  const Impl::Object& o = impl_->find(id);
+  const btTransform& tr = o.body->getWorldTransform();
+  ObjectInfo info;
+  info.id = id;
+  info.kind = o.kind;
+  info.position = eig(tr.getOrigin());
+  btScalar yaw, pitch, roll;
+  tr.getBasis().getEulerZYX(yaw, pitch, roll);
+  info.yaw = yaw;
+  info.half_extents = o.half_extents;
+  info.held = impl_->held == id;
+  info.resting = !o.body->isActive();
+  return info;
+}
+
+void ScaraWorld::set_joint_torque(const Eigen::Vector3d& tau) {
+  require_finite(tau, "joint torques tau [N m]");
+  tau_ = tau;
+}
+
+void ScaraWorld::step(int n) {
+  if (n < 0) throw InputError("step count " + std::to_string(n) + " must be >= 0");
+  btMultiBody& mb = *impl_->arm;
+  for (int k = 0; k < n; ++k) {
+    for (int i = 0; i < kNumJoints; ++i) {
+      mb.addJointTorque(i, tau_(i) - arm_.joint_damping(i) * mb.getJointVel(i));
+    }
+    impl_->world->stepSimulation(dt_, 0, dt_);
+    ++steps_;
+    ++physics_steps_;
+  }
+}
+
+void ScaraWorld::advance_idle(int n) {
+  if (n < 0) throw InputError("idle step count " + std::to_string(n) + " must be >= 0");
+  steps_ += n;
+}
+
+bool ScaraWorld::at_rest(double qd_tol) const {
+  const btMultiBody& mb = *impl_->arm;
+  for (int i = 0; i < kNumJoints; ++i) {
+    if (std::abs(mb.getJointVel(i)) > qd_tol) return false;
+  }
+  if (end_effector_contacts() > 0) return false;
+  for (const auto& [id, o] : impl_->objects) {
+    if (id == impl_->held) {
+      if (o.body->getLinearVelocity().length() > 1e-3) return false;
+    } else if (o.body->isActive()) {
+      return false;
+    }
+  }
+  return true;
+}
+
+void ScaraWorld::set_joint_state(const Eigen::Vector3d& q, const Eigen::Vector3d& qd) {
+  ++revision_;
+  require_finite(q, "joint angles q [rad]");
+  require_finite(qd, "joint rates qd [rad/s]");
+  Impl& w = *impl_;
+  for (int i = 0; i < kNumJoints; ++i) {
+    w.arm->setJointPos(i, q(i));
+    w.arm->setJointVel(i, qd(i));
+  }
+  w.arm->forwardKinematics(w.scratch_q, w.scratch_m);
+  w.arm->updateCollisionObjectWorldTransforms(w.scratch_q, w.scratch_m);
+}
+
+Eigen::Vector3d ScaraWorld::q() const {
+  const btMultiBody& mb = *impl_->arm;
+  return {mb.getJointPos(0), mb.getJointPos(1), mb.getJointPos(2)};
+}
+
+Eigen::Vector3d ScaraWorld::qd() const {
+  const btMultiBody& mb = *impl_->arm;
+  return {mb.getJointVel(0), mb.getJointVel(1), mb.getJointVel(2)};
+}
+
+Eigen::Vector3d ScaraWorld::y() const { return forward_kinematics(arm_, q()); }
+
+int64_t ScaraWorld::utime() const {
+  return static_cast<int64_t>(std::llround(time_s() * 1e6));
+}
+
+Eigen::Isometry3d ScaraWorld::link_transform(int i) const {
+  if (i < 0 || i >= kNumJoints) {
+    throw InputError("link index " + std::to_string(i) + " must be 0, 1 or 2");
+  }
+  const btTransform& tr = impl_->link_colliders[i]->getWorldTransform();
+  Eigen::Isometry3d out = Eigen::Isometry3d::Identity();
+  const btMatrix3x3& b = tr.getBasis();
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) out.linear()(r, c) = b[r][c];
+  }
+  out.translation() = eig(tr.getOrigin());
+  return out;
+}
+
+Eigen::Vector3d ScaraWorld::tool_point_bullet() const {
+  return link_transform(kNumJoints - 1) *
+         Eigen::Vector3d(0.5 * arm_.link_length(kNumJoints - 1), 0, 0);
+}
+
+int ScaraWorld::end_effector_contacts() const {
+  const btCollisionObject* ee = impl_->link_colliders.back().get();
+  btDispatcher* d = impl_->world->getDispatcher();
+  int count = 0;
+  for (int m = 0; m < d->getNumManifolds(); ++m) {
+    const btPersistentManifold* man = d->getManifoldByIndexInternal(m);
+    if (man->getBody0() != ee && man->getBody1() != ee) continue;
+    for (int p = 0; p < man->getNumContacts(); ++p) {
+      if (man->getContactPoint(p).getDistance() <= man->getContactProcessingThreshold()) ++count;
+    }
+  }
+  return count;
+}
+
+Eigen::Vector3d ScaraWorld::wrench() const {
+  const btCollisionObject* ee = impl_->link_colliders.back().get();
+  const Eigen::Vector3d tool = tool_point_bullet();
+  btDispatcher* d = impl_->world->getDispatcher();
+  Eigen::Vector3d force = Eigen::Vector3d::Zero();
+  double nz = 0.0;
+  for (int m = 0; m < d->getNumManifolds(); ++m) {
+    const btPersistentManifold* man = d->getManifoldByIndexInternal(m);
+    const bool ee_is_a = man->getBody0() == ee;
+    if (!ee_is_a && man->getBody1() != ee) continue;
+    const double sign = ee_is_a ? 1.0 : -1.0;  // normalWorldOnB pushes body A away from B
+    for (int p = 0; p < man->getNumContacts(); ++p) {
+      const btManifoldPoint& cp = man->getContactPoint(p);
+      if (cp.getDistance() > man->getContactProcessingThreshold()) continue;
+      const Eigen::Vector3d impulse =
+          eig(cp.m_normalWorldOnB * cp.m_appliedImpulse +
+              cp.m_lateralFrictionDir1 * cp.m_appliedImpulseLateral1 +
+              cp.m_lateralFrictionDir2 * cp.m_appliedImpulseLateral2);
+      const Eigen::Vector3d f = sign * impulse / dt_;
+      const Eigen::Vector3d at = eig(ee_is_a ? cp.getPositionWorldOnA() : cp.getPositionWorldOnB());
+      force += f;
+      nz += (at - tool).cross(f).z();
+    }
+  }
+  return {force.x(), force.y(), nz};
+}
+
+void ScaraWorld::grasp(int id, double max_offset) {
+  ++revision_;
+  Impl& w = *impl_;
+  if (w.held >= 0) {
+    throw InputError("already holding object " + std::to_string(w.held) +
+                     ": release it before grasping object " + std::to_string(id));
+  }
+  Impl::Object& o = w.find(id);
+  const Eigen::Vector3d tool = tool_point_bullet();
+  const btTransform obj_tr = o.body->getWorldTransform();
+  const double offset = (eig(obj_tr.getOrigin()) - tool).head<2>().norm();
+  if (!(offset <= max_offset)) {
+    throw InputError("object " + std::to_string(id) + " is " + std::to_string(offset) +
+                     " m from the tool point in xy (limit " + std::to_string(max_offset) +
+                     " m): move the tool over the object before grasping");
+  }
+  const int ee = kNumJoints - 1;
+  const btTransform link_tr = w.link_colliders[ee]->getWorldTransform();
+  const btTransform rel = link_tr.inverse() * obj_tr;
+  w.grasp_pivot = rel.getOrigin();
+  w.grasp = std::make_unique<btMultiBodyFixedConstraint>(
+      w.arm.get(), ee, o.body.get(), w.grasp_pivot, btVector3(0, 0, 0), rel.getBasis(),
+      btMatrix3x3::getIdentity());
+  w.grasp->setMaxAppliedImpulse(50.0);
+  w.world->addMultiBodyConstraint(w.grasp.get());
+  o.body->setActivationState(DISABLE_DEACTIVATION);
+  w.held = id;
+}
+
+void ScaraWorld::set_grasp_lift(double dz) {
+  ++revision_;
+  Impl& w = *impl_;
+  if (w.held < 0) throw InputError("set_grasp_lift: nothing is held; grasp an object first");
+  if (!std::isfinite(dz)) throw InputError("grasp lift dz [m] is not finite");
+  w.grasp->setPivotInA(w.grasp_pivot + btVector3(0, 0, dz));
+}
+
+void ScaraWorld::release() {
+  ++revision_;
+  Impl& w = *impl_;
+  if (w.held < 0) return;
+  w.world->removeMultiBodyConstraint(w.grasp.get());
+  w.grasp.reset();
+  Impl::Object& o = w.find(w.held);
+  o.body->forceActivationState(ACTIVE_TAG);
+  o.body->activate(true);
+  w.held = -1;
+}
+
+int ScaraWorld::held_object() const { return impl_->held; }
+
+}  // namespace hrc::robot

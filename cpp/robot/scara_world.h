@@ -1,0 +1,154 @@
+#pragma once
+/// @file The Bullet world of the cell: table, walls and obstacles, movable objects and
+/// the 3-link SCARA arm as a fixed-base btMultiBody with revolute joints about z
+/// (paper 001 §V.B). Physics runs at the control rate (1 kHz by default).
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "robot/params.h"
+
+namespace hrc::robot {
+
+/// What a movable object is (paper 000 §VI.A): a tray of blocks, an empty container,
+/// a finished 7- or 13-block product in its container, or anything else.
+enum class ObjectKind : int { kBlocks = 0, kContainer = 1, kProduct7 = 2, kProduct13 = 3, kOther = 4 };
+
+/// Name of an object kind ("blocks", "container", "product7", "product13", "other").
+const char* object_kind_name(ObjectKind kind);
+
+/// Default half extents [m] and mass [kg] of an object of a kind.
+struct ObjectSize {
+  Eigen::Vector3d half_extents;  ///< [m]
+  double mass;                   ///< [kg]
+};
+/// The size the cell's objects have.
+ObjectSize default_object_size(ObjectKind kind);
+
+/// A movable object as the world sees it now.
+struct ObjectInfo {
+  int id = -1;                              ///< handle returned by add_box/add_object
+  ObjectKind kind = ObjectKind::kOther;
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();  ///< centre, cell frame [m]
+  double yaw = 0.0;                         ///< rotation about z [rad]
+  Eigen::Vector3d half_extents = Eigen::Vector3d::Zero();  ///< [m]
+  bool held = false;                        ///< attached to the end effector
+  bool resting = false;                     ///< asleep in Bullet (not moving)
+};
+
+/// Owns the Bullet world (btMultiBodyDynamicsWorld with btMultiBodyConstraintSolver and
+/// a dbvt broadphase) and everything in it. Non-copyable; parts are destroyed in
+/// reverse creation order. Collision filtering is lean: arm links collide only with
+/// walls/obstacles, objects with the table, walls and each other; the table never
+/// touches the arm (the arm plane is above it).
+class ScaraWorld {
+ public:
+  /// A world with the table top at `table_height` [m] and the arm at rest at joint
+  /// angles `q0` [rad] (default: home_joint_angles(arm)). `dt` is the physics step [s].
+  /// Throws ModelError for invalid parameters or an arm plane below the table,
+  /// InputError for a non-finite q0.
+  explicit ScaraWorld(const ScaraParams& arm = ScaraParams{},
+                      const std::optional<Eigen::Vector3d>& q0 = std::nullopt, double dt = 1e-3,
+                      double table_height = 0.80);
+  ~ScaraWorld();
+  ScaraWorld(const ScaraWorld&) = delete;
+  ScaraWorld& operator=(const ScaraWorld&) = delete;
+
+  /// Adds a static box (wall or obstacle) centred at `center` [m] with `half_extents`
+  /// [m], rotated by `yaw` [rad] about z; it collides with the arm and the objects.
+  /// Returns its index among the walls.
+  int add_wall(const Eigen::Vector3d& center, const Eigen::Vector3d& half_extents,
+               double yaw = 0.0);
+  /// Adds a movable box of `mass` [kg]; returns its object id.
+  int add_box(ObjectKind kind, const Eigen::Vector3d& center, const Eigen::Vector3d& half_extents,
+              double mass, double yaw = 0.0);
+  /// Adds an object of a kind's default size resting on the table at `xy` [m].
+  int add_object(ObjectKind kind, const Eigen::Vector2d& xy, double yaw = 0.0);
+  /// Removes an object (released first if held). Throws InputError for an unknown id.
+  void remove_object(int id);
+  /// All movable objects, by increasing id.
+  std::vector<ObjectInfo> objects() const;
+  /// One object; throws InputError for an unknown id.
+  ObjectInfo object(int id) const;
+
+  /// Joint torques τ [N m] applied (zero-order hold) over the following steps, on top
+  /// of the joint damping −b q̇. Throws InputError if not finite.
+  void set_joint_torque(const Eigen::Vector3d& tau);
+  /// Advances the physics by n steps of dt. Throws InputError for n < 0.
+  void step(int n = 1);
+  /// Advances the clock by n steps without stepping the physics. Only exact when the
+  /// world is at rest (see at_rest); the controller uses it while the arm idles.
+  void advance_idle(int n);
+  /// True when every joint rate is below `qd_tol` [rad/s], the end effector touches
+  /// nothing, and every object is asleep (or held and slower than 1e-3 m/s).
+  bool at_rest(double qd_tol) const;
+
+  /// Sets the joint state (q [rad], q̇ [rad/s]) and updates the link transforms.
+  void set_joint_state(const Eigen::Vector3d& q, const Eigen::Vector3d& qd);
+  /// Joint angles [rad].
+  Eigen::Vector3d q() const;
+  /// Joint rates [rad/s].
+  Eigen::Vector3d qd() const;
+  /// Tool pose (x [m], y [m], α [rad]) by forward kinematics of q.
+  Eigen::Vector3d y() const;
+  /// The commanded joint torques being applied [N m].
+  const Eigen::Vector3d& tau() const { return tau_; }
+  /// Contact wrench of the environment on the end effector (fx [N], fy [N], nz [N m],
+  /// moment about the tool point) over the last physics step: the sum over the end
+  /// effector's contact points of (normal + friction impulses) / dt.
+  Eigen::Vector3d wrench() const;
+  /// Number of contact points on the end effector after the last step.
+  int end_effector_contacts() const;
+  /// Link i's frame (centre of mass, orientation) from Bullet [m].
+  Eigen::Isometry3d link_transform(int i) const;
+  /// The tool point from Bullet's link-3 transform [m] (for checks against kinematics).
+  Eigen::Vector3d tool_point_bullet() const;
+
+  /// Attaches object `id` to the end effector with a btMultiBodyFixedConstraint at the
+  /// current relative pose. Throws InputError if already holding, the id is unknown, or
+  /// the object's centre is more than `max_offset` [m] from the tool point in xy.
+  void grasp(int id, double max_offset = 0.02);
+  /// Raises the held object by dz [m] relative to its pose at grasp (the gripper's
+  /// vertical stroke); throws InputError if nothing is held or dz is not finite.
+  void set_grasp_lift(double dz);
+  /// Detaches the held object; it falls onto what is under it. No-op if not holding.
+  void release();
+  /// Id of the held object, or −1.
+  int held_object() const;
+
+  /// Physics step [s].
+  double dt() const { return dt_; }
+  /// Simulated time [s] since construction.
+  double time_s() const { return static_cast<double>(steps_) * dt_; }
+  /// Simulated time [us].
+  int64_t utime() const;
+  /// Steps taken, physics or idle.
+  int64_t step_count() const { return steps_; }
+  /// Counts changes made from outside the physics (objects, walls, joint state,
+  /// grasp); the controller's idle skip re-checks rest when it changes.
+  int64_t revision() const { return revision_; }
+  /// Steps that ran the physics.
+  int64_t physics_step_count() const { return physics_steps_; }
+  /// The arm's parameters.
+  const ScaraParams& params() const { return arm_; }
+  /// Height of the table top [m].
+  double table_height() const { return table_height_; }
+
+ private:
+  struct Impl;
+  ScaraParams arm_;
+  double dt_;
+  double table_height_;
+  Eigen::Vector3d tau_ = Eigen::Vector3d::Zero();
+  int64_t steps_ = 0;
+  int64_t physics_steps_ = 0;
+  int64_t revision_ = 0;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace hrc::robot

@@ -1,0 +1,139 @@
+"""The ``hrc`` subcommands of cli_cell: log summary / export / timeline, spy, run errors."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from hrc_cpp import cli, cli_cell
+
+DATA = Path(__file__).resolve().parents[1] / "data"
+FIXTURE = DATA / "cell_small.lcmlog"
+
+
+def test_log_summary_prints_table(capsys):
+    assert cli.main(["log", "summary", str(FIXTURE)]) == 0
+    out = capsys.readouterr().out
+    assert "69 events" in out and "2 decode errors" in out
+    row = next(line for line in out.splitlines() if line.startswith("HRC_ROBOT_STATE"))
+    assert row.split()[:4] == ["HRC_ROBOT_STATE", "robot_state_t", "20", "100.00"]
+
+
+def test_log_summary_missing_file_is_clean_error(capsys, tmp_path):
+    assert cli.main(["log", "summary", str(tmp_path / "nope.lcmlog")]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("hrc log: error: no LCM log at")
+
+
+def test_log_export_csv(tmp_path, capsys):
+    assert cli.main(["log", "export", str(FIXTURE), "--out", str(tmp_path), "--format",
+                     "csv"]) == 0
+    out = capsys.readouterr().out.split()
+    assert len(out) == 8
+    assert (tmp_path / "HRC_ACCESS.csv").read_text().count("\n") == 5  # header + 4
+
+
+def test_log_timeline(tmp_path, capsys):
+    png = tmp_path / "t.png"
+    assert cli.main(["log", "timeline", str(FIXTURE), "--out", str(png)]) == 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_run_bad_config_is_clean_error(tmp_path, capsys):
+    p = tmp_path / "bad.toml"
+    p.write_text('profiles = ["skilled"]\nmod = "operator"\n')
+    assert cli.main(["run", "--config", str(p), "--out", str(tmp_path / "o")]) == 1
+    err = capsys.readouterr().err
+    assert f"{p}: mod: unknown key; did you mean 'mode'?" in err
+
+
+# -- spy -------------------------------------------------------------------------------
+
+
+def test_spy_classpath_exists():
+    cp = cli_cell.spy_classpath()
+    assert [p.name for p in cp] == ["lcm.jar", "hrc_types.jar", "jchart2d.jar"]
+    assert all(p.is_file() for p in cp)
+
+
+def test_spy_print_command(capsys):
+    assert cli.main(["spy", "--lcm-url", "tcpq://127.0.0.1:7701", "--print-command"]) == 0
+    out = capsys.readouterr().out.strip()
+    assert "lcm.spy.Spy --lcm-url tcpq://127.0.0.1:7701" in out
+    assert "hrc_types.jar" in out and out.split()[0].endswith("java")
+
+
+@pytest.mark.parametrize("url", ["memq://", "http://x:1", "tcpq://nohost"])
+def test_spy_rejects_unusable_urls(url, capsys):
+    assert cli.main(["spy", "--lcm-url", url, "--print-command"]) == 1
+    assert "hrc spy: error:" in capsys.readouterr().err
+
+
+def test_hrc_types_jar_has_our_classes():
+    import zipfile
+
+    jar = cli_cell.spy_classpath()[1]
+    names = set(zipfile.ZipFile(jar).namelist())
+    for t in ("skeleton_t", "access_event_t", "cell_state_t", "selection_decision_t",
+              "robot_state_t", "feedback_t", "robot_cmd_t", "task_estimate_t", "sim_clock_t"):
+        assert f"hrc/{t}.class" in names
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _hrc(*args: str, env: dict[str, str], timeout: float) -> subprocess.CompletedProcess:
+    code = "import sys; from hrc_cpp.cli import main; sys.exit(main(sys.argv[1:]))"
+    return subprocess.run([sys.executable, "-c", code, *args], env=env, capture_output=True,
+                          text=True, timeout=timeout)
+
+
+@pytest.mark.slow
+def test_spy_headless(tmp_path):
+    """Without DISPLAY: a clear error, or under Xvfb lcm-spy starts, finds our types, runs."""
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    port = _free_port()
+    url = f"tcpq://127.0.0.1:{port}"
+    if shutil.which("xvfb-run") is None:
+        r = _hrc("spy", "--lcm-url", url, env=env, timeout=60)
+        assert r.returncode == 1
+        assert "no DISPLAY" in r.stderr and "xvfb" in r.stderr
+        return
+    hub = subprocess.Popen(["java", "-cp", str(cli_cell.spy_classpath()[0]),
+                            "lcm.lcm.TCPService", str(port)], stdout=subprocess.DEVNULL,
+                           stderr=subprocess.DEVNULL)
+    try:
+        time.sleep(1.0)
+        t0 = time.monotonic()
+        r = _hrc("spy", "--lcm-url", url, "--duration", "6", env=env, timeout=90)
+        elapsed = time.monotonic() - t0
+    finally:
+        hub.terminate()
+        hub.wait(timeout=10)
+    assert r.returncode == 0, r.stderr
+    assert "running lcm-spy under xvfb-run" in r.stderr
+    # lcm-spy scans its class path: 9 hrc types, 8 fingerprints (feedback_t = robot_cmd_t)
+    assert "Found 8 LCM types" in r.stdout
+    assert "HeadlessException" not in r.stderr
+    assert elapsed >= 6.0  # it stayed up until stopped
+
+
+def test_spy_without_display_or_xvfb_says_what_to_do(monkeypatch, capsys):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    real_which = shutil.which
+    monkeypatch.setattr(cli_cell.shutil, "which",
+                        lambda name: None if name == "xvfb-run" else real_which(name))
+    assert cli.main(["spy", "--lcm-url", "tcpq://127.0.0.1:7702"]) == 1
+    err = capsys.readouterr().err
+    assert "no DISPLAY: lcm-spy is a window" in err and "install xvfb" in err

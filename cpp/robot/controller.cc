@@ -119,7 +119,8 @@ void TaskSpaceController::step(ScaraWorld& world, double speed_scale) {
   if (!reference_set_) set_reference(world.y());
   last_increment_.setZero();
   if (motion_active_) {
-    phase_ = std::min(1.0, phase_ + speed_scale * params_.dt() / duration_s_);
+    phase_ += speed_scale * params_.dt() / duration_s_;
+    if (phase_ >= 1.0 - 1e-9) phase_ = 1.0;  // absorbs the rounding of n · dt / T
     const Eigen::Vector3d next = phase_ >= 1.0 ? goal_ : path_point(minimum_jerk(phase_)(0));
     last_increment_ = next - y_ref_;  // δy_r(i)
     y_ref_ = next;

@@ -55,7 +55,7 @@ struct ControllerParams {
   /// [N/m for x, y; N m/rad for α].
   Eigen::Matrix3d k_p = Eigen::Vector3d(2000.0, 2000.0, 60.0).asDiagonal();
   /// Joint-space damping K_D, symmetric positive semi-definite [N m s/rad].
-  Eigen::Matrix3d k_d = Eigen::Vector3d(40.0, 20.0, 2.0).asDiagonal();
+  Eigen::Matrix3d k_d = Eigen::Vector3d(10.0, 5.0, 0.5).asDiagonal();
   /// Control (and physics) rate [Hz]; the paper's controller runs at 1 kHz.
   double control_rate_hz = 1000.0;
 

@@ -1,0 +1,121 @@
+#include "runtime/selector_component.h"
+
+#include <hrc/robot_cmd_t.hpp>
+#include <hrc/selection_decision_t.hpp>
+#include <iostream>
+
+namespace hrc::runtime {
+
+SelectorComponent::SelectorComponent(const CellModel& model,
+                                     std::unique_ptr<selection::Selector> selector,
+                                     const sim::CellParams& cell_params, int64_t period_us,
+                                     std::string name)
+    : Component(std::move(name)),
+      selector_(std::move(selector)),
+      cell_params_(cell_params),
+      period_us_(period_us) {
+  if (!selector_) throw InputError("SelectorComponent needs a selector");
+  if (period_us_ <= 0) throw InputError("the selector's decision period must be positive [us]");
+  cell_params_.validate();
+  for (const auto& s : model.skts) input_.skt_station.push_back(s.station);
+  input_.skt_access_count.assign(model.skts.size(), 0);
+}
+
+void SelectorComponent::on_start(Bus& bus, int64_t utime) {
+  bus_ = &bus;
+  next_decision_ = utime;
+  bus.subscribe_msg<hrc::task_estimate_t>(
+      kChannelTaskEstimate,
+      [this](const std::string&, const hrc::task_estimate_t& e) { estimate_ = e; });
+  bus.subscribe_msg<hrc::access_event_t>(
+      kChannelAccess,
+      [this](const std::string&, const hrc::access_event_t& e) { access_inbox_.push_back(e); });
+  bus.subscribe_msg<hrc::cell_state_t>(
+      kChannelCell, [this](const std::string&, const hrc::cell_state_t& c) { cell_ = c; });
+  bus.subscribe_msg<hrc::robot_state_t>(
+      kChannelRobotState,
+      [this](const std::string&, const hrc::robot_state_t& s) { robot_inbox_.push_back(s); });
+  bus.subscribe_msg<hrc::feedback_t>(
+      kChannelFeedback,
+      [this](const std::string&, const hrc::feedback_t& f) { feedback_inbox_.push_back(f); });
+}
+
+std::vector<bool> SelectorComponent::robot_can_run() const {
+  if (!cell_) return {};
+  const auto& p = cell_params_;
+  return {cell_->blocks_ws1 + p.refill_size <= p.block_capacity,
+          cell_->containers_ws1 + p.container_supply <= p.container_capacity,
+          cell_->products_ws3 > 0, cell_->products_ws4 > 0};
+}
+
+void SelectorComponent::on_tick(int64_t utime) {
+  while (!access_inbox_.empty()) {
+    const auto& e = access_inbox_.front();
+    if (e.kind == hrc::access_event_t::EXIT && e.skt >= 0 &&
+        e.skt < static_cast<int>(input_.skt_access_count.size())) {
+      ++input_.skt_access_count[static_cast<size_t>(e.skt)];
+    }
+    access_inbox_.pop_front();
+  }
+  while (!robot_inbox_.empty()) {
+    if (auto done = gate_.update(robot_inbox_.front())) {
+      selector_->on_task_done(*done, robot_inbox_.front().utime, true);
+    }
+    robot_inbox_.pop_front();
+  }
+  // paper 000 §V.B: the worker's task number. Counted and logged now; a learning
+  // selector (training mode) learns from it through on_feedback.
+  while (!feedback_inbox_.empty()) {
+    const auto f = feedback_inbox_.front();
+    feedback_inbox_.pop_front();
+    if (f.task < 0 || f.task > kNumTasks) {
+      ++feedback_unmatched_;
+      continue;
+    }
+    ++feedback_;
+    ++feedback_per_task_[static_cast<size_t>(f.task)];
+    if (f.decision_id < 1 || f.decision_id > max_decision_id_) ++feedback_unmatched_;
+    selector_->on_feedback({f.utime, f.decision_id, static_cast<Task>(f.task)});
+  }
+  std::optional<Task> lost;
+  const bool idle = gate_.idle(utime, &lost);
+  if (lost) {
+    ++lost_;
+    selector_->on_task_done(*lost, utime, false);
+  }
+  if (!idle || utime < next_decision_) return;
+  if (cell_ && cell_->finished) return;
+
+  input_.utime = utime;
+  input_.current_skt = estimate_ ? estimate_->current_skt : -1;
+  input_.estimated_next_skt = estimate_ ? estimate_->estimated_next_skt : -1;
+  input_.human_error = estimate_ && estimate_->human_error;
+  input_.robot_can_run = robot_can_run();
+  const selection::Decision d = selector_->decide(input_);
+  max_decision_id_ = std::max(max_decision_id_, d.decision_id);
+
+  hrc::selection_decision_t m = make_decision_msg(d.utime, d.decision_id,
+                                                  static_cast<int8_t>(d.mode), d.task);
+  m.current_skt = d.current_skt;
+  m.estimated_next_skt = d.estimated_next_skt;
+  m.human_error = d.human_error;
+  for (int i = 0; i < kNumTasks; ++i) {
+    m.executable[static_cast<size_t>(i)] = d.executable[static_cast<size_t>(i)];
+    m.priority[static_cast<size_t>(i)] = d.priority[static_cast<size_t>(i)];
+  }
+  m.reason = d.reason;
+  bus_->publish_msg(kChannelDecision, m);
+  ++decisions_;
+  if (d.task != Task::kWait) {
+    hrc::robot_cmd_t cmd{};
+    cmd.utime = utime;
+    cmd.decision_id = d.decision_id;
+    cmd.task = static_cast<int32_t>(d.task);
+    bus_->publish_msg(kChannelRobotCmd, cmd);
+    selector_->on_task_started(d.task, utime);
+    gate_.commanded(d.task, utime);
+  }
+  next_decision_ = utime + period_us_;
+}
+
+}  // namespace hrc::runtime

@@ -63,8 +63,8 @@ struct WorkerTruth {
 /// One camera frame of the simulated worker.
 struct SkeletonFrame {
   int64_t utime = 0;         ///< [us]
-  JointPositions position;   ///< cell frame [m]; NaN rows for joints not seen
-  JointConfidence confidence;  ///< [0, 1]; 0 for joints not seen
+  JointPositions position = JointPositions::Zero();  ///< cell frame [m]; NaN if not seen
+  JointConfidence confidence = JointConfidence::Zero();  ///< [0, 1]; 0 if not seen
 };
 
 /// A simulated worker. Not thread-safe; every draw comes from its seed.
@@ -94,7 +94,8 @@ class SimulatedWorker {
   const Eigen::Vector3d& wrist() const { return wrist_; }
   /// Ground truth now.
   WorkerTruth truth() const;
-  /// Every true work interval so far (this task and earlier ones), in time order.
+  /// Every true work interval so far (this task and earlier ones), in the order they
+  /// happened; each task's times start at its begin_task() utime.
   const std::vector<WorkInterval>& work_log() const { return log_; }
   /// All four products placed.
   bool done() const { return phase_ == Phase::kDone; }

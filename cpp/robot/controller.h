@@ -60,6 +60,8 @@ class TaskSpaceController {
   /// n control periods at full speed.
   void run(ScaraWorld& world, int n);
 
+  /// True once y_r has been set (by set_reference or the first step).
+  bool reference_set() const { return reference_set_; }
   /// The current reference y_r.
   const Eigen::Vector3d& y_ref() const { return y_ref_; }
   /// The last reference increment δy_r.

@@ -323,12 +323,10 @@ bool ScaraWorld::at_rest(double qd_tol) const {
     if (std::abs(mb.getJointVel(i)) > qd_tol) return false;
   }
   if (end_effector_contacts() > 0) return false;
+  // A held object moves with the gripper stroke, which the physics must follow.
+  if (impl_->held >= 0) return false;
   for (const auto& [id, o] : impl_->objects) {
-    if (id == impl_->held) {
-      if (o.body->getLinearVelocity().length() > 1e-3) return false;
-    } else if (o.body->isActive()) {
-      return false;
-    }
+    if (o.body->isActive()) return false;
   }
   return true;
 }

@@ -85,7 +85,7 @@ class ScaraWorld {
   /// world is at rest (see at_rest); the controller uses it while the arm idles.
   void advance_idle(int n);
   /// True when every joint rate is below `qd_tol` [rad/s], the end effector touches
-  /// nothing, and every object is asleep (or held and slower than 1e-3 m/s).
+  /// nothing, nothing is held and every object is asleep.
   bool at_rest(double qd_tol) const;
 
   /// Sets the joint state (q [rad], q̇ [rad/s]) and updates the link transforms.

@@ -1,0 +1,389 @@
+#include "robot/task_executor.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "common/error.h"
+#include "robot/kinematics.h"
+
+namespace hrc::robot {
+namespace {
+
+void require(bool ok, const std::string& what) {
+  if (!ok) throw ModelError(what);
+}
+
+bool positive(double v) { return std::isfinite(v) && v > 0.0; }
+
+bool is_product(ObjectKind k) { return k == ObjectKind::kProduct7 || k == ObjectKind::kProduct13; }
+
+// Distance an arc of the polar reference path sweeps (radius and bearing about the base).
+double polar_path_length(const Eigen::Vector2d& base, const Eigen::Vector3d& from,
+                         const Eigen::Vector3d& to) {
+  const Eigen::Vector2d a = from.head<2>() - base, b = to.head<2>() - base;
+  const double dr = b.norm() - a.norm();
+  const double dphi = wrap_angle(std::atan2(b.y(), b.x()) - std::atan2(a.y(), a.x()));
+  const double r_mean = 0.5 * (a.norm() + b.norm());
+  return std::hypot(dr, r_mean * dphi);
+}
+
+}  // namespace
+
+const char* motion_name(Motion m) {
+  static constexpr const char* kNames[] = {"approach", "grasp", "carry", "place", "return"};
+  return kNames[static_cast<int>(m)];
+}
+
+void ExecutorParams::validate() const {
+  require(positive(cruise_speed_mps) && cruise_speed_mps <= 2.0,
+          "ExecutorParams.cruise_speed_mps must be in (0, 2] m/s");
+  require(positive(min_motion_s), "ExecutorParams.min_motion_s must be > 0 s");
+  require(positive(stroke_s), "ExecutorParams.stroke_s must be > 0 s");
+  require(std::isfinite(lift_m) && lift_m >= 0.0 && lift_m <= 0.1,
+          "ExecutorParams.lift_m must be in [0, 0.1] m (the arm plane is 0.15 m above the table)");
+  require(std::isfinite(settle_s) && settle_s >= 0.0, "ExecutorParams.settle_s must be >= 0 s");
+  require(positive(arrive_tol_m), "ExecutorParams.arrive_tol_m must be > 0 m");
+  require(positive(arrive_timeout_s), "ExecutorParams.arrive_timeout_s must be > 0 s");
+  safety.validate();
+}
+
+std::string ExecutorParams::to_string() const {
+  std::ostringstream os;
+  os << "ExecutorParams(cruise_speed_mps=" << cruise_speed_mps << ", min_motion_s=" << min_motion_s
+     << ", stroke_s=" << stroke_s << ", lift_m=" << lift_m << ", settle_s=" << settle_s
+     << ", arrive_tol_m=" << arrive_tol_m << ", arrive_timeout_s=" << arrive_timeout_s
+     << ", safety=" << safety.to_string() << ")";
+  return os.str();
+}
+
+RobotTaskExecutor::RobotTaskExecutor(ScaraWorld& world, TaskSpaceController& controller,
+                                     const ExecutorParams& params, const CellLayout& cell)
+    : world_(world),
+      controller_(controller),
+      params_(params),
+      cell_(cell),
+      monitor_(world.params(), params.safety) {
+  params_.validate();
+  if (std::abs(world.dt() - controller.params().dt()) > 1e-12) {
+    throw ModelError("the world steps " + std::to_string(world.dt()) +
+                     " s but the controller runs at " + std::to_string(controller.params().dt()) +
+                     " s: build both with the same period");
+  }
+  if (!controller_.reference_set()) controller_.set_reference(world_.y());
+  home_ = home_pose(world_.params());
+  for (Station s : {Station::kWs1, Station::kWs3, Station::kWs4, Station::kStorage}) {
+    for (ObjectKind k : {ObjectKind::kBlocks, ObjectKind::kProduct7}) {
+      for (const Eigen::Vector2d& xy : place_slots(s, k)) {
+        try {
+          inverse_kinematics(world_.params(), pose_over(xy));
+        } catch (const InputError& e) {
+          throw ModelError(std::string("the arm cannot reach a place at ") + station_name(s) +
+                           ": " + e.what() + "; move the station or lengthen the links");
+        }
+      }
+    }
+  }
+}
+
+Eigen::Vector3d RobotTaskExecutor::pose_over(const Eigen::Vector2d& xy) const {
+  const Eigen::Vector2d d = xy - world_.params().base_position.head<2>();
+  return {xy.x(), xy.y(), std::atan2(d.y(), d.x())};
+}
+
+std::vector<Eigen::Vector2d> RobotTaskExecutor::place_slots(Station s, ObjectKind kind) const {
+  const Eigen::Vector2d c = cell_.position(s).head<2>();
+  std::vector<Eigen::Vector2d> slots;
+  if (s == Station::kStorage) {
+    if (kind == ObjectKind::kBlocks) return {c + Eigen::Vector2d(-0.16, 0.0)};
+    if (kind == ObjectKind::kContainer) return {c + Eigen::Vector2d(-0.16, 0.10)};
+    for (const Eigen::Vector2d& o : {Eigen::Vector2d(0.0, 0.0), Eigen::Vector2d(0.10, 0.0),
+                                     Eigen::Vector2d(0.0, 0.10), Eigen::Vector2d(0.10, 0.10)}) {
+      slots.push_back(c + o);
+    }
+    return slots;
+  }
+  // Work stations: the slot nearest the robot first, then beside it.
+  const Eigen::Vector2d to_robot = (world_.params().base_position.head<2>() - c).normalized();
+  const Eigen::Vector2d side(-to_robot.y(), to_robot.x());
+  for (const Eigen::Vector2d& o : {Eigen::Vector2d(0.0, 0.0), Eigen::Vector2d(0.0, 0.11),
+                                   Eigen::Vector2d(0.0, -0.11), Eigen::Vector2d(0.10, 0.0)}) {
+    slots.push_back(c + o(0) * to_robot + o(1) * side);
+  }
+  return slots;
+}
+
+std::optional<Eigen::Vector2d> RobotTaskExecutor::free_slot(Station s, ObjectKind kind) const {
+  const auto objects = world_.objects();
+  for (const Eigen::Vector2d& slot : place_slots(s, kind)) {
+    bool free = true;
+    for (const ObjectInfo& o : objects) {
+      if (!o.held && (o.position.head<2>() - slot).norm() < 0.085) free = false;
+    }
+    if (free) return slot;
+  }
+  return std::nullopt;
+}
+
+int RobotTaskExecutor::find_object(Station s, bool product) const {
+  const Eigen::Vector2d c = cell_.position(s).head<2>();
+  int best = -1;
+  double best_d = 0.15;
+  for (const ObjectInfo& o : world_.objects()) {
+    if (o.held || is_product(o.kind) != product) continue;
+    const double d = (o.position.head<2>() - c).norm();
+    if (d < best_d) {
+      best_d = d;
+      best = o.id;
+    }
+  }
+  return best;
+}
+
+void RobotTaskExecutor::start(Task task) {
+  if (busy()) {
+    throw InputError(std::string("the robot is busy with task ") + task_name(progress_.task) +
+                     ": wait for it to end before starting " + task_name(task));
+  }
+  progress_ = TaskProgress{};
+  progress_.task = task;
+  progress_.started_s = world_.time_s();
+  if (task == Task::kWait) {
+    progress_.status = ExecStatus::kDone;
+    progress_.message = "waiting";
+    return;
+  }
+  progress_.status = ExecStatus::kRunning;
+  object_ = -1;
+  // paper 000 §VI.A: supplies come from Storage to WS1, products go from WS3/WS4 to Storage.
+  switch (task) {
+    case Task::kRefillBlocks:
+    case Task::kSupplyContainer: {
+      pick_station_ = Station::kStorage;
+      place_station_ = Station::kWs1;
+      object_kind_ = task == Task::kRefillBlocks ? ObjectKind::kBlocks : ObjectKind::kContainer;
+      // Storage is stocked from outside the cell: a supply is always there to pick.
+      const Eigen::Vector2d stock = place_slots(Station::kStorage, object_kind_).front();
+      for (const ObjectInfo& o : world_.objects()) {
+        if (!o.held && o.kind == object_kind_ && (o.position.head<2>() - stock).norm() < 0.03) {
+          object_ = o.id;
+        }
+      }
+      if (object_ < 0) object_ = world_.add_object(object_kind_, stock);
+      break;
+    }
+    default: {
+      pick_station_ = task_station(task);
+      place_station_ = Station::kStorage;
+      object_ = find_object(pick_station_, true);
+      if (object_ < 0) {
+        finish(ExecStatus::kFailed,
+               std::string("no finished product at ") + station_name(pick_station_) + " to retrieve");
+        return;
+      }
+      object_kind_ = world_.object(object_).kind;
+      break;
+    }
+  }
+  const auto slot = free_slot(place_station_, object_kind_);
+  if (!slot) {
+    if (place_station_ == Station::kStorage) {
+      // Storage is cleared from outside the cell: the oldest product there leaves.
+      for (const ObjectInfo& o : world_.objects()) {
+        if (!o.held && is_product(o.kind) &&
+            (o.position.head<2>() - cell_.position(Station::kStorage).head<2>()).norm() < 0.2) {
+          world_.remove_object(o.id);
+          break;
+        }
+      }
+    }
+  }
+  const auto place = free_slot(place_station_, object_kind_);
+  if (!place) {
+    finish(ExecStatus::kFailed, std::string("no free place at ") + station_name(place_station_));
+    return;
+  }
+  pick_pose_ = pose_over(world_.object(object_).position.head<2>());
+  place_pose_ = pose_over(*place);
+  begin_motion(Motion::kApproach);
+}
+
+double RobotTaskExecutor::motion_time(const Eigen::Vector3d& from, const Eigen::Vector3d& to) const {
+  const double length = polar_path_length(world_.params().base_position.head<2>(), from, to);
+  return std::max(params_.min_motion_s, length / params_.cruise_speed_mps);
+}
+
+void RobotTaskExecutor::begin_motion(Motion m) {
+  progress_.motion = static_cast<int>(m);
+  motion_clock_s_ = 0.0;
+  wait_s_ = 0.0;
+  stroke_phase_ = 0.0;
+  grasped_ = released_ = false;
+  settle_left_s_ = params_.settle_s;
+  const Eigen::Vector3d from = controller_.y_ref();
+  switch (m) {
+    case Motion::kApproach:
+      controller_.move_to(pick_pose_, motion_time(from, pick_pose_));
+      break;
+    case Motion::kCarry:
+      controller_.move_to(place_pose_, motion_time(from, place_pose_));
+      break;
+    case Motion::kReturn:
+      controller_.move_to(home_, motion_time(from, home_));
+      break;
+    case Motion::kGrasp:
+    case Motion::kPlace:
+      break;
+  }
+}
+
+void RobotTaskExecutor::finish(ExecStatus status, const std::string& message) {
+  progress_.status = status;
+  progress_.message = message;
+  progress_.motion = -1;
+  progress_.elapsed_s = world_.time_s() - progress_.started_s;
+  if (status == ExecStatus::kFailed) {
+    // Put down whatever is held and go home.
+    if (world_.held_object() >= 0) {
+      world_.set_grasp_lift(0.0);
+      world_.release();
+    }
+    controller_.stop_motion();
+    controller_.move_to(home_, motion_time(controller_.y_ref(), home_));
+  }
+}
+
+void RobotTaskExecutor::emit(ObjectEvent event, Station station, ObjectKind kind, int id) {
+  Delivery d;
+  d.utime = world_.utime();
+  d.task = progress_.task;
+  d.event = event;
+  d.station = station;
+  d.kind = kind;
+  d.object_id = id;
+  events_.push_back(d);
+  if (callback_) callback_(d);
+}
+
+std::vector<Delivery> RobotTaskExecutor::take_events() {
+  std::vector<Delivery> out;
+  out.swap(events_);
+  return out;
+}
+
+bool RobotTaskExecutor::arrived(const Eigen::Vector3d& target) const {
+  const Eigen::Vector3d y = world_.y();
+  return !controller_.motion_active() && (y - target).head<2>().norm() <= params_.arrive_tol_m &&
+         world_.qd().norm() < 0.05;
+}
+
+void RobotTaskExecutor::step(const Eigen::Vector3d* wrist) {
+  const double dt = world_.dt();
+  const bool holding = world_.held_object() >= 0;
+  const double scale = wrist ? monitor_.update(*wrist, world_.q(), world_.qd(), holding, dt)
+                             : monitor_.update_clear(dt);
+  if (!busy()) {
+    controller_.step(world_, scale);
+    return;
+  }
+  progress_.elapsed_s = world_.time_s() - progress_.started_s;
+  motion_clock_s_ += dt;
+  const Motion m = static_cast<Motion>(progress_.motion);
+  switch (m) {
+    case Motion::kApproach:
+    case Motion::kCarry:
+    case Motion::kReturn: {
+      const Eigen::Vector3d& target =
+          m == Motion::kApproach ? pick_pose_ : m == Motion::kCarry ? place_pose_ : home_;
+      controller_.step(world_, scale);
+      if (arrived(target)) {
+        if (m == Motion::kReturn) {
+          finish(ExecStatus::kDone, std::string(task_name(progress_.task)) + " done");
+        } else {
+          begin_motion(m == Motion::kApproach ? Motion::kGrasp : Motion::kPlace);
+        }
+      } else if (!controller_.motion_active() && scale > 0.0) {
+        wait_s_ += dt;
+        if (wait_s_ > params_.arrive_timeout_s) {
+          std::ostringstream os;
+          os << motion_name(m) << " blocked: the tool is "
+             << (world_.y() - target).head<2>().norm() << " m from its target";
+          finish(ExecStatus::kFailed, os.str());
+        }
+      }
+      break;
+    }
+    case Motion::kGrasp: {
+      controller_.step(world_, scale);
+      if (!grasped_) {
+        try {
+          world_.grasp(object_, 0.02);
+        } catch (const InputError& e) {
+          finish(ExecStatus::kFailed, std::string("grasp failed: ") + e.what());
+          break;
+        }
+        grasped_ = true;
+      }
+      stroke_phase_ = std::min(1.0, stroke_phase_ + scale * dt / params_.stroke_s);
+      world_.set_grasp_lift(params_.lift_m * minimum_jerk(stroke_phase_)(0));
+      if (stroke_phase_ >= 1.0) {
+        emit(ObjectEvent::kPicked, pick_station_, object_kind_, object_);
+        begin_motion(Motion::kCarry);
+      }
+      break;
+    }
+    case Motion::kPlace: {
+      controller_.step(world_, scale);
+      if (!released_) {
+        stroke_phase_ = std::min(1.0, stroke_phase_ + scale * dt / params_.stroke_s);
+        // Lowers to 2 mm above the resting height, then lets go.
+        world_.set_grasp_lift(params_.lift_m +
+                              (0.002 - params_.lift_m) * minimum_jerk(stroke_phase_)(0));
+        if (stroke_phase_ >= 1.0) {
+          world_.set_grasp_lift(0.002);
+          world_.release();
+          released_ = true;
+          emit(ObjectEvent::kPlaced, place_station_, object_kind_, object_);
+        }
+      } else {
+        settle_left_s_ -= dt;
+        if (settle_left_s_ <= 0.0) begin_motion(Motion::kReturn);
+      }
+      break;
+    }
+  }
+}
+
+void RobotTaskExecutor::run(int n, const Eigen::Vector3d* wrist) {
+  if (n < 0) throw InputError("run: step count " + std::to_string(n) + " must be >= 0");
+  for (int k = 0; k < n; ++k) step(wrist);
+}
+
+ExecStatus RobotTaskExecutor::run_to_completion(double timeout_s, const Eigen::Vector3d* wrist) {
+  if (!std::isfinite(timeout_s) || timeout_s < 0.0) {
+    throw InputError("run_to_completion: timeout " + std::to_string(timeout_s) +
+                     " s must be finite and >= 0");
+  }
+  const double end = world_.time_s() + timeout_s;
+  while (busy() && world_.time_s() < end) step(wrist);
+  return progress_.status;
+}
+
+RobotState RobotTaskExecutor::state() const {
+  RobotState s;
+  s.utime = world_.utime();
+  s.q = world_.q();
+  s.qd = world_.qd();
+  s.tau = controller_.tau();
+  s.y = world_.y();
+  s.y_ref = controller_.y_ref();
+  s.wrench = world_.wrench();
+  s.task = busy() ? static_cast<int>(progress_.task) : 0;
+  s.motion = busy() ? progress_.motion : -1;
+  s.holding = world_.held_object() >= 0;
+  s.speed_scale = monitor_.speed_scale();
+  s.separation_m = monitor_.separation_m();
+  return s;
+}
+
+}  // namespace hrc::robot

@@ -1,0 +1,593 @@
+"""Fitting a cell model from demonstrations (paper 000 §III.B-C).
+
+Three estimators in scikit-learn style (``__init__`` stores its arguments, ``fit`` returns
+``self``, fitted attributes end in ``_``):
+
+- :class:`SktFitter` — wrist trajectories → work points → potential work areas →
+  important work areas → a 3D Gaussian mixture whose components are the SKTs;
+- :class:`WorkTimeFitter` — work logs → per-SKT work-time class edges (the first edge is
+  the human-error threshold) and a Gaussian HMM of log work time per SKT (hmmlearn);
+
+and :func:`fit_cell_model`, which runs both, the C++ access tracker in between, and the
+conditional Markov model over the resulting (SKT, work-time class) sequences.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from hrc_cpp import InputError, ModelError
+from hrc_cpp.io import Trajectory
+
+__all__ = [
+    "SktFitter",
+    "WorkTimeFitter",
+    "fit_cell_model",
+    "track_trajectory",
+    "wrist_speed",
+    "Progress",
+]
+
+
+class Progress:
+    """A one-line progress report per stage on stderr (``hrc fit: [2/4] SKTs ... 0.3 s``)."""
+
+    def __init__(self, total: int, enabled: bool = True, prefix: str = "hrc fit") -> None:
+        self.total = total
+        self.enabled = enabled
+        self.prefix = prefix
+        self._n = 0
+        self._t0 = time.perf_counter()
+
+    def stage(self, what: str) -> None:
+        """Report that the next stage starts."""
+        self._n += 1
+        if self.enabled:
+            dt = time.perf_counter() - self._t0
+            print(f"{self.prefix}: [{self._n}/{self.total}] {what} ({dt:.1f} s)", file=sys.stderr)
+
+
+def wrist_speed(traj: Trajectory, smooth_s: float = 0.2) -> np.ndarray:
+    """Wrist speed [m/s] per frame by central differences, smoothed by a moving average.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        At least 2 frames.
+    smooth_s : float
+        Length of the centred moving-average window [s] (0 = no smoothing).
+
+    Returns
+    -------
+    ndarray of shape (N,)
+    """
+    if len(traj) < 2:
+        raise InputError(f"{traj.source or 'trajectory'}: need at least 2 frames for a speed")
+    if not (math.isfinite(smooth_s) and smooth_s >= 0):
+        raise InputError(f"smooth_s must be a non-negative time in s, got {smooth_s!r}")
+    # np.gradient: second-order central differences on the (possibly uneven) frame times.
+    vel = np.gradient(traj.wrist, traj.t, axis=0)
+    speed = np.linalg.norm(vel, axis=1)
+    dt = float(np.median(np.diff(traj.t)))
+    half = int(round(0.5 * smooth_s / dt))
+    if half > 0 and speed.size > 2 * half:
+        kernel = np.ones(2 * half + 1) / (2 * half + 1)
+        padded = np.pad(speed, half, mode="edge")
+        speed = np.convolve(padded, kernel, mode="valid")
+    return speed
+
+
+def _frame_dt(traj: Trajectory) -> np.ndarray:
+    """Time each frame stands for [s]: half the gap to each neighbour, gaps capped."""
+    d = np.diff(traj.t)
+    if d.size == 0:
+        return np.zeros(1)
+    cap = 3.0 * float(np.median(d))
+    d = np.minimum(d, cap)
+    w = np.zeros(len(traj))
+    w[:-1] += 0.5 * d
+    w[1:] += 0.5 * d
+    w[0] += 0.5 * d[0]
+    w[-1] += 0.5 * d[-1]
+    return w
+
+
+class SktFitter:
+    """Fit Spatial-Knowledge-Tags to wrist trajectories (paper 000 §III.B).
+
+    1. *Work points*: frames whose smoothed wrist speed is at or below the
+       ``work_speed_quantile`` of that trajectory's speeds. A quantile rather than a speed in
+       m/s because the frame rate and scale of a camera recording are often unknown; it
+       adapts to each worker's pace.
+    2. *Potential work areas*: mean-shift clustering of the work points
+       (``sklearn.cluster.MeanShift``). The wrist's work points pile up around the places
+       it works at; mean shift finds those density modes without being told how many there
+       are, and its one parameter, the bandwidth, is a physical length (how far apart two
+       work places must be to be told apart). DBSCAN would chain neighbouring places into
+       one area along the slow approach paths; k-means needs the number of areas.
+    3. *Importance*: an area is kept when its total dwell time is at least
+       ``min_dwell_fraction`` of all work time and it was visited at least ``min_visits``
+       times (separate stays, split by ``visit_gap_s``).
+    4. *SKTs*: a 3D Gaussian mixture (``sklearn.mixture.GaussianMixture``, full
+       covariances) initialised at the kept areas' centres is fitted to their points. Each
+       component is one SKT; its covariance's eigenvalues are floored at ``min_std_m``²
+       so no SKT is too thin to be accessed (paper 000 §VI.C, failure cause 1), and its
+       access radius is the Mahalanobis distance enclosing ``access_probability`` of a 3D
+       Gaussian: ``sqrt(chi2.ppf(access_probability, 3))``.
+
+    Parameters
+    ----------
+    work_speed_quantile : float, default 0.5
+        Frames at or below this quantile of a trajectory's smoothed speed are work points.
+    smooth_s : float, default 0.2
+        Moving-average window of the speed [s].
+    bandwidth_m : float, default 0.01
+        Mean-shift kernel bandwidth [m].
+    min_dwell_fraction : float, default 0.04
+        Smallest share of the total work time an area must have.
+    min_visits : int, default 1
+        Fewest separate stays an area must have.
+    visit_gap_s : float, default 0.5
+        Stays in one area separated by more than this are separate visits [s].
+    min_std_m : float, default 0.006
+        Floor of each SKT's standard deviation along every axis of its ellipsoid [m].
+    access_probability : float, default 0.9
+        Probability mass of the SKT's Gaussian inside its access radius.
+    random_state : int, default 0
+        Seed of the mixture fit.
+
+    Attributes
+    ----------
+    means_ : ndarray (K, 3)
+        SKT centres [m].
+    covariances_ : ndarray (K, 3, 3)
+        SKT covariances [m²], floored.
+    weights_ : ndarray (K,)
+        Mixture weights.
+    access_radius_ : float
+        Access radius of every SKT, a Mahalanobis distance [-].
+    area_centers_ : ndarray (A, 3)
+        Centres of all potential work areas found by mean shift [m].
+    area_dwell_s_ : ndarray (A,)
+        Total dwell time per potential area [s].
+    area_visits_ : ndarray (A,)
+        Number of visits per potential area.
+    kept_areas_ : ndarray (K,)
+        Indices of the potential areas kept as SKTs.
+    points_ : ndarray (M, 3)
+        The work points of the kept areas (what the mixture was fitted to) [m].
+    n_work_points_ : int
+        Work points before the importance filter.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from hrc_cpp.io import Trajectory
+    >>> rng = np.random.default_rng(0)
+    >>> centres = np.array([[0.0, 0.0, 0.7], [0.2, 0.0, 0.7]])
+    >>> stays = [c + 0.005 * rng.standard_normal((60, 3)) for c in centres for _ in range(3)]
+    >>> moves = [np.linspace(centres[0], centres[1], 10)] * 6
+    >>> xyz = np.concatenate([p for pair in zip(stays, moves) for p in pair])
+    >>> traj = Trajectory(t=np.arange(len(xyz)) / 30.0, wrist=xyz)
+    >>> SktFitter().fit([traj]).means_.shape
+    (2, 3)
+    """
+
+    def __init__(
+        self,
+        work_speed_quantile: float = 0.5,
+        smooth_s: float = 0.2,
+        bandwidth_m: float = 0.01,
+        min_dwell_fraction: float = 0.04,
+        min_visits: int = 1,
+        visit_gap_s: float = 0.5,
+        min_std_m: float = 0.006,
+        access_probability: float = 0.9,
+        random_state: int = 0,
+    ) -> None:
+        self.work_speed_quantile = work_speed_quantile
+        self.smooth_s = smooth_s
+        self.bandwidth_m = bandwidth_m
+        self.min_dwell_fraction = min_dwell_fraction
+        self.min_visits = min_visits
+        self.visit_gap_s = visit_gap_s
+        self.min_std_m = min_std_m
+        self.access_probability = access_probability
+        self.random_state = random_state
+
+    def _validate(self) -> None:
+        def positive(name: str, lo: float = 0.0, hi: float = math.inf, closed: bool = False):
+            v = getattr(self, name)
+            ok = isinstance(v, (int, float)) and math.isfinite(v) and (
+                lo <= v <= hi if closed else lo < v < hi
+            )
+            if not ok:
+                rng = f"[{lo}, {hi}]" if closed else f"({lo}, {hi})"
+                raise ModelError(f"SktFitter.{name} must be in {rng}, got {v!r}")
+
+        positive("work_speed_quantile", 0.0, 1.0)
+        positive("smooth_s", 0.0, math.inf, closed=True)
+        positive("bandwidth_m")
+        positive("min_dwell_fraction", 0.0, 1.0, closed=True)
+        positive("min_visits", 1, math.inf, closed=True)
+        positive("visit_gap_s")
+        positive("min_std_m")
+        positive("access_probability", 0.0, 1.0)
+
+    def work_mask(self, traj: Trajectory) -> np.ndarray:
+        """Boolean (N,): the frames of ``traj`` that are work points (step 1)."""
+        speed = wrist_speed(traj, self.smooth_s)
+        return speed <= np.quantile(speed, self.work_speed_quantile)
+
+    def fit(self, trajectories: Sequence[Trajectory]) -> SktFitter:
+        """Fit the SKTs.
+
+        Parameters
+        ----------
+        trajectories : sequence of Trajectory
+            The demonstrations, in one frame of reference.
+
+        Returns
+        -------
+        self
+        """
+        from scipy.stats import chi2
+        from sklearn.cluster import MeanShift
+        from sklearn.mixture import GaussianMixture
+
+        self._validate()
+        trajectories = list(trajectories)
+        if not trajectories:
+            raise InputError("SktFitter.fit needs at least one trajectory")
+        pts, dts, ts, traj_id = [], [], [], []
+        for i, traj in enumerate(trajectories):
+            if len(traj) < 10:
+                raise InputError(
+                    f"{traj.source or f'trajectory {i}'}: {len(traj)} frames is too short to "
+                    "find work areas; record at least a few seconds"
+                )
+            mask = self.work_mask(traj)
+            pts.append(traj.wrist[mask])
+            dts.append(_frame_dt(traj)[mask])
+            ts.append(traj.t[mask])
+            traj_id.append(np.full(int(mask.sum()), i))
+        points = np.concatenate(pts)
+        dt = np.concatenate(dts)
+        tt = np.concatenate(ts)
+        tid = np.concatenate(traj_id)
+        self.n_work_points_ = int(points.shape[0])
+
+        # paper 000 §III.B: potential work areas by clustering the worker's moving points.
+        ms = MeanShift(bandwidth=self.bandwidth_m, bin_seeding=True, min_bin_freq=3,
+                       cluster_all=False)
+        labels = ms.fit_predict(points)
+        centres = ms.cluster_centers_
+        n_areas = centres.shape[0]
+        dwell = np.array([dt[labels == a].sum() for a in range(n_areas)])
+        visits = np.zeros(n_areas, dtype=int)
+        for a in range(n_areas):
+            for i in range(len(trajectories)):
+                sel = (labels == a) & (tid == i)
+                if sel.any():
+                    visits[a] += 1 + int(np.count_nonzero(np.diff(tt[sel]) > self.visit_gap_s))
+        self.area_centers_ = centres
+        self.area_dwell_s_ = dwell
+        self.area_visits_ = visits
+
+        # paper 000 §III.B: drop the potential work areas of low importance.
+        total = float(dwell.sum())
+        keep = np.flatnonzero(
+            (dwell >= self.min_dwell_fraction * total) & (visits >= self.min_visits)
+        )
+        if keep.size == 0:
+            raise ModelError(
+                "SktFitter found no important work area: every area is under "
+                f"min_dwell_fraction={self.min_dwell_fraction} of the work time or has fewer "
+                f"than min_visits={self.min_visits} visits; lower them or record longer stays"
+            )
+        self.kept_areas_ = keep
+        in_kept = np.isin(labels, keep)
+        self.points_ = points[in_kept]
+        if self.points_.shape[0] < 2 * keep.size:
+            raise ModelError("too few work points in the kept areas to fit a Gaussian mixture")
+
+        # paper 000 §III.B: SKTs from a 3D Gaussian mixture over the kept areas' points.
+        gmm = GaussianMixture(
+            n_components=int(keep.size),
+            covariance_type="full",
+            means_init=centres[keep],
+            reg_covar=1e-6,
+            max_iter=200,
+            random_state=self.random_state,
+        ).fit(self.points_)
+        floor = self.min_std_m**2
+        covs = []
+        for c in gmm.covariances_:
+            w, v = np.linalg.eigh(0.5 * (c + c.T))
+            c = (v * np.maximum(w, floor)) @ v.T
+            covs.append(0.5 * (c + c.T))
+        self.gmm_ = gmm
+        self.means_ = np.array(gmm.means_)
+        self.covariances_ = np.array(covs)
+        self.weights_ = np.array(gmm.weights_)
+        self.access_radius_ = float(math.sqrt(chi2.ppf(self.access_probability, df=3)))
+        return self
+
+
+def _strictly_ascending(values: Sequence[float]) -> list[float]:
+    out: list[float] = []
+    for v in values:
+        v = float(v)
+        if out and v <= out[-1]:
+            v = float(np.nextafter(out[-1], math.inf)) if v == out[-1] else out[-1] * 1.0001
+        out.append(v)
+    return out
+
+
+class WorkTimeFitter:
+    """Fit per-SKT work-time classes and HMMs of log work time (paper 000 §III.C).
+
+    The demonstrations are done without human errors (by a skilled operator's cell, paper
+    000 §VI.B step 2), so the threshold is set at ``error_fraction`` of an SKT's median
+    work time: a later stay that much shorter than usual did not get the work done. Class
+    0 is under the threshold (human error: the task process does not advance); the
+    remaining ``num_classes - 1`` classes split the normal work times at their quantiles.
+
+    Parameters
+    ----------
+    num_classes : int, default 3
+        Work-time classes C (>= 2), the same for every SKT.
+    error_fraction : float, default 0.5
+        Threshold = error_fraction × median work time of the SKT.
+    n_states : int, default 2
+        Hidden states of each SKT's Gaussian HMM.
+    min_accesses : int, default 6
+        Fewest accesses of an SKT to fit its HMM (otherwise ``None``).
+    n_iter : int, default 100
+        EM iterations of the HMM fit.
+    random_state : int, default 0
+        Seed of the HMM fits.
+
+    Attributes
+    ----------
+    edges_ : list of list of float
+        Per SKT, ascending class edges [s]; ``edges_[k][0]`` is the human-error threshold.
+    thresholds_ : ndarray (K,)
+        The human-error thresholds [s].
+    hmms_ : list of dict or None
+        Per SKT ``{"startprob", "transmat", "means", "vars"}`` of log work time [log s], or
+        None.
+    durations_ : list of ndarray
+        The work times seen per SKT [s].
+    """
+
+    def __init__(
+        self,
+        num_classes: int = 3,
+        error_fraction: float = 0.5,
+        n_states: int = 2,
+        min_accesses: int = 6,
+        n_iter: int = 100,
+        random_state: int = 0,
+    ) -> None:
+        self.num_classes = num_classes
+        self.error_fraction = error_fraction
+        self.n_states = n_states
+        self.min_accesses = min_accesses
+        self.n_iter = n_iter
+        self.random_state = random_state
+
+    def fit(self, work_logs: Sequence[Sequence[tuple[int, float]]], num_skts: int) -> WorkTimeFitter:
+        """Fit from work logs.
+
+        Parameters
+        ----------
+        work_logs : sequence of sequences of (skt, duration_s)
+            One work log per demonstration, accesses in time order.
+        num_skts : int
+            K, the number of SKTs.
+
+        Returns
+        -------
+        self
+        """
+        from hmmlearn.hmm import GaussianHMM
+
+        if not (isinstance(self.num_classes, int) and self.num_classes >= 2):
+            raise ModelError(f"WorkTimeFitter.num_classes must be an int >= 2, got {self.num_classes!r}")
+        if not (0.0 < self.error_fraction < 1.0):
+            raise ModelError(f"WorkTimeFitter.error_fraction must be in (0, 1), got {self.error_fraction!r}")
+        if not (isinstance(self.n_states, int) and self.n_states >= 1):
+            raise ModelError(f"WorkTimeFitter.n_states must be an int >= 1, got {self.n_states!r}")
+        if num_skts < 1:
+            raise ModelError(f"num_skts must be >= 1, got {num_skts}")
+        per_skt: list[list[list[float]]] = [[] for _ in range(num_skts)]
+        for log in work_logs:
+            seqs: list[list[float]] = [[] for _ in range(num_skts)]
+            for skt, d in log:
+                if not (0 <= skt < num_skts):
+                    raise InputError(f"work log names SKT {skt}, the model has {num_skts}")
+                if not (math.isfinite(d) and d > 0):
+                    raise InputError(f"work time must be a positive number of seconds, got {d!r}")
+                seqs[skt].append(float(d))
+            for k in range(num_skts):
+                if seqs[k]:
+                    per_skt[k].append(seqs[k])
+        pooled = np.array([d for k in per_skt for s in k for d in s])
+        if pooled.size == 0:
+            raise ModelError(
+                "no SKT was accessed in the demonstrations, so no work time can be fitted; "
+                "check the SKTs (too small?) and the tracker parameters"
+            )
+        self.durations_ = [np.array([d for s in seqs for d in s]) for seqs in per_skt]
+        self.edges_, self.hmms_ = [], []
+        levels = np.arange(1, self.num_classes - 1) / (self.num_classes - 1)
+        for k in range(num_skts):
+            d = self.durations_[k] if self.durations_[k].size else pooled
+            # paper 000 §III.C: threshold on the work time for human-error recognition.
+            threshold = self.error_fraction * float(np.median(d))
+            normal = d[d >= threshold]
+            rest = np.quantile(normal, levels).tolist() if levels.size else []
+            self.edges_.append(_strictly_ascending([threshold, *rest]))
+            # paper 000 §III.C: HMM of the work time at each SKT.
+            if self.durations_[k].size < self.min_accesses:
+                self.hmms_.append(None)
+                continue
+            seqs = per_skt[k]
+            x = np.log(np.concatenate([np.asarray(s) for s in seqs]))[:, None]
+            n_states = min(self.n_states, int(np.unique(x).size))
+            hmm = GaussianHMM(
+                n_components=n_states,
+                covariance_type="diag",
+                n_iter=self.n_iter,
+                min_covar=1e-3,
+                random_state=self.random_state,
+            )
+            hmm.fit(x, lengths=[len(s) for s in seqs])
+            order = np.argsort(hmm.means_[:, 0])
+            self.hmms_.append(
+                {
+                    "startprob": [float(v) for v in hmm.startprob_[order]],
+                    "transmat": [[float(v) for v in row[order]] for row in hmm.transmat_[order]],
+                    "means": [float(v) for v in hmm.means_[order, 0]],
+                    "vars": [float(v) for v in hmm.covars_[order, 0, 0]],
+                }
+            )
+        self.thresholds_ = np.array([e[0] for e in self.edges_])
+        return self
+
+
+def track_trajectory(skt_set, tracker_params, traj: Trajectory) -> list[tuple[int, float, float]]:
+    """Run the C++ access tracker over a trajectory.
+
+    Returns
+    -------
+    list of (skt, start_s, end_s)
+        The work log (paper 000 §III.B), start and end in the trajectory's time [s].
+    """
+    from hrc_cpp._core import skt as _skt
+
+    out = _skt.track(skt_set, tracker_params, traj.utime, traj.wrist)
+    return [
+        (int(k), int(s) * 1e-6, int(e) * 1e-6)
+        for k, s, e in zip(out["skt"], out["start_utime"], out["end_utime"])
+    ]
+
+
+def fit_cell_model(
+    trajectories: Sequence[Trajectory],
+    *,
+    skt_fitter: SktFitter | None = None,
+    work_time_fitter: WorkTimeFitter | None = None,
+    tracker: Mapping[str, float] | None = None,
+    smoothing: float = 1.0,
+    station_layout: Mapping[str, Sequence[float]] | None = None,
+    fps: float | None = None,
+    progress: bool = True,
+):
+    """Fit a whole cell model from demonstrations (paper 000 §III.B-C).
+
+    Parameters
+    ----------
+    trajectories : sequence of Trajectory
+        Demonstrations, one task each, in one frame.
+    skt_fitter, work_time_fitter : optional
+        Configured fitters (defaults otherwise).
+    tracker : mapping, optional
+        Access tracker parameters ``hysteresis``, ``min_dwell_s``, ``max_gap_s``.
+    smoothing : float
+        Additive smoothing of the conditional Markov counts.
+    station_layout : mapping of station name to (x, y, z) [m], optional
+        When given, each SKT is labelled with the nearest station.
+    fps : float, optional
+        Recorded in the bundle's source metadata.
+    progress : bool
+        Print a progress line per stage on stderr.
+
+    Returns
+    -------
+    hrc_cpp.model.CellModel
+    """
+    from hrc_cpp._core import estimation as _est
+    from hrc_cpp.model import DEFAULT_TRACKER, CellModel, SktParams
+
+    trajectories = list(trajectories)
+    if not trajectories:
+        raise InputError("fit_cell_model needs at least one trajectory")
+    prog = Progress(4, enabled=progress)
+    prog.stage(f"work areas and SKTs from {len(trajectories)} trajectories")
+    sf = (skt_fitter if skt_fitter is not None else SktFitter()).fit(trajectories)
+    k_skts = sf.means_.shape[0]
+    if k_skts < 2:
+        raise ModelError(
+            f"found {k_skts} work area; the task-process model needs at least 2. Record "
+            "demonstrations that visit several work places, or lower "
+            "SktFitter.bandwidth_m / min_dwell_fraction"
+        )
+    stations: list[str | None] = [None] * k_skts
+    if station_layout:
+        names = list(station_layout)
+        pos = np.array([np.asarray(station_layout[n], dtype=float) for n in names])
+        if pos.shape != (len(names), 3) or not np.all(np.isfinite(pos)):
+            raise InputError("station_layout must map station names to finite (x, y, z) in m")
+        for k in range(k_skts):
+            stations[k] = names[int(np.argmin(np.linalg.norm(pos - sf.means_[k], axis=1)))]
+    skts = [
+        SktParams(
+            mean=sf.means_[k].copy(),
+            covariance=sf.covariances_[k].copy(),
+            access_radius=sf.access_radius_,
+            station=stations[k],
+            weight=float(sf.weights_[k]),
+        )
+        for k in range(k_skts)
+    ]
+    tracker_cfg = dict(DEFAULT_TRACKER)
+    if tracker:
+        tracker_cfg.update({k: float(v) for k, v in tracker.items()})
+    partial = CellModel(
+        skts=skts,
+        tracker=tracker_cfg,
+        work_time_edges=[[1.0, 2.0]] * k_skts,
+        work_time_hmm=[None] * k_skts,
+        markov_counts=np.zeros((k_skts + 1, k_skts, 3, k_skts)),
+        markov_smoothing=smoothing,
+    )
+    prog.stage(f"work logs of {k_skts} SKTs (C++ access tracker)")
+    skt_set, params = partial.skt_set(), partial.tracker_params()
+    logs = [track_trajectory(skt_set, params, tr) for tr in trajectories]
+
+    prog.stage("work-time thresholds and HMMs")
+    wf = (work_time_fitter if work_time_fitter is not None else WorkTimeFitter()).fit(
+        [[(k, e - s) for k, s, e in log] for log in logs], k_skts
+    )
+    num_classes = len(wf.edges_[0]) + 1
+
+    prog.stage("conditional Markov task-process model")
+    classes = _est.WorkTimeClasses(wf.edges_)
+    seqs = [[(k, int(classes.classify(k, e - s))) for k, s, e in log] for log in logs]
+    markov = _est.ConditionalMarkov(k_skts, num_classes, smoothing)
+    markov.fit(seqs)
+    report = [tr.report for tr in trajectories]
+    return CellModel(
+        skts=skts,
+        tracker=tracker_cfg,
+        work_time_edges=wf.edges_,
+        work_time_hmm=wf.hmms_,
+        markov_counts=np.array(markov.counts, dtype=np.float64),
+        markov_smoothing=smoothing,
+        source={
+            "inputs": [tr.source for tr in trajectories],
+            "fps": fps,
+            "frames_used": int(sum(r.frames_used for r in report)),
+            "frames_skipped": int(sum(r.frames_skipped for r in report)),
+            "accesses": [int(sum(1 for log in logs for a in log if a[0] == k))
+                         for k in range(k_skts)],
+        },
+        points=sf.points_,
+    )

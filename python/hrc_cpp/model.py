@@ -1,0 +1,512 @@
+"""The cell-model bundle: SKTs, tracker parameters, work-time classes and HMMs, conditional
+Markov counts (docs/cell_model.md). Written atomically, validated on load, read by the C++
+runtime too.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hrc_cpp import ModelError, __version__
+
+__all__ = [
+    "DEFAULT_TRACKER",
+    "SCHEMA_VERSION",
+    "CellModel",
+    "SktParams",
+]
+
+#: Version of cell_model.json this code writes and the newest it reads.
+SCHEMA_VERSION = 1
+#: Access-tracker defaults (hrc::skt::TrackerParams).
+DEFAULT_TRACKER: dict[str, float] = {"hysteresis": 0.15, "min_dwell_s": 0.2, "max_gap_s": 0.5}
+JSON_NAME = "cell_model.json"
+ARRAYS_NAME = "arrays.npz"
+STATIONS = ("WS1", "WS2", "WS3", "WS4", "Storage")
+
+
+@dataclass
+class SktParams:
+    """One Spatial-Knowledge-Tag as stored in the bundle (paper 000 §III.B)."""
+
+    mean: np.ndarray  #: centre (3,) [m]
+    covariance: np.ndarray  #: (3, 3) symmetric positive definite [m²]
+    access_radius: float  #: Mahalanobis distance [-]
+    station: str | None = None  #: cell station it sits at, or None (no layout)
+    weight: float = 0.0  #: mixture weight [-]
+
+    def axes_m(self) -> np.ndarray:
+        """Semi-axis lengths of the access ellipsoid, largest first [m]."""
+        w = np.linalg.eigvalsh(self.covariance)
+        return np.sort(self.access_radius * np.sqrt(np.maximum(w, 0.0)))[::-1]
+
+
+@dataclass
+class CellModel:
+    """A fitted cell model (the bundle of docs/cell_model.md).
+
+    Attributes
+    ----------
+    skts : list of SktParams
+        K SKTs.
+    tracker : dict
+        Access tracker parameters ``hysteresis`` [-], ``min_dwell_s`` [s], ``max_gap_s`` [s].
+    work_time_edges : list of list of float
+        Per SKT, ascending class boundaries [s]; the first is the human-error threshold.
+    work_time_hmm : list of dict or None
+        Per SKT, Gaussian HMM of log work time (``startprob``, ``transmat``, ``means``,
+        ``vars``) or None.
+    markov_counts : ndarray (K + 1, K, C, K)
+        Conditional Markov transition counts [previous, current, class, next].
+    markov_smoothing : float
+        Additive smoothing of the counts.
+    source : dict
+        ``inputs``, ``fps``, ``frames_used``, ``frames_skipped``.
+    points : ndarray (M, 3)
+        Demonstration points the SKTs were fitted from [m] (plots only).
+    hrc_version : str
+        Version of hrc that wrote it.
+    """
+
+    skts: list[SktParams]
+    tracker: dict[str, float]
+    work_time_edges: list[list[float]]
+    work_time_hmm: list[dict[str, Any] | None]
+    markov_counts: np.ndarray
+    markov_smoothing: float = 1.0
+    source: dict[str, Any] = field(default_factory=dict)
+    points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    hrc_version: str = __version__
+
+    @property
+    def num_skts(self) -> int:
+        """K."""
+        return len(self.skts)
+
+    @property
+    def num_classes(self) -> int:
+        """C, the number of work-time classes."""
+        return len(self.work_time_edges[0]) + 1 if self.work_time_edges else 0
+
+    # ---- C++ objects ---------------------------------------------------------------
+
+    def skt_set(self):
+        """The SKTs as a C++ ``hrc_cpp._core.skt.SktSet``."""
+        from hrc_cpp._core import skt as _skt
+
+        return _skt.SktSet(
+            [
+                _skt.Skt(
+                    np.asarray(s.mean, dtype=np.float64),
+                    np.asarray(s.covariance, dtype=np.float64),
+                    float(s.access_radius),
+                )
+                for s in self.skts
+            ]
+        )
+
+    def tracker_params(self):
+        """The tracker parameters as a C++ ``hrc_cpp._core.skt.TrackerParams``."""
+        from hrc_cpp._core import skt as _skt
+
+        return _skt.TrackerParams(
+            hysteresis=float(self.tracker["hysteresis"]),
+            min_dwell_s=float(self.tracker["min_dwell_s"]),
+            max_gap_s=float(self.tracker["max_gap_s"]),
+        )
+
+    def work_time_classes(self):
+        """The class edges as a C++ ``hrc_cpp._core.estimation.WorkTimeClasses``."""
+        from hrc_cpp._core import estimation as _est
+
+        return _est.WorkTimeClasses([list(map(float, e)) for e in self.work_time_edges])
+
+    def markov(self):
+        """The conditional Markov model as a C++ ``ConditionalMarkov`` built from the counts."""
+        from hrc_cpp._core import estimation as _est
+
+        return _est.ConditionalMarkov(
+            np.ascontiguousarray(self.markov_counts, dtype=np.float64),
+            float(self.markov_smoothing),
+        )
+
+    # ---- JSON ----------------------------------------------------------------------
+
+    def to_json(self) -> dict[str, Any]:
+        """The ``cell_model.json`` document (validated first)."""
+        self.validate()
+        return {
+            "schema_version": SCHEMA_VERSION,
+            "hrc_version": self.hrc_version,
+            "source": dict(self.source),
+            "skts": [
+                {
+                    "mean": [float(v) for v in s.mean],
+                    "covariance": [[float(v) for v in row] for row in np.asarray(s.covariance)],
+                    "access_radius": float(s.access_radius),
+                    "station": s.station,
+                    "weight": float(s.weight),
+                }
+                for s in self.skts
+            ],
+            "tracker": {k: float(self.tracker[k]) for k in DEFAULT_TRACKER},
+            "work_time": {
+                "edges": [[float(v) for v in e] for e in self.work_time_edges],
+                "hmm": [_hmm_to_json(h) for h in self.work_time_hmm],
+            },
+            "markov": {
+                "num_classes": self.num_classes,
+                "smoothing": float(self.markov_smoothing),
+                "counts": np.asarray(self.markov_counts, dtype=np.float64).tolist(),
+            },
+        }
+
+    @classmethod
+    def from_json(cls, doc: Any, points: np.ndarray | None = None) -> CellModel:
+        """Build and validate a model from a ``cell_model.json`` document.
+
+        Raises
+        ------
+        hrc_cpp.ModelError
+            Naming the field that is missing, of the wrong type or shape, or out of range,
+            or when ``schema_version`` is newer than :data:`SCHEMA_VERSION`.
+        """
+        doc = _obj(doc, "cell_model.json")
+        version = _get(doc, "schema_version", "")
+        if not isinstance(version, int) or isinstance(version, bool) or version < 1:
+            raise ModelError(f"schema_version must be a positive integer, got {version!r}")
+        if version > SCHEMA_VERSION:
+            raise ModelError(
+                f"schema_version {version} is newer than this hrc reads ({SCHEMA_VERSION}); "
+                "upgrade hrc to load this bundle"
+            )
+        hrc_version = _get(doc, "hrc_version", "")
+        if not isinstance(hrc_version, str):
+            raise ModelError(f"hrc_version must be a string, got {hrc_version!r}")
+        source = _obj(_get(doc, "source", ""), "source")
+        skts_doc = _get(doc, "skts", "")
+        if not isinstance(skts_doc, list) or not skts_doc:
+            raise ModelError("skts must be a non-empty list of SKTs")
+        skts = []
+        for k, s in enumerate(skts_doc):
+            where = f"skts[{k}]"
+            s = _obj(s, where)
+            station = _get(s, "station", where)
+            if station is not None and station not in STATIONS:
+                raise ModelError(f"{where}.station must be one of {STATIONS} or null, got {station!r}")
+            skts.append(
+                SktParams(
+                    mean=_array(_get(s, "mean", where), (3,), f"{where}.mean"),
+                    covariance=_array(_get(s, "covariance", where), (3, 3), f"{where}.covariance"),
+                    access_radius=_number(_get(s, "access_radius", where), f"{where}.access_radius"),
+                    station=station,
+                    weight=_number(_get(s, "weight", where), f"{where}.weight"),
+                )
+            )
+        tracker_doc = _obj(_get(doc, "tracker", ""), "tracker")
+        tracker = {k: _number(_get(tracker_doc, k, "tracker"), f"tracker.{k}") for k in DEFAULT_TRACKER}
+        wt = _obj(_get(doc, "work_time", ""), "work_time")
+        edges_doc = _get(wt, "edges", "work_time")
+        if not isinstance(edges_doc, list):
+            raise ModelError("work_time.edges must be a list (one list of edges per SKT)")
+        edges = []
+        for k, e in enumerate(edges_doc):
+            if not isinstance(e, list):
+                raise ModelError(f"work_time.edges[{k}] must be a list of numbers")
+            edges.append([_number(v, f"work_time.edges[{k}][{j}]") for j, v in enumerate(e)])
+        hmm_doc = _get(wt, "hmm", "work_time")
+        if not isinstance(hmm_doc, list):
+            raise ModelError("work_time.hmm must be a list (one HMM or null per SKT)")
+        hmms = [_hmm_from_json(h, f"work_time.hmm[{k}]") for k, h in enumerate(hmm_doc)]
+        mk = _obj(_get(doc, "markov", ""), "markov")
+        num_classes = _get(mk, "num_classes", "markov")
+        if not isinstance(num_classes, int) or isinstance(num_classes, bool):
+            raise ModelError(f"markov.num_classes must be an integer, got {num_classes!r}")
+        counts = _array(_get(mk, "counts", "markov"), None, "markov.counts")
+        model = cls(
+            skts=skts,
+            tracker=tracker,
+            work_time_edges=edges,
+            work_time_hmm=hmms,
+            markov_counts=counts,
+            markov_smoothing=_number(_get(mk, "smoothing", "markov"), "markov.smoothing"),
+            source=source,
+            points=np.zeros((0, 3)) if points is None else points,
+            hrc_version=hrc_version,
+        )
+        if num_classes != model.num_classes:
+            raise ModelError(
+                f"markov.num_classes is {num_classes} but work_time.edges give "
+                f"{model.num_classes} classes (edges per SKT + 1)"
+            )
+        model.validate()
+        return model
+
+    def validate(self) -> None:
+        """Check shapes and ranges; raise :class:`hrc_cpp.ModelError` naming the field."""
+        k = len(self.skts)
+        if k == 0:
+            raise ModelError("skts must hold at least one SKT")
+        for i, s in enumerate(self.skts):
+            mean = np.asarray(s.mean, dtype=float)
+            cov = np.asarray(s.covariance, dtype=float)
+            if mean.shape != (3,) or not np.all(np.isfinite(mean)):
+                raise ModelError(f"skts[{i}].mean must be 3 finite numbers [m], got {s.mean!r}")
+            if cov.shape != (3, 3) or not np.all(np.isfinite(cov)):
+                raise ModelError(f"skts[{i}].covariance must be a finite 3x3 matrix [m^2]")
+            if not np.allclose(cov, cov.T, rtol=1e-9, atol=1e-15):
+                raise ModelError(f"skts[{i}].covariance must be symmetric")
+            if np.linalg.eigvalsh(cov).min() <= 0:
+                raise ModelError(f"skts[{i}].covariance must be positive definite")
+            if not (math.isfinite(s.access_radius) and s.access_radius > 0):
+                raise ModelError(f"skts[{i}].access_radius must be > 0, got {s.access_radius!r}")
+            if not (math.isfinite(s.weight) and 0 <= s.weight <= 1):
+                raise ModelError(f"skts[{i}].weight must be in [0, 1], got {s.weight!r}")
+        for name in DEFAULT_TRACKER:
+            if name not in self.tracker:
+                raise ModelError(f"tracker.{name} is missing")
+        t = self.tracker
+        if not (math.isfinite(t["hysteresis"]) and t["hysteresis"] >= 0):
+            raise ModelError(f"tracker.hysteresis must be >= 0, got {t['hysteresis']!r}")
+        if not (math.isfinite(t["min_dwell_s"]) and t["min_dwell_s"] >= 0):
+            raise ModelError(f"tracker.min_dwell_s must be >= 0 s, got {t['min_dwell_s']!r}")
+        if not (math.isfinite(t["max_gap_s"]) and t["max_gap_s"] > 0):
+            raise ModelError(f"tracker.max_gap_s must be > 0 s, got {t['max_gap_s']!r}")
+        if len(self.work_time_edges) != k:
+            raise ModelError(
+                f"work_time.edges has {len(self.work_time_edges)} entries, one per SKT ({k}) needed"
+            )
+        n_edges = len(self.work_time_edges[0])
+        for i, e in enumerate(self.work_time_edges):
+            if len(e) != n_edges or n_edges < 1:
+                raise ModelError(
+                    f"work_time.edges[{i}] has {len(e)} edges; every SKT needs the same "
+                    f"number (>= 1, here {n_edges})"
+                )
+            if not all(math.isfinite(v) and v > 0 for v in e):
+                raise ModelError(f"work_time.edges[{i}] must be positive seconds, got {e!r}")
+            if any(b <= a for a, b in zip(e, e[1:])):
+                raise ModelError(f"work_time.edges[{i}] must be strictly ascending, got {e!r}")
+        if len(self.work_time_hmm) != k:
+            raise ModelError(
+                f"work_time.hmm has {len(self.work_time_hmm)} entries, one per SKT ({k}) needed"
+            )
+        for i, h in enumerate(self.work_time_hmm):
+            if h is not None:
+                _check_hmm(h, f"work_time.hmm[{i}]")
+        c = n_edges + 1
+        counts = np.asarray(self.markov_counts)
+        if counts.shape != (k + 1, k, c, k):
+            raise ModelError(
+                f"markov.counts must have shape (K+1, K, C, K) = {(k + 1, k, c, k)}, "
+                f"got {counts.shape}"
+            )
+        if not np.all(np.isfinite(counts)) or np.any(counts < 0):
+            raise ModelError("markov.counts must be finite and non-negative")
+        if not (math.isfinite(self.markov_smoothing) and self.markov_smoothing >= 0):
+            raise ModelError(f"markov.smoothing must be >= 0, got {self.markov_smoothing!r}")
+        pts = np.asarray(self.points)
+        if pts.ndim != 2 or pts.shape[1] != 3:
+            raise ModelError(f"points must have shape (M, 3), got {pts.shape}")
+
+    # ---- files ---------------------------------------------------------------------
+
+    def save(self, directory: str | Path, *, extra_files: dict[str, bytes] | None = None) -> Path:
+        """Write the bundle atomically.
+
+        The files go to a temporary sibling directory, are fsynced, and the directory is
+        renamed into place (an existing bundle is replaced whole): a crash leaves either
+        the old bundle or the new one, never a mix.
+
+        Parameters
+        ----------
+        directory : str or Path
+            Bundle directory to create or replace.
+        extra_files : dict of name to bytes, optional
+            More files for the bundle (e.g. ``trajectory.png``).
+
+        Returns
+        -------
+        Path
+        """
+        directory = Path(directory)
+        doc = self.to_json()
+        parent = directory.resolve().parent
+        parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{directory.name}.tmp-", dir=parent))
+        try:
+            text = json.dumps(doc, indent=1, allow_nan=False) + "\n"
+            _write_synced(tmp / JSON_NAME, text.encode("utf-8"))
+            with open(tmp / ARRAYS_NAME, "wb") as f:
+                np.savez(f, points=np.asarray(self.points, dtype=np.float64))
+                f.flush()
+                os.fsync(f.fileno())
+            for name, data in (extra_files or {}).items():
+                if "/" in name or name in (JSON_NAME, ARRAYS_NAME, "", ".", ".."):
+                    raise ValueError(f"bad bundle file name {name!r}")
+                _write_synced(tmp / name, data)
+            _fsync_dir(tmp)
+            old = None
+            if directory.exists():
+                if not (directory / JSON_NAME).is_file():
+                    raise OSError(
+                        f"{directory} exists and is not a cell-model bundle; refusing to replace it"
+                    )
+                old = Path(tempfile.mkdtemp(prefix=f".{directory.name}.old-", dir=parent))
+                os.replace(directory, old / "bundle")
+            try:
+                os.replace(tmp, directory)
+            except BaseException:
+                if old is not None:
+                    os.replace(old / "bundle", directory)
+                raise
+            _fsync_dir(parent)
+            if old is not None:
+                shutil.rmtree(old, ignore_errors=True)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+        return directory
+
+    @classmethod
+    def load(cls, directory: str | Path) -> CellModel:
+        """Read and validate a bundle.
+
+        Raises
+        ------
+        FileNotFoundError
+            If there is no ``cell_model.json``.
+        hrc_cpp.ModelError
+            On corrupt JSON, a newer schema_version, or any invalid field (named).
+        """
+        directory = Path(directory)
+        path = directory / JSON_NAME
+        if not path.is_file():
+            raise FileNotFoundError(f"{directory}: no {JSON_NAME}; is this a cell-model bundle?")
+        try:
+            doc = json.loads(path.read_text(encoding="utf-8"), parse_constant=_reject_constant)
+        except (json.JSONDecodeError, UnicodeDecodeError) as e:
+            raise ModelError(f"{path}: corrupt JSON ({e}); re-run hrc fit") from None
+        points = None
+        arrays = directory / ARRAYS_NAME
+        if arrays.is_file():
+            try:
+                with np.load(arrays, allow_pickle=False) as z:
+                    points = np.array(z["points"], dtype=np.float64)
+            except Exception as e:  # noqa: BLE001 - any damage to the archive
+                raise ModelError(f"{arrays}: unreadable ({e}); re-run hrc fit") from None
+        try:
+            return cls.from_json(doc, points=points)
+        except ModelError as e:
+            raise ModelError(f"{path}: {e}") from None
+
+
+def _reject_constant(name: str) -> float:
+    raise ModelError(f"{name} is not allowed in a cell model (numbers must be finite)")
+
+
+def _write_synced(path: Path, data: bytes) -> None:
+    with open(path, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+
+
+def _fsync_dir(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _obj(v: Any, where: str) -> dict:
+    if not isinstance(v, dict):
+        raise ModelError(f"{where} must be a JSON object, got {type(v).__name__}")
+    return v
+
+
+def _get(d: dict, key: str, where: str) -> Any:
+    if key not in d:
+        name = f"{where}.{key}" if where else key
+        raise ModelError(f"{name} is missing")
+    return d[key]
+
+
+def _number(v: Any, where: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise ModelError(f"{where} must be a finite number, got {v!r}")
+    return float(v)
+
+
+def _array(v: Any, shape: tuple[int, ...] | None, where: str) -> np.ndarray:
+    try:
+        a = np.array(v, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ModelError(f"{where} must be a (nested) list of numbers") from None
+    if a.dtype == object or (shape is not None and a.shape != shape):
+        raise ModelError(f"{where} must have shape {shape}, got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ModelError(f"{where} must be finite")
+    return a
+
+
+def _hmm_to_json(h: dict[str, Any] | None) -> dict[str, Any] | None:
+    if h is None:
+        return None
+    return {
+        "startprob": [float(v) for v in h["startprob"]],
+        "transmat": [[float(v) for v in row] for row in h["transmat"]],
+        "means": [float(v) for v in h["means"]],
+        "vars": [float(v) for v in h["vars"]],
+    }
+
+
+def _hmm_from_json(h: Any, where: str) -> dict[str, Any] | None:
+    if h is None:
+        return None
+    h = _obj(h, where)
+    out = {}
+    for key in ("startprob", "means", "vars"):
+        a = _array(_get(h, key, where), None, f"{where}.{key}")
+        if a.ndim != 1:
+            raise ModelError(f"{where}.{key} must be a list of numbers")
+        out[key] = [float(v) for v in a]
+    t = _array(_get(h, "transmat", where), None, f"{where}.transmat")
+    out["transmat"] = [[float(v) for v in row] for row in np.atleast_2d(t)]
+    _check_hmm(out, where)
+    return out
+
+
+def _check_hmm(h: dict[str, Any], where: str) -> None:
+    for key in ("startprob", "transmat", "means", "vars"):
+        if key not in h:
+            raise ModelError(f"{where}.{key} is missing")
+    s = np.asarray(h["startprob"], dtype=float)
+    n = s.size
+    if n < 1 or s.ndim != 1:
+        raise ModelError(f"{where}.startprob must be a non-empty list")
+    t = np.asarray(h["transmat"], dtype=float)
+    if t.shape != (n, n):
+        raise ModelError(f"{where}.transmat must be {n}x{n}, got shape {t.shape}")
+    for key in ("means", "vars"):
+        if np.asarray(h[key], dtype=float).shape != (n,):
+            raise ModelError(f"{where}.{key} must have {n} entries")
+    if np.any(s < 0) or abs(s.sum() - 1) > 1e-6:
+        raise ModelError(f"{where}.startprob must be probabilities summing to 1")
+    if np.any(t < 0) or np.any(np.abs(t.sum(axis=1) - 1) > 1e-6):
+        raise ModelError(f"{where}.transmat rows must be probabilities summing to 1")
+    if not np.all(np.isfinite(h["means"])):
+        raise ModelError(f"{where}.means must be finite")
+    v = np.asarray(h["vars"], dtype=float)
+    if not np.all(np.isfinite(v)) or np.any(v <= 0):
+        raise ModelError(f"{where}.vars must be positive")

@@ -1,0 +1,98 @@
+"""Shared fixtures: seeded synthetic wrist trajectories with known work areas, data paths."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+TEST_DATA = REPO / "tests" / "data"
+
+#: Work areas of the synthetic cell [m]: four table spots 12-25 cm apart.
+CENTRES = np.array(
+    [[-0.20, 0.10, 0.80], [0.00, -0.05, 0.80], [0.20, 0.10, 0.80], [0.05, 0.20, 0.85]]
+)
+
+
+def synth_wrist(
+    centres: np.ndarray,
+    order: list[int],
+    seed: int,
+    fps: float = 30.0,
+    dwell_s: tuple[float, float] = (1.5, 3.0),
+    noise_m: float = 0.003,
+    speed_mps: float = 0.6,
+) -> tuple[np.ndarray, np.ndarray, list[tuple[int, float, float]]]:
+    """A wrist that dwells at ``centres[order[i]]`` in turn and moves between them.
+
+    Returns times (N,) [s], positions (N, 3) [m] and the true stays (area, start, end) [s].
+    Moves follow a minimum-jerk profile; dwell jitter is Gaussian (seeded).
+    """
+    rng = np.random.default_rng(seed)
+    dt = 1.0 / fps
+    pts: list[np.ndarray] = []
+    stays = []
+    t = 0.0
+    for i, k in enumerate(order):
+        n = int(rng.uniform(*dwell_s) * fps)
+        spot = centres[k] + 0.004 * rng.standard_normal(3)
+        pts.append(spot + noise_m * rng.standard_normal((n, 3)))
+        stays.append((k, t, t + n * dt))
+        t += n * dt
+        if i + 1 < len(order):
+            a, b = spot, centres[order[i + 1]]
+            m = max(int(np.linalg.norm(b - a) / speed_mps * fps), 3)
+            s = np.linspace(0, 1, m + 2)[1:-1]
+            s = 10 * s**3 - 15 * s**4 + 6 * s**5
+            pts.append(a + s[:, None] * (b - a) + 0.001 * rng.standard_normal((m, 3)))
+            t += m * dt
+    xyz = np.concatenate(pts)
+    return np.arange(xyz.shape[0]) * dt, xyz, stays
+
+
+@pytest.fixture
+def synth():
+    """The synthetic trajectory generator (see :func:`synth_wrist`)."""
+    return synth_wrist
+
+
+@pytest.fixture
+def centres() -> np.ndarray:
+    return CENTRES.copy()
+
+
+def task_order(rng: np.random.Generator, n_cycles: int) -> list[int]:
+    """Visit order of a repeated task: 0 -> 1 -> (2 or 3) -> 1 -> ..."""
+    order = []
+    for _ in range(n_cycles):
+        order += [0, 1, int(rng.integers(2, 4)), 1]
+    return order
+
+
+@pytest.fixture
+def demo_trajectories():
+    """Three seeded demonstrations of a 4-area task as hrc_cpp.io.Trajectory."""
+    from hrc_cpp.io import ReadReport, Trajectory
+
+    out = []
+    for seed in range(3):
+        rng = np.random.default_rng(100 + seed)
+        t, xyz, _ = synth_wrist(CENTRES, task_order(rng, 4), seed=seed)
+        out.append(Trajectory(t, xyz, source=f"synthetic-{seed}",
+                              report=ReadReport(frames_read=len(t))))
+    return out
+
+
+def shared_data_dir() -> Path | None:
+    """The recorded human-assembly data: $HRC_SHARED_DATA or ../shared/data beside the repo."""
+    env = os.environ.get("HRC_SHARED_DATA")
+    candidates = [Path(env)] if env else []
+    candidates.append(REPO.parent / "shared" / "data")
+    for c in candidates:
+        d = c / "human_assembly" if (c / "human_assembly").is_dir() else c
+        if any(d.rglob("trial*.txt")):
+            return d
+    return None

@@ -312,6 +312,12 @@ class CellModel:
             )
         if not np.all(np.isfinite(counts)) or np.any(counts < 0):
             raise ModelError("markov.counts must be finite and non-negative")
+        for j in range(k):
+            if np.any(counts[:, j, :, j] != 0):
+                raise ModelError(
+                    f"markov.counts[:, {j}, :, {j}] must be 0: the model has no "
+                    "self-transitions (an SKT's next SKT is another one)"
+                )
         if not (math.isfinite(self.markov_smoothing) and self.markov_smoothing >= 0):
             raise ModelError(f"markov.smoothing must be >= 0, got {self.markov_smoothing!r}")
         pts = np.asarray(self.points)

@@ -1,0 +1,249 @@
+"""The cell-model bundle: exact round trip, validation with named fields, atomic save."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+import hrc_cpp
+from hrc_cpp.model import SCHEMA_VERSION, CellModel, SktParams
+
+
+def random_model(seed: int, k: int = 3, c: int = 3) -> CellModel:
+    rng = np.random.default_rng(seed)
+    skts = []
+    for _ in range(k):
+        a = rng.standard_normal((3, 3)) * 0.02
+        skts.append(
+            SktParams(
+                mean=rng.uniform(-0.5, 0.5, 3),
+                covariance=a @ a.T + 1e-4 * np.eye(3),
+                access_radius=float(rng.uniform(1.5, 3.0)),
+                station=str(rng.choice(["WS1", "WS2", "WS3"])) if seed % 2 else None,
+                weight=1.0 / k,
+            )
+        )
+    edges = [list(np.cumsum(rng.uniform(0.1, 3.0, c - 1))) for _ in range(k)]
+    hmm = []
+    for j in range(k):
+        if j == 0:
+            hmm.append(None)
+            continue
+        t = rng.dirichlet(np.ones(2), size=2)
+        hmm.append({"startprob": list(rng.dirichlet(np.ones(2))), "transmat": t.tolist(),
+                    "means": list(rng.normal(0, 1, 2)), "vars": list(rng.uniform(0.01, 1, 2))})
+    counts = rng.integers(0, 5, (k + 1, k, c, k)).astype(float)
+    for j in range(k):
+        counts[:, j, :, j] = 0.0  # no self-transitions in the conditional Markov model
+    return CellModel(
+        skts=skts,
+        tracker={"hysteresis": 0.15, "min_dwell_s": 0.2, "max_gap_s": 0.5},
+        work_time_edges=edges,
+        work_time_hmm=hmm,
+        markov_counts=counts,
+        markov_smoothing=float(rng.uniform(0.1, 2)),
+        source={"inputs": ["a.txt"], "fps": 30.0, "frames_used": 10, "frames_skipped": 1},
+        points=rng.standard_normal((50, 3)),
+    )
+
+
+def assert_same(a: CellModel, b: CellModel) -> None:
+    assert a.to_json() == b.to_json()
+    for sa, sb in zip(a.skts, b.skts):
+        assert np.array_equal(sa.mean, sb.mean)
+        assert np.array_equal(sa.covariance, sb.covariance)
+    assert np.array_equal(a.markov_counts, b.markov_counts)
+    assert np.array_equal(a.points, b.points)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_round_trip_is_exact(tmp_path, seed):
+    m = random_model(seed, k=2 + seed % 3, c=2 + seed % 2)
+    m.save(tmp_path / "bundle")
+    back = CellModel.load(tmp_path / "bundle")
+    assert_same(m, back)
+    # floats are bit-identical
+    assert [float(v).hex() for v in back.skts[0].covariance.ravel()] == [
+        float(v).hex() for v in m.skts[0].covariance.ravel()
+    ]
+
+
+def test_saved_json_follows_the_schema(tmp_path):
+    m = random_model(1)
+    m.save(tmp_path / "b")
+    doc = json.loads((tmp_path / "b" / "cell_model.json").read_text())
+    assert doc["schema_version"] == SCHEMA_VERSION
+    assert set(doc) == {"schema_version", "hrc_version", "source", "skts", "tracker",
+                        "work_time", "markov"}
+    assert set(doc["skts"][0]) == {"mean", "covariance", "access_radius", "station", "weight"}
+    assert np.array(doc["markov"]["counts"]).shape == (4, 3, 3, 3)
+    assert doc["markov"]["num_classes"] == 3
+    assert doc["work_time"]["hmm"][0] is None
+
+
+def _write(tmp_path, doc):
+    d = tmp_path / "b"
+    d.mkdir(exist_ok=True)
+    (d / "cell_model.json").write_text(json.dumps(doc))
+    return d
+
+
+def _doc(seed=0):
+    return random_model(seed).to_json()
+
+
+def test_corrupt_json_is_a_model_error(tmp_path):
+    d = tmp_path / "b"
+    d.mkdir()
+    (d / "cell_model.json").write_text('{"schema_version": 1, "skts": [')
+    with pytest.raises(hrc_cpp.ModelError, match="corrupt JSON"):
+        CellModel.load(d)
+
+
+def test_nan_in_json_is_rejected(tmp_path):
+    d = tmp_path / "b"
+    d.mkdir()
+    text = json.dumps(_doc()).replace('"access_radius": ', '"access_radius": NaN, "x": ', 1)
+    (d / "cell_model.json").write_text(text)
+    with pytest.raises(hrc_cpp.ModelError, match="NaN"):
+        CellModel.load(d)
+
+
+def test_newer_schema_is_rejected(tmp_path):
+    doc = _doc()
+    doc["schema_version"] = SCHEMA_VERSION + 1
+    with pytest.raises(hrc_cpp.ModelError, match="newer"):
+        CellModel.load(_write(tmp_path, doc))
+
+
+def test_missing_bundle_is_file_not_found(tmp_path):
+    with pytest.raises(FileNotFoundError, match="cell_model.json"):
+        CellModel.load(tmp_path / "nothing")
+
+
+@pytest.mark.parametrize(
+    ("path", "match"),
+    [
+        (("schema_version",), "schema_version is missing"),
+        (("skts", 0, "mean"), r"skts\[0\].mean is missing"),
+        (("skts", 1, "covariance"), r"skts\[1\].covariance is missing"),
+        (("tracker", "max_gap_s"), "tracker.max_gap_s is missing"),
+        (("work_time", "hmm"), "work_time.hmm is missing"),
+        (("work_time", "hmm", 1, "transmat"), r"work_time.hmm\[1\].transmat is missing"),
+        (("markov", "counts"), "markov.counts is missing"),
+        (("markov", "num_classes"), "markov.num_classes is missing"),
+    ],
+)
+def test_missing_field_is_named(tmp_path, path, match):
+    doc = _doc()
+    node = doc
+    for key in path[:-1]:
+        node = node[key]
+    del node[path[-1]]
+    with pytest.raises(hrc_cpp.ModelError, match=match):
+        CellModel.load(_write(tmp_path, doc))
+
+
+@pytest.mark.parametrize(
+    ("mutate", "match"),
+    [
+        (lambda d: d["skts"][0].__setitem__("mean", [0, 0]), r"skts\[0\].mean must have shape"),
+        (lambda d: d["skts"][0].__setitem__("covariance", [[1, 0, 0], [0, -1, 0], [0, 0, 1]]),
+         "positive definite"),
+        (lambda d: d["skts"][0].__setitem__("covariance", [[1, 0.5, 0], [0, 1, 0], [0, 0, 1]]),
+         "symmetric"),
+        (lambda d: d["skts"][1].__setitem__("access_radius", 0), r"skts\[1\].access_radius"),
+        (lambda d: d["skts"][1].__setitem__("station", "WS9"), r"skts\[1\].station"),
+        (lambda d: d["tracker"].__setitem__("max_gap_s", -1), "tracker.max_gap_s"),
+        (lambda d: d["work_time"]["edges"][0].reverse(), "strictly ascending"),
+        (lambda d: d["work_time"]["edges"].pop(), "one per SKT"),
+        (lambda d: d["work_time"]["hmm"][1].__setitem__("startprob", [0.9, 0.9]), "sum"),
+        (lambda d: d["markov"].__setitem__("counts", [[1.0]]), "markov.counts must have shape"),
+        (lambda d: d["markov"].__setitem__("num_classes", 7), "num_classes"),
+        (lambda d: d.__setitem__("skts", []), "non-empty"),
+        (lambda d: d["skts"][0].__setitem__("weight", "heavy"), r"skts\[0\].weight"),
+        (lambda d: d["markov"]["counts"][0][1][0].__setitem__(1, 2.0), "self-transition"),
+    ],
+)
+def test_invalid_field_is_named(tmp_path, mutate, match):
+    doc = _doc(1)
+    mutate(doc)
+    with pytest.raises(hrc_cpp.ModelError, match=match):
+        CellModel.load(_write(tmp_path, doc))
+
+
+def test_save_replaces_an_existing_bundle_whole(tmp_path):
+    d = tmp_path / "b"
+    random_model(0).save(d, extra_files={"stale.txt": b"old"})
+    random_model(1).save(d)
+    assert not (d / "stale.txt").exists()
+    assert_same(CellModel.load(d), random_model(1))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["b"]  # no temp dirs left
+
+
+def test_failing_save_leaves_the_old_bundle_intact(tmp_path, monkeypatch):
+    d = tmp_path / "b"
+    old = random_model(0)
+    old.save(d)
+    before = (d / "cell_model.json").read_bytes()
+
+    bad = random_model(1)
+    with pytest.raises(ValueError, match="bad bundle file name"):
+        bad.save(d, extra_files={"../escape": b"x"})
+    assert (d / "cell_model.json").read_bytes() == before
+
+    real_replace = os.replace
+
+    def failing_replace(src, dst):
+        if str(dst) == str(d):
+            raise OSError("disk full")
+        return real_replace(src, dst)
+
+    monkeypatch.setattr(os, "replace", failing_replace)
+    with pytest.raises(OSError, match="disk full"):
+        bad.save(d)
+    monkeypatch.undo()
+    assert (d / "cell_model.json").read_bytes() == before
+    assert_same(CellModel.load(d), old)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["b"]
+
+
+def test_invalid_model_is_not_written(tmp_path):
+    m = random_model(0)
+    m.markov_counts = m.markov_counts[:, :, :, :1]
+    with pytest.raises(hrc_cpp.ModelError, match="markov.counts"):
+        m.save(tmp_path / "b")
+    assert not (tmp_path / "b").exists()
+
+
+def test_save_refuses_to_replace_a_non_bundle(tmp_path):
+    d = tmp_path / "precious"
+    d.mkdir()
+    (d / "thesis.tex").write_text("x")
+    with pytest.raises(OSError, match="not a cell-model bundle"):
+        random_model(0).save(d)
+    assert (d / "thesis.tex").exists()
+
+
+def test_cpp_objects_from_the_model():
+    m = random_model(2)
+    skts = m.skt_set()
+    assert len(skts) == 3
+    # the access test of the C++ set agrees with the stored Gaussian
+    s = m.skts[1]
+    inside = s.mean + 0.5 * np.linalg.cholesky(s.covariance) @ np.array([1.0, 0, 0])
+    d = skts.mahalanobis(inside[None, :])[0, 1]
+    assert d == pytest.approx(0.5, rel=1e-9)
+    classes = m.work_time_classes()
+    assert classes.num_classes() == 3
+    assert classes.classify(0, m.work_time_edges[0][0] * 0.99) == 0
+    assert classes.classify(0, m.work_time_edges[0][1] + 1) == 2
+    mk = m.markov()
+    np.testing.assert_array_equal(np.asarray(mk.counts), m.markov_counts)
+    p = mk.next_distribution(0, 3, 1)
+    assert p[0] == 0 and sum(p) == pytest.approx(1.0)
+    tp = m.tracker_params()
+    assert tp.hysteresis == 0.15 and tp.min_dwell_s == 0.2

@@ -1,0 +1,54 @@
+"""Fit quality on the recorded human-assembly wrist data (paper 000 §III.B).
+
+Targets (averaged over trials fitted and evaluated on themselves): at least 80 % of dwell
+frames and at most 40 % of transit frames inside access intervals. Skipped when the data
+directory is absent (set HRC_SHARED_DATA to point at it).
+"""
+
+from __future__ import annotations
+
+import pytest
+from conftest import shared_data_dir
+
+from hrc_cpp import evaluate
+from hrc_cpp.io import read_human_assembly
+
+DATA = shared_data_dir()
+pytestmark = pytest.mark.skipif(
+    DATA is None, reason="recorded data not found: set HRC_SHARED_DATA or place ../shared/data"
+)
+
+
+@pytest.fixture(scope="module")
+def rows():
+    return evaluate.fit_quality(DATA)
+
+
+def test_reading_real_trials_skips_few_frames():
+    for f in sorted(DATA.rglob("trial*.txt")):
+        tr = read_human_assembly(f)
+        r = tr.report
+        assert r.frames_used >= 0.95 * r.frames_read, r.summary()
+        assert 0.3 < tr.wrist[:, 2].mean() < 1.5  # depth of a table top seen by the camera
+
+
+def test_fit_quality_targets_hold(rows):
+    s = evaluate.summary(rows)
+    print(evaluate.to_markdown(rows))
+    assert s["self_dwell_in"] >= evaluate.DWELL_TARGET
+    assert s["self_transit_in"] <= evaluate.TRANSIT_TARGET
+
+
+def test_every_trial_gives_several_skts_and_accesses(rows):
+    for r in rows:
+        if r.self_fit:
+            assert r.num_skts >= 2
+            assert r.accesses >= r.num_skts
+            assert r.dwell_in > r.transit_in
+
+
+def test_cross_trial_rows_exist(rows):
+    cross = [r for r in rows if not r.self_fit]
+    assert len(cross) == sum(1 for r in rows if r.self_fit)  # two trials per person
+    for r in cross:
+        assert 0.0 <= r.transit_in <= 1.0 and 0.0 <= r.dwell_in <= 1.0

@@ -99,6 +99,14 @@ struct ScaraWorld::Impl {
   int next_id = 0;
   btAlignedObjectArray<btQuaternion> scratch_q;
   btAlignedObjectArray<btVector3> scratch_m;
+  btAlignedObjectArray<btScalar> aba_r;
+  btAlignedObjectArray<btVector3> aba_v;
+  btAlignedObjectArray<btMatrix3x3> aba_m;
+  std::vector<std::pair<btVector3, btVector3>> wall_aabbs;  // (min, max) [m]
+  bool colliders_stale = false;  // link colliders lag the joint state after fast steps
+  bool last_step_fast = false;
+  bool arm_touching = false;     // a manifold on an arm link had contacts after the last full step
+  int64_t asleep_revision = -1;  // revision at which every object was seen asleep
 
   ~Impl() {
     if (grasp) world->removeMultiBodyConstraint(grasp.get());
@@ -226,6 +234,9 @@ int ScaraWorld::add_wall(const Eigen::Vector3d& center, const Eigen::Vector3d& h
   info.m_friction = 0.5;
   w.walls.push_back(std::make_unique<btRigidBody>(info));
   w.world->addRigidBody(w.walls.back().get(), kGroupWall, kMaskWall);
+  btVector3 lo, hi;
+  w.walls.back()->getCollisionShape()->getAabb(tr, lo, hi);
+  w.wall_aabbs.emplace_back(lo, hi);
   return static_cast<int>(w.walls.size()) - 1;
 }
 
@@ -299,14 +310,86 @@ void ScaraWorld::set_joint_torque(const Eigen::Vector3d& tau) {
   tau_ = tau;
 }
 
+bool ScaraWorld::contact_free() const {
+  const Impl& w = *impl_;
+  if (w.held >= 0 || w.arm_touching) return false;
+  if (w.asleep_revision != revision_) return false;
+  if (w.wall_aabbs.empty()) return true;
+  // The arm's box grown by how far it can move in a step plus a 2 cm margin.
+  const auto pts = joint_points(arm_, q());
+  const btMultiBody& mb = *w.arm;
+  const double reach = arm_.link_length.sum();
+  double speed = 0.0;
+  for (int i = 0; i < kNumJoints; ++i) speed += std::abs(mb.getJointVel(i));
+  const double grow = 0.5 * std::hypot(arm_.link_width, arm_.link_height) + 0.02 +
+                      speed * reach * dt_;
+  Eigen::Vector3d lo = pts[0], hi = pts[0];
+  for (const auto& p : pts) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  lo.array() -= grow;
+  hi.array() += grow;
+  for (const auto& [wlo, whi] : w.wall_aabbs) {
+    if (lo.x() <= whi.x() && hi.x() >= wlo.x() && lo.y() <= whi.y() && hi.y() >= wlo.y() &&
+        lo.z() <= whi.z() && hi.z() >= wlo.z()) {
+      return false;
+    }
+  }
+  return true;
+}
+
+void ScaraWorld::sync_colliders() const {
+  Impl& w = *impl_;
+  if (!w.colliders_stale) return;
+  w.arm->forwardKinematics(w.scratch_q, w.scratch_m);
+  w.arm->updateCollisionObjectWorldTransforms(w.scratch_q, w.scratch_m);
+  w.colliders_stale = false;
+}
+
 void ScaraWorld::step(int n) {
   if (n < 0) throw InputError("step count " + std::to_string(n) + " must be >= 0");
-  btMultiBody& mb = *impl_->arm;
+  Impl& w = *impl_;
+  btMultiBody& mb = *w.arm;
   for (int k = 0; k < n; ++k) {
     for (int i = 0; i < kNumJoints; ++i) {
       mb.addJointTorque(i, tau_(i) - arm_.joint_damping(i) * mb.getJointVel(i));
     }
-    impl_->world->stepSimulation(dt_, 0, dt_);
+    if (fast_path_ && contact_free()) {
+      // What btMultiBodyDynamicsWorld does for a lone, contact-free multibody: gravity,
+      // articulated-body dynamics with the velocity update, position update, clear.
+      const btVector3 g = w.world->getGravity();
+      for (int j = 0; j < kNumJoints; ++j) mb.addLinkForce(j, g * mb.getLinkMass(j));
+      const btContactSolverInfo& info = w.world->getSolverInfo();
+      w.aba_r.resize(kNumJoints + 1);
+      w.aba_v.resize(kNumJoints + 1);
+      w.aba_m.resize(kNumJoints + 1);
+      mb.computeAccelerationsArticulatedBodyAlgorithmMultiDof(
+          dt_, w.aba_r, w.aba_v, w.aba_m, false, info.m_jointFeedbackInWorldSpace,
+          info.m_jointFeedbackInJointFrame);
+      mb.processDeltaVeeMultiDof2();
+      mb.stepPositionsMultiDof(dt_);
+      mb.clearForcesAndTorques();
+      w.colliders_stale = true;
+      w.last_step_fast = true;
+      ++fast_steps_;
+    } else {
+      sync_colliders();
+      w.world->stepSimulation(dt_, 0, dt_);
+      w.last_step_fast = false;
+      w.arm_touching = false;
+      btDispatcher* d = w.world->getDispatcher();
+      for (int m = 0; m < d->getNumManifolds() && !w.arm_touching; ++m) {
+        const btPersistentManifold* man = d->getManifoldByIndexInternal(m);
+        if (man->getNumContacts() == 0) continue;
+        for (const auto& c : w.link_colliders) {
+          if (man->getBody0() == c.get() || man->getBody1() == c.get()) w.arm_touching = true;
+        }
+      }
+      bool asleep = true;
+      for (const auto& [id, o] : w.objects) asleep = asleep && !o.body->isActive();
+      w.asleep_revision = asleep ? revision_ : -1;
+    }
     ++steps_;
     ++physics_steps_;
   }
@@ -342,6 +425,8 @@ void ScaraWorld::set_joint_state(const Eigen::Vector3d& q, const Eigen::Vector3d
   }
   w.arm->forwardKinematics(w.scratch_q, w.scratch_m);
   w.arm->updateCollisionObjectWorldTransforms(w.scratch_q, w.scratch_m);
+  w.colliders_stale = false;
+  w.arm_touching = true;  // unknown until the next full step looks
 }
 
 Eigen::Vector3d ScaraWorld::q() const {
@@ -364,6 +449,7 @@ Eigen::Isometry3d ScaraWorld::link_transform(int i) const {
   if (i < 0 || i >= kNumJoints) {
     throw InputError("link index " + std::to_string(i) + " must be 0, 1 or 2");
   }
+  sync_colliders();
   const btTransform& tr = impl_->link_colliders[i]->getWorldTransform();
   Eigen::Isometry3d out = Eigen::Isometry3d::Identity();
   const btMatrix3x3& b = tr.getBasis();
@@ -380,6 +466,7 @@ Eigen::Vector3d ScaraWorld::tool_point_bullet() const {
 }
 
 int ScaraWorld::end_effector_contacts() const {
+  if (impl_->last_step_fast) return 0;
   const btCollisionObject* ee = impl_->link_colliders.back().get();
   btDispatcher* d = impl_->world->getDispatcher();
   int count = 0;
@@ -394,6 +481,7 @@ int ScaraWorld::end_effector_contacts() const {
 }
 
 Eigen::Vector3d ScaraWorld::wrench() const {
+  if (impl_->last_step_fast) return Eigen::Vector3d::Zero();  // no contact was possible
   const btCollisionObject* ee = impl_->link_colliders.back().get();
   const Eigen::Vector3d tool = tool_point_bullet();
   btDispatcher* d = impl_->world->getDispatcher();
@@ -428,6 +516,7 @@ void ScaraWorld::grasp(int id, double max_offset) {
                      ": release it before grasping object " + std::to_string(id));
   }
   Impl::Object& o = w.find(id);
+  sync_colliders();
   const Eigen::Vector3d tool = tool_point_bullet();
   const btTransform obj_tr = o.body->getWorldTransform();
   const double offset = (eig(obj_tr.getOrigin()) - tool).head<2>().norm();

@@ -80,7 +80,17 @@ class ScaraWorld {
   /// of the joint damping −b q̇. Throws InputError if not finite.
   void set_joint_torque(const Eigen::Vector3d& tau);
   /// Advances the physics by n steps of dt. Throws InputError for n < 0.
+  /// When no contact is possible (nothing held, every object asleep, every wall's box
+  /// farther from the arm's box than a safety margin) a step runs only the arm's own
+  /// Bullet dynamics — btMultiBody's articulated-body algorithm and position update,
+  /// exactly what btMultiBodyDynamicsWorld does for it — and skips collision detection
+  /// and the constraint solver, which would find nothing.
   void step(int n = 1);
+  /// Enables or disables the contact-free fast path of step (on by default).
+  void set_fast_path(bool enabled) { fast_path_ = enabled; }
+  bool fast_path() const { return fast_path_; }
+  /// Physics steps that took the contact-free fast path.
+  int64_t fast_step_count() const { return fast_steps_; }
   /// Advances the clock by n steps without stepping the physics. Only exact when the
   /// world is at rest (see at_rest); the controller uses it while the arm idles.
   void advance_idle(int n);
@@ -148,6 +158,10 @@ class ScaraWorld {
   int64_t steps_ = 0;
   int64_t physics_steps_ = 0;
   int64_t revision_ = 0;
+  int64_t fast_steps_ = 0;
+  bool fast_path_ = true;
+  bool contact_free() const;
+  void sync_colliders() const;
   std::unique_ptr<Impl> impl_;
 };
 

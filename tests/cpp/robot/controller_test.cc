@@ -237,3 +237,42 @@ TEST(Controller, BadParametersThrowModelError) {
 
 }  // namespace
 }  // namespace hrc::robot
+
+namespace hrc::robot {
+namespace {
+
+TEST(FastPath, ContactFreeStepsMatchTheFullBulletWorld) {
+  // The same motions with and without the contact-free fast path: identical to
+  // rounding, and the fast path is taken only away from the wall.
+  const ScaraParams arm;
+  ScaraWorld fast(arm), full(arm);
+  full.set_fast_path(false);
+  for (ScaraWorld* w : {&fast, &full}) {
+    w->add_wall(Eigen::Vector3d(0.50, 0.45, 0.95), Eigen::Vector3d(0.05, 0.15, 0.2));
+  }
+  TaskSpaceController a(arm, ControllerParams{}), b(arm, ControllerParams{});
+  a.set_idle_skip(false);
+  b.set_idle_skip(false);
+  const Eigen::Vector3d targets[] = {Eigen::Vector3d(-0.35, 0.25, -2.3),
+                                     Eigen::Vector3d(0.46, 0.45, 0.0), home_pose(arm)};
+  a.set_reference(fast.y());
+  b.set_reference(full.y());
+  double max_dq = 0.0;
+  for (const Eigen::Vector3d& t : targets) {
+    a.move_to(t, 2.5);
+    b.move_to(t, 2.5);
+    for (int i = 0; i < 3500; ++i) {
+      a.step(fast);
+      b.step(full);
+      max_dq = std::max(max_dq, (fast.q() - full.q()).cwiseAbs().maxCoeff());
+    }
+  }
+  EXPECT_LT(max_dq, 1e-9);
+  EXPECT_GT(fast.fast_step_count(), 3000);
+  EXPECT_LT(fast.fast_step_count(), fast.physics_step_count());  // not at the wall
+  EXPECT_EQ(full.fast_step_count(), 0);
+  EXPECT_LT((fast.tool_point_bullet() - full.tool_point_bullet()).norm(), 1e-9);
+}
+
+}  // namespace
+}  // namespace hrc::robot

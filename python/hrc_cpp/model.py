@@ -5,10 +5,13 @@ runtime too.
 
 from __future__ import annotations
 
+import ctypes
+import errno
 import json
 import math
 import os
 import shutil
+import sys
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -367,6 +370,12 @@ class CellModel:
                     raise OSError(
                         f"{directory} exists and is not a cell-model bundle; refusing to replace it"
                     )
+                if _exchange(tmp, directory):
+                    # One atomic step: the new bundle is in place, the old one is in tmp.
+                    _fsync_dir(parent)
+                    shutil.rmtree(tmp, ignore_errors=True)
+                    return directory
+                # No renameat2: move the old bundle aside, then the new one in.
                 old = Path(tempfile.mkdtemp(prefix=f".{directory.name}.old-", dir=parent))
                 os.replace(directory, old / "bundle")
             try:
@@ -374,6 +383,7 @@ class CellModel:
             except BaseException:
                 if old is not None:
                     os.replace(old / "bundle", directory)
+                    shutil.rmtree(old, ignore_errors=True)
                 raise
             _fsync_dir(parent)
             if old is not None:
@@ -418,6 +428,31 @@ class CellModel:
 
 def _reject_constant(name: str) -> float:
     raise ModelError(f"{name} is not allowed in a cell model (numbers must be finite)")
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Atomically swap two directories (Linux renameat2 RENAME_EXCHANGE).
+
+    Returns False when the system cannot (not Linux, old libc or kernel, or a file system
+    without support); raises OSError on any other failure.
+    """
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        renameat2 = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    renameat2.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p,
+                          ctypes.c_uint]
+    renameat2.restype = ctypes.c_int
+    at_fdcwd, rename_exchange = -100, 2
+    if renameat2(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange) == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP):
+        return False
+    raise OSError(err, os.strerror(err), str(b))
 
 
 def _write_synced(path: Path, data: bytes) -> None:

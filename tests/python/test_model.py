@@ -195,19 +195,50 @@ def test_failing_save_leaves_the_old_bundle_intact(tmp_path, monkeypatch):
         bad.save(d, extra_files={"../escape": b"x"})
     assert (d / "cell_model.json").read_bytes() == before
 
-    real_replace = os.replace
+    # a crash while writing the new files: the old bundle stays
+    import hrc_cpp.model as model_mod
 
-    def failing_replace(src, dst):
-        if str(dst) == str(d):
+    real_write = model_mod._write_synced
+
+    def failing_write(path, data):
+        if path.name == "cell_model.json":
+            real_write(path, data[: len(data) // 2])
             raise OSError("disk full")
-        return real_replace(src, dst)
+        return real_write(path, data)
 
-    monkeypatch.setattr(os, "replace", failing_replace)
+    monkeypatch.setattr(model_mod, "_write_synced", failing_write)
     with pytest.raises(OSError, match="disk full"):
         bad.save(d)
     monkeypatch.undo()
     assert (d / "cell_model.json").read_bytes() == before
+
+    # the swap itself fails (no renameat2 and the final rename fails): rolled back
+    monkeypatch.setattr(model_mod, "_exchange", lambda a, b: False)
+    real_replace = os.replace
+
+    def failing_replace(src, dst):
+        if ".tmp-" in str(src) and str(dst) == str(d):
+            raise OSError("rename failed")
+        return real_replace(src, dst)
+
+    monkeypatch.setattr(os, "replace", failing_replace)
+    with pytest.raises(OSError, match="rename failed"):
+        bad.save(d)
+    monkeypatch.undo()
+    assert (d / "cell_model.json").read_bytes() == before
     assert_same(CellModel.load(d), old)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["b"]
+
+
+def test_save_without_renameat2_also_replaces_whole(tmp_path, monkeypatch):
+    import hrc_cpp.model as model_mod
+
+    monkeypatch.setattr(model_mod, "_exchange", lambda a, b: False)
+    d = tmp_path / "b"
+    random_model(0).save(d, extra_files={"stale.txt": b"old"})
+    random_model(2).save(d)
+    assert not (d / "stale.txt").exists()
+    assert_same(CellModel.load(d), random_model(2))
     assert sorted(p.name for p in tmp_path.iterdir()) == ["b"]
 
 

@@ -1,7 +1,230 @@
-// hrc_runtime: runs the cell's components (see runtime/).
+// hrc_runtime: runs the cell's components (paper 000 §II, Figs 2-3), all in one process
+// or each as its own process in lockstep on one LCM URL.
+//
+//   hrc_runtime --component all --model DIR --seed 7 --log run.lcmlog      (embedded, memq://)
+//   hrc_runtime --clock-owner --expect worker,robot --lcm tcpq://127.0.0.1:7700 ...
+//   hrc_runtime --component worker --lcm tcpq://127.0.0.1:7700 ...         (a follower)
+#include <chrono>
+#include <cstdlib>
+#include <fstream>
 #include <iostream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
 
-int main() {
-  std::cerr << "hrc_runtime: not built yet\n";
-  return 2;
+#include "runtime/clock.h"
+#include "runtime/run.h"
+
+namespace {
+
+using hrc::runtime::RunConfig;
+
+const char* kUsage =
+    "usage: hrc_runtime [options]\n"
+    "  --component NAMES   comma-separated: worker, recognizer, estimator, selector, robot,\n"
+    "                      all, or none (default all)\n"
+    "  --lcm URL           LCM URL (default memq://: everything in this process)\n"
+    "  --model DIR         cell-model bundle (needed by rule_based)\n"
+    "  --mode MODE         rule_based (default) or operator\n"
+    "  --seed N            worker seed (default 1)\n"
+    "  --profile NAME      shipped worker profile (default average)\n"
+    "  --set KEY=VALUE     override a profile field (repeatable)\n"
+    "  --task-index N      task number in the study (default 0)\n"
+    "  --duration S        task time limit [s] (default 300)\n"
+    "  --tick-us N         lockstep tick [us] (default 10000)\n"
+    "  --log PATH          write every message this process receives to an LCM log\n"
+    "  --summary PATH      write the summary as JSON ('-' for stdout)\n"
+    "  --clock-owner       own the simulated clock and tick it\n"
+    "  --expect NAMES      with --clock-owner: comma-separated follower names to wait for\n"
+    "  --name NAME         this follower's name in acks (default: its components, joined by +)\n"
+    "  --no-early-stop     run the full duration even when the task is finished\n";
+
+std::vector<std::string> split(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    if (!item.empty()) out.push_back(item);
+  }
+  return out;
+}
+
+nlohmann::json to_json(const hrc::runtime::TaskSummary& s) {
+  nlohmann::json m = nlohmann::json::object();
+  for (const auto& [ch, st] : s.messages) {
+    m[ch] = {{"published", st.published}, {"received", st.received},
+             {"decode_errors", st.decode_errors}};
+  }
+  const double acc = s.access.rate();
+  return {{"mode", s.mode},
+          {"seed", s.seed},
+          {"sim_duration_s", s.sim_duration_s},
+          {"wall_s", s.wall_s},
+          {"achievement_rate", s.achievement_rate},
+          {"assemblies_made", s.assemblies_made},
+          {"stored", s.stored},
+          {"finished", s.finished},
+          {"access_visits", s.access.visits},
+          {"access_recognized", s.access.recognized},
+          {"access_accuracy", std::isnan(acc) ? nlohmann::json(nullptr) : nlohmann::json(acc)},
+          {"decisions", s.decisions},
+          {"decisions_per_task", s.decisions_per_task},
+          {"wrong_decisions", s.wrong_decisions},
+          {"feedback", s.feedback},
+          {"feedback_received", s.feedback_received},
+          {"robot_tasks_done", s.robot_tasks_done},
+          {"nan_wrist_frames", s.recognizer.nan_wrist},
+          {"backwards_frames", s.recognizer.backwards_time},
+          {"decode_errors", s.decode_errors},
+          {"messages", m}};
+}
+
+void write_summary(const std::string& path, const hrc::runtime::TaskSummary& s) {
+  if (path.empty()) {
+    std::cerr << s.to_string() << "\n";
+    return;
+  }
+  const std::string text = to_json(s).dump(2) + "\n";
+  if (path == "-") {
+    std::cout << text;
+  } else {
+    std::ofstream(path) << text;
+  }
+}
+
+int run(int argc, char** argv) {
+  RunConfig cfg;
+  std::vector<std::string> components{"all"};
+  std::vector<std::string> expect;
+  std::string summary, name;
+  bool owner = false;
+  std::string profile = "average";
+  std::map<std::string, std::string> overrides;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) throw hrc::InputError(a + " needs a value\n" + kUsage);
+      return argv[++i];
+    };
+    if (a == "--component") {
+      components = split(value());
+      if (components.size() == 1 && components[0] == "none") components.clear();
+    } else if (a == "--lcm") {
+      cfg.lcm_url = value();
+    } else if (a == "--model") {
+      cfg.model_dir = value();
+    } else if (a == "--mode") {
+      cfg.mode = value();
+    } else if (a == "--seed") {
+      cfg.seed = std::stoull(value());
+    } else if (a == "--profile") {
+      profile = value();
+    } else if (a == "--set") {
+      const std::string kv = value();
+      const auto eq = kv.find('=');
+      if (eq == std::string::npos) throw hrc::InputError("--set needs KEY=VALUE, got " + kv);
+      overrides[kv.substr(0, eq)] = kv.substr(eq + 1);
+    } else if (a == "--task-index") {
+      cfg.task_index = std::stoi(value());
+    } else if (a == "--duration") {
+      cfg.duration_s = std::stod(value());
+    } else if (a == "--tick-us") {
+      cfg.tick_us = std::stoll(value());
+    } else if (a == "--log") {
+      cfg.log_path = value();
+    } else if (a == "--summary") {
+      summary = value();
+    } else if (a == "--clock-owner") {
+      owner = true;
+    } else if (a == "--expect") {
+      expect = split(value());
+    } else if (a == "--name") {
+      name = value();
+    } else if (a == "--no-early-stop") {
+      cfg.stop_when_finished = false;
+    } else if (a == "--help" || a == "-h") {
+      std::cout << kUsage;
+      return 0;
+    } else {
+      throw hrc::InputError("unknown option " + a + "\n" + kUsage);
+    }
+  }
+  cfg.profile = overrides;
+  cfg.profile["base"] = profile;
+  if (!cfg.profile.count("name")) cfg.profile["name"] = profile;
+  cfg.validate();
+
+  const bool all_here = !owner && cfg.lcm_url.rfind("memq://", 0) == 0;
+  if (all_here) {
+    if (!(components.size() == 1 && components[0] == "all")) {
+      throw hrc::InputError("on memq:// every component runs in this process: use --component all");
+    }
+    write_summary(summary, hrc::runtime::EmbeddedRun(cfg).run());
+    return 0;
+  }
+
+  const auto wall0 = std::chrono::steady_clock::now();
+  int64_t now = 0;
+  auto clock = [&now] { return now; };
+  hrc::runtime::ComponentSet set = hrc::runtime::make_components(cfg, components);
+  if (name.empty()) {
+    for (const auto& c : set.components) name += (name.empty() ? "" : "+") + c->name();
+  }
+  // This process's components follow the clock on their own connection, so the owner's
+  // ticks reach them through the hub in order with everyone else's messages.
+  std::unique_ptr<hrc::runtime::LcmBus> bus;
+  std::unique_ptr<hrc::runtime::DecisionTally> tally;
+  std::unique_ptr<hrc::runtime::LockstepFollower> follower;
+  if (!set.components.empty()) {
+    bus = std::make_unique<hrc::runtime::LcmBus>(cfg.lcm_url, cfg.log_path, clock);
+    tally = std::make_unique<hrc::runtime::DecisionTally>(*bus);
+    for (auto& c : set.components) c->on_start(*bus, 0);
+    follower = std::make_unique<hrc::runtime::LockstepFollower>(
+        *bus, name, [&](int64_t, int64_t utime) {
+          now = utime;
+          for (auto& c : set.components) c->on_tick(utime);
+        });
+  }
+  if (owner) {
+    hrc::runtime::LcmBus clock_bus(cfg.lcm_url);
+    std::vector<std::string> followers = expect;
+    if (follower) followers.push_back(name);
+    hrc::runtime::LockstepOwner lockstep(clock_bus, followers);
+    if (bus) lockstep.set_pump([&] { bus->handle_pending(0); });
+    lockstep.handshake(0);
+    const auto end_us = static_cast<int64_t>(std::llround(cfg.duration_s * 1e6));
+    int64_t step = 1;
+    for (int64_t t = cfg.tick_us; t <= end_us; t += cfg.tick_us) lockstep.tick(step++, t);
+    lockstep.finish(end_us);
+    std::cerr << "hrc_runtime: clock owner: " << step - 1 << " ticks, "
+              << lockstep.wait_s() << " s waiting for acks\n";
+    if (bus) {
+      for (int i = 0; i < 50 && !follower->finished(); ++i) bus->handle_pending(10);
+    }
+  } else if (follower) {
+    follower->run();
+  }
+  if (bus) {
+    bus->flush_log();
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    write_summary(summary, hrc::runtime::summarize(cfg, set, *bus, *tally,
+                                                   1e-6 * static_cast<double>(now), wall));
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const hrc::InputError& e) {
+    std::cerr << "hrc_runtime: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "hrc_runtime: " << e.what() << "\n";
+    return 1;
+  }
 }

@@ -3,6 +3,9 @@
 #include <cstdio>
 #include <cstring>
 #include <lcm/lcm-cpp.hpp>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <sys/socket.h>
 
 namespace hrc::runtime {
 
@@ -24,6 +27,16 @@ LcmBus::LcmBus(const std::string& url, const std::string& log_path, TimeSource l
   if (!lcm_->good()) {
     throw InputError("could not open LCM on '" + url +
                      "': check the provider and, for tcpq://, that the hub is running");
+  }
+  if (url.rfind("tcpq://", 0) == 0) {
+    // LCM's tcpq client and hub write each message as several small segments with Nagle
+    // on, and the peer delays its ACKs: ~40 ms per hop. Our side of the socket can send
+    // without Nagle and ACK at once (TCP_QUICKACK, re-armed before every read), which
+    // releases the hub's held-back segments; the hub's own socket options are not ours
+    // to change.
+    tcp_fd_ = lcm_->getFileno();
+    const int one = 1;
+    if (tcp_fd_ >= 0) setsockopt(tcp_fd_, IPPROTO_TCP, TCP_NODELAY, &one, sizeof(one));
   }
   if (!log_path.empty()) {
     log_ = std::make_unique<lcm::LogFile>(log_path, "w");
@@ -68,6 +81,10 @@ int LcmBus::handle_pending(int timeout_ms) {
   int handled = 0;
   int wait = timeout_ms;
   for (;;) {
+    if (tcp_fd_ >= 0 && quickack_) {
+      const int one = 1;
+      setsockopt(tcp_fd_, IPPROTO_TCP, TCP_QUICKACK, &one, sizeof(one));
+    }
     const int r = lcm_->handleTimeout(wait);
     if (r < 0) throw Error("LCM handle failed on " + url_ + ": the connection was lost");
     if (r == 0) break;

@@ -125,6 +125,9 @@ class LcmBus final : public Bus {
   int64_t logged_events() const { return log_events_; }
   /// Flushes the log file to the OS.
   void flush_log();
+  /// On tcpq://: whether to ACK at once before each read (default on; off measures the
+  /// hub's plain latency).
+  void set_quickack(bool on) { quickack_ = on; }
 
  private:
   struct Sub;
@@ -137,6 +140,8 @@ class LcmBus final : public Bus {
   std::vector<std::unique_ptr<Sub>> subs_;
   std::map<std::string, ChannelStats> stats_;
   int64_t log_events_ = 0;
+  int tcp_fd_ = -1;
+  bool quickack_ = true;
 };
 
 }  // namespace hrc::runtime

@@ -64,7 +64,12 @@ void LockstepOwner::wait_acks(int64_t step, int timeout_ms, bool republish, int6
       publish_tick(step, utime);
       next_repeat = now + std::chrono::milliseconds(100);
     }
-    bus_.handle_pending(10);
+    if (pump_) {
+      pump_();
+      bus_.handle_pending(1);
+    } else {
+      bus_.handle_pending(10);
+    }
   }
   wait_s_ += std::chrono::duration<double>(Steady::now() - start).count();
 }

@@ -72,6 +72,9 @@ class LockstepOwner {
 
   /// Wall time spent waiting for acks so far [s].
   double wait_s() const { return wait_s_; }
+  /// Called on every pass of the ack wait (e.g. to service a second bus in this
+  /// process whose components follow the clock).
+  void set_pump(std::function<void()> pump) { pump_ = std::move(pump); }
 
  private:
   void wait_acks(int64_t step, int timeout_ms, bool republish, int64_t utime);
@@ -83,6 +86,7 @@ class LockstepOwner {
   int64_t waiting_step_ = -2;
   std::set<std::string> acked_;
   double wait_s_ = 0.0;
+  std::function<void()> pump_;
 };
 
 /// A follower's side of lockstep: calls @p on_tick(step, utime) once per tick (a repeated

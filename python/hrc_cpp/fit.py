@@ -236,7 +236,7 @@ class SktFitter:
         -------
         self
         """
-        from scipy.stats import chi2
+        from scipy.special import gammaincinv
         from sklearn.cluster import MeanShift
         from sklearn.mixture import GaussianMixture
 
@@ -315,7 +315,8 @@ class SktFitter:
         self.means_ = np.array(gmm.means_)
         self.covariances_ = np.array(covs)
         self.weights_ = np.array(gmm.weights_)
-        self.access_radius_ = float(math.sqrt(chi2.ppf(self.access_probability, df=3)))
+        # chi-square quantile with 3 degrees of freedom: chi2.ppf(p, 3) = 2 gammaincinv(1.5, p)
+        self.access_radius_ = float(math.sqrt(2.0 * gammaincinv(1.5, self.access_probability)))
         return self
 
 

@@ -65,10 +65,12 @@ def centres() -> np.ndarray:
 
 
 def task_order(rng: np.random.Generator, n_cycles: int) -> list[int]:
-    """Visit order of a repeated task: 0 -> 1 -> (2 or 3) -> 1 -> ..."""
+    """Visit order of a repeated task: 0 -> 1 -> (2 or 3) -> 1 -> ...; both 2 and 3 occur."""
     order = []
-    for _ in range(n_cycles):
-        order += [0, 1, int(rng.integers(2, 4)), 1]
+    first = int(rng.integers(2, 4))
+    for c in range(n_cycles):
+        pick = first if c == 0 else 5 - first if c == 1 else int(rng.integers(2, 4))
+        order += [0, 1, pick, 1]
     return order
 
 

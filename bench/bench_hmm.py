@@ -19,7 +19,6 @@ from collections.abc import Callable
 
 import numpy as np
 from hmmlearn import hmm as hl
-
 from hrc_cpp.hmm import GaussianHmm
 
 
@@ -44,7 +43,9 @@ def _best_of(fn: Callable[[], object], repeats: int) -> float:
 
 
 def _row(name: str, ours: float, peer: float, unit: str) -> None:
-    print(f"{name:<44} ours {ours:12.3f} {unit}  peer {peer:12.3f} {unit}  ratio {peer / ours:10.1f}x")
+    print(
+        f"{name:<44} ours {ours:12.3f} {unit}  peer {peer:12.3f} {unit}  ratio {peer / ours:10.1f}x"
+    )
 
 
 def bench_online(length: int, updates: int) -> None:

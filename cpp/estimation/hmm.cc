@@ -144,7 +144,7 @@ std::pair<double, Eigen::VectorXi> Hmm::viterbi(
       int32_t arg = 0;
       for (Eigen::Index j = 1; j < n; ++j) {
         const double v = prev[j] + a[j];
-        if (v > best) {
+        if (v >= best) {  // ties: the highest predecessor, as hmmlearn backtracks
           best = v;
           arg = static_cast<int32_t>(j);
         }

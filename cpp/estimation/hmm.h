@@ -40,8 +40,9 @@ class Hmm {
   /// @throws InputError on a wrong shape or invalid values.
   double log_likelihood(const Eigen::Ref<const Eigen::MatrixXd>& log_b) const;
 
-  /// Most likely state path (= hmmlearn `decode(algorithm="viterbi")`); ties go to the
-  /// lowest state index. @return (log p(path, x) [log -], (T) states).
+  /// Most likely state path (= hmmlearn `decode(algorithm="viterbi")`). Ties are broken
+  /// as hmmlearn does: the last state goes to the lowest index, each predecessor to the
+  /// highest. @return (log p(path, x) [log -], (T) states).
   std::pair<double, Eigen::VectorXi> viterbi(
       const Eigen::Ref<const Eigen::MatrixXd>& log_b) const;
 

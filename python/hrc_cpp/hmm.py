@@ -226,6 +226,7 @@ class CategoricalHmm(_BaseHmm):
 
     Examples
     --------
+    >>> import numpy as np
     >>> from hrc_cpp.hmm import CategoricalHmm
     >>> model = CategoricalHmm([0.6, 0.4], [[0.7, 0.3], [0.4, 0.6]],
     ...                        [[0.5, 0.4, 0.1], [0.1, 0.3, 0.6]])

@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
+import hrc_cpp
 import numpy as np
 import pytest
 from hmmlearn import hmm as hl
-from hypothesis import given, settings
-from hypothesis import strategies as st
-
-import hrc_cpp
 from hrc_cpp._core import estimation as est
 from hrc_cpp.hmm import CategoricalHmm, GaussianHmm
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 TOL = 1e-9
 
@@ -29,6 +28,7 @@ def _gaussian_pair(seed: int, n: int, d: int, zeros: bool = False):
     ref = hl.GaussianHMM(n_components=n, covariance_type="diag", random_state=seed)
     ref.startprob_ = _stochastic(rng, (n,), zeros)
     ref.transmat_ = _stochastic(rng, (n, n), zeros)
+    ref.n_features = d
     ref.means_ = rng.normal(0.0, 3.0, size=(n, d))
     ref.covars_ = rng.uniform(0.2, 2.0, size=(n, d))
     return ref, GaussianHmm.from_hmmlearn(ref)

@@ -5,11 +5,10 @@ from __future__ import annotations
 
 import math
 
+import hrc_cpp
 import numpy as np
 import pytest
 from hmmlearn import hmm as hl
-
-import hrc_cpp
 from hrc_cpp._core import estimation as est
 
 # paper 000 §III.C: an access of class 0 (under the threshold) is a human error and is
@@ -88,7 +87,10 @@ def test_random_logs_match_numpy_reference(seed: int) -> None:
     rng = np.random.default_rng(seed)
     k, c = int(rng.integers(2, 7)), int(rng.integers(2, 5))
     log = [
-        [(int(s), int(x)) for s, x in zip(rng.integers(0, k, n), rng.integers(0, c, n), strict=True)]
+        [
+            (int(s), int(x))
+            for s, x in zip(rng.integers(0, k, n), rng.integers(0, c, n), strict=True)
+        ]
         for n in rng.integers(0, 60, size=4)
     ]
     smoothing = float(rng.uniform(0.0, 2.0))
@@ -137,7 +139,7 @@ def test_work_time_classes() -> None:
         wc.classify(0, math.nan)
 
 
-def _fitted_work_time_hmm(seed: int) -> est.WorkTimeHmm:
+def _fitted_work_time_hmm(seed: int) -> tuple[est.WorkTimeHmm, hl.GaussianHMM]:
     # Log work times of two regimes (short and long assemblies), fitted by hmmlearn.
     rng = np.random.default_rng(seed)
     regime = np.repeat(rng.integers(0, 2, 20), 3)
@@ -153,9 +155,7 @@ def test_task_process_estimator_with_fitted_hmm() -> None:
     wt, ref = _fitted_work_time_hmm(11)
     m = est.ConditionalMarkov(3, 3, 1.0)
     m.fit([[(0, 2), (1, 1), (2, 1), (0, 1), (1, 2), (2, 1)]])
-    dut = est.TaskProcessEstimator(
-        m, est.WorkTimeClasses([[1.0, 5.0]] * 3), [wt, None, None]
-    )
+    dut = est.TaskProcessEstimator(m, est.WorkTimeClasses([[1.0, 5.0]] * 3), [wt, None, None])
     e = dut.on_enter(0, 0)
     expected = float(np.sum(ref.startprob_ * np.exp(ref.means_[:, 0] + ref.covars_[:, 0, 0] / 2)))
     assert e.expected_work_time_s == pytest.approx(expected, rel=1e-12)

@@ -158,6 +158,15 @@ TEST(HmmTest, ZerosInParametersAreLogZero) {
   EXPECT_NEAR(f.state()[2], post(3, 2), 1e-15);
 }
 
+TEST(HmmTest, ViterbiBreaksTiesAsHmmlearn) {
+  // Every path of a uniform model ties: the last state is the lowest index, each
+  // backtracked predecessor the highest (hmmlearn's viterbi kernel).
+  const Hmm dut(Eigen::Vector3d::Constant(1.0 / 3), Eigen::Matrix3d::Constant(1.0 / 3));
+  const auto [log_p, path] = dut.viterbi(Eigen::MatrixXd::Zero(4, 3));
+  EXPECT_NEAR(log_p, 4 * std::log(1.0 / 3), 1e-14);
+  EXPECT_EQ(path, Eigen::Vector4i(2, 2, 2, 0));
+}
+
 TEST(HmmTest, FilterKeepsRelativePrecisionOnTinyEvidence) {
   // P(state 1) = 1e-300 a priori and state 0 explains the observation e^-720 times worse:
   // the scaled products are subnormal, so the filter must take the log-space step.

@@ -86,6 +86,8 @@ std::array<int64_t, kNumTasks> RuleBasedSelector::executed_counts() const {
 Decision RuleBasedSelector::apply_rule(const SelectionInput& in,
                                        const std::array<int64_t, kNumTasks>& executed,
                                        const RuleBasedParams& params) {
+  in.validate();
+  params.validate();
   Decision d;
   d.utime = in.utime;
   d.mode = Mode::kRuleBased;

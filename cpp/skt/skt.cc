@@ -55,9 +55,8 @@ inline double squared_distance(const SktFactor& f, double x, double y, double z)
 void throw_non_finite_row(const Eigen::Ref<const RowMatrixX3d>& points, Eigen::Index row) {
   const bool has_nan = points.row(row).array().isNaN().any();
   std::ostringstream s;
-  s << "row " << row << " has " << (has_nan ? "NaN" : "an infinite value") << " ("
-    << points(row, 0) << ", " << points(row, 1) << ", " << points(row, 2)
-    << "); drop missing frames first";
+  s << "row " << row << " has " << (has_nan ? "NaN" : "an infinite value")
+    << "; drop missing frames first";
   throw InputError(s.str());
 }
 

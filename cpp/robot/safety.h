@@ -14,12 +14,15 @@ namespace hrc::robot {
 /// Distances and speeds of the monitor.
 struct SafetyParams {
   /// C: the distance the arm must never be within of the wrist while moving [m].
-  double separation_m = 0.10;
+  double separation_m = 0.05;
   /// Width of the slow-down band beyond the protective distance [m]; at its outer edge
   /// the arm runs at full speed, at its inner edge it stops.
-  double slowdown_band_m = 0.30;
-  /// v_h: bound on the wrist's speed (ISO/TS 15066 uses 1.6 m/s for the body) [m/s].
-  double human_speed_mps = 1.6;
+  double slowdown_band_m = 0.20;
+  /// v_h: bound on the wrist's speed toward the arm [m/s]. The default suits a worker
+  /// at the bench of this compact cell (stations 0.3 m apart); ISO/TS 15066's 1.6 m/s
+  /// for a walking body makes S_p ≈ 0.5 m, and the arm then stops whenever the worker is
+  /// at WS2.
+  double human_speed_mps = 0.5;
   /// T_r: reaction time of the monitor, one control period [s].
   double reaction_time_s = 0.001;
   /// T_s: bound on the time the arm takes to stop once its reference freezes [s].
@@ -27,7 +30,7 @@ struct SafetyParams {
   /// Radius of the arm links' capsules around their centre lines [m].
   double link_radius_m = 0.04;
   /// Extra radius at the tool while an object is held [m].
-  double held_object_radius_m = 0.06;
+  double held_object_radius_m = 0.05;
   /// Fastest rise of the speed scale when the worker moves away [1/s].
   double resume_rate_per_s = 2.0;
 

@@ -91,6 +91,7 @@ struct ScaraWorld::Impl {
     Eigen::Vector3d half_extents;
     std::unique_ptr<btDefaultMotionState> motion;
     std::unique_ptr<btRigidBody> body;
+    double still_s = 0.0;  // time spent below the sleep speeds [s]
   };
   std::map<int, Object> objects;
   std::unique_ptr<btMultiBodyFixedConstraint> grasp;
@@ -171,7 +172,6 @@ ScaraWorld::ScaraWorld(const ScaraParams& arm, const std::optional<Eigen::Vector
   w.world = std::make_unique<btMultiBodyDynamicsWorld>(w.dispatcher.get(), w.broadphase.get(),
                                                        w.solver.get(), w.config.get());
   w.world->setGravity(btVector3(0, 0, -9.81));
-  w.world->getSolverInfo().m_numIterations = 20;
 
   // Table: a static slab whose top face is at table_height.
   {
@@ -386,8 +386,25 @@ void ScaraWorld::step(int n) {
           if (man->getBody0() == c.get() || man->getBody1() == c.get()) w.arm_touching = true;
         }
       }
+      // An object still for 0.2 s is put to sleep (Bullet's own timer waits 2 s).
       bool asleep = true;
-      for (const auto& [id, o] : w.objects) asleep = asleep && !o.body->isActive();
+      for (auto& [id, o] : w.objects) {
+        if (!o.body->isActive()) continue;
+        if (id != w.held && o.body->getLinearVelocity().length() < 0.005 &&
+            o.body->getAngularVelocity().length() < 0.05) {
+          o.still_s += dt_;
+          if (o.still_s >= 0.2) {
+            o.body->setActivationState(ISLAND_SLEEPING);
+            o.body->setLinearVelocity(btVector3(0, 0, 0));
+            o.body->setAngularVelocity(btVector3(0, 0, 0));
+            o.still_s = 0.0;
+            continue;
+          }
+        } else {
+          o.still_s = 0.0;
+        }
+        asleep = false;
+      }
       w.asleep_revision = asleep ? revision_ : -1;
     }
     ++steps_;

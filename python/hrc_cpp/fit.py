@@ -118,7 +118,9 @@ class SktFitter:
        component is one SKT; its covariance's eigenvalues are floored at ``min_std_m``²
        so no SKT is too thin to be accessed (paper 000 §VI.C, failure cause 1), and its
        access radius is the Mahalanobis distance enclosing ``access_probability`` of a 3D
-       Gaussian: ``sqrt(chi2.ppf(access_probability, 3))``.
+       Gaussian: ``sqrt(chi2.ppf(access_probability, 3))``. Two components whose centres
+       lie inside each other's access region would be falsely accessed for one another
+       (paper 000 §VI.C): they are merged and the mixture refitted.
 
     Parameters
     ----------
@@ -163,6 +165,9 @@ class SktFitter:
         The work points of the kept areas (what the mixture was fitted to) [m].
     n_work_points_ : int
         Work points before the importance filter.
+    n_merged_ : int
+        Pairs of mixture components merged because each centre lay inside the other's
+        access region.
 
     Examples
     --------
@@ -297,27 +302,59 @@ class SktFitter:
             raise ModelError("too few work points in the kept areas to fit a Gaussian mixture")
 
         # paper 000 §III.B: SKTs from a 3D Gaussian mixture over the kept areas' points.
-        gmm = GaussianMixture(
-            n_components=int(keep.size),
-            covariance_type="full",
-            means_init=centres[keep],
-            reg_covar=1e-6,
-            max_iter=200,
-            random_state=self.random_state,
-        ).fit(self.points_)
-        floor = self.min_std_m**2
-        covs = []
-        for c in gmm.covariances_:
-            w, v = np.linalg.eigh(0.5 * (c + c.T))
-            c = (v * np.maximum(w, floor)) @ v.T
-            covs.append(0.5 * (c + c.T))
+        self.access_radius_ = float(math.sqrt(2.0 * gammaincinv(1.5, self.access_probability)))
+        init = centres[keep]
+        self.n_merged_ = 0
+        while True:
+            gmm = GaussianMixture(
+                n_components=int(init.shape[0]),
+                covariance_type="full",
+                means_init=init,
+                reg_covar=1e-6,
+                max_iter=200,
+                random_state=self.random_state,
+            ).fit(self.points_)
+            covs = self._floored(gmm.covariances_)
+            pair = self._confusable(gmm.means_, covs)
+            if pair is None:
+                break
+            # Two SKTs whose centres lie inside each other's access region cannot be told
+            # apart by the access test (paper 000 §VI.C, false access between close SKTs):
+            # merge them and refit.
+            i, j = pair
+            wi, wj = gmm.weights_[i], gmm.weights_[j]
+            merged = (wi * gmm.means_[i] + wj * gmm.means_[j]) / (wi + wj)
+            init = np.vstack([np.delete(gmm.means_, [i, j], axis=0), merged])
+            self.n_merged_ += 1
         self.gmm_ = gmm
         self.means_ = np.array(gmm.means_)
-        self.covariances_ = np.array(covs)
+        self.covariances_ = covs
         self.weights_ = np.array(gmm.weights_)
-        # chi-square quantile with 3 degrees of freedom: chi2.ppf(p, 3) = 2 gammaincinv(1.5, p)
-        self.access_radius_ = float(math.sqrt(2.0 * gammaincinv(1.5, self.access_probability)))
         return self
+
+    def _floored(self, covariances: np.ndarray) -> np.ndarray:
+        """Covariances with eigenvalues floored at min_std_m² (no SKT too thin)."""
+        floor = self.min_std_m**2
+        out = []
+        for c in covariances:
+            w, v = np.linalg.eigh(0.5 * (c + c.T))
+            c = (v * np.maximum(w, floor)) @ v.T
+            out.append(0.5 * (c + c.T))
+        return np.array(out)
+
+    def _confusable(self, means: np.ndarray, covs: np.ndarray) -> tuple[int, int] | None:
+        """The closest pair (i, j) whose centres are inside each other's access region."""
+        best, pair = math.inf, None
+        inv = [np.linalg.inv(c) for c in covs]
+        r = self.access_radius_
+        for i in range(len(means)):
+            for j in range(i + 1, len(means)):
+                d = means[i] - means[j]
+                dij = math.sqrt(float(d @ inv[j] @ d))  # centre i seen from SKT j
+                dji = math.sqrt(float(d @ inv[i] @ d))
+                if dij <= r and dji <= r and max(dij, dji) < best:
+                    best, pair = max(dij, dji), (i, j)
+        return pair
 
 
 def _strictly_ascending(values: Sequence[float]) -> list[float]:
@@ -348,7 +385,8 @@ class WorkTimeFitter:
     n_states : int, default 2
         Hidden states of each SKT's Gaussian HMM.
     min_accesses : int, default 6
-        Fewest accesses of an SKT to fit its HMM (otherwise ``None``).
+        Fewest accesses of an SKT to fit its HMM (otherwise ``None``); never fewer than
+        the HMM's free parameters + 1.
     n_iter : int, default 100
         EM iterations of the HMM fit.
     random_state : int, default 0
@@ -436,7 +474,10 @@ class WorkTimeFitter:
             rest = np.quantile(normal, levels).tolist() if levels.size else []
             self.edges_.append(_strictly_ascending([threshold, *rest]))
             # paper 000 §III.C: HMM of the work time at each SKT.
-            if self.durations_[k].size < self.min_accesses:
+            # An HMM with S states of one feature has (S - 1) + S (S - 1) + 2 S free
+            # parameters; fit only with more observations than that.
+            n_free = (self.n_states - 1) + self.n_states * (self.n_states - 1) + 2 * self.n_states
+            if self.durations_[k].size < max(self.min_accesses, n_free + 1):
                 self.hmms_.append(None)
                 continue
             seqs = per_skt[k]

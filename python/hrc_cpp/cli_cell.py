@@ -24,21 +24,34 @@ JAVA_DIRS = (Path("/usr/share/java"), Path("/usr/local/share/java"))
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add this module's subcommands to the ``hrc`` parser."""
-    p = sub.add_parser("demo", help="simulated demonstration, fit, before-learning tasks",
-                       description="Run the study in small: simulated demonstration, fitted "
-                       "cell model, then tasks before learning, with logs and timeline "
-                       "pictures in --out.")
+    p = sub.add_parser(
+        "demo",
+        help="simulated demonstration, fit, before-learning tasks",
+        description="Run the study in small: simulated demonstration, fitted "
+        "cell model, then tasks before learning, with logs and timeline "
+        "pictures in --out.",
+    )
     p.add_argument("--out", type=Path, default=Path("out/demo"), help="output directory")
     p.add_argument("--seed", type=int, default=1, help="base seed of every random draw")
-    p.add_argument("--tasks", type=int, default=None,
-                   help="tasks per profile and phase (default: the demo's own)")
-    p.add_argument("--synthetic", action="store_true",
-                   help="use the synthetic wrist demonstration even if the runtime is built")
+    p.add_argument(
+        "--tasks",
+        type=int,
+        default=None,
+        help="tasks per profile and phase (default: the demo's own)",
+    )
+    p.add_argument(
+        "--synthetic",
+        action="store_true",
+        help="use the synthetic wrist demonstration even if the runtime is built",
+    )
     p.set_defaults(func=cmd_demo)
 
-    p = sub.add_parser("run", help="run the cell as a TOML configuration says",
-                       description="Run the demonstration and evaluation phases a run "
-                       "configuration describes (see hrc_cpp.config).")
+    p = sub.add_parser(
+        "run",
+        help="run the cell as a TOML configuration says",
+        description="Run the demonstration and evaluation phases a run "
+        "configuration describes (see hrc_cpp.config).",
+    )
     p.add_argument("--config", type=Path, required=True, help="TOML run configuration")
     p.add_argument("--out", type=Path, default=None, help="output directory (overrides out_dir)")
     p.set_defaults(func=cmd_run)
@@ -58,15 +71,25 @@ def register(sub: argparse._SubParsersAction) -> None:
     q.add_argument("--out", type=Path, required=True, help="output .png")
     q.set_defaults(func=cmd_log_timeline)
 
-    p = sub.add_parser("spy", help="lcm-spy with hrc's message types",
-                       description="Start the real lcm-spy (Java) with hrc_types.jar on its "
-                       "class path so it decodes hrc's channels.")
-    p.add_argument("--lcm-url", default=os.environ.get("LCM_DEFAULT_URL", ""),
-                   help="LCM URL to listen on (tcpq://HOST:PORT or udpm://...); "
-                   "default $LCM_DEFAULT_URL or LCM's own default")
+    p = sub.add_parser(
+        "spy",
+        help="lcm-spy with hrc's message types",
+        description="Start the real lcm-spy (Java) with hrc_types.jar on its "
+        "class path so it decodes hrc's channels.",
+    )
+    p.add_argument(
+        "--lcm-url",
+        default=os.environ.get("LCM_DEFAULT_URL", ""),
+        help="LCM URL to listen on (tcpq://HOST:PORT or udpm://...); "
+        "default $LCM_DEFAULT_URL or LCM's own default",
+    )
     p.add_argument("--print-command", action="store_true", help="print the command and exit")
-    p.add_argument("--duration", type=float, default=0.0,
-                   help="stop lcm-spy after this many seconds [s]; 0 runs until it is closed")
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=0.0,
+        help="stop lcm-spy after this many seconds [s]; 0 runs until it is closed",
+    )
     p.set_defaults(func=cmd_spy)
 
 
@@ -137,8 +160,10 @@ def spy_command(lcm_url: str = "") -> list[str]:
     Debian's ``lcm-spy`` wrapper script fails on Java 17, so hrc starts the class directly.
     """
     if lcm_url.startswith("memq://"):
-        raise InputError("memq:// lives inside one process, lcm-spy cannot see it: run the "
-                         "cell on tcpq://127.0.0.1:PORT (with lcm.lcm.TCPService) or udpm://")
+        raise InputError(
+            "memq:// lives inside one process, lcm-spy cannot see it: run the "
+            "cell on tcpq://127.0.0.1:PORT (with lcm.lcm.TCPService) or udpm://"
+        )
     java = shutil.which("java")
     if java is None:
         raise HrcError("no java on PATH: install default-jre (or default-jdk-headless)")
@@ -164,9 +189,11 @@ def cmd_spy(args: argparse.Namespace) -> int:
     if not has_display():
         xvfb = shutil.which("xvfb-run")
         if xvfb is None:
-            raise HrcError("no DISPLAY: lcm-spy is a window and needs a graphical display; "
-                           "run it on a desktop, over ssh -X, or install xvfb to run it "
-                           "headless (hrc spy --print-command shows the command)")
+            raise HrcError(
+                "no DISPLAY: lcm-spy is a window and needs a graphical display; "
+                "run it on a desktop, over ssh -X, or install xvfb to run it "
+                "headless (hrc spy --print-command shows the command)"
+            )
         print("hrc spy: no DISPLAY, running lcm-spy under xvfb-run", file=sys.stderr)
         cmd = [xvfb, "-a", *cmd]
     proc = subprocess.Popen(cmd, start_new_session=True)

@@ -36,10 +36,11 @@ from __future__ import annotations
 import difflib
 import math
 import os
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+import tomllib
 
 from hrc_cpp import ModelError
 
@@ -51,17 +52,50 @@ MAX_TASK_TIME_LIMIT_S = 24 * 3600.0
 # The sim's shipped profiles and their keys (cpp/sim/profile.h). Used when the sim binding
 # is not in this build; the bound list wins when it is (tests check the two agree).
 SHIPPED_PROFILES = (
-    "average", "careless", "close_skts", "late_error", "skilled", "slow", "small_skt",
+    "average",
+    "careless",
+    "close_skts",
+    "late_error",
+    "skilled",
+    "slow",
+    "small_skt",
 )
-_LOGNORMALS = ("dwell_ws1", "dwell_ws2_small", "dwell_ws2_large", "dwell_place",
-               "error_dwell_fraction", "pass_over_linger", "neighbour_rest", "notice_delay")
-PROFILE_KEYS = tuple(sorted(
-    ["hand_speed", "reach_time_min", "reach_jitter", "lift_height", "tremor", "wrist_noise",
-     "dropout_rate", "station_offset", "visit_scatter", "demo_tasks", "drift_per_task",
-     "drift_max", "scatter_after_demo", "error_rate", "error_leave_distance",
-     "pass_over_prob", "pass_over_radius", "neighbour_rest_prob", "notice_prob"]
-    + [f"{n}.{p}" for n in _LOGNORMALS for p in ("median", "spread")]
-))
+_LOGNORMALS = (
+    "dwell_ws1",
+    "dwell_ws2_small",
+    "dwell_ws2_large",
+    "dwell_place",
+    "error_dwell_fraction",
+    "pass_over_linger",
+    "neighbour_rest",
+    "notice_delay",
+)
+PROFILE_KEYS = tuple(
+    sorted(
+        [
+            "hand_speed",
+            "reach_time_min",
+            "reach_jitter",
+            "lift_height",
+            "tremor",
+            "wrist_noise",
+            "dropout_rate",
+            "station_offset",
+            "visit_scatter",
+            "demo_tasks",
+            "drift_per_task",
+            "drift_max",
+            "scatter_after_demo",
+            "error_rate",
+            "error_leave_distance",
+            "pass_over_prob",
+            "pass_over_radius",
+            "neighbour_rest_prob",
+            "notice_prob",
+        ]
+        + [f"{n}.{p}" for n in _LOGNORMALS for p in ("median", "spread")]
+    )
+)
 
 
 class ConfigError(ModelError):
@@ -130,7 +164,7 @@ class RunConfig:
         The robot in the evaluation phase: ``operator`` (the skilled-operator oracle) or
         ``rule_based`` (paper 000 §IV, before learning).
     seed : int
-        Base seed; task seeds derive from it, the profile index and the task index.
+        Base seed; each profile's worker seed derives from it and the profile's index.
     demonstration_tasks, evaluation_tasks : int
         Tasks per profile in each phase [-].
     lcm_url : str
@@ -156,15 +190,22 @@ class RunConfig:
     out_dir: Path = Path("out/run")
     source: str = "<config>"
 
-    def task_seed(self, phase: str, profile_index: int, task_index: int) -> int:
-        """The seed of one task: distinct per phase, profile and task, fixed by ``seed``."""
-        phase_code = {"demonstration": 1, "evaluation": 2}[phase]
-        return (self.seed * 1_000_003 + phase_code * 10_007 + profile_index * 101
-                + task_index) % (2**63)
+    def profile_seed(self, profile_index: int) -> int:
+        """The seed of one simulated worker, the same for all its tasks (each task's own
+        draws come from the seed and the task's index, as in the sim)."""
+        return (self.seed * 1_000_003 + profile_index * 10_007) % (2**63)
 
 
-_TOP_KEYS = ("mode", "seed", "lcm_url", "task_time_limit_s", "model_dir", "out_dir", "tasks",
-             "profiles")
+_TOP_KEYS = (
+    "mode",
+    "seed",
+    "lcm_url",
+    "task_time_limit_s",
+    "model_dir",
+    "out_dir",
+    "tasks",
+    "profiles",
+)
 _TASK_KEYS = ("demonstration", "evaluation")
 
 
@@ -175,8 +216,7 @@ def _fail(source: str, key: str, what: str) -> ConfigError:
 def _unknown(source: str, prefix: str, key: str, allowed: tuple[str, ...]) -> ConfigError:
     near = difflib.get_close_matches(key, allowed, n=1, cutoff=0.6)
     hint = f"did you mean '{near[0]}'? " if near else ""
-    return _fail(source, prefix + key,
-                 f"unknown key; {hint}allowed: {', '.join(allowed)}")
+    return _fail(source, prefix + key, f"unknown key; {hint}allowed: {', '.join(allowed)}")
 
 
 def _int(source: str, key: str, v: Any, lo: int, hi: int) -> int:
@@ -197,14 +237,22 @@ def check_lcm_url(url: str, source: str = "<config>", key: str = "lcm_url") -> s
     """Return ``url`` if it is an LCM provider URL hrc can use, else raise ConfigError."""
     scheme, sep, rest = url.partition("://")
     if not sep or scheme not in URL_SCHEMES:
-        raise _fail(source, key, f"{url!r} is not an LCM URL: the scheme must be one of "
-                    f"{', '.join(s + '://' for s in URL_SCHEMES)} (e.g. memq://)")
+        raise _fail(
+            source,
+            key,
+            f"{url!r} is not an LCM URL: the scheme must be one of "
+            f"{', '.join(s + '://' for s in URL_SCHEMES)} (e.g. memq://)",
+        )
     target = rest.split("?", 1)[0]
     if scheme in ("tcpq", "udpm"):
         host, colon, port = target.rpartition(":")
         if not colon or not host or not port.isdigit() or not 0 < int(port) < 65536:
-            raise _fail(source, key, f"{url!r}: {scheme}:// needs HOST:PORT with a port in "
-                        f"1..65535, e.g. {scheme}://127.0.0.1:7700")
+            raise _fail(
+                source,
+                key,
+                f"{url!r}: {scheme}:// needs HOST:PORT with a port in "
+                f"1..65535, e.g. {scheme}://127.0.0.1:7700",
+            )
     if scheme == "file" and not target:
         raise _fail(source, key, f"{url!r}: file:// needs a path, e.g. file:///tmp/run.lcmlog")
     return url
@@ -221,14 +269,19 @@ def _flatten_profile(source: str, key: str, table: dict[str, Any]) -> dict[str, 
     return out
 
 
-def _profile(source: str, i: int, item: Any, shipped: tuple[str, ...],
-             keys: tuple[str, ...]) -> ProfileSpec:
+def _profile(
+    source: str, i: int, item: Any, shipped: tuple[str, ...], keys: tuple[str, ...]
+) -> ProfileSpec:
     key = f"profiles[{i}]"
     if isinstance(item, str):
         item = {"name": item}
     if not isinstance(item, dict):
-        raise _fail(source, key, "must be a profile name or a table with base / name and "
-                    f"fields to override, got {type(item).__name__} {item!r}")
+        raise _fail(
+            source,
+            key,
+            "must be a profile name or a table with base / name and "
+            f"fields to override, got {type(item).__name__} {item!r}",
+        )
     flat = _flatten_profile(source, key, item)
     name = _str(source, f"{key}.name", flat.pop("name", flat.get("base", "")))
     base = _str(source, f"{key}.base", flat.pop("base", name))
@@ -238,9 +291,12 @@ def _profile(source: str, i: int, item: Any, shipped: tuple[str, ...],
         near = difflib.get_close_matches(base, shipped, n=1, cutoff=0.5)
         hint = f"did you mean '{near[0]}'? " if near else ""
         what = "base" if "base" in item else "name"
-        raise _fail(source, f"{key}.{what}",
-                    f"unknown worker profile '{base}'; {hint}shipped profiles: "
-                    f"{', '.join(shipped)} (a new name needs base = one of them)")
+        raise _fail(
+            source,
+            f"{key}.{what}",
+            f"unknown worker profile '{base}'; {hint}shipped profiles: "
+            f"{', '.join(shipped)} (a new name needs base = one of them)",
+        )
     overrides: dict[str, float] = {}
     for k, v in flat.items():
         if k not in keys:
@@ -275,11 +331,17 @@ def from_dict(data: dict[str, Any], source: str = "<config>") -> RunConfig:
         kw["lcm_url"] = check_lcm_url(_str(source, "lcm_url", data["lcm_url"]), source)
     if "task_time_limit_s" in data:
         v = data["task_time_limit_s"]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
-                or not 0 < v <= MAX_TASK_TIME_LIMIT_S:
-            raise _fail(source, "task_time_limit_s",
-                        f"must be a number of seconds in (0, {MAX_TASK_TIME_LIMIT_S:g}], "
-                        f"got {v!r}")
+        if (
+            isinstance(v, bool)
+            or not isinstance(v, (int, float))
+            or not math.isfinite(v)
+            or not 0 < v <= MAX_TASK_TIME_LIMIT_S
+        ):
+            raise _fail(
+                source,
+                "task_time_limit_s",
+                f"must be a number of seconds in (0, {MAX_TASK_TIME_LIMIT_S:g}], got {v!r}",
+            )
         kw["task_time_limit_s"] = float(v)
     if "model_dir" in data:
         md = _str(source, "model_dir", data["model_dir"])
@@ -298,8 +360,11 @@ def from_dict(data: dict[str, Any], source: str = "<config>") -> RunConfig:
         kw[f"{k}_tasks"] = _int(source, f"tasks.{k}", v, 0, MAX_TASKS_PER_PHASE)
     profiles = data.get("profiles")
     if profiles is None:
-        raise _fail(source, "profiles", "missing; list at least one worker profile, e.g. "
-                    'profiles = ["skilled"]')
+        raise _fail(
+            source,
+            "profiles",
+            'missing; list at least one worker profile, e.g. profiles = ["skilled"]',
+        )
     if not isinstance(profiles, list) or not profiles:
         raise _fail(source, "profiles", "must be a non-empty list of profile names or tables")
     shipped, keys = shipped_profiles(), profile_keys()
@@ -307,14 +372,21 @@ def from_dict(data: dict[str, Any], source: str = "<config>") -> RunConfig:
     names = [s.name for s in specs]
     for n in names:
         if names.count(n) > 1:
-            raise _fail(source, "profiles", f"profile name '{n}' appears twice; give each "
-                        "a distinct name (logs are named after it)")
+            raise _fail(
+                source,
+                "profiles",
+                f"profile name '{n}' appears twice; give each "
+                "a distinct name (logs are named after it)",
+            )
     kw["profiles"] = specs
     cfg = RunConfig(**kw)
     if cfg.model_dir is None and cfg.demonstration_tasks == 0 and cfg.mode == "rule_based":
-        raise _fail(source, "tasks.demonstration",
-                    "is 0 and model_dir is empty: rule_based needs a cell model; give "
-                    "model_dir or at least one demonstration task")
+        raise _fail(
+            source,
+            "tasks.demonstration",
+            "is 0 and model_dir is empty: rule_based needs a cell model; give "
+            "model_dir or at least one demonstration task",
+        )
     return cfg
 
 

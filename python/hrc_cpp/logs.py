@@ -255,8 +255,10 @@ def read(path: str | os.PathLike, channels: set[str] | None = None) -> Log:
             c.messages.append(m)
             c.log_utime.append(ts)
     if n == 0 and path.stat().st_size > 0:
-        raise InputError(f"{path} is not an LCM log: no whole event in {path.stat().st_size} "
-                         "bytes; give a file written by lcm-logger or hrc run")
+        raise InputError(
+            f"{path} is not an LCM log: no whole event in {path.stat().st_size} "
+            "bytes; give a file written by lcm-logger or hrc run"
+        )
     return Log(path, out, n, truncated)
 
 
@@ -345,7 +347,12 @@ def summary(path: str | os.PathLike) -> LogSummary:
     log = read(path, channels=set())
     rows = [
         ChannelSummary(
-            c.name, c.type_name or "?", c.count, c.rate_hz, c.first_utime, c.last_utime,
+            c.name,
+            c.type_name or "?",
+            c.count,
+            c.rate_hz,
+            c.first_utime,
+            c.last_utime,
             c.decode_errors,
         )
         for c in sorted(log.channels.values(), key=lambda c: c.name)
@@ -356,11 +363,16 @@ def summary(path: str | os.PathLike) -> LogSummary:
 def format_summary(s: LogSummary) -> str:
     """The summary as a fixed-width table for a terminal."""
     t0 = min((c.first_utime for c in s.channels), default=0)
-    head = f"{'channel':<20} {'type':<22} {'count':>7} {'rate[Hz]':>9} " \
+    head = (
+        f"{'channel':<20} {'type':<22} {'count':>7} {'rate[Hz]':>9} "
         f"{'first[s]':>9} {'last[s]':>9} {'errors':>6}"
-    lines = [f"{s.path}: {s.events} events, {s.duration_s:.3f} s, "
-             f"{s.decode_errors} decode errors" + (" (file cut short)" if s.truncated else ""),
-             head, "-" * len(head)]
+    )
+    lines = [
+        f"{s.path}: {s.events} events, {s.duration_s:.3f} s, "
+        f"{s.decode_errors} decode errors" + (" (file cut short)" if s.truncated else ""),
+        head,
+        "-" * len(head),
+    ]
     for c in s.channels:
         lines.append(
             f"{c.channel:<20} {c.type_name:<22} {c.count:>7} {c.rate_hz:>9.2f} "
@@ -392,7 +404,9 @@ def export(path: str | os.PathLike, out_dir: str | os.PathLike, format: str = "c
         no file.
     """
     if format not in EXPORT_FORMATS:
-        raise InputError(f"unknown export format {format!r}: use one of {', '.join(EXPORT_FORMATS)}")
+        raise InputError(
+            f"unknown export format {format!r}: use one of {', '.join(EXPORT_FORMATS)}"
+        )
     if format == "parquet":
         try:
             import pyarrow as pa
@@ -414,7 +428,7 @@ def export(path: str | os.PathLike, out_dir: str | os.PathLike, format: str = "c
             with open(f, "w", newline="") as fh:
                 w = csv.writer(fh)
                 w.writerow(cols)
-                w.writerows(zip(*(cols[k].tolist() for k in cols)))
+                w.writerows(zip(*(cols[k].tolist() for k in cols), strict=False))
         else:
             table = pa.table({k: (v.tolist() if v.dtype == object else v) for k, v in cols.items()})
             pq.write_table(table, f)

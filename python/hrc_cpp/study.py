@@ -41,6 +41,27 @@ WORK_HEIGHT = 0.06  # [m]
 NUM_JOINTS = 18  # COCO-18
 RIGHT_WRIST, RIGHT_ELBOW, RIGHT_SHOULDER = 4, 3, 2
 
+# SKT fitter settings for the simulated cell (paper 000 §III.B). The fitter's defaults suit
+# the real camera recordings (1 cm areas); the simulated worker scatters a station's visits
+# by 1-2 cm with 1 cm camera noise, and places products at WS3 / WS4 for only ~2 s of a
+# ~160 s task. So: a mean-shift bandwidth of 4 cm (stations are >= 30 cm apart), a 1.2 cm
+# floor on every SKT axis, keep areas with >= 1 % of the work time, and an access radius
+# enclosing 99 % of an SKT's Gaussian (a 90 % one splits one long WS2 dwell into dozens
+# of accesses on noise).
+SIM_SKT_FITTER = {
+    "bandwidth_m": 0.04,
+    "min_std_m": 0.012,
+    "min_dwell_fraction": 0.01,
+    "access_probability": 0.99,
+}
+
+
+def sim_skt_fitter() -> Any:
+    """An hrc_cpp.fit.SktFitter configured by SIM_SKT_FITTER."""
+    from hrc_cpp import fit
+
+    return fit.SktFitter(**SIM_SKT_FITTER)
+
 
 def _say(msg: str) -> None:
     print(msg, flush=True)
@@ -79,12 +100,14 @@ class SyntheticWorker:
     noise: float = 0.008
     visit_scatter: float = 0.012
     time_scale: float = 1.0
-    dwell_median_s: dict[str, float] = field(default_factory=lambda: {
-        "WS1": 4.0, "WS2_7": 25.0, "WS2_13": 42.0, "place": 2.0})
+    dwell_median_s: dict[str, float] = field(
+        default_factory=lambda: {"WS1": 4.0, "WS2_7": 25.0, "WS2_13": 42.0, "place": 2.0}
+    )
     dwell_spread: float = 0.2
 
-    def task(self, rng: np.random.Generator, t0_s: float = 0.0
-             ) -> tuple[np.ndarray, np.ndarray, list[tuple[str, float, float]]]:
+    def task(
+        self, rng: np.random.Generator, t0_s: float = 0.0
+    ) -> tuple[np.ndarray, np.ndarray, list[tuple[str, float, float]]]:
         """One task: frame times [s], wrist (N, 3) [m], and the true visits
         (station, start [s], end [s])."""
         if not (self.fps > 0 and self.time_scale > 0):
@@ -130,8 +153,13 @@ class SyntheticWorker:
         return float(med * math.exp(rng.normal(0.0, self.dwell_spread)))
 
 
-def write_skeleton_log(path: str | os.PathLike, t_s: np.ndarray, wrist: np.ndarray,
-                       rng: np.random.Generator, noise: float = 0.008) -> Path:
+def write_skeleton_log(
+    path: str | os.PathLike,
+    t_s: np.ndarray,
+    wrist: np.ndarray,
+    rng: np.random.Generator,
+    noise: float = 0.008,
+) -> Path:
     """Write frames as ``skeleton_t`` on HRC_SKELETON, the way the camera bridge would:
     the right arm follows the wrist, joints a camera does not see are NaN, confidence 0."""
     from hrc_cpp.msg import skeleton_t
@@ -141,7 +169,7 @@ def write_skeleton_log(path: str | os.PathLike, t_s: np.ndarray, wrist: np.ndarr
     log = lcm.EventLog(str(path), "w", overwrite=True)
     try:
         shoulder = np.array([0.15, -0.55, 1.25])
-        for i, (t, w) in enumerate(zip(t_s, wrist)):
+        for i, (t, w) in enumerate(zip(t_s, wrist, strict=False)):
             s = skeleton_t()
             s.utime = round(t * 1e6)
             s.frame = i
@@ -163,8 +191,11 @@ def write_skeleton_log(path: str | os.PathLike, t_s: np.ndarray, wrist: np.ndarr
     return path
 
 
-def write_access_log(path: str | os.PathLike, work_log: Sequence[tuple[int, float, float]],
-                     skeleton_log: str | os.PathLike | None = None) -> Path:
+def write_access_log(
+    path: str | os.PathLike,
+    work_log: Sequence[tuple[int, float, float]],
+    skeleton_log: str | os.PathLike | None = None,
+) -> Path:
     """Write a work log as HRC_ACCESS enter / exit events (after the skeleton frames of
     ``skeleton_log`` if given), so the timeline and lcm-spy show it."""
     from hrc_cpp.msg import access_event_t
@@ -194,9 +225,11 @@ def write_access_log(path: str | os.PathLike, work_log: Sequence[tuple[int, floa
     return path
 
 
-def access_accuracy(visits: Sequence[tuple[str, float, float]],
-                    work_log: Sequence[tuple[int, float, float]],
-                    skt_station: Sequence[str | None]) -> float:
+def access_accuracy(
+    visits: Sequence[tuple[str, float, float]],
+    work_log: Sequence[tuple[int, float, float]],
+    skt_station: Sequence[str | None],
+) -> float:
     """Share of true station visits the work log recognises (paper 000 §VI.C "access
     accuracy"): a visit counts when an access of an SKT at that station overlaps at least
     half of it; 0 with no visits."""
@@ -204,8 +237,11 @@ def access_accuracy(visits: Sequence[tuple[str, float, float]],
         return 0.0
     hits = 0
     for station, a, b in visits:
-        overlap = sum(max(0.0, min(b, e) - max(a, s)) for k, s, e in work_log
-                      if 0 <= k < len(skt_station) and skt_station[k] == station)
+        overlap = sum(
+            max(0.0, min(b, e) - max(a, s))
+            for k, s, e in work_log
+            if 0 <= k < len(skt_station) and skt_station[k] == station
+        )
         hits += overlap >= 0.5 * (b - a)
     return hits / len(visits)
 
@@ -222,8 +258,14 @@ class SyntheticResult:
     model_dir: Path | None
 
 
-def synthetic_demo(out_dir: str | os.PathLike, *, tasks: int = 3, seed: int = 1,
-                   worker: SyntheticWorker | None = None, quiet: bool = False) -> SyntheticResult:
+def synthetic_demo(
+    out_dir: str | os.PathLike,
+    *,
+    tasks: int = 3,
+    seed: int = 1,
+    worker: SyntheticWorker | None = None,
+    quiet: bool = False,
+) -> SyntheticResult:
     """Synthetic demonstration → skeleton logs → fitted cell model → work logs.
 
     Parameters
@@ -249,30 +291,43 @@ def synthetic_demo(out_dir: str | os.PathLike, *, tasks: int = 3, seed: int = 1,
     for i in range(tasks):
         t, wrist, visits = worker.task(rng, t0_s=t0 + 1.0)
         t0 = float(t[-1])
-        p = write_skeleton_log(out_dir / "demonstration" / f"task_{i:02d}.lcmlog", t, wrist,
-                               rng, worker.noise)
+        p = write_skeleton_log(
+            out_dir / "demonstration" / f"task_{i:02d}.lcmlog", t, wrist, rng, worker.noise
+        )
         logs_.append(p)
         visits_.append(visits)
         trajs.append(io.read_lcm_log(p))
-        say(f"demonstration task {i}: {len(t)} frames, {t[-1] - t[0]:.0f} s, "
-            f"{len(visits)} station visits -> {p}")
-    model = fit.fit_cell_model(trajs, station_layout=STATIONS, fps=worker.fps, progress=not quiet)
+        say(
+            f"demonstration task {i}: {len(t)} frames, {t[-1] - t[0]:.0f} s, "
+            f"{len(visits)} station visits -> {p}"
+        )
+    model = fit.fit_cell_model(
+        trajs,
+        skt_fitter=sim_skt_fitter(),
+        station_layout=STATIONS,
+        fps=worker.fps,
+        progress=not quiet,
+    )
     stations = [s.station for s in model.skts]
     say(f"\ncell model: {len(model.skts)} SKTs")
     for k, s in enumerate(model.skts):
         edges = model.work_time_edges[k]
-        say(f"  SKT {k}: {s.station or '-':<4} mean ({s.mean[0]:+.3f}, {s.mean[1]:+.3f}, "
+        say(
+            f"  SKT {k}: {s.station or '-':<4} mean ({s.mean[0]:+.3f}, {s.mean[1]:+.3f}, "
             f"{s.mean[2]:+.3f}) m, sd {np.sqrt(np.diag(s.covariance)).round(3).tolist()} m, "
-            f"access radius {s.access_radius:.2f}, human-error threshold {edges[0]:.2f} s")
+            f"access radius {s.access_radius:.2f}, human-error threshold {edges[0]:.2f} s"
+        )
     skt_set, params = model.skt_set(), model.tracker_params()
     work_logs = [fit.track_trajectory(skt_set, params, tr) for tr in trajs]
-    acc = [access_accuracy(v, w, stations) for v, w in zip(visits_, work_logs)]
+    acc = [access_accuracy(v, w, stations) for v, w in zip(visits_, work_logs, strict=False)]
     say("\nwork log of demonstration task 0 (paper 000 §III.B):")
     for skt, s, e in work_logs[0]:
         say(f"  {s - trajs[0].t[0]:7.1f} s  SKT {skt} {stations[skt] or '-':<4} {e - s:5.1f} s")
     for i, a in enumerate(acc):
-        say(f"task {i}: access accuracy {a:.3f} ({len(work_logs[i])} accesses, "
-            f"{len(visits_[i])} visits)")
+        say(
+            f"task {i}: access accuracy {a:.3f} ({len(work_logs[i])} accesses, "
+            f"{len(visits_[i])} visits)"
+        )
     model_dir = None
     if hasattr(model, "save"):
         model_dir = out_dir / "model"
@@ -280,11 +335,15 @@ def synthetic_demo(out_dir: str | os.PathLike, *, tasks: int = 3, seed: int = 1,
         say(f"cell model -> {model_dir}")
     pictures = []
     for i in range(min(tasks, 1)):
-        alog = write_access_log(out_dir / "demonstration" / f"task_{i:02d}_access.lcmlog",
-                                work_logs[i], logs_[i])
-        png = timeline.plot_task(alog, out_dir / f"timeline_task_{i:02d}.png",
-                                 title=f"synthetic demonstration task {i}",
-                                 skt_labels=[f"SKT {k} {s or ''}" for k, s in enumerate(stations)])
+        alog = write_access_log(
+            out_dir / "demonstration" / f"task_{i:02d}_access.lcmlog", work_logs[i], logs_[i]
+        )
+        png = timeline.plot_task(
+            alog,
+            out_dir / f"timeline_task_{i:02d}.png",
+            title=f"synthetic demonstration task {i}",
+            skt_labels=[f"SKT {k} {s or ''}" for k, s in enumerate(stations)],
+        )
         pictures.append(png)
         say(f"timeline -> {png}")
     return SyntheticResult(model, logs_, work_logs, acc, pictures, model_dir)
@@ -302,9 +361,241 @@ def runtime_available() -> bool:
     return hasattr(runtime, "EmbeddedRun") and hasattr(sim, "profiles")
 
 
-def demo(out_dir: str | os.PathLike, *, seed: int = 1, tasks: int | None = None,
-         synthetic: bool = False) -> Any:
-    """``hrc demo``: the runtime study in small if built, else the synthetic demonstration."""
+@dataclass
+class TaskResult:
+    """One task of a run: where its log is and what its summary said."""
+
+    profile: str
+    phase: str  # "demonstration" or "evaluation"
+    mode: str
+    task_index: int
+    seed: int
+    log: Path
+    achievement_rate: float
+    access_accuracy: float  # NaN without a cell model (no recognizer)
+    visits: int
+    decisions: int
+    wrong_decisions: int
+    feedback: int
+    sim_duration_s: float
+    wall_s: float
+    decode_errors: int
+    logged_events: int
+    picture: Path | None = None
+
+
+@dataclass
+class ProfileResult:
+    """Per profile: its tasks and the model it ran with."""
+
+    name: str
+    model_dir: Path | None
+    tasks: list[TaskResult] = field(default_factory=list)
+
+    def mean(self, phase: str, attr: str) -> float:
+        vals = [getattr(t, attr) for t in self.tasks if t.phase == phase]
+        vals = [v for v in vals if not math.isnan(v)]
+        return float(np.mean(vals)) if vals else math.nan
+
+
+def _rate(acc: Any) -> float:
+    r = acc.rate() if callable(getattr(acc, "rate", None)) else getattr(acc, "rate", math.nan)
+    return float(r)
+
+
+def run_task(
+    cfg: Any,
+    spec: Any,
+    profile_index: int,
+    phase: str,
+    task_index: int,
+    mode: str,
+    model_dir: Path | None,
+    log_path: Path,
+) -> TaskResult:
+    """One task on the C++ runtime (EmbeddedRun: every component on the run's LCM URL,
+    simulated clock) writing its LCM log."""
+    from hrc_cpp._core import runtime
+
+    kv = spec.as_kv()
+    # The sim treats task indices >= demo_tasks as after the demonstrations (§VI.B).
+    kv.setdefault("demo_tasks", str(cfg.demonstration_tasks))
+    log_path.parent.mkdir(parents=True, exist_ok=True)
+    rc = runtime.RunConfig()
+    rc.profile = kv
+    rc.seed = cfg.profile_seed(profile_index)
+    rc.task_index = task_index
+    rc.mode = mode
+    rc.lcm_url = cfg.lcm_url
+    rc.duration_s = cfg.task_time_limit_s
+    rc.model_dir = str(model_dir) if model_dir is not None else ""
+    rc.log_path = str(log_path)
+    s = runtime.EmbeddedRun(rc).run()
+    return TaskResult(
+        profile=spec.name,
+        phase=phase,
+        mode=mode,
+        task_index=task_index,
+        seed=rc.seed,
+        log=log_path,
+        achievement_rate=float(s.achievement_rate),
+        access_accuracy=_rate(s.access),
+        visits=int(s.access.visits),
+        decisions=int(s.decisions),
+        wrong_decisions=int(s.wrong_decisions),
+        feedback=int(s.feedback),
+        sim_duration_s=float(s.sim_duration_s),
+        wall_s=float(s.wall_s),
+        decode_errors=int(s.decode_errors),
+        logged_events=int(s.logged_events),
+    )
+
+
+def _fit_from_logs(log_paths: Sequence[Path], model_dir: Path, quiet: bool) -> Any:
+    """Fit SKTs and thresholds from the demonstration logs' skeletons (§III.B-C)."""
+    from hrc_cpp import fit, io
+
+    trajs = [io.read_lcm_log(p) for p in log_paths]
+    model = fit.fit_cell_model(
+        trajs, skt_fitter=sim_skt_fitter(), station_layout=STATIONS, fps=30.0, progress=not quiet
+    )
+    model.save(model_dir)
+    return model
+
+
+def _write_results(path: Path, results: Sequence[ProfileResult]) -> Path:
+    import csv
+
+    cols = [
+        "profile",
+        "phase",
+        "mode",
+        "task_index",
+        "seed",
+        "achievement_rate",
+        "access_accuracy",
+        "visits",
+        "decisions",
+        "wrong_decisions",
+        "feedback",
+        "sim_duration_s",
+        "wall_s",
+        "decode_errors",
+        "log",
+    ]
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(cols)
+        for r in results:
+            for t in r.tasks:
+                w.writerow([getattr(t, c) for c in cols])
+    return path
+
+
+def run(
+    cfg: Any,
+    out_dir: str | os.PathLike | None = None,
+    *,
+    pictures: bool = True,
+    quiet: bool = False,
+) -> list[ProfileResult]:
+    """``hrc run``: the phases a RunConfig describes (hrc_cpp.config), per profile.
+
+    Per profile: the demonstration phase (mode operator) unless ``model_dir`` is set,
+    a cell model fitted from its skeleton logs into ``OUT/PROFILE/model``, then the
+    evaluation phase in ``cfg.mode``. Writes ``OUT/PROFILE/PHASE/task_NN.lcmlog``,
+    a timeline picture per evaluation task and ``OUT/results.csv``; prints access
+    accuracy and task achievement rate per profile (paper 000 §VI.C).
+    """
+    if not runtime_available():
+        from hrc_cpp import HrcError
+
+        raise HrcError(
+            "hrc run needs the C++ runtime (hrc_cpp._core.runtime.EmbeddedRun), "
+            "which this build does not have; `hrc demo --synthetic` runs without it"
+        )
+    from hrc_cpp import timeline
+
+    say = (lambda s: None) if quiet else _say
+    out = Path(out_dir) if out_dir is not None else cfg.out_dir
+    out.mkdir(parents=True, exist_ok=True)
+    results = []
+    for pi, spec in enumerate(cfg.profiles):
+        pdir = out / spec.name
+        res = ProfileResult(spec.name, cfg.model_dir)
+        demo_logs = []
+        n_demo = cfg.demonstration_tasks if cfg.model_dir is None else 0
+        for j in range(n_demo):
+            t = run_task(
+                cfg,
+                spec,
+                pi,
+                "demonstration",
+                j,
+                "operator",
+                None,
+                pdir / "demonstration" / f"task_{j:02d}.lcmlog",
+            )
+            res.tasks.append(t)
+            demo_logs.append(t.log)
+            say(
+                f"{spec.name}: demonstration task {j} (operator): achievement "
+                f"{t.achievement_rate:.3f}, {t.sim_duration_s:.0f} s simulated in "
+                f"{t.wall_s:.1f} s -> {t.log}"
+            )
+        if cfg.model_dir is None and demo_logs:
+            res.model_dir = pdir / "model"
+            model = _fit_from_logs(demo_logs, res.model_dir, quiet)
+            say(
+                f"{spec.name}: cell model of {len(model.skts)} SKTs at "
+                f"{', '.join(s.station or '-' for s in model.skts)} -> {res.model_dir}"
+            )
+        for j in range(cfg.evaluation_tasks):
+            md = res.model_dir
+            t = run_task(
+                cfg,
+                spec,
+                pi,
+                "evaluation",
+                n_demo + j,
+                cfg.mode,
+                md,
+                pdir / "evaluation" / f"task_{j:02d}.lcmlog",
+            )
+            if pictures:
+                t.picture = timeline.plot_task(
+                    t.log, t.log.with_suffix(".png"), title=f"{spec.name}, {cfg.mode} task {j}"
+                )
+            res.tasks.append(t)
+            say(
+                f"{spec.name}: {cfg.mode} task {j}: access accuracy {t.access_accuracy:.3f} "
+                f"({t.visits} visits), achievement {t.achievement_rate:.3f}, "
+                f"{t.decisions} decisions ({t.wrong_decisions} wrong), "
+                f"{t.wall_s:.1f} s wall"
+            )
+        results.append(res)
+    path = _write_results(out / "results.csv", results)
+    phase = "evaluation" if cfg.evaluation_tasks else "demonstration"
+    say(f"\n{'profile':<16} {'tasks':>5} {'access accuracy':>16} {'achievement rate':>17}")
+    for r in results:
+        n = sum(t.phase == phase for t in r.tasks)
+        say(
+            f"{r.name:<16} {n:>5} {r.mean(phase, 'access_accuracy'):>16.3f} "
+            f"{r.mean(phase, 'achievement_rate'):>17.3f}"
+        )
+    say(f"results -> {path}")
+    return results
+
+
+def demo(
+    out_dir: str | os.PathLike, *, seed: int = 1, tasks: int | None = None, synthetic: bool = False
+) -> Any:
+    """``hrc demo``: the runtime study in small if built, else the synthetic demonstration.
+
+    With the runtime: profiles ``skilled``, ``average`` and ``small_skt`` (failure cause
+    1), ``tasks`` demonstration (operator) and ``tasks`` before-learning (rule-based)
+    tasks each.
+    """
     t0 = time.perf_counter()
     if synthetic or not runtime_available():
         if not synthetic:
@@ -313,22 +604,23 @@ def demo(out_dir: str | os.PathLike, *, seed: int = 1, tasks: int | None = None,
     else:
         from hrc_cpp import config
 
-        cfg = config.from_dict({
-            "seed": seed, "mode": "rule_based", "out_dir": str(out_dir),
-            "tasks": {"demonstration": tasks or 2, "evaluation": tasks or 2},
-            "profiles": ["skilled", "average", "small_skt"],
-        }, "hrc demo")
+        cfg = config.from_dict(
+            {
+                "seed": seed,
+                "mode": "rule_based",
+                "out_dir": str(out_dir),
+                "task_time_limit_s": 360.0,
+                "tasks": {"demonstration": tasks or DEMO_TASKS, "evaluation": tasks or DEMO_TASKS},
+                "profiles": list(DEMO_PROFILES),
+            },
+            "hrc demo",
+        )
         result = run(cfg)
-    print(f"hrc demo: done in {time.perf_counter() - t0:.1f} s, output in {out_dir}",
-          file=sys.stderr)
+    print(
+        f"hrc demo: done in {time.perf_counter() - t0:.1f} s, output in {out_dir}", file=sys.stderr
+    )
     return result
 
 
-def run(cfg: Any, out_dir: str | os.PathLike | None = None) -> Any:
-    """``hrc run``: the phases a RunConfig describes (hrc_cpp.config)."""
-    if not runtime_available():
-        from hrc_cpp import HrcError
-
-        raise HrcError("hrc run needs the C++ runtime (hrc_cpp._core.runtime.EmbeddedRun), "
-                       "which this build does not have; `hrc demo --synthetic` runs without it")
-    raise NotImplementedError  # replaced when the runtime binding lands
+DEMO_PROFILES = ("skilled", "average", "small_skt")
+DEMO_TASKS = 2

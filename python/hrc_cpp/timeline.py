@@ -20,9 +20,14 @@ from matplotlib.figure import Figure
 from hrc_cpp import InputError, logs
 
 TASK_NAMES = ("wait", "refill blocks", "supply container", "retrieve WS3", "retrieve WS4")
-_INVENTORY = (("blocks_ws1", "blocks at WS1"), ("containers_ws1", "containers at WS1"),
-              ("products_ws3", "products at WS3"), ("products_ws4", "products at WS4"),
-              ("stored", "stored"), ("assemblies_made", "assemblies made"))
+_INVENTORY = (
+    ("blocks_ws1", "blocks at WS1"),
+    ("containers_ws1", "containers at WS1"),
+    ("products_ws3", "products at WS3"),
+    ("products_ws4", "products at WS4"),
+    ("stored", "stored"),
+    ("assemblies_made", "assemblies made"),
+)
 
 
 def access_intervals(log: logs.Log) -> list[tuple[int, int, int]]:
@@ -84,10 +89,12 @@ def plot_task(
     skts = sorted({s for s, _, _ in intervals})
     n_skt = max(skts, default=-1) + 1
     for skt, a, b in intervals:
-        ax_w.broken_barh([(sec(a), max(sec(b) - sec(a), 1e-3))], (skt - 0.35, 0.7),
-                         color=f"C{skt % 10}")
-    labels = [skt_labels[k] if skt_labels and k < len(skt_labels) else f"SKT {k}"
-              for k in range(n_skt)]
+        ax_w.broken_barh(
+            [(sec(a), max(sec(b) - sec(a), 1e-3))], (skt - 0.35, 0.7), color=f"C{skt % 10}"
+        )
+    labels = [
+        skt_labels[k] if skt_labels and k < len(skt_labels) else f"SKT {k}" for k in range(n_skt)
+    ]
     ax_w.set_yticks(range(n_skt), labels)
     ax_w.set_ylim(-0.7, max(n_skt, 1) - 0.3)
     ax_w.set_ylabel("worker access")
@@ -97,20 +104,40 @@ def plot_task(
     rs = log.channels.get(logs.ROBOT_STATE)
     if rs and rs.messages:
         cols = rs.columns()
-        ax_r.step(sec(cols["utime"]), cols["task"], where="post", color="k", lw=1.2,
-                  label="executing")
+        ax_r.step(
+            sec(cols["utime"]), cols["task"], where="post", color="k", lw=1.2, label="executing"
+        )
         hold = cols["holding"].astype(bool)
         if hold.any():
-            ax_r.fill_between(sec(cols["utime"]), 0, cols["task"], where=hold, step="post",
-                              color="0.8", label="holding")
+            ax_r.fill_between(
+                sec(cols["utime"]),
+                0,
+                cols["task"],
+                where=hold,
+                step="post",
+                color="0.8",
+                label="holding",
+            )
     cmds = log.messages(logs.ROBOT_CMD)
     if cmds:
-        ax_r.plot(sec([c.utime for c in cmds]), [c.task for c in cmds], "o", ms=5,
-                  color="C0", label="command")
+        ax_r.plot(
+            sec([c.utime for c in cmds]),
+            [c.task for c in cmds],
+            "o",
+            ms=5,
+            color="C0",
+            label="command",
+        )
     fbs = log.messages(logs.FEEDBACK)
     if fbs:
-        ax_r.plot(sec([f.utime for f in fbs]), [f.task for f in fbs], "v", ms=9,
-                  color="C3", label="worker feedback")
+        ax_r.plot(
+            sec([f.utime for f in fbs]),
+            [f.task for f in fbs],
+            "v",
+            ms=9,
+            color="C3",
+            label="worker feedback",
+        )
     ax_r.set_yticks(range(len(TASK_NAMES)), TASK_NAMES)
     ax_r.set_ylim(-0.5, len(TASK_NAMES) - 0.5)
     ax_r.set_ylabel("robot task")
@@ -134,8 +161,15 @@ def plot_task(
         color = "C3" if d.human_error else "0.55"
         for ax in (ax_w, ax_r, ax_c):
             ax.axvline(sec(d.utime), color=color, lw=0.8, ls=":" if d.task == 0 else "-")
-        ax_w.annotate(str(d.task), (sec(d.utime), 1.0), xycoords=("data", "axes fraction"),
-                      fontsize=7, ha="center", va="bottom", color=color)
+        ax_w.annotate(
+            str(d.task),
+            (sec(d.utime), 1.0),
+            xycoords=("data", "axes fraction"),
+            fontsize=7,
+            ha="center",
+            va="bottom",
+            color=color,
+        )
     fig.suptitle(title or log.path.name)
     png = Path(png)
     png.parent.mkdir(parents=True, exist_ok=True)

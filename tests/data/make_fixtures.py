@@ -28,7 +28,6 @@ from pathlib import Path
 
 import lcm
 import numpy as np
-
 from hrc_cpp import msg
 
 HERE = Path(__file__).resolve().parent

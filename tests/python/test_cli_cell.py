@@ -11,7 +11,6 @@ import time
 from pathlib import Path
 
 import pytest
-
 from hrc_cpp import cli, cli_cell
 
 DATA = Path(__file__).resolve().parents[1] / "data"
@@ -33,8 +32,7 @@ def test_log_summary_missing_file_is_clean_error(capsys, tmp_path):
 
 
 def test_log_export_csv(tmp_path, capsys):
-    assert cli.main(["log", "export", str(FIXTURE), "--out", str(tmp_path), "--format",
-                     "csv"]) == 0
+    assert cli.main(["log", "export", str(FIXTURE), "--out", str(tmp_path), "--format", "csv"]) == 0
     out = capsys.readouterr().out.split()
     assert len(out) == 8
     assert (tmp_path / "HRC_ACCESS.csv").read_text().count("\n") == 5  # header + 4
@@ -81,8 +79,17 @@ def test_hrc_types_jar_has_our_classes():
 
     jar = cli_cell.spy_classpath()[1]
     names = set(zipfile.ZipFile(jar).namelist())
-    for t in ("skeleton_t", "access_event_t", "cell_state_t", "selection_decision_t",
-              "robot_state_t", "feedback_t", "robot_cmd_t", "task_estimate_t", "sim_clock_t"):
+    for t in (
+        "skeleton_t",
+        "access_event_t",
+        "cell_state_t",
+        "selection_decision_t",
+        "robot_state_t",
+        "feedback_t",
+        "robot_cmd_t",
+        "task_estimate_t",
+        "sim_clock_t",
+    ):
         assert f"hrc/{t}.class" in names
 
 
@@ -94,8 +101,13 @@ def _free_port() -> int:
 
 def _hrc(*args: str, env: dict[str, str], timeout: float) -> subprocess.CompletedProcess:
     code = "import sys; from hrc_cpp.cli import main; sys.exit(main(sys.argv[1:]))"
-    return subprocess.run([sys.executable, "-c", code, *args], env=env, capture_output=True,
-                          text=True, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-c", code, *args],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
 @pytest.mark.slow
@@ -109,9 +121,11 @@ def test_spy_headless(tmp_path):
         assert r.returncode == 1
         assert "no DISPLAY" in r.stderr and "xvfb" in r.stderr
         return
-    hub = subprocess.Popen(["java", "-cp", str(cli_cell.spy_classpath()[0]),
-                            "lcm.lcm.TCPService", str(port)], stdout=subprocess.DEVNULL,
-                           stderr=subprocess.DEVNULL)
+    hub = subprocess.Popen(
+        ["java", "-cp", str(cli_cell.spy_classpath()[0]), "lcm.lcm.TCPService", str(port)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     try:
         time.sleep(1.0)
         t0 = time.monotonic()
@@ -132,8 +146,9 @@ def test_spy_without_display_or_xvfb_says_what_to_do(monkeypatch, capsys):
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     real_which = shutil.which
-    monkeypatch.setattr(cli_cell.shutil, "which",
-                        lambda name: None if name == "xvfb-run" else real_which(name))
+    monkeypatch.setattr(
+        cli_cell.shutil, "which", lambda name: None if name == "xvfb-run" else real_which(name)
+    )
     assert cli.main(["spy", "--lcm-url", "tcpq://127.0.0.1:7702"]) == 1
     err = capsys.readouterr().err
     assert "no DISPLAY: lcm-spy is a window" in err and "install xvfb" in err

@@ -6,7 +6,6 @@ import random
 from pathlib import Path
 
 import pytest
-
 from hrc_cpp import ModelError, config
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
@@ -44,7 +43,11 @@ dwell_ws1 = { median = 5.0 }
     )
     cfg = config.load(p)
     assert (cfg.mode, cfg.seed, cfg.demonstration_tasks, cfg.evaluation_tasks) == (
-        "operator", 42, 3, 0)
+        "operator",
+        42,
+        3,
+        0,
+    )
     assert cfg.task_time_limit_s == 120.0
     assert cfg.model_dir == Path("m") and cfg.out_dir == Path("o")
     shaky = cfg.profiles[1]
@@ -110,10 +113,16 @@ def test_unknown_profile_nested_field():
         ('profiles = "skilled"', "profiles", "list"),
         ("profiles = []", "profiles", "non-empty"),
         ("profiles = [3]", "profiles[0]", "profile name or a table"),
-        ('[[profiles]]\nname = "average"\nwrist_noise = "high"', "profiles[0].wrist_noise",
-         "finite number"),
-        ('[[profiles]]\nname = "average"\nwrist_noise = nan', "profiles[0].wrist_noise",
-         "finite number"),
+        (
+            '[[profiles]]\nname = "average"\nwrist_noise = "high"',
+            "profiles[0].wrist_noise",
+            "finite number",
+        ),
+        (
+            '[[profiles]]\nname = "average"\nwrist_noise = nan',
+            "profiles[0].wrist_noise",
+            "finite number",
+        ),
         ('profiles = ["skilled"]\nout_dir = ""', "out_dir", "empty"),
         ('profiles = ["skilled"]\nmodel_dir = 5', "model_dir", "string"),
     ],
@@ -147,7 +156,8 @@ def test_new_profile_name_needs_base():
 
 def test_bad_base():
     assert "profiles[0].base: unknown worker profile 'quick'" in _err(
-        '[[profiles]]\nbase = "quick"\nname = "x"')
+        '[[profiles]]\nbase = "quick"\nname = "x"'
+    )
 
 
 def test_duplicate_profile_names():
@@ -161,15 +171,32 @@ def test_rule_based_needs_model_or_demonstrations():
 
 
 @pytest.mark.parametrize(
-    "url", ["memq://", "tcpq://127.0.0.1:7700", "udpm://239.255.76.67:7667?ttl=0",
-            "file:///tmp/x.lcmlog?mode=w"])
+    "url",
+    [
+        "memq://",
+        "tcpq://127.0.0.1:7700",
+        "udpm://239.255.76.67:7667?ttl=0",
+        "file:///tmp/x.lcmlog?mode=w",
+    ],
+)
 def test_good_urls(url):
     assert config.loads(f'profiles = ["skilled"]\nlcm_url = "{url}"').lcm_url == url
 
 
 @pytest.mark.parametrize(
-    "url", ["http://127.0.0.1:80", "memq", "tcp://127.0.0.1:7700", "tcpq://127.0.0.1",
-            "tcpq://:7700", "tcpq://127.0.0.1:0", "tcpq://127.0.0.1:70000", "file://", ""])
+    "url",
+    [
+        "http://127.0.0.1:80",
+        "memq",
+        "tcp://127.0.0.1:7700",
+        "tcpq://127.0.0.1",
+        "tcpq://:7700",
+        "tcpq://127.0.0.1:0",
+        "tcpq://127.0.0.1:70000",
+        "file://",
+        "",
+    ],
+)
 def test_bad_urls(url):
     msg = _err(f'profiles = ["skilled"]\nlcm_url = "{url}"')
     assert msg.startswith("cfg.toml: lcm_url: ")
@@ -184,11 +211,14 @@ def test_missing_file(tmp_path):
         config.load(tmp_path / "none.toml")
 
 
-def test_task_seeds_distinct():
+def test_profile_seeds_distinct_and_fixed():
     cfg = config.loads('profiles = ["skilled", "average"]\nseed = 3')
-    seeds = {cfg.task_seed(ph, p, t) for ph in ("demonstration", "evaluation")
-             for p in range(2) for t in range(50)}
-    assert len(seeds) == 200
+    seeds = [cfg.profile_seed(i) for i in range(100)]
+    assert len(set(seeds)) == 100
+    assert seeds == [
+        config.loads('profiles = ["skilled"]\nseed = 3').profile_seed(i) for i in range(100)
+    ]
+    assert cfg.profile_seed(0) != config.loads('profiles = ["skilled"]\nseed = 4').profile_seed(0)
 
 
 def test_shipped_profiles_match_sim_binding():

@@ -9,7 +9,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from hrc_cpp import InputError, logs, msg
 
 DATA = Path(__file__).resolve().parents[1] / "data"

@@ -1,0 +1,175 @@
+"""hrc demo end to end on the synthetic path, and the pieces it is made of."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hrc_cpp import InputError, cli, io, logs, study
+
+
+def test_access_accuracy_known_answers():
+    visits = [("WS1", 0.0, 4.0), ("WS2", 5.0, 30.0), ("WS3", 31.0, 33.0)]
+    stations = ["WS1", "WS2", "WS3"]
+    perfect = [(0, 0.0, 4.0), (1, 5.0, 30.0), (2, 31.0, 33.0)]
+    assert study.access_accuracy(visits, perfect, stations) == 1.0
+    assert study.access_accuracy(visits, [], stations) == 0.0
+    assert study.access_accuracy([], perfect, stations) == 0.0
+    wrong = [(1, 0.0, 4.0), (0, 5.0, 30.0), (2, 31.0, 33.0)]
+    assert study.access_accuracy(visits, wrong, stations) == pytest.approx(1 / 3)
+    half = [(0, 2.0, 4.0), (1, 5.0, 17.0), (2, 31.0, 33.0)]  # 50 %, 48 %, 100 %
+    assert study.access_accuracy(visits, half, stations) == pytest.approx(2 / 3)
+    split = [(1, 5.0, 12.0), (1, 13.0, 25.0)]  # two accesses cover 76 % of the WS2 visit
+    assert study.access_accuracy(visits[1:2], split, stations) == 1.0
+    assert study.access_accuracy(visits, perfect, [None, None, None]) == 0.0
+
+
+def test_synthetic_task_follows_the_paper_task():
+    w = study.SyntheticWorker(time_scale=0.2)
+    t, wrist, visits = w.task(np.random.default_rng(3))
+    assert wrist.shape == (t.size, 3)
+    assert np.all(np.diff(t) > 0)
+    seq = [s for s, _, _ in visits]
+    assert len(seq) == 12  # four assemblies: WS1, WS2, then WS3 (7 blocks) or WS4 (13)
+    assert seq[0::3] == ["WS1"] * 4 and seq[1::3] == ["WS2"] * 4
+    assert sorted(seq[2::3]) == ["WS3", "WS3", "WS4", "WS4"]
+    for station, a, b in visits:
+        inside = (t > a) & (t <= b)
+        centre = np.asarray(study.STATIONS[station]) + [0, 0, study.WORK_HEIGHT]
+        assert np.linalg.norm(wrist[inside].mean(axis=0) - centre) < 0.05
+
+
+def test_synthetic_task_is_seeded():
+    w = study.SyntheticWorker(time_scale=0.2)
+    a = w.task(np.random.default_rng(11))
+    b = w.task(np.random.default_rng(11))
+    c = w.task(np.random.default_rng(12))
+    assert np.array_equal(a[1], b[1]) and a[2] == b[2]
+    assert a[1].shape != c[1].shape or not np.array_equal(a[1], c[1])
+
+
+def test_skeleton_log_round_trip(tmp_path):
+    rng = np.random.default_rng(5)
+    w = study.SyntheticWorker(time_scale=0.1)
+    t, wrist, _ = w.task(rng)
+    p = study.write_skeleton_log(tmp_path / "s.lcmlog", t, wrist, rng)
+    s = logs.summary(p)
+    (ch,) = s.channels
+    assert (ch.channel, ch.type_name, ch.count, s.decode_errors) == (
+        "HRC_SKELETON",
+        "skeleton_t",
+        t.size,
+        0,
+    )
+    assert ch.rate_hz == pytest.approx(30.0, rel=1e-6)
+    traj = io.read_lcm_log(p)
+    assert np.allclose(traj.wrist, wrist) and np.allclose(traj.t, t, atol=1e-6)
+
+
+def test_synthetic_demo_rejects_zero_tasks(tmp_path):
+    with pytest.raises(InputError, match="at least 1 task"):
+        study.synthetic_demo(tmp_path, tasks=0, quiet=True)
+
+
+def _fit_ready() -> bool:
+    try:
+        import hrc_cpp.fit  # noqa: F401
+        import hrc_cpp.model  # noqa: F401
+        from hrc_cpp._core import estimation, skt
+    except ImportError:
+        return False
+    return hasattr(skt, "track") and hasattr(estimation, "ConditionalMarkov")
+
+
+needs_fit = pytest.mark.skipif(not _fit_ready(), reason="fitting layer not in this build")
+
+
+@needs_fit
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_synthetic_demo_fits_the_stations(tmp_path, seed):
+    r = study.synthetic_demo(
+        tmp_path, tasks=2, seed=seed, quiet=True, worker=study.SyntheticWorker(time_scale=0.3)
+    )
+    stations = sorted(s.station for s in r.model.skts)
+    assert stations == ["WS1", "WS2", "WS3", "WS4"]
+    for s in r.model.skts:
+        centre = np.asarray(study.STATIONS[s.station]) + [0, 0, study.WORK_HEIGHT]
+        assert np.linalg.norm(np.asarray(s.mean) - centre) < 0.03
+    assert all(a >= 0.9 for a in r.accuracy), r.accuracy
+    assert all(len(w) >= 10 for w in r.work_logs)
+    for p in r.logs:
+        assert logs.summary(p).decode_errors == 0
+    (png,) = r.pictures
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    access = logs.read(tmp_path / "demonstration" / "task_00_access.lcmlog")
+    assert len(access.messages("HRC_ACCESS")) == 2 * len(r.work_logs[0])
+
+
+@needs_fit
+def test_hrc_demo_synthetic_cli(tmp_path, capsys):
+    assert cli.main(["demo", "--synthetic", "--out", str(tmp_path), "--tasks", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "cell model: 4 SKTs" in out
+    assert "work log of demonstration task 0" in out
+    assert "access accuracy" in out
+    assert (tmp_path / "demonstration" / "task_00.lcmlog").is_file()
+    assert (tmp_path / "timeline_task_00.png").is_file()
+
+
+needs_runtime = pytest.mark.skipif(
+    not study.runtime_available(), reason="C++ runtime not bound in this build"
+)
+
+
+@needs_runtime
+@pytest.mark.slow
+def test_hrc_run_tiny_config(tmp_path, capsys):
+    """hrc run on a tiny config: one operator task, a fit, one rule-based task."""
+    import csv
+
+    cfg = tmp_path / "tiny.toml"
+    cfg.write_text(
+        'mode = "rule_based"\nseed = 3\ntask_time_limit_s = 90.0\nprofiles = ["skilled"]\n'
+        "[tasks]\ndemonstration = 1\nevaluation = 1\n"
+    )
+    out = tmp_path / "out"
+    assert cli.main(["run", "--config", str(cfg), "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "skilled: demonstration task 0 (operator)" in text
+    assert "skilled: rule_based task 0: access accuracy" in text
+    demo_log = out / "skilled" / "demonstration" / "task_00.lcmlog"
+    eval_log = out / "skilled" / "evaluation" / "task_00.lcmlog"
+    assert (out / "skilled" / "model" / "cell_model.json").is_file()
+    assert eval_log.with_suffix(".png").is_file()
+    with open(out / "results.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [(r["phase"], r["mode"]) for r in rows] == [
+        ("demonstration", "operator"),
+        ("evaluation", "rule_based"),
+    ]
+    for r, log in zip(rows, (demo_log, eval_log), strict=True):
+        s = logs.summary(log)
+        assert s.events == int(r["logged_events"]) > 0
+        assert s.decode_errors == 0
+        names = {c.channel for c in s.channels}
+        assert {"HRC_SKELETON", "HRC_CELL", "HRC_ROBOT_STATE", "HRC_DECISION"} <= names
+        assert 0.0 <= float(r["achievement_rate"]) <= 1.0
+        assert float(r["sim_duration_s"]) <= 90.0 + 1e-6
+    sk = next(c for c in logs.summary(eval_log).channels if c.channel == "HRC_SKELETON")
+    assert sk.rate_hz == pytest.approx(30.0, rel=0.02)
+    acc = float(rows[1]["access_accuracy"])
+    assert 0.0 <= acc <= 1.0
+
+
+@needs_runtime
+@pytest.mark.slow
+def test_run_is_deterministic_for_a_seed(tmp_path):
+    from hrc_cpp import config
+
+    cfg = config.loads(
+        'mode = "operator"\nseed = 5\ntask_time_limit_s = 20.0\nprofiles = ["average"]\n'
+        "[tasks]\ndemonstration = 0\nevaluation = 1\n"
+    )
+    a = study.run(cfg, tmp_path / "a", pictures=False, quiet=True)
+    b = study.run(cfg, tmp_path / "b", pictures=False, quiet=True)
+    la, lb = a[0].tasks[0].log, b[0].tasks[0].log
+    assert la.read_bytes() == lb.read_bytes()

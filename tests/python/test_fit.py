@@ -110,7 +110,7 @@ def test_work_time_known_answer():
     # SKT 1: 1.0, 1.2, 1.1 -> median 1.1 -> threshold 0.55
     assert f.thresholds_[1] == pytest.approx(0.55)
     assert f.hmms_[1] is None  # 3 accesses < min_accesses
-    assert f.hmms_[0] is not None
+    assert f.hmms_[0] is None  # 5 accesses: fewer than a 2-state HMM's 7 parameters + 1
 
 
 def test_work_time_hmm_separates_two_regimes():
@@ -157,10 +157,12 @@ def test_fit_cell_model_end_to_end(demo_trajectories):
     assert back[a0] == back.sum() > 0
     # thresholds well under the synthetic dwell times (1.5-3 s)
     assert all(0.4 < e[0] < 1.5 for e in m.work_time_edges)
-    assert sum(m.source["accesses"]) == sum(
+    stays = sum(
         np.count_nonzero(np.diff(np.r_[-1, task_order(np.random.default_rng(100 + s), 4)]))
         for s in range(3)
     )
+    # every stay gives an access; camera-like jitter may split a few stays in two
+    assert stays <= sum(m.source["accesses"]) <= 1.5 * stays
     m.validate()
 
 

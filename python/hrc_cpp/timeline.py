@@ -141,7 +141,9 @@ def plot_task(
     ax_r.set_yticks(range(len(TASK_NAMES)), TASK_NAMES)
     ax_r.set_ylim(-0.5, len(TASK_NAMES) - 0.5)
     ax_r.set_ylabel("robot task")
-    if rs or cmds or fbs:
+    if not (rs or cmds or fbs):
+        ax_r.text(0.5, 0.5, "no robot messages in this log", transform=ax_r.transAxes, ha="center")
+    else:
         ax_r.legend(loc="upper left", bbox_to_anchor=(1.07, 1.0), fontsize=7)
 
     cell = log.channels.get(logs.CELL)
@@ -154,6 +156,10 @@ def plot_task(
         ax_a.set_ylim(0, 1.05)
         ax_a.set_ylabel("achievement rate (--)")
         ax_c.legend(loc="upper left", bbox_to_anchor=(1.07, 1.0), fontsize=7)
+    else:
+        ax_c.text(
+            0.5, 0.5, "no HRC_CELL messages in this log", transform=ax_c.transAxes, ha="center"
+        )
     ax_c.set_ylabel("inventory [count]")
     ax_c.set_xlabel("time [s]")
 

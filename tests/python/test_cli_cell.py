@@ -152,3 +152,26 @@ def test_spy_without_display_or_xvfb_says_what_to_do(monkeypatch, capsys):
     assert cli.main(["spy", "--lcm-url", "tcpq://127.0.0.1:7702"]) == 1
     err = capsys.readouterr().err
     assert "no DISPLAY: lcm-spy is a window" in err and "install xvfb" in err
+
+
+def test_timeline_access_intervals_known_answer(tmp_path):
+    import lcm
+
+    from hrc_cpp import InputError, logs, msg, timeline
+
+    log = logs.read(FIXTURE)
+    assert timeline.access_intervals(log) == [(1, 1_200_000, 1_500_000), (0, 1_800_000, 2_100_000)]
+    p = tmp_path / "open.lcmlog"
+    w = lcm.EventLog(str(p), "w")
+    e = msg.access_event_t()
+    e.utime, e.skt, e.kind, e.position = 10, 2, msg.access_event_t.ENTER, [0.0] * 3
+    w.write_event(10, "HRC_ACCESS", e.encode())
+    w.write_event(500, "OTHER", b"01234567xx")
+    w.close()
+    assert timeline.access_intervals(logs.read(p)) == [(2, 10, 500)]  # still open at the end
+    q = tmp_path / "foreign.lcmlog"
+    w = lcm.EventLog(str(q), "w")
+    w.write_event(1, "OTHER", b"01234567xx")
+    w.close()
+    with pytest.raises(InputError, match="no HRC_ACCESS"):
+        timeline.plot_task(q, tmp_path / "x.png")

@@ -156,7 +156,6 @@ def test_spy_without_display_or_xvfb_says_what_to_do(monkeypatch, capsys):
 
 def test_timeline_access_intervals_known_answer(tmp_path):
     import lcm
-
     from hrc_cpp import InputError, logs, msg, timeline
 
     log = logs.read(FIXTURE)

@@ -18,17 +18,29 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Fit SKTs, work-time classes and HMMs, and the conditional Markov model "
         "(paper 000 §III) from demonstrations; write the bundle and trajectory.png.",
     )
-    p.add_argument("inputs", nargs="+", type=Path, metavar="INPUT",
-                   help="recordings: .txt (human-assembly rows), .csv (t,x,y,z), .lcmlog")
+    p.add_argument(
+        "inputs",
+        nargs="+",
+        type=Path,
+        metavar="INPUT",
+        help="recordings: .txt (human-assembly rows), .csv (t,x,y,z), .lcmlog",
+    )
     p.add_argument("--out", required=True, type=Path, help="bundle directory to write")
-    p.add_argument("--fps", type=float, default=30.0,
-                   help="frame rate of .txt / .csv inputs without times [Hz] (default 30)")
+    p.add_argument(
+        "--fps",
+        type=float,
+        default=30.0,
+        help="frame rate of .txt / .csv inputs without times [Hz] (default 30)",
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of the mixture and HMM fits")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=cmd_fit)
 
-    p = sub.add_parser("show", help="print the SKTs of a cell-model bundle",
-                       description="Print a table of the SKTs of a cell-model bundle.")
+    p = sub.add_parser(
+        "show",
+        help="print the SKTs of a cell-model bundle",
+        description="Print a table of the SKTs of a cell-model bundle.",
+    )
     p.add_argument("bundle", type=Path, metavar="DIR")
     p.set_defaults(func=cmd_show)
 
@@ -64,15 +76,19 @@ def cmd_fit(args: argparse.Namespace) -> int:
         print(f"{tr.source}: {tr.report.summary()}")
     used = sum(tr.report.frames_used for tr in trajs)
     skipped = sum(tr.report.frames_skipped for tr in trajs)
-    print(f"frames used {used}, skipped {skipped}; {model.num_skts} SKTs, "
-          f"{model.num_classes} work-time classes -> {args.out}")
+    print(
+        f"frames used {used}, skipped {skipped}; {model.num_skts} SKTs, "
+        f"{model.num_classes} work-time classes -> {args.out}"
+    )
     print(_skt_table(model))
     return 0
 
 
 def _skt_table(model, accesses: list[int] | None = None) -> str:
-    header = f"{'SKT':>3} {'station':>7} {'mean x,y,z [m]':>24} {'axes [m]':>20} " \
-             f"{'radius':>6} {'thresh [s]':>10} {'accesses':>8}"
+    header = (
+        f"{'SKT':>3} {'station':>7} {'mean x,y,z [m]':>24} {'axes [m]':>20} "
+        f"{'radius':>6} {'thresh [s]':>10} {'accesses':>8}"
+    )
     lines = [header]
     if accesses is None:
         accesses = model.source.get("accesses")
@@ -92,12 +108,16 @@ def cmd_show(args: argparse.Namespace) -> int:
 
     model = CellModel.load(args.bundle)
     src = model.source
-    print(f"{args.bundle}: {model.num_skts} SKTs, {model.num_classes} work-time classes, "
-          f"hrc {model.hrc_version}; fitted from {len(src.get('inputs', []))} input(s), "
-          f"{src.get('frames_used', '?')} frames used, {src.get('frames_skipped', '?')} skipped")
+    print(
+        f"{args.bundle}: {model.num_skts} SKTs, {model.num_classes} work-time classes, "
+        f"hrc {model.hrc_version}; fitted from {len(src.get('inputs', []))} input(s), "
+        f"{src.get('frames_used', '?')} frames used, {src.get('frames_skipped', '?')} skipped"
+    )
     t = model.tracker
-    print(f"tracker: hysteresis {t['hysteresis']}, min dwell {t['min_dwell_s']} s, "
-          f"max gap {t['max_gap_s']} s")
+    print(
+        f"tracker: hysteresis {t['hysteresis']}, min dwell {t['min_dwell_s']} s, "
+        f"max gap {t['max_gap_s']} s"
+    )
     print(_skt_table(model))
     return 0
 

@@ -113,9 +113,7 @@ def fit_quality(data_dir: str | Path, fps: float = 30.0, **fit_kw) -> list[FitQu
             model = fit_cell_model([traj], fps=fps, progress=False, **fit_kw)
             for other, otraj in trajs.items():
                 dwell, transit, n = coverage(model, otraj)
-                rows.append(
-                    FitQualityRow(person, name, other, model.num_skts, dwell, transit, n)
-                )
+                rows.append(FitQualityRow(person, name, other, model.num_skts, dwell, transit, n))
     return rows
 
 
@@ -136,7 +134,8 @@ def summary(rows: list[FitQualityRow]) -> dict[str, float]:
 def to_markdown(rows: list[FitQualityRow]) -> str:
     """The rows and their means as a markdown table."""
     lines = [
-        "| person | fitted on | applied to | SKTs | accesses | dwell in access | transit in access |",
+        "| person | fitted on | applied to | SKTs | accesses "
+        "| dwell in access | transit in access |",
         "|---|---|---|---:|---:|---:|---:|",
     ]
     for r in rows:
@@ -163,8 +162,11 @@ def to_markdown(rows: list[FitQualityRow]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m hrc_cpp.evaluate DATA_DIR [--fps 30]``: print the table."""
-    p = argparse.ArgumentParser(prog="python -m hrc_cpp.evaluate", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        prog="python -m hrc_cpp.evaluate",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("data_dir", type=Path, help="directory of <person>/trialN.txt files")
     p.add_argument("--fps", type=float, default=30.0, help="frame rate [Hz] (default 30)")
     args = p.parse_args(argv)

@@ -208,8 +208,10 @@ class SktFitter:
     def _validate(self) -> None:
         def positive(name: str, lo: float = 0.0, hi: float = math.inf, closed: bool = False):
             v = getattr(self, name)
-            ok = isinstance(v, (int, float)) and math.isfinite(v) and (
-                lo <= v <= hi if closed else lo < v < hi
+            ok = (
+                isinstance(v, (int, float))
+                and math.isfinite(v)
+                and (lo <= v <= hi if closed else lo < v < hi)
             )
             if not ok:
                 rng = f"[{lo}, {hi}]" if closed else f"({lo}, {hi})"
@@ -268,8 +270,9 @@ class SktFitter:
         self.n_work_points_ = int(points.shape[0])
 
         # paper 000 §III.B: potential work areas by clustering the worker's moving points.
-        ms = MeanShift(bandwidth=self.bandwidth_m, bin_seeding=True, min_bin_freq=3,
-                       cluster_all=False)
+        ms = MeanShift(
+            bandwidth=self.bandwidth_m, bin_seeding=True, min_bin_freq=3, cluster_all=False
+        )
         labels = ms.fit_predict(points)
         centres = ms.cluster_centers_
         n_areas = centres.shape[0]
@@ -421,7 +424,9 @@ class WorkTimeFitter:
         self.n_iter = n_iter
         self.random_state = random_state
 
-    def fit(self, work_logs: Sequence[Sequence[tuple[int, float]]], num_skts: int) -> WorkTimeFitter:
+    def fit(
+        self, work_logs: Sequence[Sequence[tuple[int, float]]], num_skts: int
+    ) -> WorkTimeFitter:
         """Fit from work logs.
 
         Parameters
@@ -438,9 +443,13 @@ class WorkTimeFitter:
         from hmmlearn.hmm import GaussianHMM
 
         if not (isinstance(self.num_classes, int) and self.num_classes >= 2):
-            raise ModelError(f"WorkTimeFitter.num_classes must be an int >= 2, got {self.num_classes!r}")
+            raise ModelError(
+                f"WorkTimeFitter.num_classes must be an int >= 2, got {self.num_classes!r}"
+            )
         if not (0.0 < self.error_fraction < 1.0):
-            raise ModelError(f"WorkTimeFitter.error_fraction must be in (0, 1), got {self.error_fraction!r}")
+            raise ModelError(
+                f"WorkTimeFitter.error_fraction must be in (0, 1), got {self.error_fraction!r}"
+            )
         if not (isinstance(self.n_states, int) and self.n_states >= 1):
             raise ModelError(f"WorkTimeFitter.n_states must be an int >= 1, got {self.n_states!r}")
         if num_skts < 1:
@@ -517,7 +526,7 @@ def track_trajectory(skt_set, tracker_params, traj: Trajectory) -> list[tuple[in
     out = _skt.track(skt_set, tracker_params, traj.utime, traj.wrist)
     return [
         (int(k), int(s) * 1e-6, int(e) * 1e-6)
-        for k, s, e in zip(out["skt"], out["start_utime"], out["end_utime"])
+        for k, s, e in zip(out["skt"], out["start_utime"], out["end_utime"], strict=True)
     ]
 
 
@@ -628,8 +637,9 @@ def fit_cell_model(
             "fps": fps,
             "frames_used": int(sum(r.frames_used for r in report)),
             "frames_skipped": int(sum(r.frames_skipped for r in report)),
-            "accesses": [int(sum(1 for log in logs for a in log if a[0] == k))
-                         for k in range(k_skts)],
+            "accesses": [
+                int(sum(1 for log in logs for a in log if a[0] == k)) for k in range(k_skts)
+            ],
         },
         points=sf.points_,
     )

@@ -200,7 +200,9 @@ def clean_wrist(
     wrist = np.asarray(wrist, dtype=np.float64)
     name = source or "input"
     if wrist.ndim != 2 or wrist.shape[1] != 3 or t.shape != (wrist.shape[0],):
-        raise InputError(f"{name}: need times (N,) and wrist (N, 3), got {t.shape} and {wrist.shape}")
+        raise InputError(
+            f"{name}: need times (N,) and wrist (N, 3), got {t.shape} and {wrist.shape}"
+        )
     if not (math.isfinite(spike_m) and spike_m > 0):
         raise InputError(f"spike_m must be a positive distance in metres, got {spike_m!r}")
     if t.size and (not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0)):

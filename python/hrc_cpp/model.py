@@ -205,18 +205,24 @@ class CellModel:
             s = _obj(s, where)
             station = _get(s, "station", where)
             if station is not None and station not in STATIONS:
-                raise ModelError(f"{where}.station must be one of {STATIONS} or null, got {station!r}")
+                raise ModelError(
+                    f"{where}.station must be one of {STATIONS} or null, got {station!r}"
+                )
             skts.append(
                 SktParams(
                     mean=_array(_get(s, "mean", where), (3,), f"{where}.mean"),
                     covariance=_array(_get(s, "covariance", where), (3, 3), f"{where}.covariance"),
-                    access_radius=_number(_get(s, "access_radius", where), f"{where}.access_radius"),
+                    access_radius=_number(
+                        _get(s, "access_radius", where), f"{where}.access_radius"
+                    ),
                     station=station,
                     weight=_number(_get(s, "weight", where), f"{where}.weight"),
                 )
             )
         tracker_doc = _obj(_get(doc, "tracker", ""), "tracker")
-        tracker = {k: _number(_get(tracker_doc, k, "tracker"), f"tracker.{k}") for k in DEFAULT_TRACKER}
+        tracker = {
+            k: _number(_get(tracker_doc, k, "tracker"), f"tracker.{k}") for k in DEFAULT_TRACKER
+        }
         wt = _obj(_get(doc, "work_time", ""), "work_time")
         edges_doc = _get(wt, "edges", "work_time")
         if not isinstance(edges_doc, list):
@@ -297,7 +303,7 @@ class CellModel:
                 )
             if not all(math.isfinite(v) and v > 0 for v in e):
                 raise ModelError(f"work_time.edges[{i}] must be positive seconds, got {e!r}")
-            if any(b <= a for a, b in zip(e, e[1:])):
+            if any(b <= a for a, b in zip(e, e[1:], strict=False)):
                 raise ModelError(f"work_time.edges[{i}] must be strictly ascending, got {e!r}")
         if len(self.work_time_hmm) != k:
             raise ModelError(
@@ -443,8 +449,13 @@ def _exchange(a: Path, b: Path) -> bool:
         renameat2 = libc.renameat2
     except (OSError, AttributeError):
         return False
-    renameat2.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p,
-                          ctypes.c_uint]
+    renameat2.argtypes = [
+        ctypes.c_int,
+        ctypes.c_char_p,
+        ctypes.c_int,
+        ctypes.c_char_p,
+        ctypes.c_uint,
+    ]
     renameat2.restype = ctypes.c_int
     at_fdcwd, rename_exchange = -100, 2
     if renameat2(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange) == 0:

@@ -25,8 +25,12 @@ def _ellipsoid(mean: np.ndarray, cov: np.ndarray, radius: float, n: int = 16):
     u = np.linspace(0, 2 * np.pi, n)
     t = np.linspace(0, np.pi, n // 2 + 1)
     sphere = np.stack(
-        [np.outer(np.cos(u), np.sin(t)), np.outer(np.sin(u), np.sin(t)),
-         np.outer(np.ones_like(u), np.cos(t))], axis=-1
+        [
+            np.outer(np.cos(u), np.sin(t)),
+            np.outer(np.sin(u), np.sin(t)),
+            np.outer(np.ones_like(u), np.cos(t)),
+        ],
+        axis=-1,
     )
     pts = (sphere * (radius * np.sqrt(np.maximum(w, 0)))) @ v.T + mean
     return pts[..., 0], pts[..., 1], pts[..., 2]

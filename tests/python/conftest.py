@@ -83,8 +83,9 @@ def demo_trajectories():
     for seed in range(3):
         rng = np.random.default_rng(100 + seed)
         t, xyz, _ = synth_wrist(CENTRES, task_order(rng, 4), seed=seed)
-        out.append(Trajectory(t, xyz, source=f"synthetic-{seed}",
-                              report=ReadReport(frames_read=len(t))))
+        out.append(
+            Trajectory(t, xyz, source=f"synthetic-{seed}", report=ReadReport(frames_read=len(t)))
+        )
     return out
 
 

@@ -6,8 +6,7 @@ import csv
 
 import numpy as np
 import pytest
-from conftest import CENTRES, TEST_DATA, synth_wrist, task_order
-
+from conftest import CENTRES, synth_wrist, task_order
 from hrc_cpp.cli import main
 from hrc_cpp.model import CellModel
 
@@ -15,7 +14,7 @@ from hrc_cpp.model import CellModel
 def write_csv(path, t, xyz):
     with open(path, "w") as f:
         f.write("t,x,y,z\n")
-        for ti, p in zip(t, xyz):
+        for ti, p in zip(t, xyz, strict=True):
             f.write(",".join(repr(float(v)) for v in (ti, *p)) + "\n")
 
 
@@ -61,13 +60,19 @@ def test_fit_show_worklog(tmp_path, recordings, capsys):
     # every true stay is covered by accesses of the SKT at its area, and every access
     # lies within a stay of that area (jitter may split a stay into several accesses)
     centres = np.array([s.mean for s in model.skts])
-    area_of = {k: int(np.argmin(np.linalg.norm(CENTRES - c, axis=1))) for k, c in enumerate(centres)}
+    area_of = {
+        k: int(np.argmin(np.linalg.norm(CENTRES - c, axis=1))) for k, c in enumerate(centres)
+    }
     assert sorted(area_of.values()) == [0, 1, 2, 3]
     acc = [(area_of[int(r["skt"])], float(r["start_s"]), float(r["end_s"])) for r in rows]
-    for r, (_, s, e) in zip(rows, acc):
+    for r, (_, s, e) in zip(rows, acc, strict=True):
         assert float(r["duration_s"]) == pytest.approx(e - s)
     for area, start, end in stays[0]:
-        covered = sum(min(e, end) - max(s, start) for a, s, e in acc if a == area and s < end and e > start)
+        covered = sum(
+            min(e, end) - max(s, start) for a, s, e in acc if a == area and s < end and e > start
+        )
         assert covered >= 0.7 * (end - start)
     for a, s, e in acc:
-        assert any(a == area and s >= start - 0.3 and e <= end + 0.3 for area, start, end in stays[0])
+        assert any(
+            a == area and s >= start - 0.3 and e <= end + 0.3 for area, start, end in stays[0]
+        )

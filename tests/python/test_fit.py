@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import math
 
+import hrc_cpp
 import numpy as np
 import pytest
 from conftest import CENTRES, synth_wrist, task_order
-
-import hrc_cpp
 from hrc_cpp.fit import SktFitter, WorkTimeFitter, fit_cell_model, wrist_speed
 from hrc_cpp.io import ReadReport, Trajectory
 
@@ -84,8 +83,12 @@ def test_fit_is_deterministic():
 
 @pytest.mark.parametrize(
     ("kw", "match"),
-    [({"bandwidth_m": 0.0}, "bandwidth_m"), ({"work_speed_quantile": 1.5}, "quantile"),
-     ({"access_probability": math.nan}, "access_probability"), ({"min_std_m": -1}, "min_std_m")],
+    [
+        ({"bandwidth_m": 0.0}, "bandwidth_m"),
+        ({"work_speed_quantile": 1.5}, "quantile"),
+        ({"access_probability": math.nan}, "access_probability"),
+        ({"min_std_m": -1}, "min_std_m"),
+    ],
 )
 def test_bad_fitter_parameters(kw, match):
     t, xyz, _ = synth_wrist(CENTRES, [0, 1, 2], seed=0)

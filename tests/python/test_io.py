@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import math
 
+import hrc_cpp
 import numpy as np
 import pytest
 from conftest import TEST_DATA
-
-import hrc_cpp
 from hrc_cpp import io
 
 
@@ -69,7 +68,6 @@ def test_lcm_log_other_channel_is_empty_error():
 
 def test_lcm_log_out_of_order_is_an_error(tmp_path):
     import lcm
-
     from hrc_cpp.msg import skeleton_t
 
     path = tmp_path / "bad.lcmlog"

@@ -5,10 +5,9 @@ from __future__ import annotations
 import json
 import os
 
+import hrc_cpp
 import numpy as np
 import pytest
-
-import hrc_cpp
 from hrc_cpp.model import SCHEMA_VERSION, CellModel, SktParams
 
 
@@ -33,8 +32,14 @@ def random_model(seed: int, k: int = 3, c: int = 3) -> CellModel:
             hmm.append(None)
             continue
         t = rng.dirichlet(np.ones(2), size=2)
-        hmm.append({"startprob": list(rng.dirichlet(np.ones(2))), "transmat": t.tolist(),
-                    "means": list(rng.normal(0, 1, 2)), "vars": list(rng.uniform(0.01, 1, 2))})
+        hmm.append(
+            {
+                "startprob": list(rng.dirichlet(np.ones(2))),
+                "transmat": t.tolist(),
+                "means": list(rng.normal(0, 1, 2)),
+                "vars": list(rng.uniform(0.01, 1, 2)),
+            }
+        )
     counts = rng.integers(0, 5, (k + 1, k, c, k)).astype(float)
     for j in range(k):
         counts[:, j, :, j] = 0.0  # no self-transitions in the conditional Markov model
@@ -52,7 +57,7 @@ def random_model(seed: int, k: int = 3, c: int = 3) -> CellModel:
 
 def assert_same(a: CellModel, b: CellModel) -> None:
     assert a.to_json() == b.to_json()
-    for sa, sb in zip(a.skts, b.skts):
+    for sa, sb in zip(a.skts, b.skts, strict=True):
         assert np.array_equal(sa.mean, sb.mean)
         assert np.array_equal(sa.covariance, sb.covariance)
     assert np.array_equal(a.markov_counts, b.markov_counts)
@@ -76,8 +81,15 @@ def test_saved_json_follows_the_schema(tmp_path):
     m.save(tmp_path / "b")
     doc = json.loads((tmp_path / "b" / "cell_model.json").read_text())
     assert doc["schema_version"] == SCHEMA_VERSION
-    assert set(doc) == {"schema_version", "hrc_version", "source", "skts", "tracker",
-                        "work_time", "markov"}
+    assert set(doc) == {
+        "schema_version",
+        "hrc_version",
+        "source",
+        "skts",
+        "tracker",
+        "work_time",
+        "markov",
+    }
     assert set(doc["skts"][0]) == {"mean", "covariance", "access_radius", "station", "weight"}
     assert np.array(doc["markov"]["counts"]).shape == (4, 3, 3, 3)
     assert doc["markov"]["num_classes"] == 3
@@ -151,10 +163,14 @@ def test_missing_field_is_named(tmp_path, path, match):
     ("mutate", "match"),
     [
         (lambda d: d["skts"][0].__setitem__("mean", [0, 0]), r"skts\[0\].mean must have shape"),
-        (lambda d: d["skts"][0].__setitem__("covariance", [[1, 0, 0], [0, -1, 0], [0, 0, 1]]),
-         "positive definite"),
-        (lambda d: d["skts"][0].__setitem__("covariance", [[1, 0.5, 0], [0, 1, 0], [0, 0, 1]]),
-         "symmetric"),
+        (
+            lambda d: d["skts"][0].__setitem__("covariance", [[1, 0, 0], [0, -1, 0], [0, 0, 1]]),
+            "positive definite",
+        ),
+        (
+            lambda d: d["skts"][0].__setitem__("covariance", [[1, 0.5, 0], [0, 1, 0], [0, 0, 1]]),
+            "symmetric",
+        ),
         (lambda d: d["skts"][1].__setitem__("access_radius", 0), r"skts\[1\].access_radius"),
         (lambda d: d["skts"][1].__setitem__("station", "WS9"), r"skts\[1\].station"),
         (lambda d: d["tracker"].__setitem__("max_gap_s", -1), "tracker.max_gap_s"),

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import pytest
 from conftest import shared_data_dir
-
 from hrc_cpp import evaluate
 from hrc_cpp.io import read_human_assembly
 

@@ -174,3 +174,18 @@ def test_timeline_access_intervals_known_answer(tmp_path):
     w.close()
     with pytest.raises(InputError, match="no HRC_ACCESS"):
         timeline.plot_task(q, tmp_path / "x.png")
+
+
+def test_example_analyse_log_runs(tmp_path):
+    example = Path(__file__).resolve().parents[2] / "examples" / "analyse_log.py"
+    r = subprocess.run(
+        [sys.executable, str(example), str(FIXTURE), str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=os.environ.copy(),
+    )
+    assert r.returncode == 0, r.stderr
+    assert "2 decisions, 1 waited for a human error" in r.stdout
+    assert "achievement rate: 0.375 at the end" in r.stdout
+    assert (tmp_path / "timeline.png").is_file() and (tmp_path / "csv" / "HRC_CELL.csv").is_file()

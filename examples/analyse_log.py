@@ -1,0 +1,39 @@
+"""Read one task's LCM log: the lcm-spy view, per-channel columns, CSV export, a timeline.
+
+python examples/analyse_log.py out/tiny/skilled/evaluation/task_00.lcmlog out/analysis
+python examples/analyse_log.py tests/data/cell_small.lcmlog /tmp/analysis
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+from hrc_cpp import logs, timeline
+
+
+def main(log_path: str, out_dir: str) -> int:
+    print(logs.format_summary(logs.summary(log_path)))
+    log = logs.read(log_path)
+    cell = log.channels.get(logs.CELL)
+    if cell and cell.messages:
+        c = cell.columns()
+        print(
+            f"achievement rate: {c['achievement_rate'][-1]:.3f} at the end "
+            f"(max {np.max(c['achievement_rate']):.3f})"
+        )
+    decisions = log.messages(logs.DECISION)
+    waits = sum(d.human_error for d in decisions)
+    print(f"{len(decisions)} decisions, {waits} waited for a human error")
+    for f in logs.export(log_path, Path(out_dir) / "csv", "csv"):
+        print("wrote", f)
+    print("wrote", timeline.plot_task(log, Path(out_dir) / "timeline.png"))
+    return 0
+
+
+if __name__ == "__main__":
+    if len(sys.argv) != 3:
+        print(__doc__, file=sys.stderr)
+        sys.exit(2)
+    sys.exit(main(sys.argv[1], sys.argv[2]))

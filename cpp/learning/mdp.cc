@@ -260,22 +260,43 @@ Eigen::MatrixXd q_from_value(const Mdp& mdp, const Eigen::Ref<const Eigen::Vecto
 
 namespace {
 
-/// V(s) = max over available actions, 0 for terminal states; fills policy.
-Eigen::VectorXd greedy_backup(const Mdp& mdp, const Eigen::MatrixXd& q,
-                              std::vector<int>* policy) {
-  Eigen::VectorXd v = Eigen::VectorXd::Zero(mdp.num_states());
-  if (policy) policy->assign(mdp.num_states(), -1);
-  for (int s = 0; s < mdp.num_states(); ++s) {
-    int best = -1;
+/// What a Bellman sweep needs, computed once: expected rewards and availability.
+struct SweepModel {
+  explicit SweepModel(const Mdp& mdp)
+      : mdp(mdp),
+        expected_r(mdp.num_states(), mdp.num_actions()),
+        available(mdp.num_states(), mdp.num_actions()) {
     for (int a = 0; a < mdp.num_actions(); ++a) {
-      if (std::isnan(q(s, a))) continue;
-      if (best < 0 || q(s, a) > q(s, best)) best = a;
+      const Eigen::MatrixXd& p = mdp.transition_matrix(a);
+      expected_r.col(a) = p.cwiseProduct(mdp.reward_matrix(a)).rowwise().sum();
+      for (int s = 0; s < mdp.num_states(); ++s) available(s, a) = mdp.available(s, a);
     }
-    if (best >= 0) v(s) = q(s, best);
-    if (policy) (*policy)[s] = best;
   }
-  return v;
-}
+
+  /// paper 000 eq. (2) for every (s, a); entries of unavailable actions are meaningless.
+  void q(const Eigen::VectorXd& v, double gamma, Eigen::MatrixXd* out) const {
+    for (int a = 0; a < mdp.num_actions(); ++a) {
+      out->col(a).noalias() = expected_r.col(a);
+      out->col(a).noalias() += gamma * (mdp.transition_matrix(a) * v);
+    }
+  }
+
+  /// V(s) = max over available actions, 0 for terminal states; fills policy if given.
+  void greedy(const Eigen::MatrixXd& q, Eigen::VectorXd* v, std::vector<int>* policy) const {
+    for (int s = 0; s < mdp.num_states(); ++s) {
+      int best = -1;
+      for (int a = 0; a < mdp.num_actions(); ++a) {
+        if (available(s, a) && (best < 0 || q(s, a) > q(s, best))) best = a;
+      }
+      (*v)(s) = best >= 0 ? q(s, best) : 0.0;
+      if (policy) (*policy)[s] = best;
+    }
+  }
+
+  const Mdp& mdp;
+  Eigen::MatrixXd expected_r;
+  Eigen::Array<bool, Eigen::Dynamic, Eigen::Dynamic> available;
+};
 
 }  // namespace
 
@@ -284,25 +305,31 @@ ValueIterationResult value_iteration(const Mdp& mdp, double gamma, double tolera
   check_gamma(gamma);
   check_iteration(tolerance, max_iterations);
   mdp.validate();
+  const SweepModel model(mdp);
   ValueIterationResult result;
   Eigen::VectorXd v = Eigen::VectorXd::Zero(mdp.num_states());
+  Eigen::VectorXd v_next(mdp.num_states());
+  Eigen::MatrixXd q(mdp.num_states(), mdp.num_actions());
   double residual = std::numeric_limits<double>::infinity();
   int it = 0;
   // paper 000 §V.A: value iteration on the Bellman equations (1)–(2) with π greedy.
   while (it < max_iterations) {
-    const Eigen::MatrixXd q = q_from_value(mdp, v, gamma);
-    const Eigen::VectorXd v_next = greedy_backup(mdp, q, nullptr);
+    model.q(v, gamma, &q);
+    model.greedy(q, &v_next, nullptr);
     residual = (v_next - v).cwiseAbs().maxCoeff();
-    v = v_next;
+    v.swap(v_next);
     ++it;
-    if (!std::isfinite(residual)) break;
-    if (residual < tolerance) break;
+    if (!std::isfinite(residual) || residual < tolerance) break;
   }
   if (!(residual < tolerance)) {
     not_converged("value iteration", max_iterations, residual, tolerance);
   }
   result.q = q_from_value(mdp, v, gamma);
-  result.value = greedy_backup(mdp, result.q, &result.policy);
+  result.value.resize(mdp.num_states());
+  result.policy.assign(mdp.num_states(), -1);
+  Eigen::MatrixXd q_final(mdp.num_states(), mdp.num_actions());
+  model.q(v, gamma, &q_final);
+  model.greedy(q_final, &result.value, &result.policy);
   result.iterations = it;
   result.residual = residual;
   return result;
@@ -345,11 +372,12 @@ Eigen::VectorXd policy_evaluation(const Mdp& mdp,
                        std::to_string(sum) + "; pi(. | s) must sum to 1");
     }
   }
+  const SweepModel model(mdp);
   Eigen::VectorXd v = Eigen::VectorXd::Zero(mdp.num_states());
+  Eigen::MatrixXd q(mdp.num_states(), mdp.num_actions());
   double residual = std::numeric_limits<double>::infinity();
   for (int it = 0; it < max_iterations; ++it) {
-    Eigen::MatrixXd q = q_from_value(mdp, v, gamma);
-    q = q.unaryExpr([](double x) { return std::isnan(x) ? 0.0 : x; });
+    model.q(v, gamma, &q);  // π is 0 on unavailable actions, so their entries drop out
     // paper 000 eq. (1): V(s) = Σ_a π(a|s) Q(s,a)
     const Eigen::VectorXd v_next = pi.cwiseProduct(q).rowwise().sum();
     residual = (v_next - v).cwiseAbs().maxCoeff();

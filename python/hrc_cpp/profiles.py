@@ -54,8 +54,9 @@ def load(table: Mapping[str, Any]) -> Any:
     hrc_cpp.ModelError
         A value out of range; the message names the field and the allowed range.
     """
-    return sim.parse_profile({str(k): v if isinstance(v, float) else str(v)
-                              for k, v in table.items()})
+    return sim.parse_profile(
+        {str(k): v if isinstance(v, float) else str(v) for k, v in table.items()}
+    )
 
 
 def table(profile: Any) -> dict[str, Any]:

@@ -1,9 +1,8 @@
 """The simulated worker, cell and oracle through hrc_cpp._core.sim (paper 000 §VI)."""
 
+import hrc_cpp
 import numpy as np
 import pytest
-
-import hrc_cpp
 from hrc_cpp._core import sim
 
 
@@ -27,8 +26,15 @@ def run_with_oracle(worker, task_index=0, robot_task_s=10.0, dt=1.0 / 30.0):
 
 def test_shipped_profiles():
     names = set(sim.profiles())
-    assert names == {"skilled", "average", "slow", "small_skt", "close_skts", "late_error",
-                     "careless"}
+    assert names == {
+        "skilled",
+        "average",
+        "slow",
+        "small_skt",
+        "close_skts",
+        "late_error",
+        "careless",
+    }
     p = sim.profile("slow")
     assert p.dwell_ws2_large.median > p.dwell_ws2_small.median
     assert "hand_speed" in repr(p)

@@ -135,7 +135,7 @@ def cmd_worklog(args: argparse.Namespace) -> int:
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["skt", "start_s", "end_s", "duration_s"])
     for k, s, e in log:
-        w.writerow([k, repr(s), repr(e), repr(e - s)])
+        w.writerow([k, f"{s:.6f}", f"{e:.6f}", f"{e - s:.6f}"])  # utime resolution: 1 us
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     _atomic_write(out, buf.getvalue().encode("utf-8"))

@@ -1,9 +1,11 @@
 """Fit quality of the SKTs on recorded wrist data (paper 000 §III.B).
 
 A frame is *dwell* when its wrist speed (central differences, no smoothing) is at or below
-that trial's 30th percentile and *transit* when at or above its 70th. A good set of SKTs
-puts the dwell frames inside access intervals of the work log and leaves the transit
-frames out. Targets, averaged over trials fitted and evaluated on themselves:
+that trial's 30th percentile and *transit* when at or above its 70th. Camera jitter
+dominates the unsmoothed speed of a still wrist, so the table also gives the shares with
+the speed smoothed over 0.2 s (as the fitter sees it); the targets apply to the raw speed.
+A good set of SKTs puts the dwell frames inside access intervals of the work log and
+leaves the transit frames out. Targets, averaged over trials fitted and evaluated on themselves:
 dwell ≥ 80 %, transit ≤ 40 %. The same is reported for a model fitted on one trial of a
 person and applied to that person's other trials (no target: the camera may have moved).
 
@@ -50,6 +52,8 @@ class FitQualityRow:
     dwell_in: float  #: share of dwell frames inside access intervals [0, 1]
     transit_in: float  #: share of transit frames inside access intervals [0, 1]
     accesses: int  #: access intervals in the work log
+    dwell_in_smoothed: float = float("nan")  #: as dwell_in, speed smoothed over 0.2 s
+    transit_in_smoothed: float = float("nan")  #: as transit_in, speed smoothed over 0.2 s
 
     @property
     def self_fit(self) -> bool:
@@ -65,12 +69,16 @@ def access_mask(t: np.ndarray, log: list[tuple[int, float, float]]) -> np.ndarra
     return inside
 
 
-def coverage(model, traj: Trajectory) -> tuple[float, float, int]:
-    """(dwell share, transit share, accesses) of ``traj`` under ``model``'s SKTs."""
-    from hrc_cpp.fit import track_trajectory
+def coverage(model, traj: Trajectory, smooth_s: float = 0.0) -> tuple[float, float, int]:
+    """(dwell share, transit share, accesses) of ``traj`` under ``model``'s SKTs.
+
+    The speed is by central differences on the frame times; ``smooth_s`` > 0 averages it
+    over a centred window of that length [s] first (as the fitter does).
+    """
+    from hrc_cpp.fit import track_trajectory, wrist_speed
 
     log = track_trajectory(model.skt_set(), model.tracker_params(), traj)
-    speed = np.linalg.norm(np.gradient(traj.wrist, traj.t, axis=0), axis=1)
+    speed = wrist_speed(traj, smooth_s)
     lo, hi = np.quantile(speed, [DWELL_QUANTILE, TRANSIT_QUANTILE])
     inside = access_mask(traj.t, log)
     return float(inside[speed <= lo].mean()), float(inside[speed >= hi].mean()), len(log)
@@ -113,7 +121,12 @@ def fit_quality(data_dir: str | Path, fps: float = 30.0, **fit_kw) -> list[FitQu
             model = fit_cell_model([traj], fps=fps, progress=False, **fit_kw)
             for other, otraj in trajs.items():
                 dwell, transit, n = coverage(model, otraj)
-                rows.append(FitQualityRow(person, name, other, model.num_skts, dwell, transit, n))
+                dwell_s, transit_s, _ = coverage(model, otraj, smooth_s=0.2)
+                rows.append(
+                    FitQualityRow(
+                        person, name, other, model.num_skts, dwell, transit, n, dwell_s, transit_s
+                    )
+                )
     return rows
 
 
@@ -124,6 +137,8 @@ def summary(rows: list[FitQualityRow]) -> dict[str, float]:
     out = {
         "self_dwell_in": float(np.mean([r.dwell_in for r in own])),
         "self_transit_in": float(np.mean([r.transit_in for r in own])),
+        "self_dwell_in_smoothed": float(np.mean([r.dwell_in_smoothed for r in own])),
+        "self_transit_in_smoothed": float(np.mean([r.transit_in_smoothed for r in own])),
     }
     if cross:
         out["cross_dwell_in"] = float(np.mean([r.dwell_in for r in cross]))
@@ -135,13 +150,14 @@ def to_markdown(rows: list[FitQualityRow]) -> str:
     """The rows and their means as a markdown table."""
     lines = [
         "| person | fitted on | applied to | SKTs | accesses "
-        "| dwell in access | transit in access |",
-        "|---|---|---|---:|---:|---:|---:|",
+        "| dwell in access | transit in access | dwell (smoothed) | transit (smoothed) |",
+        "|---|---|---|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
         lines.append(
             f"| {r.person} | {r.fitted_on} | {r.applied_to} | {r.num_skts} | {r.accesses} "
-            f"| {100 * r.dwell_in:.1f} % | {100 * r.transit_in:.1f} % |"
+            f"| {100 * r.dwell_in:.1f} % | {100 * r.transit_in:.1f} % "
+            f"| {100 * r.dwell_in_smoothed:.1f} % | {100 * r.transit_in_smoothed:.1f} % |"
         )
     s = summary(rows)
     ok_d = s["self_dwell_in"] >= DWELL_TARGET
@@ -150,12 +166,14 @@ def to_markdown(rows: list[FitQualityRow]) -> str:
         f"| **mean, self** | | | | | **{100 * s['self_dwell_in']:.1f} %** "
         f"(target ≥ {100 * DWELL_TARGET:.0f} %: {'met' if ok_d else 'MISSED'}) "
         f"| **{100 * s['self_transit_in']:.1f} %** "
-        f"(target ≤ {100 * TRANSIT_TARGET:.0f} %: {'met' if ok_t else 'MISSED'}) |"
+        f"(target ≤ {100 * TRANSIT_TARGET:.0f} %: {'met' if ok_t else 'MISSED'}) "
+        f"| {100 * s['self_dwell_in_smoothed']:.1f} % "
+        f"| {100 * s['self_transit_in_smoothed']:.1f} % |"
     )
     if "cross_dwell_in" in s:
         lines.append(
             f"| **mean, other trial** | | | | | {100 * s['cross_dwell_in']:.1f} % "
-            f"| {100 * s['cross_transit_in']:.1f} % |"
+            f"| {100 * s['cross_transit_in']:.1f} % | | |"
         )
     return "\n".join(lines)
 

@@ -180,3 +180,28 @@ def test_one_area_is_not_enough():
     xyz = CENTRES[0] + 0.002 * rng.standard_normal((300, 3))
     with pytest.raises(hrc_cpp.ModelError, match="at least 2"):
         fit_cell_model([traj(np.arange(300) / 30.0, xyz)], progress=False)
+
+
+def test_access_mask_known_answer():
+    from hrc_cpp.evaluate import access_mask
+
+    t = np.arange(10) * 0.1
+    inside = access_mask(t, [(0, 0.2, 0.5), (1, 0.7, 0.8)])
+    assert inside.tolist() == [False, False, True, True, True, False, False, True, False, False]
+
+
+def test_coverage_on_synthetic_demonstrations(demo_trajectories):
+    """True stays of a synthetic task are in accesses, the moves between them are not."""
+    from hrc_cpp.evaluate import access_mask
+    from hrc_cpp.fit import track_trajectory
+
+    m = fit_cell_model(demo_trajectories[:2], progress=False)
+    t, xyz, stays = synth_wrist(CENTRES, task_order(np.random.default_rng(102), 4), seed=2)
+    tr = traj(t, xyz)  # the third demonstration, not fitted on
+    inside = access_mask(t, track_trajectory(m.skt_set(), m.tracker_params(), tr))
+    staying = np.zeros(t.shape[0], dtype=bool)
+    for _, start, end in stays:
+        staying |= (t >= start) & (t < end)
+    assert inside[staying].mean() > 0.9
+    # min-jerk moves start and end slowly inside the areas: about a third of their frames
+    assert inside[~staying].mean() < 0.5

@@ -28,6 +28,7 @@ def _model(seed: int, n: int = 4, d: int = 1) -> hl.GaussianHMM:
     ref.startprob_ = np.full(n, 1.0 / n)
     t = rng.uniform(0.1, 1.0, (n, n)) + 5.0 * np.eye(n)
     ref.transmat_ = t / t.sum(axis=1, keepdims=True)
+    ref.n_features = d
     ref.means_ = np.arange(n, dtype=float)[:, None] * 2.0 + rng.normal(0, 0.1, (n, d))
     ref.covars_ = rng.uniform(0.5, 1.5, (n, d))
     return ref

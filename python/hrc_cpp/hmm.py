@@ -186,7 +186,10 @@ class GaussianHmm(_BaseHmm):
                 f"GaussianHmm.from_hmmlearn needs covariance_type='diag', got "
                 f"{getattr(model, 'covariance_type', None)!r}"
             )
-        covars = np.array([np.diag(c) for c in model.covars_])
+        if hasattr(model, "n_features"):
+            covars = np.array([np.diag(c) for c in model.covars_])
+        else:  # parameters set by hand: hmmlearn keeps the (N, D) diagonal in _covars_
+            covars = np.asarray(model._covars_)
         return cls(model.startprob_, model.transmat_, model.means_, covars)
 
     @property

@@ -194,3 +194,20 @@ def test_filter_is_normalised_forward(model) -> None:
         f.update(row)
     np.testing.assert_allclose(f.state, expected[-1], atol=1e-10)
     assert f.log_likelihood() == pytest.approx(hmm.log_likelihood(log_b), rel=1e-12, abs=1e-9)
+
+
+def test_from_hmmlearn_with_hand_set_parameters_and_fitted_model() -> None:
+    # Parameters set by hand (no n_features attribute) and a model fitted by hmmlearn.
+    ref = hl.GaussianHMM(n_components=2, covariance_type="diag")
+    ref.startprob_ = np.array([0.3, 0.7])
+    ref.transmat_ = np.array([[0.8, 0.2], [0.3, 0.7]])
+    ref.means_ = np.array([[0.0, 1.0], [3.0, -1.0]])
+    ref.covars_ = np.array([[1.0, 0.5], [0.7, 2.0]])
+    ours = GaussianHmm.from_hmmlearn(ref)
+    np.testing.assert_array_equal(ours.covars_, [[1.0, 0.5], [0.7, 2.0]])
+    X, _ = ref.sample(80, random_state=0)
+    fitted = hl.GaussianHMM(n_components=2, covariance_type="diag", n_iter=20, random_state=0)
+    fitted.fit(X)
+    _assert_matches(fitted, GaussianHmm.from_hmmlearn(fitted), X)
+    with pytest.raises(hrc_cpp.InputError, match="diag"):
+        GaussianHmm.from_hmmlearn(hl.GaussianHMM(n_components=2, covariance_type="full"))

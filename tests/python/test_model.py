@@ -294,3 +294,22 @@ def test_cpp_objects_from_the_model():
     assert p[0] == 0 and sum(p) == pytest.approx(1.0)
     tp = m.tracker_params()
     assert tp.hysteresis == 0.15 and tp.min_dwell_s == 0.2
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_cpp_runtime_reads_the_saved_bundle_exactly(tmp_path, seed):
+    """The C++ reader (hrc::runtime::load_cell_model) sees the same numbers."""
+    from hrc_cpp._core import runtime
+
+    m = random_model(seed, k=2 + seed, c=2 + seed % 2)
+    m.save(tmp_path / "b")
+    cpp = runtime.load_cell_model(str(tmp_path / "b"))
+    assert cpp.num_skts == m.num_skts
+    assert cpp.markov_num_classes == m.num_classes
+    assert cpp.markov_smoothing == m.markov_smoothing
+    assert (cpp.hysteresis, cpp.min_dwell_s, cpp.max_gap_s) == (0.15, 0.2, 0.5)
+    assert [list(e) for e in cpp.work_time_edges] == m.work_time_edges
+    np.testing.assert_array_equal(np.ravel(cpp.markov_counts), m.markov_counts.ravel())
+    k = m.num_skts
+    for prev, cur, cls, nxt in [(k, 0, 0, 1), (0, 1, m.num_classes - 1, 0)]:
+        assert cpp.count(prev, cur, cls, nxt) == m.markov_counts[prev, cur, cls, nxt]

@@ -205,3 +205,18 @@ def test_coverage_on_synthetic_demonstrations(demo_trajectories):
     assert inside[staying].mean() > 0.9
     # min-jerk moves start and end slowly inside the areas: about a third of their frames
     assert inside[~staying].mean() < 0.5
+
+
+def test_confusable_skts_are_merged():
+    """Two stay spots 1.2 cm apart: mean shift (1 cm bandwidth) splits them, but each
+    centre lies inside the other's access region, so they become one SKT."""
+    centres = np.vstack([CENTRES[:3], CENTRES[1] + [0.012, 0.0, 0.0]])
+    order = [0, 1, 2, 3, 0, 1, 2, 3, 0, 3, 2, 1]
+    t, xyz, _ = synth_wrist(centres, order, seed=11, noise_m=0.001)
+    f = SktFitter(bandwidth_m=0.005).fit([traj(t, xyz)])
+    assert f.area_centers_.shape[0] >= 4
+    assert f.n_merged_ >= 1
+    assert f.means_.shape[0] == 3
+    idx = match(f.means_, CENTRES[:3])
+    assert sorted(idx) == [0, 1, 2]
+    assert np.linalg.norm(f.means_[idx[1]] - (CENTRES[1] + [0.006, 0, 0])) < 0.006

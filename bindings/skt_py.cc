@@ -43,7 +43,8 @@ std::string shape_of(const py::array& a) {
 
 Eigen::Map<const RowMatrixX3d> as_points(const DoubleArray& a, const char* name) {
   if (a.ndim() != 2 || a.shape(1) != 3) {
-    throw InputError(std::string(name) + " must be an (N, 3) array of positions [m], got shape " +
+    throw InputError(std::string(name) +
+                     " must be an (N, 3) array of positions [m], got shape " +
                      shape_of(a) + "; use points.reshape(-1, 3) for a flat array");
   }
   return Eigen::Map<const RowMatrixX3d>(a.data(), a.shape(0), 3);
@@ -68,17 +69,19 @@ std::string event_repr(const AccessEvent& e) {
   s << "AccessEvent(utime=" << e.utime << ", skt=" << e.skt
     << ", kind=" << (e.kind == AccessEvent::kEnter ? "ENTER" : "EXIT")
     << ", duration_s=" << e.duration_s << ", position=[" << e.position.x() << ", "
-    << e.position.y() << ", " << e.position.z() << "], mahalanobis=" << e.mahalanobis << ")";
+    << e.position.y() << ", " << e.position.z() << "], mahalanobis=" << e.mahalanobis
+    << ")";
   return s.str();
 }
 
 }  // namespace
 
 void init_skt(py::module_ m) {
-  py::class_<Skt>(m, "Skt",
-                  "A Spatial-Knowledge-Tag: a 3D Gaussian ellipsoid N(mean, covariance) [m, "
-                  "m^2]; the wrist accesses it within access_radius (a Mahalanobis "
-                  "distance). Not validated on construction; SktSet validates.")
+  py::class_<Skt>(
+      m, "Skt",
+      "A Spatial-Knowledge-Tag: a 3D Gaussian ellipsoid N(mean, covariance) [m, "
+      "m^2]; the wrist accesses it within access_radius (a Mahalanobis "
+      "distance). Not validated on construction; SktSet validates.")
       .def(py::init([](const DoubleArray& mean, const DoubleArray& covariance,
                        double access_radius) {
              Skt s;
@@ -94,7 +97,9 @@ void init_skt(py::module_ m) {
           "Centre [m], shape (3,) (a copy).")
       .def_property(
           "covariance", [](const Skt& s) { return Eigen::Matrix3d(s.covariance); },
-          [](Skt& s, const DoubleArray& v) { s.covariance = as_matrix3(v, "covariance"); },
+          [](Skt& s, const DoubleArray& v) {
+            s.covariance = as_matrix3(v, "covariance");
+          },
           "Covariance [m^2], shape (3, 3) (a copy).")
       .def_readwrite("access_radius", &Skt::access_radius,
                      "Access radius as a Mahalanobis distance [-].")
@@ -102,11 +107,15 @@ void init_skt(py::module_ m) {
            "Raise ModelError unless finite, covariance SPD, access_radius > 0.")
       .def(
           "mahalanobis",
-          [](const Skt& s, const DoubleArray& p) { return s.mahalanobis(as_vector3(p, "p")); },
+          [](const Skt& s, const DoubleArray& p) {
+            return s.mahalanobis(as_vector3(p, "p"));
+          },
           py::arg("p"), "Mahalanobis distance [-] of point p [m], shape (3,).")
       .def(
           "contains",
-          [](const Skt& s, const DoubleArray& p) { return s.contains(as_vector3(p, "p")); },
+          [](const Skt& s, const DoubleArray& p) {
+            return s.contains(as_vector3(p, "p"));
+          },
           py::arg("p"), "True when mahalanobis(p) <= access_radius.")
       .def("__repr__", &Skt::to_string);
 
@@ -154,7 +163,8 @@ void init_skt(py::module_ m) {
             return std::move(out);
           },
           py::arg("points"),
-          "Accessed SKT index per point, -1 for none: (N, 3) points -> (N,) int32; a (3,) "
+          "Accessed SKT index per point, -1 for none: (N, 3) points -> (N,) int32; a "
+          "(3,) "
           "point -> int. Among SKTs containing the point, the nearest in Mahalanobis "
           "distance (ties to the lower index).");
 
@@ -178,7 +188,8 @@ void init_skt(py::module_ m) {
       .def("validate", &TrackerParams::validate)
       .def("__repr__", &TrackerParams::to_string);
 
-  py::class_<AccessEvent> event(m, "AccessEvent", "ENTER or EXIT of one SKT (read-only).");
+  py::class_<AccessEvent> event(m, "AccessEvent",
+                                "ENTER or EXIT of one SKT (read-only).");
   event.attr("ENTER") = static_cast<int>(AccessEvent::kEnter);
   event.attr("EXIT") = static_cast<int>(AccessEvent::kExit);
   event.def_readonly("utime", &AccessEvent::utime, "Event time [us].")
@@ -194,7 +205,8 @@ void init_skt(py::module_ m) {
                     "Mahalanobis distance of that position to the SKT [-].")
       .def("__repr__", &event_repr);
 
-  py::class_<AccessInterval>(m, "AccessInterval", "One completed access: a work-log entry.")
+  py::class_<AccessInterval>(m, "AccessInterval",
+                             "One completed access: a work-log entry.")
       .def(py::init([](int skt, int64_t start_utime, int64_t end_utime) {
              return AccessInterval{skt, start_utime, end_utime};
            }),
@@ -228,7 +240,8 @@ void init_skt(py::module_ m) {
                              "SKT of the confirmed access in progress, -1 when none.")
       .def_property_readonly("work_log", &AccessTracker::work_log,
                              "Completed accesses (a list of copies).")
-      .def_property_readonly("skipped", &AccessTracker::skipped, "Missing samples so far.")
+      .def_property_readonly("skipped", &AccessTracker::skipped,
+                             "Missing samples so far.")
       .def_property_readonly("skts", &AccessTracker::skts)
       .def_property_readonly("params", &AccessTracker::params);
 

@@ -17,7 +17,9 @@ void require(bool ok, const char* field, double value, const char* range) {
   }
 }
 
-int64_t to_us(double seconds) { return static_cast<int64_t>(std::llround(seconds * 1e6)); }
+int64_t to_us(double seconds) {
+  return static_cast<int64_t>(std::llround(seconds * 1e6));
+}
 
 }  // namespace
 
@@ -53,13 +55,14 @@ AccessTracker::AccessTracker(SktSet skts, TrackerParams params)
 void AccessTracker::check_time(int64_t utime, const char* what) const {
   if (has_time_ && utime <= last_utime_) {
     std::ostringstream s;
-    s << "timestamps must increase: got " << utime << " after " << last_utime_ << " (" << what
-      << "); sort the samples by utime and drop duplicates";
+    s << "timestamps must increase: got " << utime << " after " << last_utime_ << " ("
+      << what << "); sort the samples by utime and drop duplicates";
     throw InputError(s.str());
   }
 }
 
-std::vector<AccessEvent> AccessTracker::update(int64_t utime, const Eigen::Vector3d& wrist) {
+std::vector<AccessEvent> AccessTracker::update(int64_t utime,
+                                               const Eigen::Vector3d& wrist) {
   check_time(utime, "update");
   const bool missing = wrist.array().isNaN().any();
   if (!missing && !wrist.allFinite()) {

@@ -57,7 +57,9 @@ struct AccessInterval {
   /// Time the access ended [us] (the EXIT event's utime).
   int64_t end_utime = 0;
   /// end_utime - start_utime [s].
-  double duration_s() const { return 1e-6 * static_cast<double>(end_utime - start_utime); }
+  double duration_s() const {
+    return 1e-6 * static_cast<double>(end_utime - start_utime);
+  }
 };
 
 /// Turns wrist samples into access events with hysteresis and a minimum dwell.
@@ -108,16 +110,16 @@ class AccessTracker {
   TrackerParams params_;
   int64_t min_dwell_us_;
   int64_t max_gap_us_;
-  std::vector<double> outer2_;   // (access_radius * (1 + hysteresis))^2 per SKT
-  Eigen::VectorXd d2_;           // squared distances of the current sample
+  std::vector<double> outer2_;  // (access_radius * (1 + hysteresis))^2 per SKT
+  Eigen::VectorXd d2_;          // squared distances of the current sample
 
   bool has_time_ = false;
-  int64_t last_utime_ = 0;       // last update() or finish() utime
+  int64_t last_utime_ = 0;  // last update() or finish() utime
   bool has_valid_ = false;
   int64_t last_valid_utime_ = 0;
   Eigen::Vector3d last_valid_wrist_ = Eigen::Vector3d::Zero();
 
-  int active_ = -1;              // SKT of the access in progress (confirmed or not)
+  int active_ = -1;  // SKT of the access in progress (confirmed or not)
   bool confirmed_ = false;
   int64_t enter_utime_ = 0;
   Eigen::Vector3d enter_wrist_ = Eigen::Vector3d::Zero();
@@ -128,9 +130,9 @@ class AccessTracker {
 };
 
 /// Batch tracking of a whole recording (for `hrc worklog`): update() for every row, then
-/// finish(utimes[last]). utimes [us] (N,), points [m] (N, 3), NaN rows are missing samples.
-/// Writes the number of missing samples to *skipped if not null. Throws hrc::InputError
-/// if sizes differ or utimes do not increase.
+/// finish(utimes[last]). utimes [us] (N,), points [m] (N, 3), NaN rows are missing
+/// samples. Writes the number of missing samples to *skipped if not null. Throws
+/// hrc::InputError if sizes differ or utimes do not increase.
 std::vector<AccessInterval> track(const SktSet& skts, const TrackerParams& params,
                                   const Eigen::Ref<const Eigen::VectorX<int64_t>>& utimes,
                                   const Eigen::Ref<const RowMatrixX3d>& points,

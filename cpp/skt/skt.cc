@@ -52,7 +52,8 @@ inline double squared_distance(const SktFactor& f, double x, double y, double z)
   return u * u + v * v + w * w;
 }
 
-void throw_non_finite_row(const Eigen::Ref<const RowMatrixX3d>& points, Eigen::Index row) {
+void throw_non_finite_row(const Eigen::Ref<const RowMatrixX3d>& points,
+                          Eigen::Index row) {
   const bool has_nan = points.row(row).array().isNaN().any();
   std::ostringstream s;
   s << "row " << row << " has " << (has_nan ? "NaN" : "an infinite value")
@@ -111,14 +112,14 @@ void Skt::validate() const {
     throw ModelError(s.str());
   }
   const Eigen::LLT<Eigen::Matrix3d> llt(covariance);
-  const bool pd = llt.info() == Eigen::Success && llt.matrixL().toDenseMatrix()
-                                                       .diagonal()
-                                                       .minCoeff() > 0.0;
+  const bool pd = llt.info() == Eigen::Success &&
+                  llt.matrixL().toDenseMatrix().diagonal().minCoeff() > 0.0;
   if (!pd) {
     std::ostringstream s;
     s << "SKT covariance is not positive definite (Cholesky failed):\n"
       << covariance
-      << "\nfit it with a covariance floor (e.g. GaussianMixture reg_covar) or add a small "
+      << "\nfit it with a covariance floor (e.g. GaussianMixture reg_covar) or add a "
+         "small "
          "multiple of the identity";
     throw ModelError(s.str());
   }

@@ -1,6 +1,7 @@
 #pragma once
-/// @file Spatial-Knowledge-Tags (SKTs): 3D Gaussian ellipsoids placed on the worker's work
-/// areas, and the access test "the right wrist is inside the SKT" (paper 000 §III.B).
+/// @file Spatial-Knowledge-Tags (SKTs): 3D Gaussian ellipsoids placed on the worker's
+/// work areas, and the access test "the right wrist is inside the SKT" (paper 000
+/// §III.B).
 
 #include <Eigen/Core>
 #include <string>
@@ -13,11 +14,12 @@ namespace hrc::skt {
 using RowMatrixX3d = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>;
 
 /// (N, K) row-major matrix, the layout numpy uses for a C-contiguous (N, K) array.
-using RowMatrixXd = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+using RowMatrixXd =
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
-/// One Spatial-Knowledge-Tag: a 3D Gaussian ellipsoid N(mean, covariance) from the GMM fit
-/// of a work area (paper 000 §III.B). The wrist accesses it when its Mahalanobis distance
-/// to the mean is at most access_radius.
+/// One Spatial-Knowledge-Tag: a 3D Gaussian ellipsoid N(mean, covariance) from the GMM
+/// fit of a work area (paper 000 §III.B). The wrist accesses it when its Mahalanobis
+/// distance to the mean is at most access_radius.
 struct Skt {
   /// Centre of the ellipsoid, cell frame [m].
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
@@ -74,7 +76,8 @@ class SktSet {
                         Eigen::Ref<RowMatrixXd> out) const;
   /// Squared Mahalanobis distances [-] of one finite point p [m] to each SKT, into out
   /// (size K). No finiteness check: the caller has checked p.
-  void squared_mahalanobis(const Eigen::Vector3d& p, Eigen::Ref<Eigen::VectorXd> out) const;
+  void squared_mahalanobis(const Eigen::Vector3d& p,
+                           Eigen::Ref<Eigen::VectorXd> out) const;
 
   /// (N,) index of the accessed SKT for each point, or -1: among SKTs whose ellipsoid
   /// contains the point, the one with the smallest Mahalanobis distance (ties go to the

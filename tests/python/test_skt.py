@@ -4,7 +4,6 @@ import tracemalloc
 
 import numpy as np
 import pytest
-
 from hrc_cpp import _core
 
 skt = _core.skt
@@ -125,9 +124,7 @@ def test_zero_copy_for_contiguous_and_copy_otherwise():
         dut.mahalanobis(points[::7]), dut.mahalanobis(np.ascontiguousarray(points[::7]))
     )
     as_f32 = points[:1000].astype(np.float32)
-    np.testing.assert_array_equal(
-        dut.access(as_f32), dut.access(as_f32.astype(np.float64))
-    )
+    np.testing.assert_array_equal(dut.access(as_f32), dut.access(as_f32.astype(np.float64)))
 
 
 def test_tracker_events_and_fields():
@@ -179,7 +176,7 @@ def test_track_equals_tracker_loop():
 
     out = skt.track(skt.SktSet(skts), params, utimes, pos)
     dut = skt.AccessTracker(skt.SktSet(skts), params)
-    for t, w in zip(utimes, pos):
+    for t, w in zip(utimes, pos, strict=True):
         dut.update(int(t), w)
     dut.finish(int(utimes[-1]))
     log = dut.work_log

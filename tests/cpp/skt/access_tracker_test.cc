@@ -36,7 +36,8 @@ std::vector<AccessEvent> feed_x(AccessTracker& dut, const std::vector<double>& x
                                 int64_t t0 = 0) {
   std::vector<AccessEvent> all;
   for (std::size_t i = 0; i < xs.size(); ++i) {
-    for (const auto& e : dut.update(t0 + static_cast<int64_t>(i) * kStep, {xs[i], 0, 0})) {
+    for (const auto& e :
+         dut.update(t0 + static_cast<int64_t>(i) * kStep, {xs[i], 0, 0})) {
       all.push_back(e);
     }
   }
@@ -178,12 +179,14 @@ TEST(AccessTrackerTest, TimestampsMustIncrease) {
     dut.update(999, {0, 0, 0});
     FAIL() << "backwards time accepted";
   } catch (const InputError& e) {
-    EXPECT_EQ(std::string(e.what()).rfind("timestamps must increase: got 999 after 1000", 0),
-              0u)
+    EXPECT_EQ(
+        std::string(e.what()).rfind("timestamps must increase: got 999 after 1000", 0),
+        0u)
         << e.what();
   }
-  EXPECT_THROW(dut.update(1000, {0, 0, 0}), InputError);       // equal
-  EXPECT_THROW(dut.update(900, {kNaN, kNaN, kNaN}), InputError);  // missing, still ordered
+  EXPECT_THROW(dut.update(1000, {0, 0, 0}), InputError);  // equal
+  EXPECT_THROW(dut.update(900, {kNaN, kNaN, kNaN}),
+               InputError);  // missing, still ordered
   EXPECT_NO_THROW(dut.update(1001, {0, 0, 0}));
   EXPECT_THROW(dut.update(2000, {std::numeric_limits<double>::infinity(), 0, 0}),
                InputError);
@@ -246,8 +249,9 @@ TEST(AccessTrackerTest, HysteresisNeverFlickersOnBoundary) {
   int flickering_without = 0;
   int cases = 0;
   for (int rep = 0; rep < 200; ++rep) {
-    const Eigen::Matrix3d r =
-        Eigen::Quaterniond(n(rng), n(rng), n(rng), n(rng)).normalized().toRotationMatrix();
+    const Eigen::Matrix3d r = Eigen::Quaterniond(n(rng), n(rng), n(rng), n(rng))
+                                  .normalized()
+                                  .toRotationMatrix();
     const Eigen::Vector3d sd(axis(rng), axis(rng), axis(rng));
     Skt skt;
     skt.mean = Eigen::Vector3d(n(rng), n(rng), n(rng)) * 0.3;
@@ -321,7 +325,8 @@ TEST(AccessTrackerTest, WorkLogEqualsEventsRandomSweep) {
     int64_t t = 1'000'000;
     for (int i = 0; i < count; ++i) {
       if (unit(rng) < 0.02) target = static_cast<int>(unit(rng) * k);
-      pos += 0.15 * (skts[target].mean - pos) + 0.01 * Eigen::Vector3d(n(rng), n(rng), n(rng));
+      pos += 0.15 * (skts[target].mean - pos) +
+             0.01 * Eigen::Vector3d(n(rng), n(rng), n(rng));
       t += 20000 + static_cast<int64_t>(30000 * unit(rng));
       if (unit(rng) < 0.01) t += 400000;  // an occasional camera dropout
       utimes[i] = t;
@@ -343,9 +348,9 @@ TEST(AccessTrackerTest, WorkLogEqualsEventsRandomSweep) {
         ASSERT_LT(e.skt, k);
       }
       events.insert(events.end(), ev.begin(), ev.end());
-      ASSERT_TRUE(dut.current() == -1 || (!events.empty() &&
-                                           events.back().kind == AccessEvent::kEnter &&
-                                           events.back().skt == dut.current()));
+      ASSERT_TRUE(dut.current() == -1 ||
+                  (!events.empty() && events.back().kind == AccessEvent::kEnter &&
+                   events.back().skt == dut.current()));
     }
     const auto last = dut.finish(utimes[count - 1]);
     events.insert(events.end(), last.begin(), last.end());

@@ -30,7 +30,8 @@ Skt random_skt(std::mt19937_64& rng) {
   std::uniform_real_distribution<double> axis(0.02, 0.2);
   std::uniform_real_distribution<double> radius(1.0, 3.0);
   std::normal_distribution<double> n(0.0, 1.0);
-  const Eigen::Quaterniond q = Eigen::Quaterniond(n(rng), n(rng), n(rng), n(rng)).normalized();
+  const Eigen::Quaterniond q =
+      Eigen::Quaterniond(n(rng), n(rng), n(rng), n(rng)).normalized();
   const Eigen::Matrix3d r = q.toRotationMatrix();
   const Eigen::Vector3d sd(axis(rng), axis(rng), axis(rng));
   Eigen::Matrix3d cov = r * sd.cwiseAbs2().asDiagonal() * r.transpose();
@@ -46,8 +47,8 @@ double reference_mahalanobis(const Skt& s, const Eigen::Vector3d& p) {
 TEST(SktTest, AxisAlignedKnownAnswers) {
   const Skt dut = make_skt({1, 2, 3}, Eigen::Vector3d(4.0, 1.0, 0.25).asDiagonal(), 1.0);
   EXPECT_DOUBLE_EQ(dut.mahalanobis({1, 2, 3}), 0.0);
-  EXPECT_DOUBLE_EQ(dut.mahalanobis({3, 2, 3}), 1.0);     // 2 m along a 2 m sigma
-  EXPECT_DOUBLE_EQ(dut.mahalanobis({1, 2, 3.5}), 1.0);   // 0.5 m along a 0.5 m sigma
+  EXPECT_DOUBLE_EQ(dut.mahalanobis({3, 2, 3}), 1.0);    // 2 m along a 2 m sigma
+  EXPECT_DOUBLE_EQ(dut.mahalanobis({1, 2, 3.5}), 1.0);  // 0.5 m along a 0.5 m sigma
   EXPECT_DOUBLE_EQ(dut.mahalanobis({3, 3, 3.5}), std::sqrt(3.0));
   EXPECT_DOUBLE_EQ(dut.mahalanobis({1, -1, 3}), 3.0);
   EXPECT_TRUE(dut.contains({3, 2, 3}));  // boundary counts as inside
@@ -68,17 +69,18 @@ TEST(SktTest, RotatedKnownAnswers) {
 
   // Rotated by 30 deg about z with sigmas 0.3, 0.1, 0.05 m: along the principal axes the
   // distance is the number of sigmas.
-  const Eigen::Matrix3d r = Eigen::AngleAxisd(M_PI / 6, Eigen::Vector3d::UnitZ()).matrix();
-  const Skt rotated = make_skt(
-      {0.1, 0.2, 0.3}, r * Eigen::Vector3d(0.09, 0.01, 0.0025).asDiagonal() * r.transpose(),
-      2.0);
+  const Eigen::Matrix3d r =
+      Eigen::AngleAxisd(M_PI / 6, Eigen::Vector3d::UnitZ()).matrix();
+  const Skt rotated =
+      make_skt({0.1, 0.2, 0.3},
+               r * Eigen::Vector3d(0.09, 0.01, 0.0025).asDiagonal() * r.transpose(), 2.0);
   EXPECT_NEAR(rotated.mahalanobis(rotated.mean + r.col(0) * 0.3), 1.0, 1e-12);
   EXPECT_NEAR(rotated.mahalanobis(rotated.mean + r.col(1) * 0.2), 2.0, 1e-12);
   EXPECT_NEAR(rotated.mahalanobis(rotated.mean + r.col(2) * 0.15), 3.0, 1e-12);
   EXPECT_TRUE(rotated.contains(rotated.mean + r.col(1) * 0.19));
   EXPECT_FALSE(rotated.contains(rotated.mean + r.col(1) * 0.21));
-  // 0.2 m along the cell's y axis is (0.2 sin 30, 0.2 cos 30, 0) = (0.1, 0.1 sqrt 3, 0) in
-  // the principal frame: d^2 = (0.1 / 0.3)^2 + (0.1 sqrt 3 / 0.1)^2 = 1/9 + 3.
+  // 0.2 m along the cell's y axis is (0.2 sin 30, 0.2 cos 30, 0) = (0.1, 0.1 sqrt 3, 0)
+  // in the principal frame: d^2 = (0.1 / 0.3)^2 + (0.1 sqrt 3 / 0.1)^2 = 1/9 + 3.
   EXPECT_NEAR(rotated.mahalanobis(rotated.mean + Eigen::Vector3d(0, 0.2, 0)),
               std::sqrt(1.0 / 9.0 + 3.0), 1e-12);
 }
@@ -199,8 +201,9 @@ TEST(SktSetTest, EmptySetAccessesNothing) {
   EXPECT_EQ(dut.access(Eigen::Vector3d(0, 0, 0)), -1);
 }
 
-// Seeded sweep: batch == single (bitwise), == Skt::mahalanobis (bitwise), == a brute-force
-// inverse (to rounding), and access == the rule applied to the reference distances.
+// Seeded sweep: batch == single (bitwise), == Skt::mahalanobis (bitwise), == a
+// brute-force inverse (to rounding), and access == the rule applied to the reference
+// distances.
 TEST(SktSetTest, BatchEqualsSingleRandomSweep) {
   std::mt19937_64 rng(20261212);
   std::uniform_real_distribution<double> pos(-0.8, 0.8);
@@ -262,8 +265,8 @@ TEST(SktSetTest, StridedInputAndOutputSizeChecks) {
   const SktSet dut(skts);
   // Every other row of a bigger matrix: a Ref with an outer stride of 6.
   RowMatrixX3d big = 0.3 * RowMatrixX3d::Random(600, 3);
-  Eigen::Map<const RowMatrixX3d, 0, Eigen::OuterStride<>> strided(big.data(), 300, 3,
-                                                                  Eigen::OuterStride<>(6));
+  Eigen::Map<const RowMatrixX3d, 0, Eigen::OuterStride<>> strided(
+      big.data(), 300, 3, Eigen::OuterStride<>(6));
   const RowMatrixX3d copy = strided;
   EXPECT_EQ(dut.access(strided), dut.access(copy));
   EXPECT_EQ(dut.mahalanobis(strided), dut.mahalanobis(copy));

@@ -1,6 +1,7 @@
 """hrc_cpp._core.skt: SKT access against a numpy reference, shapes, copies, tracking."""
 
 import tracemalloc
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -191,3 +192,41 @@ def test_track_equals_tracker_loop():
         skt.track(skt.SktSet(skts), params, utimes[:-1], pos)
     with pytest.raises(_core.InputError, match="row 1: timestamps must increase"):
         skt.track(skt.SktSet(skts), params, np.array([5, 5]), np.zeros((2, 3)))
+
+
+SHARED_DATA = Path("/work/shared/data/human_assembly/Task1")
+
+
+@pytest.mark.parametrize("trial", ["Human1/trial1", "Human2/trial2"])
+def test_real_wrist_recording(trial):
+    """SKTs fitted by a GaussianMixture to a recorded right wrist (paper 000 §III.B), then
+    the work log of the same recording. The frame rate is not stated by the source; 30 Hz
+    is assumed."""
+    path = SHARED_DATA / f"{trial}.txt"
+    if not path.exists():
+        pytest.skip(f"{path} not available")
+    from sklearn.mixture import GaussianMixture
+
+    wrist = np.ascontiguousarray(np.loadtxt(path)[:, 3:6])  # right wrist XYZ [m]
+    gmm = GaussianMixture(5, covariance_type="full", random_state=0).fit(wrist)
+    skts = [skt.Skt(m, c, 2.0) for m, c in zip(gmm.means_, gmm.covariances_, strict=True)]
+    dut = skt.SktSet(skts)
+    got = dut.access(wrist)
+    expected, _ = numpy_access(skts, wrist)
+    np.testing.assert_array_equal(got, expected)
+    # Most frames lie within two sigma of the component that generated them.
+    assert (got >= 0).mean() > 0.5
+
+    utimes = np.arange(len(wrist), dtype=np.int64) * 33_333
+    params = skt.TrackerParams(hysteresis=0.15, min_dwell_s=0.2, max_gap_s=0.5)
+    log = skt.track(dut, params, utimes, wrist)
+    assert log["skipped"] == 0
+    # Most work areas are visited; a wide, diffuse component (transit) may never hold the
+    # wrist for min_dwell_s, as paper 000 §VII reports for SKTs that are hard to access.
+    assert len(set(log["skt"].tolist())) >= 3
+    durations = (log["end_utime"] - log["start_utime"]) * 1e-6
+    assert durations.min() >= params.min_dwell_s - 1e-9
+    assert np.all(log["start_utime"][1:] >= log["end_utime"][:-1])
+    # Hysteresis and the dwell make the log no longer than the raw frame-by-frame changes.
+    raw_changes = int(np.count_nonzero(np.diff(got) != 0))
+    assert len(log["skt"]) <= raw_changes

@@ -481,6 +481,7 @@ def _write_results(path: Path, results: Sequence[ProfileResult]) -> Path:
         "sim_duration_s",
         "wall_s",
         "decode_errors",
+        "logged_events",
         "log",
     ]
     with open(path, "w", newline="") as fh:
@@ -550,6 +551,12 @@ def run(
                 f"{spec.name}: cell model of {len(model.skts)} SKTs at "
                 f"{', '.join(s.station or '-' for s in model.skts)} -> {res.model_dir}"
             )
+        labels = None
+        if res.model_dir is not None and cfg.evaluation_tasks:
+            from hrc_cpp.model import CellModel
+
+            skts = CellModel.load(res.model_dir).skts
+            labels = [f"SKT {k} {s.station or ''}" for k, s in enumerate(skts)]
         for j in range(cfg.evaluation_tasks):
             md = res.model_dir
             t = run_task(
@@ -564,7 +571,10 @@ def run(
             )
             if pictures:
                 t.picture = timeline.plot_task(
-                    t.log, t.log.with_suffix(".png"), title=f"{spec.name}, {cfg.mode} task {j}"
+                    t.log,
+                    t.log.with_suffix(".png"),
+                    title=f"{spec.name}, {cfg.mode} task {j}",
+                    skt_labels=labels,
                 )
             res.tasks.append(t)
             say(

@@ -2,8 +2,9 @@
 
 Three panels over the task's time [s]: the worker's SKT accesses (HRC_ACCESS enter/exit
 intervals, paper 000 §III.B), the robot's task (HRC_ROBOT_STATE, with HRC_ROBOT_CMD
-commands), and the cell's inventory (HRC_CELL, §VI.A). Every robot decision (HRC_DECISION)
-is a vertical line across all panels, red where it waited for a human error (§III.C);
+commands), and the cell's inventory (HRC_CELL, §VI.A). Every robot decision that starts a task
+(HRC_DECISION) is a vertical line across all panels labelled with the task number; a
+wait for a human error (§III.C) is a red dotted line;
 worker feedback (HRC_FEEDBACK, §V.B) is a triangle on the robot panel.
 """
 
@@ -163,19 +164,24 @@ def plot_task(
     ax_c.set_ylabel("inventory [count]")
     ax_c.set_xlabel("time [s]")
 
+    # Waits are re-decided every few tenths of a second: draw only the decisions that
+    # start a task, and waits for a human error (paper 000 §III.C) in red.
     for d in log.messages(logs.DECISION):
+        if d.task == 0 and not d.human_error:
+            continue
         color = "C3" if d.human_error else "0.55"
         for ax in (ax_w, ax_r, ax_c):
             ax.axvline(sec(d.utime), color=color, lw=0.8, ls=":" if d.task == 0 else "-")
-        ax_w.annotate(
-            str(d.task),
-            (sec(d.utime), 1.0),
-            xycoords=("data", "axes fraction"),
-            fontsize=7,
-            ha="center",
-            va="bottom",
-            color=color,
-        )
+        if d.task != 0:
+            ax_w.annotate(
+                str(d.task),
+                (sec(d.utime), 1.0),
+                xycoords=("data", "axes fraction"),
+                fontsize=7,
+                ha="center",
+                va="bottom",
+                color=color,
+            )
     fig.suptitle(title or log.path.name)
     png = Path(png)
     png.parent.mkdir(parents=True, exist_ok=True)

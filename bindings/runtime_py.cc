@@ -1,9 +1,131 @@
+// hrc_cpp._core.runtime: the run configuration, EmbeddedRun and its summary, and the
+// cell-model reader (see cpp/runtime/run.h for the API this mirrors).
+#include <pybind11/eigen.h>
 #include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include "runtime/cell_model.h"
+#include "runtime/run.h"
 
 namespace py = pybind11;
 
 namespace hrc::py_bindings {
 
-void init_runtime(py::module_ m) { (void)m; }
+void init_runtime(py::module_ m) {
+  using namespace hrc::runtime;
+
+  py::class_<ChannelStats>(m, "ChannelStats", "Per-channel traffic counters of one bus.")
+      .def(py::init<>())
+      .def_readonly("published", &ChannelStats::published)
+      .def_readonly("received", &ChannelStats::received)
+      .def_readonly("decode_errors", &ChannelStats::decode_errors)
+      .def("__repr__", [](const ChannelStats& s) {
+        return "ChannelStats(published=" + std::to_string(s.published) +
+               ", received=" + std::to_string(s.received) +
+               ", decode_errors=" + std::to_string(s.decode_errors) + ")";
+      });
+
+  py::class_<RunConfig>(m, "RunConfig", "What one run of the cell does (cpp/runtime/run.h).")
+      .def(py::init<>())
+      .def_readwrite("profile", &RunConfig::profile,
+                     "sim.parse_profile key/values: base, name, field overrides")
+      .def_readwrite("seed", &RunConfig::seed)
+      .def_readwrite("task_index", &RunConfig::task_index)
+      .def_readwrite("mode", &RunConfig::mode, "'operator' or 'rule_based'")
+      .def_readwrite("lcm_url", &RunConfig::lcm_url)
+      .def_readwrite("duration_s", &RunConfig::duration_s, "task time limit [s]")
+      .def_readwrite("stop_when_finished", &RunConfig::stop_when_finished)
+      .def_readwrite("model_dir", &RunConfig::model_dir)
+      .def_readwrite("log_path", &RunConfig::log_path)
+      .def_readwrite("tick_us", &RunConfig::tick_us, "lockstep tick [us]")
+      .def_readwrite("control_rate_hz", &RunConfig::control_rate_hz)
+      .def_readwrite("robot_state_rate_hz", &RunConfig::robot_state_rate_hz)
+      .def_readwrite("skeleton_rate_hz", &RunConfig::skeleton_rate_hz)
+      .def_readwrite("decision_period_s", &RunConfig::decision_period_s)
+      .def("validate", &RunConfig::validate)
+      .def("__repr__", &RunConfig::to_string);
+
+  py::class_<AccessAccuracy>(m, "AccessAccuracy",
+                             "True visits and how many were recognized (paper 000 §VI.C).")
+      .def_readonly("visits", &AccessAccuracy::visits)
+      .def_readonly("recognized", &AccessAccuracy::recognized)
+      .def_property_readonly("rate", &AccessAccuracy::rate);
+
+  py::class_<RecognizerCounts>(m, "RecognizerCounts", "Skeleton frames by what became of them.")
+      .def_readonly("frames", &RecognizerCounts::frames)
+      .def_readonly("nan_wrist", &RecognizerCounts::nan_wrist)
+      .def_readonly("backwards_time", &RecognizerCounts::backwards_time)
+      .def_readonly("malformed", &RecognizerCounts::malformed)
+      .def_readonly("events", &RecognizerCounts::events);
+
+  py::class_<TaskSummary>(m, "TaskSummary", "What one task of a run produced.")
+      .def_readonly("mode", &TaskSummary::mode)
+      .def_readonly("seed", &TaskSummary::seed)
+      .def_readonly("sim_duration_s", &TaskSummary::sim_duration_s)
+      .def_readonly("wall_s", &TaskSummary::wall_s)
+      .def_readonly("cpu_s", &TaskSummary::cpu_s)
+      .def_readonly("achievement_rate", &TaskSummary::achievement_rate)
+      .def_readonly("assemblies_made", &TaskSummary::assemblies_made)
+      .def_readonly("stored", &TaskSummary::stored)
+      .def_readonly("finished", &TaskSummary::finished)
+      .def_readonly("access", &TaskSummary::access)
+      .def_readonly("decisions", &TaskSummary::decisions)
+      .def_readonly("decisions_per_task", &TaskSummary::decisions_per_task)
+      .def_readonly("wrong_decisions", &TaskSummary::wrong_decisions)
+      .def_readonly("feedback", &TaskSummary::feedback)
+      .def_readonly("feedback_received", &TaskSummary::feedback_received)
+      .def_readonly("robot_tasks_done", &TaskSummary::robot_tasks_done)
+      .def_readonly("robot_tasks_refused", &TaskSummary::robot_tasks_refused)
+      .def_readonly("commands_lost", &TaskSummary::commands_lost)
+      .def_readonly("recognizer", &TaskSummary::recognizer)
+      .def_readonly("estimator_rejected", &TaskSummary::estimator_rejected)
+      .def_readonly("physics_steps", &TaskSummary::physics_steps)
+      .def_readonly("control_steps", &TaskSummary::control_steps)
+      .def_readonly("messages", &TaskSummary::messages)
+      .def_readonly("decode_errors", &TaskSummary::decode_errors)
+      .def_readonly("logged_events", &TaskSummary::logged_events)
+      .def("__repr__", &TaskSummary::to_string);
+
+  py::class_<EmbeddedRun>(m, "EmbeddedRun",
+                          "Every component in one process on memq:// with the simulated "
+                          "clock; deterministic for a seed.")
+      .def(py::init<RunConfig>(), py::arg("config"))
+      .def_property_readonly("config", &EmbeddedRun::config)
+      // The run is long and touches no Python object: release the GIL.
+      .def("run", &EmbeddedRun::run, py::call_guard<py::gil_scoped_release>());
+
+  py::class_<SktModel>(m, "SktModel", "One SKT of a cell model.")
+      .def_readonly("mean", &SktModel::mean)
+      .def_readonly("covariance", &SktModel::covariance)
+      .def_readonly("access_radius", &SktModel::access_radius)
+      .def_property_readonly("station",
+                             [](const SktModel& s) -> py::object {
+                               if (!s.station) return py::none();
+                               return py::str(station_name(*s.station));
+                             })
+      .def_readonly("weight", &SktModel::weight);
+
+  py::class_<CellModel>(m, "CellModel", "cell_model.json as the C++ runtime reads it.")
+      .def_readonly("schema_version", &CellModel::schema_version)
+      .def_readonly("hrc_version", &CellModel::hrc_version)
+      .def_readonly("skts", &CellModel::skts)
+      .def_readonly("hysteresis", &CellModel::hysteresis)
+      .def_readonly("min_dwell_s", &CellModel::min_dwell_s)
+      .def_readonly("max_gap_s", &CellModel::max_gap_s)
+      .def_readonly("work_time_edges", &CellModel::work_time_edges)
+      .def_readonly("markov_num_classes", &CellModel::markov_num_classes)
+      .def_readonly("markov_smoothing", &CellModel::markov_smoothing)
+      .def_readonly("markov_counts", &CellModel::markov_counts)
+      .def_property_readonly("num_skts", &CellModel::num_skts)
+      .def("count", &CellModel::count, py::arg("prev"), py::arg("cur"), py::arg("cls"),
+           py::arg("next"))
+      .def("__repr__", &CellModel::to_string);
+
+  m.attr("CELL_MODEL_SCHEMA_VERSION") = kCellModelSchemaVersion;
+  m.def("load_cell_model", &load_cell_model, py::arg("dir"),
+        "Read DIR/cell_model.json; ModelError names a bad field.");
+  m.def("parse_cell_model", &parse_cell_model, py::arg("json_text"));
+  m.def("component_names", &component_names, "Components hrc_runtime --component accepts.");
+}
 
 }  // namespace hrc::py_bindings

@@ -61,6 +61,7 @@ nlohmann::json to_json(const hrc::runtime::TaskSummary& s) {
           {"seed", s.seed},
           {"sim_duration_s", s.sim_duration_s},
           {"wall_s", s.wall_s},
+          {"cpu_s", s.cpu_s},
           {"achievement_rate", s.achievement_rate},
           {"assemblies_made", s.assemblies_made},
           {"stored", s.stored},

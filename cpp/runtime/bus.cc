@@ -1,6 +1,7 @@
 #include "runtime/bus.h"
 
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <lcm/lcm-cpp.hpp>
 #include <netinet/in.h>
@@ -28,7 +29,10 @@ LcmBus::LcmBus(const std::string& url, const std::string& log_path, TimeSource l
     throw InputError("could not open LCM on '" + url +
                      "': check the provider and, for tcpq://, that the hub is running");
   }
-  if (url.rfind("tcpq://", 0) == 0) {
+  // HRC_NO_QUICKACK=1 keeps LCM's own socket options (to measure the difference).
+  const char* plain = std::getenv("HRC_NO_QUICKACK");
+  if (plain && std::string(plain) == "1") quickack_ = false;
+  if (url.rfind("tcpq://", 0) == 0 && quickack_) {
     // LCM's tcpq client and hub write each message as several small segments with Nagle
     // on, and the peer delays its ACKs: ~40 ms per hop. Our side of the socket can send
     // without Nagle and ACK at once (TCP_QUICKACK, re-armed before every read), which

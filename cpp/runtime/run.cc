@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <hrc/selection_decision_t.hpp>
 #include <limits>
 #include <sstream>
@@ -105,7 +106,7 @@ AccessAccuracy access_accuracy(const std::vector<sim::WorkInterval>& truth,
 std::string TaskSummary::to_string() const {
   std::ostringstream os;
   os << "TaskSummary(mode='" << mode << "', seed=" << seed << ", sim_s=" << sim_duration_s
-     << ", wall_s=" << wall_s << ", achievement_rate=" << achievement_rate
+     << ", wall_s=" << wall_s << ", cpu_s=" << cpu_s << ", achievement_rate=" << achievement_rate
      << ", access_accuracy=" << access.rate() << " (" << access.recognized << "/"
      << access.visits << "), decisions=" << decisions << ", feedback=" << feedback
      << ", robot_tasks_done=" << robot_tasks_done << ", decode_errors=" << decode_errors
@@ -249,6 +250,7 @@ EmbeddedRun::EmbeddedRun(RunConfig config) : config_(std::move(config)) { config
 
 TaskSummary EmbeddedRun::run() {
   const auto wall0 = std::chrono::steady_clock::now();
+  const std::clock_t cpu0 = std::clock();
   SimClock clock(0);
   LcmBus bus(config_.lcm_url, config_.log_path, [&clock] { return clock.now_utime(); });
   DecisionTally tally(bus);
@@ -271,7 +273,10 @@ TaskSummary EmbeddedRun::run() {
   bus.flush_log();
   const double wall =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-  return summarize(config_, set, bus, tally, 1e-6 * static_cast<double>(clock.now_utime()), wall);
+  TaskSummary s =
+      summarize(config_, set, bus, tally, 1e-6 * static_cast<double>(clock.now_utime()), wall);
+  s.cpu_s = static_cast<double>(std::clock() - cpu0) / CLOCKS_PER_SEC;
+  return s;
 }
 
 }  // namespace hrc::runtime

@@ -77,6 +77,7 @@ struct TaskSummary {
   uint64_t seed = 0;
   double sim_duration_s = 0.0;    ///< simulated time run [s]
   double wall_s = 0.0;            ///< wall time the run took [s]
+  double cpu_s = 0.0;             ///< CPU time this process used during the run [s]
   double achievement_rate = 0.0;  ///< paper 000 §VI.A (made + stored) / 8
   int assemblies_made = 0;
   int stored = 0;

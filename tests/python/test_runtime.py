@@ -1,0 +1,213 @@
+"""The runtime through Python: the bound EmbeddedRun and load_cell_model, and the cell run
+as separate hrc_runtime processes in lockstep through LCM's Java TCP hub, recorded by
+Debian's lcm-logger, giving the same decisions as the embedded run."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import time
+from pathlib import Path
+
+import lcm
+import pytest
+
+from hrc_cpp import ModelError
+
+runtime = pytest.importorskip("hrc_cpp._core").runtime
+if not hasattr(runtime, "EmbeddedRun"):
+    pytest.skip("runtime binding not in this build", allow_module_level=True)
+
+from hrc_cpp.msg import selection_decision_t  # noqa: E402
+
+LCM_JAR = Path("/usr/share/java/lcm.jar")
+STATIONS = {  # default hrc::CellLayout work positions [m]
+    "WS1": (-0.40, 0.20, 0.80),
+    "WS2": (0.00, -0.10, 0.80),
+    "WS3": (0.40, 0.20, 0.80),
+    "WS4": (0.30, -0.05, 0.80),
+}
+
+
+def station_model(path: Path, sd: float = 0.05, radius: float = 3.0) -> Path:
+    """A cell model with one SKT per work station (stands in for a fitted bundle)."""
+    k, c = 4, 2
+    counts = [[[[0 if n in (cur, prev) else 1 for n in range(k)] for _ in range(c)]
+               for cur in range(k)] for prev in range(k + 1)]
+    model = {
+        "schema_version": 1,
+        "hrc_version": "test",
+        "skts": [{"mean": list(p), "covariance": [[sd**2, 0, 0], [0, sd**2, 0], [0, 0, sd**2]],
+                  "access_radius": radius, "station": name, "weight": 0.25}
+                 for name, p in STATIONS.items()],
+        "tracker": {"hysteresis": 0.15, "min_dwell_s": 0.2, "max_gap_s": 0.5},
+        "work_time": {"edges": [[1.0], [5.0], [0.8], [0.8]], "hmm": [None] * 4},
+        "markov": {"num_classes": c, "smoothing": 1.0, "counts": counts},
+    }
+    path.mkdir(parents=True, exist_ok=True)
+    (path / "cell_model.json").write_text(json.dumps(model))
+    return path
+
+
+def config(model_dir: Path, seed: int, duration_s: float, log: Path | None = None):
+    cfg = runtime.RunConfig()
+    cfg.mode = "rule_based"
+    cfg.model_dir = str(model_dir)
+    cfg.seed = seed
+    cfg.duration_s = duration_s
+    cfg.stop_when_finished = False
+    cfg.profile = {"base": "average", "name": "average"}
+    if log is not None:
+        cfg.log_path = str(log)
+    return cfg
+
+
+def decisions(log: Path) -> list[tuple]:
+    out = []
+    for ev in lcm.EventLog(str(log), "r"):
+        if ev.channel == "HRC_DECISION":
+            d = selection_decision_t.decode(ev.data)
+            out.append((d.utime, d.decision_id, d.mode, d.task, d.current_skt,
+                        d.estimated_next_skt, d.human_error, tuple(d.executable),
+                        tuple(d.priority), d.reason))
+    return out
+
+
+def test_load_cell_model_reads_fields_and_names_bad_ones(tmp_path):
+    d = station_model(tmp_path / "m")
+    m = runtime.load_cell_model(str(d))
+    assert m.num_skts == 4
+    assert [s.station for s in m.skts] == list(STATIONS)
+    assert m.skts[2].mean[0] == pytest.approx(0.40)
+    assert m.count(4, 0, 1, 2) == 1.0 and m.count(1, 0, 0, 1) == 0.0
+    bad = json.loads((d / "cell_model.json").read_text())
+    bad["schema_version"] = runtime.CELL_MODEL_SCHEMA_VERSION + 1
+    with pytest.raises(ModelError, match="schema_version"):
+        runtime.parse_cell_model(json.dumps(bad))
+    bad["schema_version"] = 1
+    bad["skts"][1]["access_radius"] = -1
+    with pytest.raises(ModelError, match=r"skts\[1\]\.access_radius"):
+        runtime.parse_cell_model(json.dumps(bad))
+
+
+def test_config_validate_says_what_to_fix(tmp_path):
+    cfg = runtime.RunConfig()
+    with pytest.raises(ModelError, match="model_dir"):
+        cfg.validate()  # rule_based without a model
+    cfg.mode = "telepathy"
+    with pytest.raises(ModelError, match="operator"):
+        cfg.validate()
+    cfg.mode = "operator"
+    cfg.validate()
+    assert "operator" in repr(cfg)
+
+
+def test_embedded_run_deterministic_and_summarised(tmp_path):
+    d = station_model(tmp_path / "m")
+    a = runtime.EmbeddedRun(config(d, 5, 40.0, tmp_path / "a.lcmlog")).run()
+    b = runtime.EmbeddedRun(config(d, 5, 40.0, tmp_path / "b.lcmlog")).run()
+    c = runtime.EmbeddedRun(config(d, 6, 40.0, tmp_path / "c.lcmlog")).run()
+    assert (tmp_path / "a.lcmlog").read_bytes() == (tmp_path / "b.lcmlog").read_bytes()
+    assert (tmp_path / "a.lcmlog").read_bytes() != (tmp_path / "c.lcmlog").read_bytes()
+    assert a.decisions == len(decisions(tmp_path / "a.lcmlog")) > 0
+    assert sum(a.decisions_per_task) == a.decisions
+    assert a.messages["HRC_SKELETON"].published == pytest.approx(40 * 30, abs=2)
+    assert a.decode_errors == 0
+    assert 0.0 <= a.access.rate <= 1.0 and a.access.visits > 0
+    assert a.sim_duration_s == pytest.approx(40.0)
+    assert c.seed == 6
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _wait_port(port: int, timeout_s: float = 10.0) -> None:
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        try:
+            with socket.create_connection(("127.0.0.1", port), timeout=0.2):
+                return
+        except OSError:
+            time.sleep(0.05)
+    raise TimeoutError(f"LCM TCP hub did not listen on {port}")
+
+
+def _runtime_binary() -> Path:
+    import hrc_cpp
+
+    p = Path(hrc_cpp.__file__).parent / "bin" / "hrc_runtime"
+    if not p.exists():
+        pytest.skip("hrc_runtime is not installed next to hrc_cpp")
+    return p
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not LCM_JAR.exists() or shutil.which("java") is None
+                    or shutil.which("lcm-logger") is None,
+                    reason="needs java, lcm.jar and lcm-logger (scripts/setup.sh)")
+def test_lockstep_processes_through_tcp_hub_match_embedded(tmp_path):
+    model = station_model(tmp_path / "m")
+    seed, duration = 9, 20.0
+    embedded_log = tmp_path / "embedded.lcmlog"
+    runtime.EmbeddedRun(config(model, seed, duration, embedded_log)).run()
+    want = decisions(embedded_log)
+    assert len(want) > 5
+
+    exe = str(_runtime_binary())
+    port = _free_port()
+    url = f"tcpq://127.0.0.1:{port}"
+    procs: list[subprocess.Popen] = []
+    try:
+        hub = subprocess.Popen(["java", "-cp", str(LCM_JAR), "lcm.lcm.TCPService", str(port)],
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        procs.append(hub)
+        _wait_port(port)
+        hub_log = tmp_path / "hub.lcmlog"
+        logger = subprocess.Popen(["lcm-logger", f"--lcm-url={url}", "-f", str(hub_log)],
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        procs.append(logger)
+        common = ["--lcm", url, "--model", str(model), "--seed", str(seed), "--duration",
+                  str(duration), "--no-early-stop", "--profile", "average"]
+        names = ["worker", "recognizer", "estimator", "selector", "robot"]
+        followers = []
+        for n in names:
+            followers.append(subprocess.Popen(
+                [exe, "--component", n, *common, "--summary", str(tmp_path / f"{n}.json")],
+                stderr=subprocess.PIPE, text=True))
+        procs.extend(followers)
+        time.sleep(1.0)  # lcm-logger subscribes once connected; the owner's handshake waits
+        t0 = time.monotonic()
+        owner = subprocess.run([exe, "--clock-owner", "--component", "none", "--expect",
+                                ",".join(names), *common], capture_output=True, text=True,
+                               timeout=300)
+        wall = time.monotonic() - t0
+        assert owner.returncode == 0, owner.stderr
+        for f in followers:
+            _, err = f.communicate(timeout=30)
+            assert f.returncode == 0, err
+        time.sleep(0.5)
+        logger.send_signal(signal.SIGINT)
+        logger.wait(timeout=10)
+    finally:
+        for p in reversed(procs):
+            if p.poll() is None:
+                p.terminate()
+                try:
+                    p.wait(timeout=5)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+    got = decisions(hub_log)
+    assert got == want
+    worker = json.loads((tmp_path / "worker.json").read_text())
+    assert worker["decode_errors"] == 0
+    ticks = duration / 0.01
+    print(f"lockstep through the hub: {ticks:.0f} ticks in {wall:.2f} s "
+          f"({1e3 * wall / ticks:.2f} ms per tick)")
+    assert os.path.getsize(hub_log) > 0

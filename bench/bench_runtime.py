@@ -213,12 +213,14 @@ def main() -> None:
     moves = [(-0.40, 0.20, -2.36), (0.0, 1.0, 1.57), (0.40, 0.20, -0.79), (0.0, 0.9, 1.57)]
     peer_wall = peer_pybullet(args.sim_s, moves)
     print(f"embedded run, {args.sim_s:.0f} s task, 1 kHz control [s wall]")
-    print(f"  ours (EmbeddedRun, all components): {wall:8.3f}  "
-          f"(physics steps {s.physics_steps}, control periods {s.control_steps}, "
+    print(f"  ours (EmbeddedRun, all components): {wall:8.3f}  (CPU {s.cpu_s:.3f} s; "
+          f"physics steps {s.physics_steps}, control periods {s.control_steps}, "
           f"messages {sum(c.published for c in s.messages.values())})")
     print(f"  peer (pybullet arm + PD loop only): {peer_wall:8.3f}")
     print(f"  ratio peer / ours:                  {peer_wall / wall:8.1f}x")
-    print(f"  target <= 0.5 s: {'met' if wall <= 0.5 else 'NOT met'}")
+    print(f"  target <= 0.5 s: wall {'met' if wall <= 0.5 else 'NOT met'}, "
+          f"CPU {'met' if s.cpu_s <= 0.5 else 'NOT met'} (wall includes time the shared "
+          f"machine gave to other processes)")
 
 
 if __name__ == "__main__":

@@ -164,7 +164,7 @@ class RunConfig:
         The robot in the evaluation phase: ``operator`` (the skilled-operator oracle) or
         ``rule_based`` (paper 000 §IV, before learning).
     seed : int
-        Base seed; each profile's worker seed derives from it and the profile's index.
+        Base seed; each task's seed derives from it, the profile index and the task index.
     demonstration_tasks, evaluation_tasks : int
         Tasks per profile in each phase [-].
     lcm_url : str
@@ -190,10 +190,11 @@ class RunConfig:
     out_dir: Path = Path("out/run")
     source: str = "<config>"
 
-    def profile_seed(self, profile_index: int) -> int:
-        """The seed of one simulated worker, the same for all its tasks (each task's own
-        draws come from the seed and the task's index, as in the sim)."""
-        return (self.seed * 1_000_003 + profile_index * 10_007) % (2**63)
+    def task_seed(self, profile_index: int, task_index: int) -> int:
+        """The seed of one task of one profile's worker: distinct for every (profile, task),
+        fixed by ``seed``. (The profile's parameters are the person; the seed only picks
+        the random draws of that task.)"""
+        return (self.seed * 1_000_003 + profile_index * 10_007 + task_index) % (2**63)
 
 
 _TOP_KEYS = (

@@ -423,7 +423,7 @@ def run_task(
     log_path.parent.mkdir(parents=True, exist_ok=True)
     rc = runtime.RunConfig()
     rc.profile = kv
-    rc.seed = cfg.profile_seed(profile_index)
+    rc.seed = cfg.task_seed(profile_index, task_index)
     rc.task_index = task_index
     rc.mode = mode
     rc.lcm_url = cfg.lcm_url

@@ -211,14 +211,14 @@ def test_missing_file(tmp_path):
         config.load(tmp_path / "none.toml")
 
 
-def test_profile_seeds_distinct_and_fixed():
+def test_task_seeds_distinct_and_fixed():
     cfg = config.loads('profiles = ["skilled", "average"]\nseed = 3')
-    seeds = [cfg.profile_seed(i) for i in range(100)]
-    assert len(set(seeds)) == 100
-    assert seeds == [
-        config.loads('profiles = ["skilled"]\nseed = 3').profile_seed(i) for i in range(100)
-    ]
-    assert cfg.profile_seed(0) != config.loads('profiles = ["skilled"]\nseed = 4').profile_seed(0)
+    seeds = [cfg.task_seed(p, t) for p in range(20) for t in range(100)]
+    assert len(set(seeds)) == len(seeds)
+    again = config.loads('profiles = ["skilled"]\nseed = 3')
+    assert seeds == [again.task_seed(p, t) for p in range(20) for t in range(100)]
+    other = config.loads('profiles = ["skilled"]\nseed = 4')
+    assert cfg.task_seed(0, 0) != other.task_seed(0, 0)
 
 
 def test_shipped_profiles_match_sim_binding():

@@ -173,3 +173,18 @@ def test_run_is_deterministic_for_a_seed(tmp_path):
     b = study.run(cfg, tmp_path / "b", pictures=False, quiet=True)
     la, lb = a[0].tasks[0].log, b[0].tasks[0].log
     assert la.read_bytes() == lb.read_bytes()
+
+
+@needs_runtime
+@pytest.mark.slow
+def test_tasks_of_a_profile_differ(tmp_path):
+    from hrc_cpp import config
+
+    cfg = config.loads(
+        'mode = "operator"\nseed = 5\ntask_time_limit_s = 20.0\nprofiles = ["average"]\n'
+        "[tasks]\ndemonstration = 0\nevaluation = 2\n"
+    )
+    (r,) = study.run(cfg, tmp_path, pictures=False, quiet=True)
+    a, b = (t.log.read_bytes() for t in r.tasks)
+    assert a != b
+    assert r.tasks[0].seed != r.tasks[1].seed

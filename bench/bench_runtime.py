@@ -138,15 +138,15 @@ def peer_pybullet(sim_s: float, moves: list[tuple[float, float, float]]) -> floa
         p.setTimeStep(1e-3, physicsClientId=cid)
         lengths = [0.40, 0.35, 0.10]
         masses = [4.0, 2.5, 0.8]
-        shapes = [p.createCollisionShape(p.GEOM_BOX, halfExtents=[l / 2, 0.03, 0.025],
-                                         physicsClientId=cid) for l in lengths]
+        shapes = [p.createCollisionShape(p.GEOM_BOX, halfExtents=[ln / 2, 0.03, 0.025],
+                                         physicsClientId=cid) for ln in lengths]
         arm = p.createMultiBody(
             baseMass=0, basePosition=[0, 0.6, 0.95],
             linkMasses=masses, linkCollisionShapeIndices=shapes,
             linkVisualShapeIndices=[-1] * 3,
             linkPositions=[[0, 0, 0], [lengths[0], 0, 0], [lengths[1], 0, 0]],
             linkOrientations=[[0, 0, 0, 1]] * 3,
-            linkInertialFramePositions=[[l / 2, 0, 0] for l in lengths],
+            linkInertialFramePositions=[[ln / 2, 0, 0] for ln in lengths],
             linkInertialFrameOrientations=[[0, 0, 0, 1]] * 3,
             linkParentIndices=[0, 1, 2], linkJointTypes=[p.JOINT_REVOLUTE] * 3,
             linkJointAxis=[[0, 0, 1]] * 3, physicsClientId=cid)

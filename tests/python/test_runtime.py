@@ -15,7 +15,6 @@ from pathlib import Path
 
 import lcm
 import pytest
-
 from hrc_cpp import ModelError
 
 runtime = pytest.importorskip("hrc_cpp._core").runtime
@@ -110,6 +109,7 @@ def test_embedded_run_deterministic_and_summarised(tmp_path):
     d = station_model(tmp_path / "m")
     a = runtime.EmbeddedRun(config(d, 5, 40.0, tmp_path / "a.lcmlog")).run()
     b = runtime.EmbeddedRun(config(d, 5, 40.0, tmp_path / "b.lcmlog")).run()
+    assert (b.decisions, b.logged_events) == (a.decisions, a.logged_events)
     c = runtime.EmbeddedRun(config(d, 6, 40.0, tmp_path / "c.lcmlog")).run()
     assert (tmp_path / "a.lcmlog").read_bytes() == (tmp_path / "b.lcmlog").read_bytes()
     assert (tmp_path / "a.lcmlog").read_bytes() != (tmp_path / "c.lcmlog").read_bytes()

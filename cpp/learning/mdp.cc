@@ -265,20 +265,25 @@ struct SweepModel {
   explicit SweepModel(const Mdp& mdp)
       : mdp(mdp),
         expected_r(mdp.num_states(), mdp.num_actions()),
-        available(mdp.num_states(), mdp.num_actions()) {
+        available(mdp.num_states(), mdp.num_actions()),
+        stacked(static_cast<Eigen::Index>(mdp.num_actions()) * mdp.num_states(),
+                mdp.num_states()),
+        pv(stacked.rows()) {
+    const int ns = mdp.num_states();
     for (int a = 0; a < mdp.num_actions(); ++a) {
       const Eigen::MatrixXd& p = mdp.transition_matrix(a);
+      stacked.middleRows(static_cast<Eigen::Index>(a) * ns, ns) = p;
       expected_r.col(a) = p.cwiseProduct(mdp.reward_matrix(a)).rowwise().sum();
       for (int s = 0; s < mdp.num_states(); ++s) available(s, a) = mdp.available(s, a);
     }
   }
 
   /// paper 000 eq. (2) for every (s, a); entries of unavailable actions are meaningless.
-  void q(const Eigen::VectorXd& v, double gamma, Eigen::MatrixXd* out) const {
-    for (int a = 0; a < mdp.num_actions(); ++a) {
-      out->col(a).noalias() = expected_r.col(a);
-      out->col(a).noalias() += gamma * (mdp.transition_matrix(a) * v);
-    }
+  void q(const Eigen::VectorXd& v, double gamma, Eigen::MatrixXd* out) {
+    pv.noalias() = stacked * v;  // one product for all actions: Σ_s′ P(s′|s,a) V(s′)
+    const Eigen::Map<const Eigen::MatrixXd> pv_sa(pv.data(), mdp.num_states(),
+                                                  mdp.num_actions());
+    out->noalias() = expected_r + gamma * pv_sa;
   }
 
   /// V(s) = max over available actions, 0 for terminal states; fills policy if given.
@@ -296,6 +301,8 @@ struct SweepModel {
   const Mdp& mdp;
   Eigen::MatrixXd expected_r;
   Eigen::Array<bool, Eigen::Dynamic, Eigen::Dynamic> available;
+  Eigen::MatrixXd stacked;  ///< P[0]; P[1]; … as (actions · states) × states
+  Eigen::VectorXd pv;       ///< scratch: stacked · V
 };
 
 }  // namespace
@@ -305,7 +312,7 @@ ValueIterationResult value_iteration(const Mdp& mdp, double gamma, double tolera
   check_gamma(gamma);
   check_iteration(tolerance, max_iterations);
   mdp.validate();
-  const SweepModel model(mdp);
+  SweepModel model(mdp);
   ValueIterationResult result;
   Eigen::VectorXd v = Eigen::VectorXd::Zero(mdp.num_states());
   Eigen::VectorXd v_next(mdp.num_states());
@@ -372,7 +379,7 @@ Eigen::VectorXd policy_evaluation(const Mdp& mdp,
                        std::to_string(sum) + "; pi(. | s) must sum to 1");
     }
   }
-  const SweepModel model(mdp);
+  SweepModel model(mdp);
   Eigen::VectorXd v = Eigen::VectorXd::Zero(mdp.num_states());
   Eigen::MatrixXd q(mdp.num_states(), mdp.num_actions());
   double residual = std::numeric_limits<double>::infinity();

@@ -222,7 +222,7 @@ def test_real_wrist_recording(trial):
     log = skt.track(dut, params, utimes, wrist)
     assert log["skipped"] == 0
     # Most work areas are visited; a wide, diffuse component (transit) may never hold the
-    # wrist for min_dwell_s, as paper 000 §VII reports for SKTs that are hard to access.
+    # wrist for min_dwell_s, as paper 000 §VII.B reports for SKTs too small to be accessed.
     assert len(set(log["skt"].tolist())) >= 3
     durations = (log["end_utime"] - log["start_utime"]) * 1e-6
     assert durations.min() >= params.min_dwell_s - 1e-9

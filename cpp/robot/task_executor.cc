@@ -185,16 +185,14 @@ void RobotTaskExecutor::start(Task task) {
       break;
     }
   }
-  const auto slot = free_slot(place_station_, object_kind_);
-  if (!slot) {
-    if (place_station_ == Station::kStorage) {
-      // Storage is cleared from outside the cell: the oldest product there leaves.
-      for (const ObjectInfo& o : world_.objects()) {
-        if (!o.held && is_product(o.kind) &&
-            (o.position.head<2>() - cell_.position(Station::kStorage).head<2>()).norm() < 0.2) {
-          world_.remove_object(o.id);
-          break;
-        }
+  if (place_station_ == Station::kStorage) {
+    // Storage is cleared from outside the cell: the oldest products there leave until a
+    // place is free.
+    for (const ObjectInfo& o : world_.objects()) {
+      if (free_slot(place_station_, object_kind_)) break;
+      if (!o.held && is_product(o.kind) &&
+          (o.position.head<2>() - cell_.position(Station::kStorage).head<2>()).norm() < 0.25) {
+        world_.remove_object(o.id);
       }
     }
   }

@@ -28,8 +28,9 @@ struct ExecutorParams {
   double min_motion_s = 1.5;
   /// Gripper stroke: time to lift a grasped object or lower it to the table [s].
   double stroke_s = 0.6;
-  /// Height the object is lifted while carried [m].
-  double lift_m = 0.03;
+  /// Height the object is lifted while carried [m]: clears the tallest object (0.07 m)
+  /// on the table, so a carried object never sweeps others off their places.
+  double lift_m = 0.075;
   /// Dwell after release before returning [s].
   double settle_s = 0.3;
   /// Tool position tolerance to count as arrived [m].

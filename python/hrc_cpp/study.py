@@ -589,10 +589,9 @@ def run(
     say(f"\n{'profile':<16} {'tasks':>5} {'access accuracy':>16} {'achievement rate':>17}")
     for r in results:
         n = sum(t.phase == phase for t in r.tasks)
-        say(
-            f"{r.name:<16} {n:>5} {r.mean(phase, 'access_accuracy'):>16.3f} "
-            f"{r.mean(phase, 'achievement_rate'):>17.3f}"
-        )
+        acc = r.mean(phase, "access_accuracy")
+        acc_text = "- (no model)" if math.isnan(acc) else f"{acc:.3f}"
+        say(f"{r.name:<16} {n:>5} {acc_text:>16} {r.mean(phase, 'achievement_rate'):>17.3f}")
     say(f"results -> {path}")
     return results
 

@@ -17,7 +17,6 @@ import argparse
 import time
 
 import numpy as np
-
 from hrc_cpp._core import learning
 
 
@@ -60,9 +59,7 @@ def main() -> None:
     mdp = learning.Mdp(p, r)
     tol = 1e-8
     t_ours, res = best_of(lambda: learning.value_iteration(mdp, args.gamma, tol), args.repeats)
-    t_peer, v_peer = best_of(
-        lambda: numpy_value_iteration(p, r, args.gamma, tol), args.repeats
-    )
+    t_peer, v_peer = best_of(lambda: numpy_value_iteration(p, r, args.gamma, tol), args.repeats)
     err = float(np.abs(res.value - v_peer).max())
     print(
         f"value iteration {ns} states x {na} actions, gamma {args.gamma}: "

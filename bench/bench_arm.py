@@ -23,31 +23,42 @@ from hrc_cpp import _core
 robot = _core.robot
 
 STATIONS = np.array(
-    [[-0.40, 0.20, 0.80], [0.00, -0.10, 0.80], [0.40, 0.20, 0.80], [0.30, -0.05, 0.80], [0.00, 1.00, 0.80]]
+    [
+        [-0.40, 0.20, 0.80],
+        [0.00, -0.10, 0.80],
+        [0.40, 0.20, 0.80],
+        [0.30, -0.05, 0.80],
+        [0.00, 1.00, 0.80],
+    ]
 )
 
 
 def scara_urdf(arm) -> str:
     """A URDF of the same three links: boxes, masses and inertias of ScaraParams."""
-    l = np.asarray(arm.link_length)
+    lengths = np.asarray(arm.link_length)
     m = np.asarray(arm.link_mass)
     inertia = np.asarray(arm.link_inertia)
     w, h = arm.link_width, arm.link_height
-    links = ['<link name="base"/>']
+    links = [
+        '<link name="base"><inertial><mass value="1"/>'
+        '<inertia ixx="1e-3" iyy="1e-3" izz="1e-3" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+    ]
     joints = []
     for i in range(3):
         ixx, iyy, izz = inertia[i]
         links.append(
             f"""<link name="link{i}">
-  <inertial><origin xyz="{l[i] / 2} 0 0"/><mass value="{m[i]}"/>
+  <inertial><origin xyz="{lengths[i] / 2} 0 0"/><mass value="{m[i]}"/>
     <inertia ixx="{ixx}" iyy="{iyy}" izz="{izz}" ixy="0" ixz="0" iyz="0"/></inertial>
-  <collision><origin xyz="{l[i] / 2} 0 0"/><geometry><box size="{l[i]} {w} {h}"/></geometry></collision>
+  <collision><origin xyz="{lengths[i] / 2} 0 0"/>
+    <geometry><box size="{lengths[i]} {w} {h}"/></geometry></collision>
 </link>"""
         )
         parent = "base" if i == 0 else f"link{i - 1}"
-        offset = 0.0 if i == 0 else l[i - 1]
+        offset = 0.0 if i == 0 else lengths[i - 1]
         joints.append(
-            f"""<joint name="j{i}" type="continuous"><parent link="{parent}"/><child link="link{i}"/>
+            f"""<joint name="j{i}" type="continuous">
+  <parent link="{parent}"/><child link="link{i}"/>
   <origin xyz="{offset} 0 0"/><axis xyz="0 0 1"/><dynamics damping="0" friction="0"/></joint>"""
         )
     return '<robot name="scara">' + "\n".join(links + joints) + "</robot>"
@@ -69,17 +80,21 @@ def run_pybullet(arm, gains, steps: int) -> float:
     with tempfile.NamedTemporaryFile("w", suffix=".urdf", delete=False) as f:
         f.write(scara_urdf(arm))
         path = f.name
-    body = pb.loadURDF(path, basePosition=list(arm.base_position), useFixedBase=True, physicsClientId=cid)
+    body = pb.loadURDF(
+        path, basePosition=list(arm.base_position), useFixedBase=True, physicsClientId=cid
+    )
     os.unlink(path)
     joints = [0, 1, 2]
     q0 = robot.home_joint_angles(arm)
     for j in joints:
         pb.resetJointState(body, j, q0[j], 0.0, physicsClientId=cid)
         pb.changeDynamics(body, j, linearDamping=0, angularDamping=0, physicsClientId=cid)
-    pb.setJointMotorControlArray(body, joints, pb.VELOCITY_CONTROL, forces=[0, 0, 0], physicsClientId=cid)
+    pb.setJointMotorControlArray(
+        body, joints, pb.VELOCITY_CONTROL, forces=[0, 0, 0], physicsClientId=cid
+    )
     kp, kd = np.asarray(gains.k_p), np.asarray(gains.k_d)
     damping = np.asarray(arm.joint_damping)
-    l = np.asarray(arm.link_length)
+    lengths = np.asarray(arm.link_length)
     base = np.asarray(arm.base_position)
     y_ref = np.asarray(robot.home_pose(arm))
     start, goals, seg, k_seg = y_ref.copy(), targets(arm), 3000, 0
@@ -93,12 +108,14 @@ def run_pybullet(arm, gains, steps: int) -> float:
         q = np.array([s[0] for s in states])
         qd = np.array([s[1] for s in states])
         a = np.cumsum(q)
-        y = np.array([base[0] + l @ np.cos(a), base[1] + l @ np.sin(a), a[-1]])
-        s = np.cumsum((l * np.sin(a))[::-1])[::-1]
-        c = np.cumsum((l * np.cos(a))[::-1])[::-1]
+        y = np.array([base[0] + lengths @ np.cos(a), base[1] + lengths @ np.sin(a), a[-1]])
+        s = np.cumsum((lengths * np.sin(a))[::-1])[::-1]
+        c = np.cumsum((lengths * np.cos(a))[::-1])[::-1]
         jac = np.vstack([-s, c, np.ones(3)])
         tau = -jac.T @ (kp @ (y - y_ref)) - kd @ qd - damping * qd  # paper 001 eq. (2)
-        pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=tau.tolist(), physicsClientId=cid)
+        pb.setJointMotorControlArray(
+            body, joints, pb.TORQUE_CONTROL, forces=tau.tolist(), physicsClientId=cid
+        )
         pb.stepSimulation(physicsClientId=cid)
     elapsed = time.perf_counter() - t0
     pb.disconnect(cid)
@@ -157,8 +174,12 @@ def five_minute_task(arm, gains) -> tuple[float, float, dict]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--steps", type=int, default=30000, help="control steps per run (default 30000)")
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument(
+        "--steps", type=int, default=30000, help="control steps per run (default 30000)"
+    )
     args = parser.parse_args()
     arm, gains = robot.ScaraParams(), robot.ControllerParams()
     peer = run_pybullet(arm, gains, args.steps)
@@ -166,15 +187,21 @@ def main() -> None:
     ours_py, _ = run_ours(arm, gains, args.steps, python_loop=True)
     print(f"moving arm, 1 kHz, {args.steps} steps, load average {os.getloadavg()[0]:.1f}")
     print(f"  peer  pybullet + numpy controller : {peer:8.2f} us/step")
-    print(f"  ours  controller.run (C++ loop)   : {ours_c:8.2f} us/step   ratio {peer / ours_c:6.1f}x")
-    print(f"  ours  controller.step from Python : {ours_py:8.2f} us/step   ratio {peer / ours_py:6.1f}x")
+    print(
+        f"  ours  controller.run (C++ loop)   : {ours_c:8.2f} us/step   ratio {peer / ours_c:6.1f}x"
+    )
+    print(
+        f"  ours  controller.step from Python : {ours_py:8.2f} us/step   "
+        f"ratio {peer / ours_py:6.1f}x"
+    )
     print(f"        (contact-free fast steps: {fast} of {args.steps // 3000 * 3000})")
     cpu0 = time.process_time()
     wall, cpu1, info = five_minute_task(arm, gains)
     print(
         f"5-minute cell task: {info['tasks']} tasks, busy {info['busy_s']:.0f} s of 300 s; "
         f"wall {wall:.3f} s ({300.0 / wall:.0f}x real time), cpu {cpu1 - cpu0:.3f} s; "
-        f"steps {info['steps']}, physics {info['physics']} (fast {info['fast']}), idle-skipped {info['skipped']}"
+        f"steps {info['steps']}, physics {info['physics']} (fast {info['fast']}), "
+        f"idle-skipped {info['skipped']}"
     )
 
 

@@ -7,15 +7,21 @@ from hrc_cpp import InputError, ModelError, _core
 robot = _core.robot
 
 STATIONS = np.array(
-    [[-0.40, 0.20, 0.80], [0.00, -0.10, 0.80], [0.40, 0.20, 0.80], [0.30, -0.05, 0.80], [0.00, 1.00, 0.80]]
+    [
+        [-0.40, 0.20, 0.80],
+        [0.00, -0.10, 0.80],
+        [0.40, 0.20, 0.80],
+        [0.30, -0.05, 0.80],
+        [0.00, 1.00, 0.80],
+    ]
 )
 
 
 def numpy_fk(arm, q: np.ndarray) -> np.ndarray:
     a = np.cumsum(q)
-    l = np.asarray(arm.link_length)
+    lengths = np.asarray(arm.link_length)
     b = np.asarray(arm.base_position)
-    return np.array([b[0] + l @ np.cos(a), b[1] + l @ np.sin(a), a[-1]])
+    return np.array([b[0] + lengths @ np.cos(a), b[1] + lengths @ np.sin(a), a[-1]])
 
 
 def test_kinematics_match_numpy_and_finite_differences():
@@ -30,13 +36,17 @@ def test_kinematics_match_numpy_and_finite_differences():
         )
         np.testing.assert_allclose(robot.jacobian(arm, q), fd, atol=1e-8)
     y = np.array([0.3, 0.3, -0.8])
-    np.testing.assert_allclose(robot.forward_kinematics(arm, robot.inverse_kinematics(arm, y)), y, atol=1e-9)
+    np.testing.assert_allclose(
+        robot.forward_kinematics(arm, robot.inverse_kinematics(arm, y)), y, atol=1e-9
+    )
 
 
 def test_straight_arm_known_answer():
     arm = robot.ScaraParams()
     arm.base_position = [0.0, 0.0, 1.0]
-    np.testing.assert_allclose(robot.forward_kinematics(arm, [0.0, 0.0, 0.0]), [0.85, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(
+        robot.forward_kinematics(arm, [0.0, 0.0, 0.0]), [0.85, 0.0, 0.0], atol=1e-12
+    )
 
 
 def test_bad_input_raises_project_errors():
@@ -171,7 +181,9 @@ def test_safety_property_random_wrist_paths():
     min_moving = np.inf
     for k in range(12000):
         if np.linalg.norm(goal - wrist) < 1e-3:
-            goal = np.array([rng.uniform(-0.6, 0.6), rng.uniform(-0.3, 0.9), rng.uniform(0.85, 1.0)])
+            goal = np.array(
+                [rng.uniform(-0.6, 0.6), rng.uniform(-0.3, 0.9), rng.uniform(0.85, 1.0)]
+            )
             speed = rng.uniform(0.1, vmax)
         d = goal - wrist
         step = min(np.linalg.norm(d), speed * 1e-3)
@@ -182,7 +194,7 @@ def test_safety_property_random_wrist_paths():
         if k % 5 == 0:
             pts = [np.asarray(arm.base_position)]
             angle = 0.0
-            for qi, li in zip(world.q, arm.link_length):
+            for qi, li in zip(world.q, arm.link_length, strict=True):
                 angle += qi
                 pts.append(pts[-1] + li * np.array([np.cos(angle), np.sin(angle), 0.0]))
             speed_arm = np.linalg.norm(robot.jacobian(arm, world.q)[:2] @ world.qd)

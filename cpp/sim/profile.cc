@@ -97,13 +97,14 @@ std::map<std::string, WorkerProfile> make_profiles() {
 
   WorkerProfile slow;
   slow.name = "slow";
-  slow.hand_speed = 0.45;
+  // Slow but still done within the 5-minute task with a perfect robot (§VI.A).
+  slow.hand_speed = 0.5;
   slow.reach_time_min = 0.7;
   slow.reach_jitter = 0.2;
-  slow.dwell_ws1 = {6.0, 0.25};
-  slow.dwell_ws2_small = {33.0, 0.2};
-  slow.dwell_ws2_large = {55.0, 0.2};
-  slow.dwell_place = {3.0, 0.25};
+  slow.dwell_ws1 = {5.0, 0.25};
+  slow.dwell_ws2_small = {30.0, 0.2};
+  slow.dwell_ws2_large = {49.0, 0.2};
+  slow.dwell_place = {2.5, 0.25};
   slow.station_offset = 0.025;
   slow.visit_scatter = 0.02;
   slow.notice_prob = 0.8;

@@ -137,8 +137,10 @@ std::map<std::string, WorkerProfile> make_profiles() {
   // longer than the work-time threshold that is meant to detect them.
   WorkerProfile late_error = average;
   late_error.name = "late_error";
-  late_error.error_rate = 0.2;
-  late_error.error_dwell_fraction = {0.75, 0.15};
+  // With the fitting's default threshold of half the median work time, 0.7 +- 0.1 in
+  // log units puts > 99.9 % of these errors over it.
+  late_error.error_rate = 0.15;
+  late_error.error_dwell_fraction = {0.7, 0.1};
   m.emplace(late_error.name, late_error);
 
   // So focused on the work that wrong robot actions mostly go unnoticed (§VII).

@@ -195,6 +195,13 @@ def main() -> None:
         f"ratio {peer / ours_py:6.1f}x"
     )
     print(f"        (contact-free fast steps: {fast} of {args.steps // 3000 * 3000})")
+    world = robot.ScaraWorld(arm)
+    ex = robot.RobotTaskExecutor(world, robot.TaskSpaceController(arm, gains))
+    ex.run(2000, np.array([0.0, -0.1, 0.9]))  # comes to rest at home
+    t0 = time.perf_counter()
+    ex.run(args.steps * 10, np.array([0.0, -0.1, 0.9]))
+    idle = (time.perf_counter() - t0) / (args.steps * 10) * 1e6
+    print(f"  ours  idle arm (executor.run)     : {idle:8.3f} us/step")
     cpu0 = time.process_time()
     wall, cpu1, info = five_minute_task(arm, gains)
     print(

@@ -68,14 +68,14 @@ void SelectorComponent::on_tick(int64_t utime) {
   while (!feedback_inbox_.empty()) {
     const auto f = feedback_inbox_.front();
     feedback_inbox_.pop_front();
-    if (f.task < 0 || f.task > kNumTasks) {
+    if (f.correct_task < 0 || f.correct_task > kNumTasks) {
       ++feedback_unmatched_;
       continue;
     }
     ++feedback_;
-    ++feedback_per_task_[static_cast<size_t>(f.task)];
+    ++feedback_per_task_[static_cast<size_t>(f.correct_task)];
     if (f.decision_id < 1 || f.decision_id > max_decision_id_) ++feedback_unmatched_;
-    selector_->on_feedback({f.utime, f.decision_id, static_cast<Task>(f.task)});
+    selector_->on_feedback({f.utime, f.decision_id, static_cast<Task>(f.correct_task)});
   }
   std::optional<Task> lost;
   const bool idle = gate_.idle(utime, &lost);

@@ -141,7 +141,8 @@ void WorkerComponent::on_tick(int64_t utime) {
     hrc::feedback_t fb{};
     fb.utime = pending_feedback_[i].first;
     fb.decision_id = pending_feedback_[i].second.decision_id;
-    fb.task = pending_task_[i];
+    fb.robot_task = pending_feedback_[i].second.task;
+    fb.correct_task = pending_task_[i];
     bus_->publish_msg(kChannelFeedback, fb);
     ++feedback_sent_;
     pending_feedback_.erase(pending_feedback_.begin() + static_cast<std::ptrdiff_t>(i));

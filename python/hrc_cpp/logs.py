@@ -41,9 +41,8 @@ SIM_CLOCK = "HRC_SIM_CLOCK"
 EXPORT_FORMATS = ("csv", "parquet")
 
 
-# The type each channel carries. Two hrc types can share a fingerprint (LCM hashes field
-# names and types, not the type name: feedback_t and robot_cmd_t are both
-# {utime, decision_id, task}); the channel then says which one it is.
+# The type each channel carries. LCM hashes field names and types, not the type name, so
+# two types with the same fields would share a fingerprint; the channel then decides.
 CHANNEL_TYPES = {
     SKELETON: "skeleton_t",
     ACCESS: "access_event_t",

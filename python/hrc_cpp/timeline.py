@@ -133,7 +133,7 @@ def plot_task(
     if fbs:
         ax_r.plot(
             sec([f.utime for f in fbs]),
-            [f.task for f in fbs],
+            [f.correct_task for f in fbs],
             "v",
             ms=9,
             color="C3",

@@ -135,7 +135,8 @@ def cell_small(path: Path) -> None:
     f = msg.feedback_t()
     f.utime = T0 + 2_500_000
     f.decision_id = 2
-    f.task = 4
+    f.robot_task = 3
+    f.correct_task = 4
     events.append((f.utime, "HRC_FEEDBACK", f.encode()))
 
     events.append((T0 + 1_234_567, "FOREIGN_PING", bytes.fromhex("0123456789abcdef") + b"ping"))

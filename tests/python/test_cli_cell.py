@@ -136,8 +136,8 @@ def test_spy_headless(tmp_path):
         hub.wait(timeout=10)
     assert r.returncode == 0, r.stderr
     assert "running lcm-spy under xvfb-run" in r.stderr
-    # lcm-spy scans its class path: 9 hrc types, 8 fingerprints (feedback_t = robot_cmd_t)
-    assert "Found 8 LCM types" in r.stdout
+    # lcm-spy scans its class path: the 9 hrc types
+    assert "Found 9 LCM types" in r.stdout
     assert "HeadlessException" not in r.stderr
     assert elapsed >= 6.0  # it stayed up until stopped
 

@@ -51,13 +51,14 @@ def test_format_summary_table():
     assert row.split() == ["HRC_SKELETON", "skeleton_t", "30", "25.00", "0.000", "1.160", "0"]
 
 
-def test_shared_fingerprint_resolved_by_channel():
-    # feedback_t and robot_cmd_t have the same fields, hence the same LCM fingerprint.
-    assert msg.feedback_t._get_packed_fingerprint() == msg.robot_cmd_t._get_packed_fingerprint()
+def test_types_resolved_by_fingerprint_and_channel():
+    types = logs.message_types()
+    assert len(types) == 9
+    assert all(len(ts) == 1 for ts in types.values())  # no two hrc types share a fingerprint
     log = logs.read(FIXTURE)
     (fb,) = log.messages("HRC_FEEDBACK")
     assert type(fb).__name__ == "feedback_t"
-    assert (fb.decision_id, fb.task) == (2, 4)
+    assert (fb.decision_id, fb.robot_task, fb.correct_task) == (2, 3, 4)
     assert all(type(m).__name__ == "robot_cmd_t" for m in log.messages("HRC_ROBOT_CMD"))
 
 

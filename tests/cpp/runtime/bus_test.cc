@@ -84,7 +84,7 @@ TEST(LcmBusTest, EveryTypeRoundTripsByteForByte) {
   hrc::feedback_t f{};
   f.utime = 11;
   f.decision_id = 7;
-  f.task = hrc::robot_cmd_t::RETRIEVE_WS4;
+  f.correct_task = hrc::robot_cmd_t::RETRIEVE_WS4;
   expect_same_bytes(f, round_trip(f).at(0));
 
   hrc::robot_cmd_t r{};
@@ -146,7 +146,7 @@ TEST(LcmBusTest, ForeignAndTruncatedMessagesAreCountedNotDelivered) {
   s.confidence.assign(18, 1.0f);
   auto good = encode(s);
   hrc::feedback_t foreign{};
-  foreign.task = 1;
+  foreign.correct_task = 1;
   auto foreign_bytes = encode(foreign);
   std::vector<uint8_t> truncated(good.begin(), good.begin() + good.size() / 2);
   std::vector<uint8_t> trailing = good;

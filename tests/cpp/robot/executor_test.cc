@@ -133,8 +133,12 @@ TEST(Executor, EveryTaskRunsToCompletionWithPlausibleDuration) {
     const ObjectInfo o = c.world.object(events[1].object_id);
     EXPECT_LT((o.position.head<2>() - c.layout.position(dest).head<2>()).norm(), 0.25);
     EXPECT_NEAR(o.position.z(), 0.80 + o.half_extents.z(), 3e-3) << task_name(t);
-    if (t == Task::kRetrieveWs3) EXPECT_EQ(events[0].object_id, p7);
-    if (t == Task::kRetrieveWs4) EXPECT_EQ(events[0].object_id, p13);
+    if (t == Task::kRetrieveWs3) {
+      EXPECT_EQ(events[0].object_id, p7);
+    }
+    if (t == Task::kRetrieveWs4) {
+      EXPECT_EQ(events[0].object_id, p13);
+    }
     // Back home.
     EXPECT_LT((c.world.y() - home_pose(c.arm)).head<2>().norm(), 0.005);
   }

@@ -9,8 +9,10 @@ echo "== ctest (release)"
 ctest --test-dir build/py --output-on-failure -j2
 
 echo "== ctest (address,undefined sanitizers)"
-cmake -S . -B build/asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DHRC_BUILD_PYTHON=OFF \
-  -DHRC_BUILD_TESTS=ON -DHRC_WERROR=ON -DHRC_SANITIZE=address,undefined > /dev/null
+# -O1 -g1: the sanitizers' reports keep line numbers; the build stays short on 2 cores.
+cmake -S . -B build/asan -G Ninja -DCMAKE_BUILD_TYPE=None "-DCMAKE_CXX_FLAGS=-O1 -g1" \
+  -DHRC_BUILD_PYTHON=OFF -DHRC_BUILD_TESTS=ON -DHRC_WERROR=ON \
+  -DHRC_SANITIZE=address,undefined > /dev/null
 cmake --build build/asan -j2
 ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
   ctest --test-dir build/asan --output-on-failure -j2

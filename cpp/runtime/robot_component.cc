@@ -3,45 +3,27 @@
 #include <algorithm>
 #include <cmath>
 
-#include "robot/kinematics.h"
-
 namespace hrc::runtime {
+namespace {
+
+// Two objects closer than this in xy overlap on the table (the executor's free-place rule).
+constexpr double kOccupiedM = 0.085;
+// How far from a station's centre its objects lie [m].
+constexpr double kStationRadiusM = 0.25;
+
+}  // namespace
 
 void RobotParams::validate() const {
   arm.validate();
   controller.validate();
-  auto positive = [](double v, const char* f) {
-    if (!(v > 0.0 && std::isfinite(v))) {
-      throw ModelError(std::string("robot ") + f + " must be a positive finite number");
-    }
-  };
-  positive(state_rate_hz, "state_rate_hz");
-  positive(tool_speed, "tool_speed");
-  positive(min_motion_s, "min_motion_s");
-  positive(grasp_s, "grasp_s");
-  positive(ramp_m, "ramp_m");
-  if (!(slow_distance_m >= 0.0)) throw ModelError("robot slow_distance_m must be >= 0 [m]");
-  if (!(min_speed_scale > 0.0 && min_speed_scale <= 1.0)) {
-    throw ModelError("robot min_speed_scale must be in (0, 1]: 0 could stop the arm for good");
+  executor.validate();
+  if (!(state_rate_hz > 0.0 && std::isfinite(state_rate_hz))) {
+    throw ModelError("robot state_rate_hz must be a positive finite number [Hz]");
   }
   if (state_rate_hz > controller.control_rate_hz) {
-    throw ModelError("robot state_rate_hz must not exceed the control rate");
+    throw ModelError("robot state_rate_hz must not exceed the control rate: lower it to at most " +
+                     std::to_string(controller.control_rate_hz) + " Hz");
   }
-}
-
-std::pair<Station, Station> task_route(Task task) {
-  switch (task) {
-    case Task::kRefillBlocks:
-    case Task::kSupplyContainer:
-      return {Station::kStorage, Station::kWs1};
-    case Task::kRetrieveWs3:
-      return {Station::kWs3, Station::kStorage};
-    case Task::kRetrieveWs4:
-      return {Station::kWs4, Station::kStorage};
-    case Task::kWait:
-      break;
-  }
-  throw InputError("wait is not a robot task with a route");
 }
 
 RobotComponent::RobotComponent(const RobotParams& params, std::string name)
@@ -49,29 +31,38 @@ RobotComponent::RobotComponent(const RobotParams& params, std::string name)
   world_ = std::make_unique<robot::ScaraWorld>(params_.arm, std::nullopt, params_.controller.dt(),
                                                params_.layout.table_height);
   controller_ = std::make_unique<robot::TaskSpaceController>(params_.arm, params_.controller);
-  home_ = robot::home_pose(params_.arm);
   controller_->set_reference(world_->y());
+  executor_ = std::make_unique<robot::RobotTaskExecutor>(*world_, *controller_, params_.executor,
+                                                         params_.layout);
   dt_us_ = static_cast<int64_t>(std::llround(1e6 * params_.controller.dt()));
   state_period_us_ = static_cast<int64_t>(std::llround(1e6 / params_.state_rate_hz));
 }
 
 RobotComponent::~RobotComponent() {
-  controller_.reset();  // reverse creation order
+  executor_.reset();  // reverse creation order: it holds references to both
+  controller_.reset();
   world_.reset();
 }
 
 int64_t RobotComponent::physics_steps() const { return world_->physics_step_count(); }
 
+Task RobotComponent::task() const {
+  return executor_->busy() ? executor_->progress().task : Task::kWait;
+}
+
 void RobotComponent::on_start(Bus& bus, int64_t utime) {
   bus_ = &bus;
-  start_utime_ = utime;
   now_ = utime;
   next_state_ = utime;
   bus.subscribe_msg<hrc::robot_cmd_t>(
       kChannelRobotCmd,
       [this](const std::string&, const hrc::robot_cmd_t& c) { inbox_.push_back(c); });
+  bus.subscribe_msg<hrc::cell_state_t>(
+      kChannelCell,
+      [this](const std::string&, const hrc::cell_state_t& c) { cell_inbox_.push_back(c); });
   bus.subscribe_msg<hrc::skeleton_t>(
       kChannelSkeleton, [this](const std::string&, const hrc::skeleton_t& s) {
+        // paper 000 §III.A: joint 4 is the wrist the worker reaches with.
         if (s.person_id != 0 || s.num_joints <= 4 || s.position.size() <= 4) return;
         const auto& w = s.position[4];
         const Eigen::Vector3d p(w[0], w[1], w[2]);
@@ -79,104 +70,118 @@ void RobotComponent::on_start(Bus& bus, int64_t utime) {
       });
 }
 
-Eigen::Vector3d RobotComponent::pose_at(Station s) const {
-  // Tool over the station, pointing radially away from the base.
-  const Eigen::Vector3d& p = params_.layout.position(s);
-  const Eigen::Vector3d& b = params_.arm.base_position;
-  return {p.x(), p.y(), std::atan2(p.y() - b.y(), p.x() - b.x())};
-}
-
-void RobotComponent::start_task(Task task, int64_t) {
-  const auto [pick, place] = task_route(task);
-  const double speed = params_.tool_speed;
-  auto transfer = [&](const Eigen::Vector3d& from, const Eigen::Vector3d& to) {
-    const double d = (to - from).head<2>().norm();
-    return Motion{false, to, std::max(params_.min_motion_s, d / speed)};
-  };
-  const Eigen::Vector3d a = pose_at(pick), b = pose_at(place);
-  plan_ = {transfer(home_, a), Motion{true, a, params_.grasp_s}, transfer(a, b),
-           Motion{true, b, params_.grasp_s}, transfer(b, home_)};
-  task_ = task;
-  motion_ = -1;
-  start_motion();
-}
-
-void RobotComponent::start_motion() {
-  ++motion_;
-  if (motion_ >= static_cast<int>(plan_.size())) {
-    task_ = Task::kWait;
-    motion_ = -1;
-    plan_.clear();
-    ++tasks_done_;
-    return;
-  }
-  const Motion& m = plan_[static_cast<size_t>(motion_)];
-  if (m.dwell) {
-    dwell_left_ = static_cast<int64_t>(std::llround(m.duration_s * 1e6));
-    holding_ = motion_ == 1;  // grasp at the pick, release at the place
-  } else {
-    // paper 001 §V.B: the reference y_r moves by increments towards the goal.
-    controller_->move_to(m.goal, m.duration_s, robot::PathShape::kPolar);
+void RobotComponent::add_products(Station s, int n) {
+  const robot::ObjectKind kind =
+      s == Station::kWs3 ? robot::ObjectKind::kProduct7 : robot::ObjectKind::kProduct13;
+  for (int k = 0; k < n; ++k) {
+    const auto objects = world_->objects();
+    bool placed = false;
+    for (const Eigen::Vector2d& slot : executor_->place_slots(s, kind)) {
+      const bool free = std::none_of(objects.begin(), objects.end(), [&](const robot::ObjectInfo& o) {
+        return !o.held && (o.position.head<2>() - slot).norm() < kOccupiedM;
+      });
+      if (free) {
+        world_->add_object(kind, slot);
+        ++products_added_;
+        placed = true;
+        break;
+      }
+    }
+    if (!placed) ++products_unplaced_;
   }
 }
 
-double RobotComponent::speed_scale() const {
-  if (!wrist_) return 1.0;
-  const Eigen::Vector3d y = world_->y();
-  const double d = (wrist_->head<2>() - y.head<2>()).norm();
-  const double s = (d - params_.slow_distance_m) / params_.ramp_m;
-  return std::clamp(s, params_.min_speed_scale, 1.0);
+void RobotComponent::remove_supplies(robot::ObjectKind kind, int n) {
+  // The worker takes what the robot brought to WS1, oldest (lowest id) first.
+  const Eigen::Vector2d ws1 = params_.layout.position(Station::kWs1).head<2>();
+  for (const robot::ObjectInfo& o : world_->objects()) {
+    if (n <= 0) break;
+    if (o.held || o.kind != kind || (o.position.head<2>() - ws1).norm() > kStationRadiusM) continue;
+    world_->remove_object(o.id);
+    --n;
+  }
 }
 
-void RobotComponent::control_step() {
-  const double scale = task_ == Task::kWait ? 1.0 : speed_scale();
-  if (task_ != Task::kWait) {
-    const Motion& m = plan_[static_cast<size_t>(motion_)];
-    if (m.dwell) {
-      dwell_left_ -= dt_us_;
-      if (dwell_left_ <= 0) start_motion();
-    } else if (!controller_->motion_active()) {
-      start_motion();
+void RobotComponent::on_cell(const hrc::cell_state_t& c) {
+  hrc::cell_state_t before{};
+  if (last_cell_) before = *last_cell_;
+  // paper 000 §VI.A: the worker carries 7-block products to WS3 and 13-block ones to WS4.
+  if (c.products_ws3 > before.products_ws3) add_products(Station::kWs3, c.products_ws3 - before.products_ws3);
+  if (c.products_ws4 > before.products_ws4) add_products(Station::kWs4, c.products_ws4 - before.products_ws4);
+  if (last_cell_) {
+    if (c.blocks_ws1 < before.blocks_ws1) remove_supplies(robot::ObjectKind::kBlocks, 1);
+    if (c.containers_ws1 < before.containers_ws1) {
+      remove_supplies(robot::ObjectKind::kContainer, before.containers_ws1 - c.containers_ws1);
     }
   }
-  controller_->step(*world_, scale);
-  ++control_steps_;
+  last_cell_ = c;
+}
+
+void RobotComponent::after_executor() {
+  const bool busy = executor_->busy();
+  if (was_busy_ && !busy) {
+    const robot::TaskProgress& p = executor_->progress();
+    if (p.status == robot::ExecStatus::kDone) {
+      ++tasks_done_;
+    } else if (p.status == robot::ExecStatus::kFailed) {
+      ++tasks_failed_;
+      failed_report_ = p.task;
+    }
+  }
+  was_busy_ = busy;
 }
 
 void RobotComponent::publish_state(int64_t utime) {
+  const robot::RobotState s = executor_->state();
   hrc::robot_state_t m{};
   m.utime = utime;
   m.num_joints = robot::kNumJoints;
-  const Eigen::Vector3d q = world_->q(), qd = world_->qd(), tau = controller_->tau();
-  const Eigen::Vector3d y = world_->y(), yr = controller_->y_ref(), w = world_->wrench();
-  m.q.assign(q.data(), q.data() + 3);
-  m.qd.assign(qd.data(), qd.data() + 3);
-  m.tau.assign(tau.data(), tau.data() + 3);
+  m.q.assign(s.q.data(), s.q.data() + 3);
+  m.qd.assign(s.qd.data(), s.qd.data() + 3);
+  m.tau.assign(s.tau.data(), s.tau.data() + 3);
   for (int i = 0; i < 3; ++i) {
-    m.y[i] = y[i];
-    m.y_ref[i] = yr[i];
-    m.wrench[i] = w[i];
+    m.y[i] = s.y[i];
+    m.y_ref[i] = s.y_ref[i];
+    m.wrench[i] = s.wrench[i];  // from Bullet's contact manifolds on the end effector
   }
-  m.task = static_cast<int32_t>(task_);
-  m.motion = motion_;
-  m.holding = holding_;
-  m.speed_scale = task_ == Task::kWait ? 1.0 : speed_scale();
-  m.separation_m = wrist_ ? (wrist_->head<2>() - y.head<2>()).norm() : -1.0;
+  m.task = s.task;
+  if (s.task == 0 && failed_report_ != Task::kWait) {
+    m.task = -static_cast<int32_t>(failed_report_);  // failed: the cell must not apply it
+    failed_report_ = Task::kWait;
+  }
+  m.motion = s.motion;
+  m.holding = s.holding;
+  m.speed_scale = s.speed_scale;
+  // No wrist seen yet: the monitor reports +inf, which the message carries as -1.
+  m.separation_m = std::isfinite(s.separation_m) ? s.separation_m : -1.0;
   bus_->publish_msg(kChannelRobotState, m);
 }
 
 void RobotComponent::on_tick(int64_t utime) {
+  if (utime < now_) {
+    throw InputError("robot tick at " + std::to_string(utime) + " us is before the last one at " +
+                     std::to_string(now_) + " us: ticks must not go back in time");
+  }
+  while (!cell_inbox_.empty()) {
+    on_cell(cell_inbox_.front());
+    cell_inbox_.pop_front();
+  }
   while (!inbox_.empty()) {
     const hrc::robot_cmd_t c = inbox_.front();
     inbox_.pop_front();
-    if (task_ != Task::kWait || c.task <= 0 || c.task > kNumTasks) {
+    if (executor_->busy() || c.task <= 0 || c.task > kNumTasks) {
       ++ignored_;
       continue;
     }
-    start_task(static_cast<Task>(c.task), c.decision_id);
+    failed_report_ = Task::kWait;
+    executor_->start(static_cast<Task>(c.task));
+    was_busy_ = true;  // a task that cannot start ends at once as kFailed
+    after_executor();
   }
   while (now_ + dt_us_ <= utime) {
-    control_step();
+    executor_->step(wrist_ ? &*wrist_ : nullptr);
+    after_executor();
+    ++control_steps_;
     now_ += dt_us_;
   }
   if (utime >= next_state_) {

@@ -23,6 +23,10 @@ void WorkerParams::validate() const {
 
 std::optional<Task> RobotTaskWatcher::update(const hrc::robot_state_t& state) {
   seen_ = true;
+  if (state.task < 0 && state.task >= -kNumTasks) {
+    running_ = Task::kWait;  // task -state.task failed (RobotComponent): not applied
+    return std::nullopt;
+  }
   if (state.task < 0 || state.task > kNumTasks) return std::nullopt;  // not ours: ignore
   const Task now = static_cast<Task>(state.task);
   std::optional<Task> finished;

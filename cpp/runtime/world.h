@@ -38,7 +38,7 @@ struct WorkerParams {
 };
 
 /// Tracks the robot's task from HRC_ROBOT_STATE: a task is finished when the state's task
-/// goes from T != 0 back to 0.
+/// goes from T != 0 back to 0; a state with task −T reports that T failed (not finished).
 class RobotTaskWatcher {
  public:
   /// Feeds one robot state; returns the task that just finished, if any.

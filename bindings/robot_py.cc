@@ -14,6 +14,7 @@
 
 #include "common/cell.h"
 #include "common/error.h"
+#include "numpy_arrays.h"
 #include "robot/controller.h"
 #include "robot/kinematics.h"
 #include "robot/params.h"
@@ -29,39 +30,11 @@ namespace {
 
 using namespace hrc::robot;
 
-using DoubleArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
-
-std::string shape_of(const py::array& a) {
-  std::ostringstream s;
-  s << "(";
-  for (py::ssize_t i = 0; i < a.ndim(); ++i) s << (i ? ", " : "") << a.shape(i);
-  s << (a.ndim() == 1 ? ",)" : ")");
-  return s.str();
-}
-
-Eigen::Vector3d vec3(const DoubleArray& a, const char* name) {
-  if (a.ndim() != 1 || a.shape(0) != 3) {
-    throw InputError(std::string(name) + " must have shape (3,), got " + shape_of(a));
-  }
-  return Eigen::Vector3d(a.data()[0], a.data()[1], a.data()[2]);
-}
-
 Eigen::Vector2d vec2(const DoubleArray& a, const char* name) {
   if (a.ndim() != 1 || a.shape(0) != 2) {
     throw InputError(std::string(name) + " must have shape (2,), got " + shape_of(a));
   }
   return Eigen::Vector2d(a.data()[0], a.data()[1]);
-}
-
-Eigen::Matrix3d mat3(const DoubleArray& a, const char* name) {
-  if (a.ndim() != 2 || a.shape(0) != 3 || a.shape(1) != 3) {
-    throw InputError(std::string(name) + " must have shape (3, 3), got " + shape_of(a));
-  }
-  Eigen::Matrix3d m;
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) m(r, c) = a.data()[3 * r + c];
-  }
-  return m;
 }
 
 Station station_from_int(int s) {
@@ -89,7 +62,7 @@ CellLayout layout_from(const std::optional<DoubleArray>& stations) {
 // A world and wrist passed from Python: None means no worker is seen in the cell.
 std::optional<Eigen::Vector3d> wrist_from(const std::optional<DoubleArray>& wrist) {
   if (!wrist) return std::nullopt;
-  return vec3(*wrist, "wrist");
+  return as_vector3(*wrist, "wrist");
 }
 
 }  // namespace
@@ -101,23 +74,23 @@ void init_robot(py::module_ m) {
       .def(py::init<>())
       .def_property(
           "link_length", [](const ScaraParams& p) { return p.link_length; },
-          [](ScaraParams& p, const DoubleArray& v) { p.link_length = vec3(v, "link_length"); },
+          [](ScaraParams& p, const DoubleArray& v) { p.link_length = as_vector3(v, "link_length"); },
           "Link lengths l1, l2, l3 [m].")
       .def_property(
           "link_mass", [](const ScaraParams& p) { return p.link_mass; },
-          [](ScaraParams& p, const DoubleArray& v) { p.link_mass = vec3(v, "link_mass"); },
+          [](ScaraParams& p, const DoubleArray& v) { p.link_mass = as_vector3(v, "link_mass"); },
           "Link masses [kg].")
       .def_property(
           "link_inertia", [](const ScaraParams& p) { return p.link_inertia; },
-          [](ScaraParams& p, const DoubleArray& v) { p.link_inertia = mat3(v, "link_inertia"); },
+          [](ScaraParams& p, const DoubleArray& v) { p.link_inertia = as_matrix3(v, "link_inertia"); },
           "Principal moments per link (rows: links; Ixx, Iyy, Izz) [kg m^2].")
       .def_property(
           "joint_damping", [](const ScaraParams& p) { return p.joint_damping; },
-          [](ScaraParams& p, const DoubleArray& v) { p.joint_damping = vec3(v, "joint_damping"); },
+          [](ScaraParams& p, const DoubleArray& v) { p.joint_damping = as_vector3(v, "joint_damping"); },
           "Viscous joint damping [N m s/rad].")
       .def_property(
           "base_position", [](const ScaraParams& p) { return p.base_position; },
-          [](ScaraParams& p, const DoubleArray& v) { p.base_position = vec3(v, "base_position"); },
+          [](ScaraParams& p, const DoubleArray& v) { p.base_position = as_vector3(v, "base_position"); },
           "Joint 1 axis at the arm plane's height, cell frame [m].")
       .def_readwrite("link_width", &ScaraParams::link_width, "[m]")
       .def_readwrite("link_height", &ScaraParams::link_height, "[m]")
@@ -130,11 +103,11 @@ void init_robot(py::module_ m) {
       .def(py::init<>())
       .def_property(
           "k_p", [](const ControllerParams& p) { return p.k_p; },
-          [](ControllerParams& p, const DoubleArray& v) { p.k_p = mat3(v, "k_p"); },
+          [](ControllerParams& p, const DoubleArray& v) { p.k_p = as_matrix3(v, "k_p"); },
           "Task-space stiffness (x, y, α) [N/m, N/m, N m/rad].")
       .def_property(
           "k_d", [](const ControllerParams& p) { return p.k_d; },
-          [](ControllerParams& p, const DoubleArray& v) { p.k_d = mat3(v, "k_d"); },
+          [](ControllerParams& p, const DoubleArray& v) { p.k_d = as_matrix3(v, "k_d"); },
           "Joint damping gain [N m s/rad].")
       .def_readwrite("control_rate_hz", &ControllerParams::control_rate_hz, "[Hz]")
       .def("dt", &ControllerParams::dt, "Control period [s].")
@@ -238,13 +211,13 @@ void init_robot(py::module_ m) {
       });
 
   m.def("forward_kinematics",
-        [](const ScaraParams& arm, const DoubleArray& q) { return forward_kinematics(arm, vec3(q, "q")); },
+        [](const ScaraParams& arm, const DoubleArray& q) { return forward_kinematics(arm, as_vector3(q, "q")); },
         py::arg("arm"), py::arg("q"), "Tool pose (x [m], y [m], α [rad]) for joint angles q [rad].");
-  m.def("jacobian", [](const ScaraParams& arm, const DoubleArray& q) { return jacobian(arm, vec3(q, "q")); },
+  m.def("jacobian", [](const ScaraParams& arm, const DoubleArray& q) { return jacobian(arm, as_vector3(q, "q")); },
         py::arg("arm"), py::arg("q"), "J = ∂y/∂qᵀ.");
   m.def("inverse_kinematics",
         [](const ScaraParams& arm, const DoubleArray& y, int elbow_sign) {
-          return inverse_kinematics(arm, vec3(y, "y"), elbow_sign);
+          return inverse_kinematics(arm, as_vector3(y, "y"), elbow_sign);
         },
         py::arg("arm"), py::arg("y"), py::arg("elbow_sign") = 1, "Joint angles [rad] for a tool pose.");
   m.def("home_pose", &home_pose, py::arg("arm"));
@@ -255,21 +228,21 @@ void init_robot(py::module_ m) {
       .def(py::init([](const ScaraParams& arm, const std::optional<DoubleArray>& q0, double dt,
                        double table_height) {
              std::optional<Eigen::Vector3d> q;
-             if (q0) q = vec3(*q0, "q0");
+             if (q0) q = as_vector3(*q0, "q0");
              return std::make_unique<ScaraWorld>(arm, q, dt, table_height);
            }),
            py::arg("arm") = ScaraParams{}, py::arg("q0") = py::none(), py::arg("dt") = 1e-3,
            py::arg("table_height") = 0.80)
       .def("add_wall",
            [](ScaraWorld& w, const DoubleArray& center, const DoubleArray& half_extents, double yaw) {
-             return w.add_wall(vec3(center, "center"), vec3(half_extents, "half_extents"), yaw);
+             return w.add_wall(as_vector3(center, "center"), as_vector3(half_extents, "half_extents"), yaw);
            },
            py::arg("center"), py::arg("half_extents"), py::arg("yaw") = 0.0,
            "Static box [m]; returns its wall index.")
       .def("add_box",
            [](ScaraWorld& w, ObjectKind kind, const DoubleArray& center, const DoubleArray& half_extents,
               double mass, double yaw) {
-             return w.add_box(kind, vec3(center, "center"), vec3(half_extents, "half_extents"), mass, yaw);
+             return w.add_box(kind, as_vector3(center, "center"), as_vector3(half_extents, "half_extents"), mass, yaw);
            },
            py::arg("kind"), py::arg("center"), py::arg("half_extents"), py::arg("mass"),
            py::arg("yaw") = 0.0, "Movable box [m, kg]; returns its object id.")
@@ -283,13 +256,13 @@ void init_robot(py::module_ m) {
       .def("objects", &ScaraWorld::objects)
       .def("object", &ScaraWorld::object, py::arg("id"))
       .def("set_joint_torque",
-           [](ScaraWorld& w, const DoubleArray& tau) { w.set_joint_torque(vec3(tau, "tau")); },
+           [](ScaraWorld& w, const DoubleArray& tau) { w.set_joint_torque(as_vector3(tau, "tau")); },
            py::arg("tau"), "Joint torques [N m] held over the following steps.")
       .def("step", &ScaraWorld::step, py::arg("n") = 1, py::call_guard<py::gil_scoped_release>(),
            "Advances the physics n steps of dt.")
       .def("set_joint_state",
            [](ScaraWorld& w, const DoubleArray& q, const DoubleArray& qd) {
-             w.set_joint_state(vec3(q, "q"), vec3(qd, "qd"));
+             w.set_joint_state(as_vector3(q, "q"), as_vector3(qd, "qd"));
            },
            py::arg("q"), py::arg("qd"))
       .def_property_readonly("q", &ScaraWorld::q, "Joint angles [rad].")
@@ -320,18 +293,18 @@ void init_robot(py::module_ m) {
       .def(py::init<const ScaraParams&, const ControllerParams&>(), py::arg("arm"), py::arg("params"))
       .def("torque",
            [](const TaskSpaceController& c, const DoubleArray& q, const DoubleArray& qd) {
-             return c.torque(vec3(q, "q"), vec3(qd, "qd"));
+             return c.torque(as_vector3(q, "q"), as_vector3(qd, "qd"));
            },
            py::arg("q"), py::arg("qd"))
       .def("set_reference",
-           [](TaskSpaceController& c, const DoubleArray& y) { c.set_reference(vec3(y, "y_ref")); },
+           [](TaskSpaceController& c, const DoubleArray& y) { c.set_reference(as_vector3(y, "y_ref")); },
            py::arg("y_ref"))
       .def("apply_increment",
-           [](TaskSpaceController& c, const DoubleArray& dy) { c.apply_increment(vec3(dy, "dy_ref")); },
+           [](TaskSpaceController& c, const DoubleArray& dy) { c.apply_increment(as_vector3(dy, "dy_ref")); },
            py::arg("dy_ref"), "y_r += δy_r (paper 001 §V.B).")
       .def("move_to",
            [](TaskSpaceController& c, const DoubleArray& goal, double duration_s, PathShape shape) {
-             c.move_to(vec3(goal, "goal"), duration_s, shape);
+             c.move_to(as_vector3(goal, "goal"), duration_s, shape);
            },
            py::arg("goal"), py::arg("duration_s"), py::arg("shape") = PathShape::kPolar)
       .def("stop_motion", &TaskSpaceController::stop_motion)

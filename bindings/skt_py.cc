@@ -9,6 +9,7 @@
 #include <string>
 
 #include "common/error.h"
+#include "numpy_arrays.h"
 #include "skt/access_tracker.h"
 #include "skt/skt.h"
 
@@ -28,19 +29,6 @@ using skt::TrackerParams;
 
 static_assert(sizeof(int) == sizeof(int32_t), "access indices are returned as int32");
 
-// C-contiguous float64 arrays pass through without a copy; anything else (strided views,
-// other dtypes, lists) is converted to one first.
-using DoubleArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
-using Int64Array = py::array_t<int64_t, py::array::c_style | py::array::forcecast>;
-
-std::string shape_of(const py::array& a) {
-  std::ostringstream s;
-  s << "(";
-  for (py::ssize_t i = 0; i < a.ndim(); ++i) s << (i ? ", " : "") << a.shape(i);
-  s << (a.ndim() == 1 ? ",)" : ")");
-  return s.str();
-}
-
 Eigen::Map<const RowMatrixX3d> as_points(const DoubleArray& a, const char* name) {
   if (a.ndim() != 2 || a.shape(1) != 3) {
     throw InputError(std::string(name) +
@@ -48,20 +36,6 @@ Eigen::Map<const RowMatrixX3d> as_points(const DoubleArray& a, const char* name)
                      shape_of(a) + "; use points.reshape(-1, 3) for a flat array");
   }
   return Eigen::Map<const RowMatrixX3d>(a.data(), a.shape(0), 3);
-}
-
-Eigen::Vector3d as_vector3(const DoubleArray& a, const char* name) {
-  if (a.ndim() != 1 || a.shape(0) != 3) {
-    throw InputError(std::string(name) + " must have shape (3,), got " + shape_of(a));
-  }
-  return Eigen::Vector3d(a.data()[0], a.data()[1], a.data()[2]);
-}
-
-Eigen::Matrix3d as_matrix3(const DoubleArray& a, const char* name) {
-  if (a.ndim() != 2 || a.shape(0) != 3 || a.shape(1) != 3) {
-    throw InputError(std::string(name) + " must have shape (3, 3), got " + shape_of(a));
-  }
-  return Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(a.data());
 }
 
 std::string event_repr(const AccessEvent& e) {

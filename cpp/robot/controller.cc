@@ -4,22 +4,11 @@
 #include <cmath>
 #include <sstream>
 
+#include "common/checks.h"
 #include "common/error.h"
 #include "robot/kinematics.h"
 
 namespace hrc::robot {
-namespace {
-
-void require_finite(const Eigen::Vector3d& v, const char* what) {
-  if (!v.allFinite()) {
-    std::ostringstream os;
-    os << what << " (" << v.transpose() << ") is not finite: pass three finite numbers";
-    throw InputError(os.str());
-  }
-}
-
-}  // namespace
-
 Eigen::Vector2d minimum_jerk(double phase) {
   const double t = std::clamp(phase, 0.0, 1.0);
   const double t2 = t * t, t3 = t2 * t;

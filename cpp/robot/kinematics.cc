@@ -4,21 +4,10 @@
 #include <cmath>
 #include <sstream>
 
+#include "common/checks.h"
 #include "common/error.h"
 
 namespace hrc::robot {
-namespace {
-
-void require_finite(const Eigen::Vector3d& v, const char* what) {
-  if (!v.allFinite()) {
-    std::ostringstream os;
-    os << what << " (" << v.transpose() << ") is not finite: pass three finite numbers";
-    throw InputError(os.str());
-  }
-}
-
-}  // namespace
-
 double wrap_angle(double a) {
   a = std::remainder(a, 2.0 * M_PI);
   return a <= -M_PI ? a + 2.0 * M_PI : a;

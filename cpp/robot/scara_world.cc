@@ -11,6 +11,7 @@
 #include <map>
 #include <sstream>
 
+#include "common/checks.h"
 #include "common/error.h"
 #include "robot/kinematics.h"
 
@@ -30,13 +31,6 @@ constexpr int kMaskWall = kGroupArm | kGroupObject;
 btVector3 bt(const Eigen::Vector3d& v) { return btVector3(v.x(), v.y(), v.z()); }
 Eigen::Vector3d eig(const btVector3& v) { return Eigen::Vector3d(v.x(), v.y(), v.z()); }
 
-void require_finite(const Eigen::Vector3d& v, const std::string& what) {
-  if (!v.allFinite()) {
-    std::ostringstream os;
-    os << what << " (" << v.transpose() << ") is not finite: pass three finite numbers";
-    throw InputError(os.str());
-  }
-}
 
 void require_box(const Eigen::Vector3d& center, const Eigen::Vector3d& half_extents,
                  double yaw, const char* what) {

@@ -75,6 +75,7 @@ void init_runtime(py::module_ m) {
       .def_readonly("feedback", &TaskSummary::feedback)
       .def_readonly("feedback_received", &TaskSummary::feedback_received)
       .def_readonly("robot_tasks_done", &TaskSummary::robot_tasks_done)
+      .def_readonly("robot_tasks_failed", &TaskSummary::robot_tasks_failed)
       .def_readonly("robot_tasks_refused", &TaskSummary::robot_tasks_refused)
       .def_readonly("commands_lost", &TaskSummary::commands_lost)
       .def_readonly("recognizer", &TaskSummary::recognizer)

@@ -109,7 +109,8 @@ std::string TaskSummary::to_string() const {
      << ", wall_s=" << wall_s << ", cpu_s=" << cpu_s << ", achievement_rate=" << achievement_rate
      << ", access_accuracy=" << access.rate() << " (" << access.recognized << "/"
      << access.visits << "), decisions=" << decisions << ", feedback=" << feedback
-     << ", robot_tasks_done=" << robot_tasks_done << ", decode_errors=" << decode_errors
+     << ", robot_tasks_done=" << robot_tasks_done
+     << ", robot_tasks_failed=" << robot_tasks_failed << ", decode_errors=" << decode_errors
      << ")";
   return os.str();
 }
@@ -237,6 +238,7 @@ TaskSummary summarize(const RunConfig& config, const ComponentSet& set, const Lc
   if (set.estimator) s.estimator_rejected = set.estimator->rejected();
   if (set.robot) {
     s.robot_tasks_done = set.robot->tasks_done();
+    s.robot_tasks_failed = set.robot->tasks_failed();
     s.physics_steps = set.robot->physics_steps();
     s.control_steps = set.robot->control_steps();
   }

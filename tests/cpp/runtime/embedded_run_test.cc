@@ -36,6 +36,10 @@ TEST(EmbeddedRunTest, OperatorRunWithoutModelMovesTheCell) {
   const TaskSummary s = dut.run();
   std::cerr << s.to_string() << "\n";
   EXPECT_GT(s.robot_tasks_done, 0);
+  // The operator commands only tasks the cell can do, and the robot's Bullet world follows
+  // the cell: every task finds its object and a free place.
+  EXPECT_EQ(s.robot_tasks_failed, 0);
+  EXPECT_EQ(s.robot_tasks_refused, 0);
   EXPECT_GT(s.assemblies_made, 0);
   EXPECT_GT(s.achievement_rate, 0.0);
   EXPECT_EQ(s.decode_errors, 0);

@@ -35,8 +35,11 @@ def free_port() -> int:
 
 def start_hub() -> tuple[subprocess.Popen, int]:
     port = free_port()
-    hub = subprocess.Popen(["java", "-cp", LCM_JAR, "lcm.lcm.TCPService", str(port)],
-                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    hub = subprocess.Popen(
+        ["java", "-cp", LCM_JAR, "lcm.lcm.TCPService", str(port)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     end = time.monotonic() + 10
     while time.monotonic() < end:
         try:
@@ -90,15 +93,38 @@ def ours_lockstep(exe: str, url: str, sim_s: float, quickack: bool) -> float:
     env = dict(os.environ)
     if not quickack:
         env["HRC_NO_QUICKACK"] = "1"
-    common = ["--lcm", url, "--mode", "operator", "--seed", "3", "--duration", str(sim_s),
-              "--no-early-stop"]
-    followers = [subprocess.Popen([exe, "--component", c, *common], env=env,
-                                  stderr=subprocess.DEVNULL) for c in ("worker", "robot")]
+    common = [
+        "--lcm",
+        url,
+        "--mode",
+        "operator",
+        "--seed",
+        "3",
+        "--duration",
+        str(sim_s),
+        "--no-early-stop",
+    ]
+    followers = [
+        subprocess.Popen([exe, "--component", c, *common], env=env, stderr=subprocess.DEVNULL)
+        for c in ("worker", "robot")
+    ]
     try:
         t0 = time.perf_counter()
-        owner = subprocess.run([exe, "--clock-owner", "--component", "none", "--expect",
-                                "worker+operator,robot", *common], env=env,
-                               capture_output=True, text=True, timeout=600)
+        owner = subprocess.run(
+            [
+                exe,
+                "--clock-owner",
+                "--component",
+                "none",
+                "--expect",
+                "worker+operator,robot",
+                *common,
+            ],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
         wall = time.perf_counter() - t0
         if owner.returncode != 0:
             raise RuntimeError(owner.stderr)
@@ -138,18 +164,27 @@ def peer_pybullet(sim_s: float, moves: list[tuple[float, float, float]]) -> floa
         p.setTimeStep(1e-3, physicsClientId=cid)
         lengths = [0.40, 0.35, 0.10]
         masses = [4.0, 2.5, 0.8]
-        shapes = [p.createCollisionShape(p.GEOM_BOX, halfExtents=[ln / 2, 0.03, 0.025],
-                                         physicsClientId=cid) for ln in lengths]
+        shapes = [
+            p.createCollisionShape(
+                p.GEOM_BOX, halfExtents=[ln / 2, 0.03, 0.025], physicsClientId=cid
+            )
+            for ln in lengths
+        ]
         arm = p.createMultiBody(
-            baseMass=0, basePosition=[0, 0.6, 0.95],
-            linkMasses=masses, linkCollisionShapeIndices=shapes,
+            baseMass=0,
+            basePosition=[0, 0.6, 0.95],
+            linkMasses=masses,
+            linkCollisionShapeIndices=shapes,
             linkVisualShapeIndices=[-1] * 3,
             linkPositions=[[0, 0, 0], [lengths[0], 0, 0], [lengths[1], 0, 0]],
             linkOrientations=[[0, 0, 0, 1]] * 3,
             linkInertialFramePositions=[[ln / 2, 0, 0] for ln in lengths],
             linkInertialFrameOrientations=[[0, 0, 0, 1]] * 3,
-            linkParentIndices=[0, 1, 2], linkJointTypes=[p.JOINT_REVOLUTE] * 3,
-            linkJointAxis=[[0, 0, 1]] * 3, physicsClientId=cid)
+            linkParentIndices=[0, 1, 2],
+            linkJointTypes=[p.JOINT_REVOLUTE] * 3,
+            linkJointAxis=[[0, 0, 1]] * 3,
+            physicsClientId=cid,
+        )
         for j in range(3):
             p.setJointMotorControl2(arm, j, p.VELOCITY_CONTROL, force=0, physicsClientId=cid)
             p.resetJointState(arm, j, [math.pi / 2, 0.3, -0.3][j], physicsClientId=cid)
@@ -167,17 +202,32 @@ def peer_pybullet(sim_s: float, moves: list[tuple[float, float, float]]) -> floa
             q = np.array([s[0] for s in st])
             qd = np.array([s[1] for s in st])
             a1, a12, a = q[0], q[0] + q[1], q.sum()
-            y = np.array([l1 * math.cos(a1) + l2 * math.cos(a12) + l3 * math.cos(a),
-                          l1 * math.sin(a1) + l2 * math.sin(a12) + l3 * math.sin(a), a])
-            jac = np.array([
-                [-l1 * math.sin(a1) - l2 * math.sin(a12) - l3 * math.sin(a),
-                 -l2 * math.sin(a12) - l3 * math.sin(a), -l3 * math.sin(a)],
-                [l1 * math.cos(a1) + l2 * math.cos(a12) + l3 * math.cos(a),
-                 l2 * math.cos(a12) + l3 * math.cos(a), l3 * math.cos(a)],
-                [1.0, 1.0, 1.0]])
+            y = np.array(
+                [
+                    l1 * math.cos(a1) + l2 * math.cos(a12) + l3 * math.cos(a),
+                    l1 * math.sin(a1) + l2 * math.sin(a12) + l3 * math.sin(a),
+                    a,
+                ]
+            )
+            jac = np.array(
+                [
+                    [
+                        -l1 * math.sin(a1) - l2 * math.sin(a12) - l3 * math.sin(a),
+                        -l2 * math.sin(a12) - l3 * math.sin(a),
+                        -l3 * math.sin(a),
+                    ],
+                    [
+                        l1 * math.cos(a1) + l2 * math.cos(a12) + l3 * math.cos(a),
+                        l2 * math.cos(a12) + l3 * math.cos(a),
+                        l3 * math.cos(a),
+                    ],
+                    [1.0, 1.0, 1.0],
+                ]
+            )
             tau = -jac.T @ kp @ (y - goal) - kd @ qd
-            p.setJointMotorControlArray(arm, [0, 1, 2], p.TORQUE_CONTROL, forces=tau.tolist(),
-                                        physicsClientId=cid)
+            p.setJointMotorControlArray(
+                arm, [0, 1, 2], p.TORQUE_CONTROL, forces=tau.tolist(), physicsClientId=cid
+            )
             p.stepSimulation(physicsClientId=cid)
         return time.perf_counter() - t0
     finally:
@@ -213,14 +263,18 @@ def main() -> None:
     moves = [(-0.40, 0.20, -2.36), (0.0, 1.0, 1.57), (0.40, 0.20, -0.79), (0.0, 0.9, 1.57)]
     peer_wall = peer_pybullet(args.sim_s, moves)
     print(f"embedded run, {args.sim_s:.0f} s task, 1 kHz control [s wall]")
-    print(f"  ours (EmbeddedRun, all components): {wall:8.3f}  (CPU {s.cpu_s:.3f} s; "
-          f"physics steps {s.physics_steps}, control periods {s.control_steps}, "
-          f"messages {sum(c.published for c in s.messages.values())})")
+    print(
+        f"  ours (EmbeddedRun, all components): {wall:8.3f}  (CPU {s.cpu_s:.3f} s; "
+        f"physics steps {s.physics_steps}, control periods {s.control_steps}, "
+        f"messages {sum(c.published for c in s.messages.values())})"
+    )
     print(f"  peer (pybullet arm + PD loop only): {peer_wall:8.3f}")
     print(f"  ratio peer / ours:                  {peer_wall / wall:8.1f}x")
-    print(f"  target <= 0.5 s: wall {'met' if wall <= 0.5 else 'NOT met'}, "
-          f"CPU {'met' if s.cpu_s <= 0.5 else 'NOT met'} (wall includes time the shared "
-          f"machine gave to other processes)")
+    print(
+        f"  target <= 0.5 s: wall {'met' if wall <= 0.5 else 'NOT met'}, "
+        f"CPU {'met' if s.cpu_s <= 0.5 else 'NOT met'} (wall includes time the shared "
+        f"machine gave to other processes)"
+    )
 
 
 if __name__ == "__main__":

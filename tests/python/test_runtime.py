@@ -35,14 +35,23 @@ STATIONS = {  # default hrc::CellLayout work positions [m]
 def station_model(path: Path, sd: float = 0.05, radius: float = 3.0) -> Path:
     """A cell model with one SKT per work station (stands in for a fitted bundle)."""
     k, c = 4, 2
-    counts = [[[[0 if n in (cur, prev) else 1 for n in range(k)] for _ in range(c)]
-               for cur in range(k)] for prev in range(k + 1)]
+    counts = [
+        [[[0 if n in (cur, prev) else 1 for n in range(k)] for _ in range(c)] for cur in range(k)]
+        for prev in range(k + 1)
+    ]
     model = {
         "schema_version": 1,
         "hrc_version": "test",
-        "skts": [{"mean": list(p), "covariance": [[sd**2, 0, 0], [0, sd**2, 0], [0, 0, sd**2]],
-                  "access_radius": radius, "station": name, "weight": 0.25}
-                 for name, p in STATIONS.items()],
+        "skts": [
+            {
+                "mean": list(p),
+                "covariance": [[sd**2, 0, 0], [0, sd**2, 0], [0, 0, sd**2]],
+                "access_radius": radius,
+                "station": name,
+                "weight": 0.25,
+            }
+            for name, p in STATIONS.items()
+        ],
         "tracker": {"hysteresis": 0.15, "min_dwell_s": 0.2, "max_gap_s": 0.5},
         "work_time": {"edges": [[1.0], [5.0], [0.8], [0.8]], "hmm": [None] * 4},
         "markov": {"num_classes": c, "smoothing": 1.0, "counts": counts},
@@ -70,9 +79,20 @@ def decisions(log: Path) -> list[tuple]:
     for ev in lcm.EventLog(str(log), "r"):
         if ev.channel == "HRC_DECISION":
             d = selection_decision_t.decode(ev.data)
-            out.append((d.utime, d.decision_id, d.mode, d.task, d.current_skt,
-                        d.estimated_next_skt, d.human_error, tuple(d.executable),
-                        tuple(d.priority), d.reason))
+            out.append(
+                (
+                    d.utime,
+                    d.decision_id,
+                    d.mode,
+                    d.task,
+                    d.current_skt,
+                    d.estimated_next_skt,
+                    d.human_error,
+                    tuple(d.executable),
+                    tuple(d.priority),
+                    d.reason,
+                )
+            )
     return out
 
 
@@ -149,9 +169,10 @@ def _runtime_binary() -> Path:
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(not LCM_JAR.exists() or shutil.which("java") is None
-                    or shutil.which("lcm-logger") is None,
-                    reason="needs java, lcm.jar and lcm-logger (scripts/setup.sh)")
+@pytest.mark.skipif(
+    not LCM_JAR.exists() or shutil.which("java") is None or shutil.which("lcm-logger") is None,
+    reason="needs java, lcm.jar and lcm-logger (scripts/setup.sh)",
+)
 def test_lockstep_processes_through_tcp_hub_match_embedded(tmp_path):
     model = station_model(tmp_path / "m")
     seed, duration = 9, 20.0
@@ -165,28 +186,52 @@ def test_lockstep_processes_through_tcp_hub_match_embedded(tmp_path):
     url = f"tcpq://127.0.0.1:{port}"
     procs: list[subprocess.Popen] = []
     try:
-        hub = subprocess.Popen(["java", "-cp", str(LCM_JAR), "lcm.lcm.TCPService", str(port)],
-                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        hub = subprocess.Popen(
+            ["java", "-cp", str(LCM_JAR), "lcm.lcm.TCPService", str(port)],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
         procs.append(hub)
         _wait_port(port)
         hub_log = tmp_path / "hub.lcmlog"
-        logger = subprocess.Popen(["lcm-logger", f"--lcm-url={url}", "-f", str(hub_log)],
-                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        logger = subprocess.Popen(
+            ["lcm-logger", f"--lcm-url={url}", "-f", str(hub_log)],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
         procs.append(logger)
-        common = ["--lcm", url, "--model", str(model), "--seed", str(seed), "--duration",
-                  str(duration), "--no-early-stop", "--profile", "average"]
+        common = [
+            "--lcm",
+            url,
+            "--model",
+            str(model),
+            "--seed",
+            str(seed),
+            "--duration",
+            str(duration),
+            "--no-early-stop",
+            "--profile",
+            "average",
+        ]
         names = ["worker", "recognizer", "estimator", "selector", "robot"]
         followers = []
         for n in names:
-            followers.append(subprocess.Popen(
-                [exe, "--component", n, *common, "--summary", str(tmp_path / f"{n}.json")],
-                stderr=subprocess.PIPE, text=True))
+            followers.append(
+                subprocess.Popen(
+                    [exe, "--component", n, *common, "--summary", str(tmp_path / f"{n}.json")],
+                    stderr=subprocess.PIPE,
+                    text=True,
+                )
+            )
         procs.extend(followers)
         time.sleep(1.0)  # lcm-logger subscribes once connected; the owner's handshake waits
         t0 = time.monotonic()
-        owner = subprocess.run([exe, "--clock-owner", "--component", "none", "--expect",
-                                ",".join(names), *common], capture_output=True, text=True,
-                               timeout=300)
+        owner = subprocess.run(
+            [exe, "--clock-owner", "--component", "none", "--expect", ",".join(names), *common],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
         wall = time.monotonic() - t0
         assert owner.returncode == 0, owner.stderr
         for f in followers:
@@ -208,6 +253,8 @@ def test_lockstep_processes_through_tcp_hub_match_embedded(tmp_path):
     worker = json.loads((tmp_path / "worker.json").read_text())
     assert worker["decode_errors"] == 0
     ticks = duration / 0.01
-    print(f"lockstep through the hub: {ticks:.0f} ticks in {wall:.2f} s "
-          f"({1e3 * wall / ticks:.2f} ms per tick)")
+    print(
+        f"lockstep through the hub: {ticks:.0f} ticks in {wall:.2f} s "
+        f"({1e3 * wall / ticks:.2f} ms per tick)"
+    )
     assert os.path.getsize(hub_log) > 0

@@ -26,11 +26,17 @@ TASK_STATION = {1: "WS1", 2: "WS1", 3: "WS3", 4: "WS4"}  # hrc::task_station
 SKT_STATION = list(STATIONS)  # station_model: SKT k sits at the k-th station
 
 
-@settings(max_examples=8, deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(profile=st.sampled_from(sorted(profiles.names())),
-       seed=st.integers(min_value=1, max_value=2**31),
-       task_index=st.integers(min_value=0, max_value=20))
+@settings(
+    max_examples=8,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.function_scoped_fixture],
+)
+@given(
+    profile=st.sampled_from(sorted(profiles.names())),
+    seed=st.integers(min_value=1, max_value=2**31),
+    task_index=st.integers(min_value=0, max_value=20),
+)
 def test_no_unsafe_decision_and_no_motion_within_separation(tmp_path, profile, seed, task_index):
     log = tmp_path / f"{profile}_{seed}.lcmlog"
     cfg = runtime.RunConfig()
@@ -54,13 +60,15 @@ def test_no_unsafe_decision_and_no_motion_within_separation(tmp_path, profile, s
             for skt in (d.current_skt, d.estimated_next_skt):
                 assert skt < 0 or SKT_STATION[skt] != where, (
                     f"decision {d.decision_id} runs task {d.task} at {where} with the worker "
-                    f"at or next at SKT {skt}: {d.reason}")
+                    f"at or next at SKT {skt}: {d.reason}"
+                )
         elif ev.channel == "HRC_ROBOT_STATE":
             s = robot_state_t.decode(ev.data)
             states += 1
             if math.isfinite(s.separation_m) and s.separation_m < SEPARATION_M:
                 assert np.max(np.abs(s.qd)) < STILL_RAD_S, (
                     f"arm moving (qd={list(s.qd)}) {s.separation_m:.3f} m from the wrist "
-                    f"at t={s.utime / 1e6:.2f} s")
+                    f"at t={s.utime / 1e6:.2f} s"
+                )
     assert states > 0
     assert tasks_run > 0  # the property is about runs where the robot does act

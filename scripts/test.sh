@@ -17,5 +17,9 @@ cmake --build build/asan -j2
 ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
   ctest --test-dir build/asan --output-on-failure -j2
 
+echo "== ruff"
+.venv/bin/ruff check python tests bench examples
+.venv/bin/ruff format --check python tests bench examples
+
 echo "== pytest"
 .venv/bin/python -m pytest -q

@@ -3,6 +3,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <exception>
+#include <utility>
 #include <lcm/lcm-cpp.hpp>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
@@ -12,8 +14,15 @@ namespace hrc::runtime {
 
 struct LcmBus::Sub {
   RawHandler handler;
+  std::exception_ptr* error;  ///< the bus's; set by the first handler that throws
+  // A C++ exception must not unwind through liblcm's C dispatch loop (it leaks and skips
+  // its clean-up): keep it and let handle_pending rethrow it once LCM has returned.
   static void dispatch(const lcm::ReceiveBuffer* rbuf, const std::string& channel, Sub* self) {
-    self->handler(channel, rbuf->data, static_cast<int>(rbuf->data_size));
+    try {
+      self->handler(channel, rbuf->data, static_cast<int>(rbuf->data_size));
+    } catch (...) {
+      if (!*self->error) *self->error = std::current_exception();
+    }
   }
 };
 
@@ -74,6 +83,7 @@ void LcmBus::publish(const std::string& channel, const void* data, int size) {
 void LcmBus::subscribe(const std::string& channel_regex, RawHandler handler) {
   auto sub = std::make_unique<Sub>();
   sub->handler = std::move(handler);
+  sub->error = &handler_error_;
   if (lcm_->subscribeFunction(channel_regex, &Sub::dispatch, sub.get()) == nullptr) {
     throw InputError("LCM refused the subscription '" + channel_regex +
                      "': is it a valid POSIX regular expression?");
@@ -90,6 +100,7 @@ int LcmBus::handle_pending(int timeout_ms) {
       setsockopt(tcp_fd_, IPPROTO_TCP, TCP_QUICKACK, &one, sizeof(one));
     }
     const int r = lcm_->handleTimeout(wait);
+    if (handler_error_) std::rethrow_exception(std::exchange(handler_error_, nullptr));
     if (r < 0) throw Error("LCM handle failed on " + url_ + ": the connection was lost");
     if (r == 0) break;
     ++handled;

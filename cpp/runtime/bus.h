@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <exception>
 #include <map>
 #include <memory>
 #include <string>
@@ -138,6 +139,7 @@ class LcmBus final : public Bus {
   std::unique_ptr<lcm::LCM> lcm_;
   std::unique_ptr<lcm::LogFile> log_;
   std::vector<std::unique_ptr<Sub>> subs_;
+  std::exception_ptr handler_error_;  ///< thrown by a handler during handle_pending
   std::map<std::string, ChannelStats> stats_;
   int64_t log_events_ = 0;
   int tcp_fd_ = -1;

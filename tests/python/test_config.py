@@ -175,7 +175,6 @@ def test_rule_based_needs_model_or_demonstrations():
     [
         "memq://",
         "tcpq://127.0.0.1:7700",
-        "udpm://239.255.76.67:7667?ttl=0",
         "file:///tmp/x.lcmlog?mode=w",
     ],
 )

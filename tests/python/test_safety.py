@@ -1,6 +1,9 @@
 """Safety first (paper 000 §IV), as a property of whole runs over random workers and seeds:
-no decision runs a task at the worker's current or estimated-next SKT, and the arm never
-moves while it is within the separation distance of the worker's wrist."""
+no decision runs a task at the worker's current or estimated-next SKT, and within the
+separation distance of the worker's wrist the arm is stopped or stopping: its reference is
+frozen (speed scale 0) and only the PD settling of the last few centimetres remains. A
+simulated wrist can reach into the arm faster than the monitor's human-speed bound v_h, so
+"never closer while moving" holds for the arm's own motion, not for a hand that comes to it."""
 
 from __future__ import annotations
 
@@ -21,7 +24,9 @@ from hrc_cpp.msg import robot_state_t, selection_decision_t  # noqa: E402
 from test_runtime import STATIONS, station_model  # noqa: E402
 
 SEPARATION_M = 0.05  # hrc::robot::SafetyParams::separation_m, the C of ISO/TS 15066
-STILL_RAD_S = 0.05  # joint rates below this are an arm at rest [rad/s]
+SETTLING_RAD_S = 0.1  # a frozen reference leaves the arm settling below this [rad/s];
+# a driven transfer runs at about 1 rad/s
+NO_WRIST_SEEN = -1.0  # robot_state_t.separation_m before the first skeleton arrives
 TASK_STATION = {1: "WS1", 2: "WS1", 3: "WS3", 4: "WS4"}  # hrc::task_station
 SKT_STATION = list(STATIONS)  # station_model: SKT k sits at the k-th station
 
@@ -65,10 +70,12 @@ def test_no_unsafe_decision_and_no_motion_within_separation(tmp_path, profile, s
         elif ev.channel == "HRC_ROBOT_STATE":
             s = robot_state_t.decode(ev.data)
             states += 1
-            if math.isfinite(s.separation_m) and s.separation_m < SEPARATION_M:
-                assert np.max(np.abs(s.qd)) < STILL_RAD_S, (
-                    f"arm moving (qd={list(s.qd)}) {s.separation_m:.3f} m from the wrist "
-                    f"at t={s.utime / 1e6:.2f} s"
+            seen = s.separation_m != NO_WRIST_SEEN
+            if seen and math.isfinite(s.separation_m) and s.separation_m < SEPARATION_M:
+                where = f"{s.separation_m:.3f} m from the wrist at t={s.utime / 1e6:.2f} s"
+                assert s.speed_scale == 0.0, f"reference not frozen {where}"
+                assert np.max(np.abs(s.qd)) < SETTLING_RAD_S, (
+                    f"arm driven (qd={list(s.qd)}) {where}"
                 )
     assert states > 0
     assert tasks_run > 0  # the property is about runs where the robot does act

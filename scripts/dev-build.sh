@@ -8,8 +8,14 @@ cd "$(dirname "$0")/.."
 name=${1:-dev}; shift || true
 dir=build/$name
 PY=$PWD/.venv/bin/python
+# ccache, where installed, shares compiled objects between build trees and checkouts.
+launcher=()
+if command -v ccache > /dev/null; then
+  launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+  export CCACHE_BASEDIR="${CCACHE_BASEDIR:-$(cd .. && pwd)}" CCACHE_NOHASHDIR=1
+fi
 if [ ! -f "$dir/CMakeCache.txt" ]; then
-  cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=Release -DHRC_BUILD_TESTS=ON \
+  cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=Release -DHRC_BUILD_TESTS=ON "${launcher[@]}" \
     -DHRC_BUILD_PYTHON=ON -DPython_EXECUTABLE="$PY" \
     -Dpybind11_DIR="$($PY -m pybind11 --cmakedir)" > /dev/null
 fi

@@ -142,6 +142,11 @@ void init_sim(py::module_ m) {
       .def_readwrite("neighbour_rest", &WorkerProfile::neighbour_rest, "[s]")
       .def_readwrite("notice_prob", &WorkerProfile::notice_prob, "[-]")
       .def_readwrite("notice_delay", &WorkerProfile::notice_delay, "[s]")
+      .def_readwrite("wait_patience_s", &WorkerProfile::wait_patience_s, "[s]")
+      .def_readwrite("mistype_prob", &WorkerProfile::mistype_prob, "[-]")
+      .def_readwrite("revise_prob", &WorkerProfile::revise_prob, "[-]")
+      .def_readwrite("revise_delay", &WorkerProfile::revise_delay, "[s]")
+      .def_readwrite("answer_prob", &WorkerProfile::answer_prob, "[-]")
       .def("validate", &WorkerProfile::validate)
       .def("to_map", &WorkerProfile::to_map,
            "Numeric fields by key, as parse_profile() takes them.")

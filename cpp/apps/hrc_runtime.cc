@@ -26,7 +26,10 @@ const char* kUsage =
     "                      all, or none (default all)\n"
     "  --lcm URL           LCM URL (default memq://: everything in this process)\n"
     "  --model DIR         cell-model bundle (needed by rule_based)\n"
-    "  --mode MODE         rule_based (default) or operator\n"
+    "  --mode MODE         rule_based (default), operator, training or after_learning\n"
+    "  --learning PATH     teaching journal of the learning modes (training appends to it)\n"
+    "  --reteach           after_learning keeps learning from the worker's feedback\n"
+    "  --ask-margin M      after_learning asks the worker when Q* margins are below M\n"
     "  --seed N            worker seed (default 1)\n"
     "  --profile NAME      shipped worker profile (default average)\n"
     "  --set KEY=VALUE     override a profile field (repeatable)\n"
@@ -74,6 +77,15 @@ nlohmann::json to_json(const hrc::runtime::TaskSummary& s) {
           {"wrong_decisions", s.wrong_decisions},
           {"feedback", s.feedback},
           {"feedback_received", s.feedback_received},
+          {"feedback_refused", s.feedback_refused},
+          {"feedback_should", s.feedback_should},
+          {"feedback_given", s.feedback_given},
+          {"revisions", s.revisions},
+          {"asks", s.asks},
+          {"taught", s.taught},
+          {"journal_steps", s.journal_steps},
+          {"false_accesses", s.access.false_accesses},
+          {"robot_tasks_failed", s.robot_tasks_failed},
           {"robot_tasks_done", s.robot_tasks_done},
           {"nan_wrist_frames", s.recognizer.nan_wrist},
           {"backwards_frames", s.recognizer.backwards_time},
@@ -117,6 +129,12 @@ int run(int argc, char** argv) {
       cfg.model_dir = value();
     } else if (a == "--mode") {
       cfg.mode = value();
+    } else if (a == "--learning") {
+      cfg.learning_path = value();
+    } else if (a == "--reteach") {
+      cfg.reteach = true;
+    } else if (a == "--ask-margin") {
+      cfg.ask_margin = std::stod(value());
     } else if (a == "--seed") {
       cfg.seed = std::stoull(value());
     } else if (a == "--profile") {
@@ -206,6 +224,7 @@ int run(int argc, char** argv) {
   } else if (follower) {
     follower->run();
   }
+  for (auto& c : set.components) c->on_stop(now);
   if (bus) {
     bus->flush_log();
     const double wall =

@@ -64,6 +64,16 @@ inline Station task_station(Task t) {
   return Station::kStorage;
 }
 
+/// What WS1 holds and what one refill or supply brings (paper 000 §VI.A): what decides
+/// whether the robot can run tasks 1 and 2 at all. The simulated inventory and the
+/// production selector share these.
+struct StockCapacities {
+  int block_capacity = 20;     ///< most blocks WS1 holds
+  int container_capacity = 2;  ///< most empty containers WS1 holds
+  int refill_size = 10;        ///< blocks one refill brings (task 1)
+  int container_supply = 1;    ///< containers one supply brings (task 2)
+};
+
 /// Geometry of the cell in the cell frame [m]: x right, y away from the worker, z up.
 /// The worker stands at y < 0 facing +y; the SCARA arm's base is across the table.
 struct CellLayout {

@@ -1,5 +1,6 @@
 #include "estimation/task_process.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -31,6 +32,7 @@ TaskProcessEstimator::TaskProcessEstimator(
                      " work-time HMMs for " + std::to_string(k) +
                      " SKTs; pass one per SKT (std::nullopt / None where there is none)");
   }
+  completed_.assign(static_cast<size_t>(k), 0);
   filters_.reserve(hmms_.size());
   for (size_t i = 0; i < hmms_.size(); ++i) {
     if (hmms_[i]) {
@@ -82,8 +84,12 @@ TaskEstimate TaskProcessEstimator::on_enter(int64_t utime, int skt) {
   enter_utime_ = utime;
   // Re-entering the last completed SKT continues that access (repeats merge).
   context_prev_ = skt == prev_ ? prev_before_ : prev_;
-  human_error_ = false;
-  error_skt_ = -1;
+  // paper 000 §IV: back at the SKT of a human error is the redo the estimate expected.
+  redo_ = human_error_ && error_skt_ == skt;
+  if (!redo_) {
+    human_error_ = false;
+    error_skt_ = -1;
+  }
   last_utime_ = utime;
   any_event_ = true;
   return estimate(utime);
@@ -120,11 +126,13 @@ TaskEstimate TaskProcessEstimator::on_exit(int64_t utime, int skt, double durati
       prev_before_ = context_prev_;
       prev_ = skt;
       last_class_ = cls;
+      ++completed_[static_cast<size_t>(skt)];
     }
     human_error_ = false;
     error_skt_ = -1;
   }
   current_ = -1;
+  redo_ = false;
   last_utime_ = utime;
   any_event_ = true;
   return estimate(utime);
@@ -140,6 +148,7 @@ TaskEstimate TaskProcessEstimator::estimate(int64_t utime) const {
   TaskEstimate e;
   e.utime = utime;
   e.human_error = human_error_;
+  e.completed_accesses = completed_;
   if (current_ != -1) {
     e.current_skt = current_;
     e.previous_skt = context_prev_;
@@ -151,8 +160,15 @@ TaskEstimate TaskProcessEstimator::estimate(int64_t utime) const {
                                  : classes_.classify(current_, e.expected_work_time_s);
     e.work_time_class = std::min(std::max(expected_cls, elapsed_cls),
                                  markov_.num_classes() - 1);
-    e.next_skt_prob = markov_.next_distribution(current_, context_prev_, e.work_time_class);
-    e.estimated_next_skt = argmax(e.next_skt_prob);
+    if (redo_ && elapsed_cls == 0) {
+      e.work_time_class = 0;
+      e.next_skt_prob = one_hot(current_);
+      e.estimated_next_skt = current_;
+    } else {
+      e.human_error = false;
+      e.next_skt_prob = markov_.next_distribution(current_, context_prev_, e.work_time_class);
+      e.estimated_next_skt = argmax(e.next_skt_prob);
+    }
   } else if (human_error_) {
     e.previous_skt = prev_;
     e.work_time_class = 0;
@@ -184,6 +200,8 @@ void TaskProcessEstimator::reset() {
   last_class_ = -1;
   human_error_ = false;
   error_skt_ = -1;
+  redo_ = false;
+  std::fill(completed_.begin(), completed_.end(), 0);
 }
 
 Eigen::VectorXd TaskProcessEstimator::one_hot(int skt) const {

@@ -28,6 +28,9 @@ struct TaskEstimate {
   bool human_error = false;   ///< the last access ended under its threshold.
   int estimated_next_skt = -1;  ///< argmax of next_skt_prob, -1 if unknown.
   Eigen::VectorXd next_skt_prob;  ///< (K) P(next SKT | current, previous, class) [-].
+  /// (K) completed accesses of each SKT so far: exits at or over the SKT's threshold,
+  /// consecutive repeats of one SKT counted once; human errors never count [-].
+  std::vector<int64_t> completed_accesses;
 };
 
 /// Online estimator driven by the access tracker's enter/exit events.
@@ -41,8 +44,12 @@ struct TaskEstimate {
 /// - On exit from k with a work time under k's threshold (class 0): human_error = true and
 ///   the process does not transition: the estimated next SKT is k itself (the worker will
 ///   redo it; next_skt_prob is one-hot at k) and prev is unchanged.
+/// - Back in k after that error (the redo), the worker is where the estimate says they
+///   work next: while the redo's elapsed time is still under k's threshold, the estimated
+///   next SKT stays k and human_error stays set, so current = estimated next (§IV: "the
+///   robot waits as a human error"). Past the threshold the redo is real work.
 /// - Otherwise the process moves on: prev = k, and k's work-time HMM filter is updated
-///   with log(duration).
+///   with log(duration); k's completed-access count grows unless k == prev (a repeat).
 /// - Between SKTs the estimate is the distribution from the last completed access
 ///   (next_distribution(k, prev before k, class of that access)); current_skt = -1.
 /// - Re-entering the SKT of the last completed access continues that access (consecutive
@@ -104,6 +111,8 @@ class TaskProcessEstimator {
   int last_class_ = -1;        // class of the access at prev_
   bool human_error_ = false;
   int error_skt_ = -1;         // SKT of the last access if it was a human error
+  bool redo_ = false;          // in error_skt_ again after the error
+  std::vector<int64_t> completed_;  // completed accesses per SKT
 };
 
 }  // namespace hrc::estimation

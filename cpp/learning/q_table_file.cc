@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "common/error.h"
+#include "learning/binary_io.h"
 
 namespace hrc::learning {
 
@@ -23,62 +24,20 @@ constexpr char kMagic[8] = {'H', 'R', 'C', 'Q', 'T', 'A', 'B', '\0'};
 constexpr size_t kHeaderBytes = 8 + 4 + 4 + 8 * 4;
 constexpr size_t kChecksumBytes = 8;
 
-uint64_t fnv1a64(const unsigned char* data, size_t n) {
-  uint64_t h = 0xcbf29ce484222325ULL;
-  for (size_t i = 0; i < n; ++i) {
-    h ^= data[i];
-    h *= 0x100000001b3ULL;
-  }
-  return h;
-}
-
-template <typename T>
-void put(std::vector<unsigned char>* out, T value) {
-  unsigned char bytes[sizeof(T)];
-  std::memcpy(bytes, &value, sizeof(T));
-  // The format is little-endian; swap on big-endian hosts.
-  if constexpr (__BYTE_ORDER__ == __ORDER_BIG_ENDIAN__) {
-    std::reverse(bytes, bytes + sizeof(T));
-  }
-  out->insert(out->end(), bytes, bytes + sizeof(T));
-}
+using binary::fnv1a64;
+using binary::put;
 
 template <typename T>
 T get(const std::vector<unsigned char>& in, size_t* pos) {
-  unsigned char bytes[sizeof(T)];
-  std::memcpy(bytes, in.data() + *pos, sizeof(T));
-  if constexpr (__BYTE_ORDER__ == __ORDER_BIG_ENDIAN__) {
-    std::reverse(bytes, bytes + sizeof(T));
-  }
-  *pos += sizeof(T);
-  T value;
-  std::memcpy(&value, bytes, sizeof(T));
-  return value;
+  return binary::get<T>(in.data(), pos);
 }
 
 [[noreturn]] void io_fail(const std::string& what, const std::string& path) {
-  throw ModelError("cannot " + what + " Q-table file '" + path +
-                   "': " + std::strerror(errno) +
-                   "; check the directory exists and is writable");
+  binary::io_fail(what, "Q-table file", path);
 }
 
 void write_all(int fd, const std::vector<unsigned char>& bytes, const std::string& path) {
-  size_t done = 0;
-  while (done < bytes.size()) {
-    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      io_fail("write", path);
-    }
-    done += static_cast<size_t>(n);
-  }
-}
-
-std::string directory_of(const std::string& path) {
-  const auto slash = path.find_last_of('/');
-  if (slash == std::string::npos) return ".";
-  if (slash == 0) return "/";
-  return path.substr(0, slash);
+  binary::write_all(fd, bytes.data(), bytes.size(), "Q-table file", path);
 }
 
 }  // namespace
@@ -123,11 +82,7 @@ void save_q_table(const std::string& path, const QTableRecord& record) {
     errno = saved;
     io_fail("rename into", path);
   }
-  const int dir = ::open(directory_of(path).c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (dir >= 0) {
-    ::fsync(dir);  // make the rename durable; best effort on filesystems without it
-    ::close(dir);
-  }
+  binary::fsync_directory_of(path);  // make the rename durable
 }
 
 void save_q_table(const std::string& path, const QLearning& learner) {

@@ -35,6 +35,9 @@ class Component {
   /// output. Ticks arrive with increasing utime.
   virtual void on_tick(int64_t utime) = 0;
 
+  /// The run ends at @p utime [us] (after the last tick); nothing is published here.
+  virtual void on_stop(int64_t utime) { (void)utime; }
+
  private:
   std::string name_;
 };

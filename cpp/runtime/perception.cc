@@ -102,6 +102,7 @@ hrc::task_estimate_t to_msg(const estimation::TaskEstimate& e) {
   m.estimated_next_skt = e.estimated_next_skt;
   m.num_skts = static_cast<int32_t>(e.next_skt_prob.size());
   m.next_skt_prob.assign(e.next_skt_prob.data(), e.next_skt_prob.data() + e.next_skt_prob.size());
+  m.completed_accesses = e.completed_accesses;
   return m;
 }
 

@@ -9,14 +9,25 @@
 #include <sstream>
 
 #include "runtime/clock.h"
+#include "selection/learning.h"
 #include "selection/rule_based.h"
 #include "sim/profile.h"
 
 namespace hrc::runtime {
 
 void RunConfig::validate() const {
-  if (mode != "operator" && mode != "rule_based") {
-    throw ModelError("run mode '" + mode + "' is unknown: use \"operator\" or \"rule_based\"");
+  if (mode != "operator" && mode != "rule_based" && mode != "training" &&
+      mode != "after_learning") {
+    throw ModelError("run mode '" + mode +
+                     "' is unknown: use operator, rule_based, training or after_learning");
+  }
+  const bool learning = mode == "training" || mode == "after_learning";
+  if (learning && learning_path.empty()) {
+    throw ModelError("mode " + mode + " needs learning_path, the teaching journal (training "
+                     "creates it; after_learning reads the one training wrote)");
+  }
+  if (!(ask_margin >= 0.0 && std::isfinite(ask_margin))) {
+    throw ModelError("ask_margin must be a value margin >= 0 (0 never asks)");
   }
   if (lcm_url.find("://") == std::string::npos) {
     throw InputError("lcm_url '" + lcm_url + "' is not an LCM URL: use memq:// for one "
@@ -25,8 +36,8 @@ void RunConfig::validate() const {
   if (!(duration_s > 0.0 && duration_s <= 24 * 3600.0)) {
     throw ModelError("duration_s must be in (0, 86400] s, got " + std::to_string(duration_s));
   }
-  if (mode == "rule_based" && model_dir.empty()) {
-    throw ModelError("mode rule_based needs model_dir, a fitted cell model (hrc model fit); "
+  if (mode != "operator" && model_dir.empty()) {
+    throw ModelError("mode " + mode + " needs model_dir, a fitted cell model (hrc fit); "
                      "run the demonstrations in mode operator first");
   }
   if (task_index < 0) throw ModelError("task_index must be >= 0");
@@ -55,7 +66,9 @@ void RunConfig::validate() const {
 
 std::string RunConfig::to_string() const {
   std::ostringstream os;
-  os << "RunConfig(mode='" << mode << "', seed=" << seed << ", task_index=" << task_index
+  os << "RunConfig(mode='" << mode << "', learning_path='" << learning_path
+     << "', reteach=" << (reteach ? "true" : "false") << ", ask_margin=" << ask_margin
+     << ", seed=" << seed << ", task_index=" << task_index
      << ", profile={";
   bool first = true;
   for (const auto& [k, v] : profile) {
@@ -80,6 +93,16 @@ AccessAccuracy access_accuracy(const std::vector<sim::WorkInterval>& truth,
   for (const auto& s : skt_station) {
     if (s) has_skt[static_cast<size_t>(*s)] = true;
   }
+  for (const auto& r : recognized) {
+    if (r.skt < 0 || r.skt >= static_cast<int>(skt_station.size())) {
+      throw InputError("recognized access of SKT " + std::to_string(r.skt) +
+                       " is outside the model's " + std::to_string(skt_station.size()) +
+                       " SKTs");
+    }
+  }
+  auto overlaps = [](const sim::WorkInterval& v, const skt::AccessInterval& r) {
+    return r.start_utime <= v.end_utime && v.start_utime <= r.end_utime;
+  };
   AccessAccuracy a;
   for (const auto& v : truth) {
     if (v.end_utime < v.start_utime) {
@@ -88,17 +111,20 @@ AccessAccuracy access_accuracy(const std::vector<sim::WorkInterval>& truth,
     if (!has_skt[static_cast<size_t>(v.station)]) continue;
     ++a.visits;
     for (const auto& r : recognized) {
-      if (r.skt < 0 || r.skt >= static_cast<int>(skt_station.size())) {
-        throw InputError("recognized access of SKT " + std::to_string(r.skt) +
-                         " is outside the model's " + std::to_string(skt_station.size()) +
-                         " SKTs");
-      }
-      if (skt_station[static_cast<size_t>(r.skt)] == v.station &&
-          r.start_utime <= v.end_utime && v.start_utime <= r.end_utime) {
+      if (skt_station[static_cast<size_t>(r.skt)] == v.station && overlaps(v, r)) {
         ++a.recognized;
         break;
       }
     }
+  }
+  for (const auto& r : recognized) {
+    const auto& st = skt_station[static_cast<size_t>(r.skt)];
+    if (!st) continue;
+    ++a.accesses;
+    const bool real = std::any_of(truth.begin(), truth.end(), [&](const sim::WorkInterval& v) {
+      return v.station == *st && overlaps(v, r);
+    });
+    if (!real) ++a.false_accesses;
   }
   return a;
 }
@@ -180,9 +206,29 @@ ComponentSet make_components(const RunConfig& config, const std::vector<std::str
     set.components.push_back(std::move(e));
   }
   if (has("selector") && !op_mode) {
-    auto s = std::make_unique<SelectorComponent>(
-        need_model("selector"), std::make_unique<selection::RuleBasedSelector>(), cell,
-        period_us);
+    const CellModel& model = need_model("selector");
+    std::unique_ptr<selection::Selector> policy;
+    if (config.mode == "rule_based") {
+      policy = std::make_unique<selection::RuleBasedSelector>();
+    } else {
+      const selection::LearningStates states(model.num_skts(), model.markov_num_classes);
+      selection::LearningParams lp;
+      lp.reteach = config.reteach;
+      lp.ask_margin = config.ask_margin;
+      if (config.mode == "training") {
+        policy = std::make_unique<selection::TrainingSelector>(states, config.learning_path, lp);
+      } else {
+        auto after =
+            std::make_unique<selection::AfterLearningSelector>(states, config.learning_path, lp);
+        if (after->teacher().journal().steps().empty()) {
+          throw ModelError("after_learning: the teaching journal '" + config.learning_path +
+                           "' holds nothing taught; run the training tasks (mode training) "
+                           "with this learning_path first");
+        }
+        policy = std::move(after);
+      }
+    }
+    auto s = std::make_unique<SelectorComponent>(model, std::move(policy), cell, period_us);
     set.selector = s.get();
     set.components.push_back(std::move(s));
   }
@@ -220,6 +266,10 @@ TaskSummary summarize(const RunConfig& config, const ComponentSet& set, const Lc
     s.finished = set.worker->cell().complete();
     s.wrong_decisions = set.worker->decisions_wrong();
     s.feedback = set.worker->feedback_count();
+    s.feedback_should = set.worker->feedback_should();
+    s.feedback_given = set.worker->feedback_given();
+    s.revisions = set.worker->revisions();
+    s.actions_judged = set.worker->actions_judged();
     s.robot_tasks_refused = set.worker->robot_tasks_refused();
     if (set.recognizer && set.model) {
       std::vector<std::optional<Station>> stations;
@@ -232,7 +282,19 @@ TaskSummary summarize(const RunConfig& config, const ComponentSet& set, const Lc
   s.decisions_per_task = tally.per_task();
   if (set.selector) {
     s.feedback_received = set.selector->feedback_count();
+    s.feedback_refused = set.selector->feedback_unmatched();
     s.commands_lost = set.selector->commands_lost();
+    const selection::Selector& sel = set.selector->selector();
+    const selection::Teacher* teacher = nullptr;
+    if (auto* t = dynamic_cast<const selection::TrainingSelector*>(&sel)) teacher = &t->teacher();
+    if (auto* a = dynamic_cast<const selection::AfterLearningSelector*>(&sel)) {
+      teacher = &a->teacher();
+      s.asks = a->asks();
+    }
+    if (teacher) {
+      s.taught = teacher->taught() + teacher->revisions();
+      s.journal_steps = static_cast<int64_t>(teacher->journal().steps().size());
+    }
   }
   if (set.recognizer) s.recognizer = set.recognizer->counts();
   if (set.estimator) s.estimator_rejected = set.estimator->rejected();
@@ -272,6 +334,7 @@ TaskSummary EmbeddedRun::run() {
     }
     clock.advance(config_.tick_us);
   }
+  for (auto& c : set.components) c->on_stop(clock.now_utime());
   bus.flush_log();
   const double wall =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();

@@ -35,8 +35,14 @@ struct RunConfig {
   uint64_t seed = 1;         ///< seed of the worker's random streams
   int task_index = 0;        ///< the task's number in the study (>= demo_tasks: after demos)
   /// "operator" (the robot run by the skilled-operator oracle: demonstrations, §VI.B
-  /// step (1)) or "rule_based" (paper 000 §IV).
+  /// step (1)), "rule_based" (paper 000 §IV), "training" (§V.B: the rule acts, the
+  /// worker's feedback teaches) or "after_learning" (§V.A, §V.C: the learned MDP).
   std::string mode = "rule_based";
+  /// The teaching journal (training: resumed and appended; after_learning: read, and
+  /// appended with reteach). Required by both learning modes.
+  std::string learning_path;
+  bool reteach = false;      ///< after_learning keeps learning from feedback (beyond §V.C)
+  double ask_margin = 0.0;   ///< after_learning asks when Q* margins are below it; 0 never
   std::string lcm_url = "memq://";  ///< LCM provider URL
   double duration_s = 300.0;  ///< task time limit [s] (paper 000 §VI.A: about 5 minutes)
   bool stop_when_finished = true;  ///< end early once every product is stored
@@ -60,13 +66,17 @@ struct RunConfig {
 struct AccessAccuracy {
   int64_t visits = 0;      ///< true work visits at stations that have an SKT
   int64_t recognized = 0;  ///< of those, visits overlapped by an access of an SKT there
+  int64_t accesses = 0;    ///< recognized accesses of SKTs at a station
+  int64_t false_accesses = 0;  ///< of those, accesses that overlap no true visit there
   /// recognized / visits; NaN without visits.
   double rate() const;
 };
 
-/// A true visit [start, end] [us] at @p station counts as recognized when a recognized
-/// access of an SKT whose station is @p station overlaps it. Visits at stations no SKT
-/// sits at are not counted.
+/// The one access-accuracy rule (C++ and Python): a true visit [start, end] [us] at a
+/// station counts as recognized when a recognized access of an SKT at that station
+/// overlaps it at all — the robot's choice turns on the access being recognized, not on
+/// how much of the visit it covers. Visits at stations no SKT sits at are not counted.
+/// A recognized access that overlaps no true visit of its station is a false access.
 AccessAccuracy access_accuracy(const std::vector<sim::WorkInterval>& truth,
                                const std::vector<skt::AccessInterval>& recognized,
                                const std::vector<std::optional<Station>>& skt_station);
@@ -88,6 +98,16 @@ struct TaskSummary {
   int64_t wrong_decisions = 0;    ///< decisions the operator would not accept
   int64_t feedback = 0;           ///< HRC_FEEDBACK sent by the worker
   int64_t feedback_received = 0;  ///< HRC_FEEDBACK the selector counted
+  int64_t feedback_refused = 0;   ///< feedback the selector refused (unknown decision, bad number)
+  /// paper 000 Table I: actions the worker should have corrected, corrections given,
+  /// late corrections (revisions) — as the simulated worker made them.
+  int64_t feedback_should = 0;
+  int64_t feedback_given = 0;
+  int64_t revisions = 0;
+  int64_t actions_judged = 0;     ///< robot actions the worker judged
+  int64_t asks = 0;               ///< decisions that asked the worker (after_learning)
+  int64_t taught = 0;             ///< steps learned with feedback in this task
+  int64_t journal_steps = 0;      ///< steps in the teaching journal after the task
   int64_t robot_tasks_done = 0;   ///< tasks the arm completed
   int64_t robot_tasks_failed = 0; ///< tasks the arm failed (not applied to the cell)
   int64_t robot_tasks_refused = 0;  ///< finished robot tasks the cell could not apply

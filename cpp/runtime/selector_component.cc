@@ -1,5 +1,6 @@
 #include "runtime/selector_component.h"
 
+#include <algorithm>
 #include <hrc/robot_cmd_t.hpp>
 #include <hrc/selection_decision_t.hpp>
 #include <iostream>
@@ -8,15 +9,14 @@ namespace hrc::runtime {
 
 SelectorComponent::SelectorComponent(const CellModel& model,
                                      std::unique_ptr<selection::Selector> selector,
-                                     const sim::CellParams& cell_params, int64_t period_us,
+                                     const StockCapacities& stock, int64_t period_us,
                                      std::string name)
     : Component(std::move(name)),
       selector_(std::move(selector)),
-      cell_params_(cell_params),
+      stock_(stock),
       period_us_(period_us) {
   if (!selector_) throw InputError("SelectorComponent needs a selector");
   if (period_us_ <= 0) throw InputError("the selector's decision period must be positive [us]");
-  cell_params_.validate();
   for (const auto& s : model.skts) input_.skt_station.push_back(s.station);
   input_.skt_access_count.assign(model.skts.size(), 0);
 }
@@ -27,9 +27,6 @@ void SelectorComponent::on_start(Bus& bus, int64_t utime) {
   bus.subscribe_msg<hrc::task_estimate_t>(
       kChannelTaskEstimate,
       [this](const std::string&, const hrc::task_estimate_t& e) { estimate_ = e; });
-  bus.subscribe_msg<hrc::access_event_t>(
-      kChannelAccess,
-      [this](const std::string&, const hrc::access_event_t& e) { access_inbox_.push_back(e); });
   bus.subscribe_msg<hrc::cell_state_t>(
       kChannelCell, [this](const std::string&, const hrc::cell_state_t& c) { cell_ = c; });
   bus.subscribe_msg<hrc::robot_state_t>(
@@ -42,29 +39,42 @@ void SelectorComponent::on_start(Bus& bus, int64_t utime) {
 
 std::vector<bool> SelectorComponent::robot_can_run() const {
   if (!cell_) return {};
-  const auto& p = cell_params_;
+  const auto& p = stock_;
   return {cell_->blocks_ws1 + p.refill_size <= p.block_capacity,
           cell_->containers_ws1 + p.container_supply <= p.container_capacity,
           cell_->products_ws3 > 0, cell_->products_ws4 > 0};
 }
 
-void SelectorComponent::on_tick(int64_t utime) {
-  while (!access_inbox_.empty()) {
-    const auto& e = access_inbox_.front();
-    if (e.kind == hrc::access_event_t::EXIT && e.skt >= 0 &&
-        e.skt < static_cast<int>(input_.skt_access_count.size())) {
-      ++input_.skt_access_count[static_cast<size_t>(e.skt)];
-    }
-    access_inbox_.pop_front();
+void SelectorComponent::fill_input(int64_t utime) {
+  input_.utime = utime;
+  input_.current_skt = estimate_ ? estimate_->current_skt : -1;
+  input_.estimated_next_skt = estimate_ ? estimate_->estimated_next_skt : -1;
+  input_.previous_skt = estimate_ ? estimate_->previous_skt : -1;
+  input_.work_time_class = estimate_ ? estimate_->work_time_class : -1;
+  input_.human_error = estimate_ && estimate_->human_error;
+  // paper 000 §IV: the need counts come from completed accesses only, so an aborted
+  // (human-error) visit does not make the robot think more work is needed.
+  if (estimate_ && estimate_->completed_accesses.size() == input_.skt_access_count.size()) {
+    input_.skt_access_count = estimate_->completed_accesses;
   }
+  input_.robot_can_run = robot_can_run();
+}
+
+void SelectorComponent::on_stop(int64_t utime) {
+  fill_input(utime);
+  selector_->finish(input_);
+}
+
+void SelectorComponent::on_tick(int64_t utime) {
   while (!robot_inbox_.empty()) {
-    if (auto done = gate_.update(robot_inbox_.front())) {
-      selector_->on_task_done(*done, robot_inbox_.front().utime, true);
+    if (auto end = gate_.update(robot_inbox_.front())) {
+      if (!end->completed) ++failed_;
+      selector_->on_task_done(end->task, robot_inbox_.front().utime, end->completed);
     }
     robot_inbox_.pop_front();
   }
-  // paper 000 §V.B: the worker's task number. Counted and logged now; a learning
-  // selector (training mode) learns from it through on_feedback.
+  fill_input(utime);
+  // paper 000 §V.B: the worker's task number; a learning selector learns from it.
   while (!feedback_inbox_.empty()) {
     const auto f = feedback_inbox_.front();
     feedback_inbox_.pop_front();
@@ -74,9 +84,14 @@ void SelectorComponent::on_tick(int64_t utime) {
     }
     ++feedback_;
     ++feedback_per_task_[static_cast<size_t>(f.correct_task)];
-    if (f.decision_id < 1 || f.decision_id > max_decision_id_) ++feedback_unmatched_;
-    selector_->on_feedback({f.utime, f.decision_id, static_cast<Task>(f.correct_task)});
+    try {
+      selector_->on_feedback(
+          {f.utime, f.decision_id, static_cast<Task>(f.correct_task), f.revision != 0});
+    } catch (const InputError& e) {
+      if (feedback_unmatched_++ == 0) std::cerr << "hrc selector: feedback refused: " << e.what() << "\n";
+    }
   }
+  selector_->observe(input_);
   std::optional<Task> lost;
   const bool idle = gate_.idle(utime, &lost);
   if (lost) {
@@ -86,11 +101,6 @@ void SelectorComponent::on_tick(int64_t utime) {
   if (!idle || utime < next_decision_) return;
   if (cell_ && cell_->finished) return;
 
-  input_.utime = utime;
-  input_.current_skt = estimate_ ? estimate_->current_skt : -1;
-  input_.estimated_next_skt = estimate_ ? estimate_->estimated_next_skt : -1;
-  input_.human_error = estimate_ && estimate_->human_error;
-  input_.robot_can_run = robot_can_run();
   const selection::Decision d = selector_->decide(input_);
   max_decision_id_ = std::max(max_decision_id_, d.decision_id);
 
@@ -99,6 +109,7 @@ void SelectorComponent::on_tick(int64_t utime) {
   m.current_skt = d.current_skt;
   m.estimated_next_skt = d.estimated_next_skt;
   m.human_error = d.human_error;
+  m.asking = d.asking;
   for (int i = 0; i < kNumTasks; ++i) {
     m.executable[static_cast<size_t>(i)] = d.executable[static_cast<size_t>(i)];
     m.priority[static_cast<size_t>(i)] = d.priority[static_cast<size_t>(i)];

@@ -10,7 +10,6 @@
 #include <string>
 #include <vector>
 
-#include <hrc/access_event_t.hpp>
 #include <hrc/cell_state_t.hpp>
 #include <hrc/feedback_t.hpp>
 #include <hrc/robot_state_t.hpp>
@@ -18,47 +17,53 @@
 
 #include "runtime/cell_model.h"
 #include "runtime/component.h"
-#include "runtime/world.h"
+#include "runtime/robot_link.h"
 #include "selection/selector.h"
-#include "sim/cell.h"
 
 namespace hrc::runtime {
 
-/// HRC_TASK_ESTIMATE + HRC_ACCESS + HRC_CELL + HRC_ROBOT_STATE → HRC_DECISION +
+/// HRC_TASK_ESTIMATE + HRC_CELL + HRC_ROBOT_STATE → HRC_DECISION +
 /// HRC_ROBOT_CMD. While the robot is idle it decides at most once per @p period_us [us].
 class SelectorComponent final : public Component {
  public:
-  /// @p selector: the policy (rule-based, training, after-learning). @p cell_params: the
-  /// stock and capacities, for which robot tasks can run at all.
+  /// @p selector: the policy (rule-based, training, after-learning). @p stock: WS1's
+  /// capacities, for which robot tasks can run at all.
   SelectorComponent(const CellModel& model, std::unique_ptr<selection::Selector> selector,
-                    const sim::CellParams& cell_params = {}, int64_t period_us = 500000,
+                    const StockCapacities& stock = {}, int64_t period_us = 500000,
                     std::string name = "selector");
   void on_start(Bus& bus, int64_t utime) override;
   void on_tick(int64_t utime) override;
+  /// Ends the task for the selector (a learning selector closes its open steps).
+  void on_stop(int64_t utime) override;
 
   /// Decisions published.
   int64_t decisions() const { return decisions_; }
   /// Feedback messages received (paper 000 §V.B), in total and per corrected task 0..4.
   int64_t feedback_count() const { return feedback_; }
   const std::vector<int64_t>& feedback_per_task() const { return feedback_per_task_; }
-  /// Feedback that named a decision this selector never made.
+  /// Feedback the selector refused: a decision it never made, or no task number.
   int64_t feedback_unmatched() const { return feedback_unmatched_; }
   /// Robot commands that never started (robot missing or refused).
   int64_t commands_lost() const { return lost_; }
+  /// Robot tasks the robot reported failed (−T): the selector saw them as not done.
+  int64_t tasks_failed() const { return failed_; }
+  /// The selector.
+  const selection::Selector& selector() const { return *selector_; }
   /// The selection input of the last decision.
   const selection::SelectionInput& last_input() const { return input_; }
 
  private:
   std::vector<bool> robot_can_run() const;
 
+  void fill_input(int64_t utime);
+
   std::unique_ptr<selection::Selector> selector_;
-  sim::CellParams cell_params_;
+  StockCapacities stock_;
   int64_t period_us_;
   Bus* bus_ = nullptr;
   selection::SelectionInput input_;
   std::optional<hrc::task_estimate_t> estimate_;
   std::optional<hrc::cell_state_t> cell_;
-  std::deque<hrc::access_event_t> access_inbox_;
   std::deque<hrc::robot_state_t> robot_inbox_;
   std::deque<hrc::feedback_t> feedback_inbox_;
   CommandGate gate_;
@@ -69,6 +74,7 @@ class SelectorComponent final : public Component {
   int64_t feedback_unmatched_ = 0;
   std::vector<int64_t> feedback_per_task_ = std::vector<int64_t>(kNumTasks + 1, 0);
   int64_t lost_ = 0;
+  int64_t failed_ = 0;
 };
 
 }  // namespace hrc::runtime

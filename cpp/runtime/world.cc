@@ -1,5 +1,6 @@
 #include "runtime/world.h"
 
+#include <algorithm>
 #include <cmath>
 #include <hrc/cell_state_t.hpp>
 #include <hrc/feedback_t.hpp>
@@ -56,6 +57,48 @@ void WorkerComponent::on_start(Bus& bus, int64_t utime) {
       kChannelDecision, [this](const std::string&, const hrc::selection_decision_t& d) {
         decision_inbox_.push_back(d);
       });
+}
+
+void WorkerComponent::correct(int64_t decision_utime, int64_t decision_id, Task robot_task,
+                              Task right) {
+  ++should_;
+  const auto noticed = worker_.notice(decision_utime, robot_task, right);
+  if (!noticed) return;
+  const auto [typed, revision] = worker_.type_number(*noticed);
+  ++given_;
+  pending_.push_back({typed.utime, decision_id, static_cast<int32_t>(robot_task),
+                      static_cast<int32_t>(typed.task), false});
+  if (revision && revision->task != typed.task) {
+    ++revisions_;
+    pending_.push_back({revision->utime, decision_id, static_cast<int32_t>(robot_task),
+                        static_cast<int32_t>(revision->task), true});
+  }
+}
+
+void WorkerComponent::judge(const hrc::selection_decision_t& d, Task robot_task,
+                            const sim::WorkerTruth& truth) {
+  if (d.asking) {  // the robot asks which task: answered, not corrected
+    waiting_ = false;
+    if (auto a = worker_.answer(d.utime, oracle_.decide(cell_, truth))) {
+      ++answers_;
+      pending_.push_back({a->utime, d.decision_id, d.task, static_cast<int32_t>(a->task), false});
+    }
+    return;
+  }
+  if (robot_task == Task::kWait) {
+    if (!waiting_) {
+      waiting_ = true;
+      wait_judged_ = false;
+      wait_start_ = d.utime;
+    }
+    wait_last_id_ = d.decision_id;
+    return;
+  }
+  waiting_ = false;
+  ++actions_;
+  if (!oracle_.acceptable(robot_task, cell_, truth)) {
+    correct(d.utime, d.decision_id, robot_task, oracle_.decide(cell_, truth));
+  }
 }
 
 void WorkerComponent::publish_cell(int64_t utime) {
@@ -120,7 +163,7 @@ void WorkerComponent::on_tick(int64_t utime) {
     if (!worker_.done()) worker_.step(1e-6 * static_cast<double>(utime - now_), cell_);
     now_ = utime;
   }
-  // paper 000 §V.B, §VI.A: a wrong robot decision may be noticed and corrected.
+  // paper 000 §V.B, §VI.A: a wrong robot action may be noticed and corrected, once.
   const sim::WorkerTruth truth = worker_.truth();
   while (!decision_inbox_.empty()) {
     const hrc::selection_decision_t d = decision_inbox_.front();
@@ -129,76 +172,33 @@ void WorkerComponent::on_tick(int64_t utime) {
     if (d.task < 0 || d.task > kNumTasks) continue;
     ++judged_;
     const Task robot_task = static_cast<Task>(d.task);
-    if (oracle_.acceptable(robot_task, cell_, truth)) continue;
-    ++wrong_;
-    const Task right = oracle_.decide(cell_, truth);
-    if (auto fb = worker_.notice(d.utime, robot_task, right)) {
-      pending_feedback_.emplace_back(fb->utime, d);
-      pending_task_.push_back(static_cast<int32_t>(fb->task));
+    if (!oracle_.acceptable(robot_task, cell_, truth)) ++wrong_;
+    judge(d, robot_task, truth);
+  }
+  // A wait is an action too: judged once it has lasted the worker's patience.
+  if (waiting_ && !wait_judged_ &&
+      utime - wait_start_ >= static_cast<int64_t>(params_.profile.wait_patience_s * 1e6)) {
+    wait_judged_ = true;
+    ++actions_;
+    if (!oracle_.acceptable(Task::kWait, cell_, truth)) {
+      correct(utime, wait_last_id_, Task::kWait, oracle_.decide(cell_, truth));
     }
   }
-  for (size_t i = 0; i < pending_feedback_.size();) {
-    if (pending_feedback_[i].first > utime) {
-      ++i;
-      continue;
-    }
+  std::stable_sort(pending_.begin(), pending_.end(),
+                   [](const PendingFeedback& a, const PendingFeedback& b) { return a.due < b.due; });
+  while (!pending_.empty() && pending_.front().due <= utime) {
+    const PendingFeedback p = pending_.front();
+    pending_.erase(pending_.begin());
     hrc::feedback_t fb{};
-    fb.utime = pending_feedback_[i].first;
-    fb.decision_id = pending_feedback_[i].second.decision_id;
-    fb.robot_task = pending_feedback_[i].second.task;
-    fb.correct_task = pending_task_[i];
+    fb.utime = p.due;
+    fb.decision_id = p.decision_id;
+    fb.robot_task = p.robot_task;
+    fb.correct_task = p.correct_task;
+    fb.revision = p.revision;
     bus_->publish_msg(kChannelFeedback, fb);
     ++feedback_sent_;
-    pending_feedback_.erase(pending_feedback_.begin() + static_cast<std::ptrdiff_t>(i));
-    pending_task_.erase(pending_task_.begin() + static_cast<std::ptrdiff_t>(i));
   }
   publish_cell(utime);
-}
-
-void CommandGate::commanded(Task task, int64_t utime) {
-  commanded_ = task;
-  commanded_utime_ = utime;
-  started_ = false;
-}
-
-std::optional<Task> CommandGate::update(const hrc::robot_state_t& state) {
-  if (!commanded_) return std::nullopt;
-  if (state.task == static_cast<int32_t>(*commanded_)) {
-    started_ = true;
-    return std::nullopt;
-  }
-  if (started_) {
-    const Task done = *commanded_;
-    commanded_.reset();
-    started_ = false;
-    return done;
-  }
-  return std::nullopt;
-}
-
-bool CommandGate::idle(int64_t utime, std::optional<Task>* lost) {
-  if (lost) lost->reset();
-  if (!commanded_) return true;
-  if (!started_ && utime - commanded_utime_ > timeout_us_) {
-    if (lost) *lost = commanded_;
-    commanded_.reset();
-    return true;
-  }
-  return false;
-}
-
-hrc::selection_decision_t make_decision_msg(int64_t utime, int64_t id, int8_t mode, Task task) {
-  hrc::selection_decision_t m{};
-  m.utime = utime;
-  m.decision_id = id;
-  m.mode = mode;
-  m.task = static_cast<int32_t>(task);
-  m.current_skt = -1;
-  m.estimated_next_skt = -1;
-  m.num_tasks = kNumTasks;
-  m.executable.assign(kNumTasks, false);
-  m.priority.assign(kNumTasks, 0.0);
-  return m;
 }
 
 OperatorComponent::OperatorComponent(const WorkerComponent& world, int64_t period_us,

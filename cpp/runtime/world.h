@@ -18,6 +18,7 @@
 #include <hrc/selection_decision_t.hpp>
 
 #include "runtime/component.h"
+#include "runtime/robot_link.h"
 #include "sim/cell.h"
 #include "sim/oracle.h"
 #include "sim/worker.h"
@@ -66,17 +67,35 @@ class WorkerComponent final : public Component {
   const sim::SimulatedWorker& worker() const { return worker_; }
   /// The cell snapshot at the last tick.
   sim::CellState cell_state() const { return cell_.state(now_); }
-  /// Feedback numbers the worker entered.
+  /// Feedback numbers the worker entered (revisions included).
   int64_t feedback_count() const { return feedback_sent_; }
+  /// paper 000 Table I: robot actions the worker should have corrected, corrections
+  /// given (first numbers, not revisions), and revisions (late corrections of a number).
+  int64_t feedback_should() const { return should_; }
+  int64_t feedback_given() const { return given_; }
+  int64_t revisions() const { return revisions_; }
+  /// Robot actions judged: decisions that started a task, and waits judged.
+  int64_t actions_judged() const { return actions_; }
+  /// Asks of the robot the worker answered.
+  int64_t answers() const { return answers_; }
   /// Robot tasks applied to the cell, and those the cell refused (not possible).
   int64_t robot_tasks_applied() const { return applied_; }
   int64_t robot_tasks_refused() const { return refused_; }
-  /// Decisions the worker judged, and of those the ones an operator would not accept.
+  /// Decisions the worker saw, and of those the ones an operator would not accept.
   int64_t decisions_judged() const { return judged_; }
   int64_t decisions_wrong() const { return wrong_; }
 
  private:
+  struct PendingFeedback {
+    int64_t due = 0;  ///< when it is typed [us]
+    int64_t decision_id = 0;
+    int32_t robot_task = 0;
+    int32_t correct_task = 0;
+    bool revision = false;
+  };
   void publish_cell(int64_t utime);
+  void judge(const hrc::selection_decision_t& d, Task robot_task, const sim::WorkerTruth& truth);
+  void correct(int64_t decision_utime, int64_t decision_id, Task robot_task, Task right);
 
   WorkerParams params_;
   Bus* bus_ = nullptr;
@@ -92,34 +111,22 @@ class WorkerComponent final : public Component {
   RobotTaskWatcher robot_;
   std::deque<hrc::robot_state_t> robot_inbox_;
   std::deque<hrc::selection_decision_t> decision_inbox_;
-  std::vector<std::pair<int64_t, hrc::selection_decision_t>> pending_feedback_;  // (due, d)
-  std::vector<int32_t> pending_task_;
+  std::vector<PendingFeedback> pending_;
+  // The robot's current run of wait decisions, judged once (paper 000 §V.B).
+  bool waiting_ = false;
+  bool wait_judged_ = false;
+  int64_t wait_start_ = 0;
+  int64_t wait_last_id_ = 0;
   int64_t feedback_sent_ = 0;
+  int64_t should_ = 0;
+  int64_t given_ = 0;
+  int64_t revisions_ = 0;
+  int64_t actions_ = 0;
+  int64_t answers_ = 0;
   int64_t applied_ = 0;
   int64_t refused_ = 0;
   int64_t judged_ = 0;
   int64_t wrong_ = 0;
-};
-
-/// Decides when the robot may be given a new task: after a command, wait until the
-/// robot reports it running and then idle again (or until @p start_timeout_us [us] passes
-/// without it starting: the command is taken as lost).
-class CommandGate {
- public:
-  explicit CommandGate(int64_t start_timeout_us = 2000000) : timeout_us_(start_timeout_us) {}
-  /// A command for @p task was sent at @p utime [us].
-  void commanded(Task task, int64_t utime);
-  /// Feeds a robot state. Returns the task that finished (started and then idle), if any.
-  std::optional<Task> update(const hrc::robot_state_t& state);
-  /// True when no command is outstanding at @p utime [us]; a command that never
-  /// started is dropped here and reported through @p lost.
-  bool idle(int64_t utime, std::optional<Task>* lost = nullptr);
-
- private:
-  int64_t timeout_us_;
-  std::optional<Task> commanded_;
-  int64_t commanded_utime_ = 0;
-  bool started_ = false;
 };
 
 /// The skilled operator (paper 000 §VI.B step (1)): runs the robot with sim::Oracle from
@@ -145,8 +152,5 @@ class OperatorComponent final : public Component {
   CommandGate gate_;
   std::deque<hrc::robot_state_t> inbox_;
 };
-
-/// Fills the fixed part of a selection_decision_t (num_tasks, arrays).
-hrc::selection_decision_t make_decision_msg(int64_t utime, int64_t id, int8_t mode, Task task);
 
 }  // namespace hrc::runtime

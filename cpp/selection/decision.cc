@@ -36,6 +36,11 @@ void SelectionInput::validate() const {
   };
   check_skt(current_skt, "current_skt");
   check_skt(estimated_next_skt, "estimated_next_skt");
+  check_skt(previous_skt, "previous_skt");
+  if (work_time_class < -1) {
+    throw InputError("work_time_class " + std::to_string(work_time_class) +
+                     " is negative: pass a class >= 0, or -1 for none");
+  }
   for (int k = 0; k < n; ++k) {
     if (skt_station[k] && (static_cast<int>(*skt_station[k]) < 0 ||
                            static_cast<int>(*skt_station[k]) >= kNumStations)) {

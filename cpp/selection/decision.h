@@ -30,6 +30,8 @@ struct SelectionInput {
   int64_t utime = 0;            ///< decision time [us], never decreasing
   int current_skt = -1;         ///< SKT the worker's wrist is in now, −1 if none
   int estimated_next_skt = -1;  ///< SKT the task-process estimate says comes next, −1 unknown
+  int previous_skt = -1;        ///< SKT of the previous completed access, −1 if none
+  int work_time_class = -1;     ///< class of the current or last work time, −1 if none
   bool human_error = false;     ///< the estimator flagged a human error (§III.C / §IV)
   /// Station of each SKT of the cell model (index = SKT id); nullopt for an SKT that is
   /// at no station. Its size is the number of SKTs.
@@ -64,6 +66,8 @@ struct Decision {
   int current_skt = -1;                ///< as in the input
   int estimated_next_skt = -1;         ///< as in the input
   bool human_error = false;            ///< waited because of a human error
+  bool asking = false;                 ///< waits for the worker to say which task (beyond §V.C)
+  int state = -1;                      ///< learning state of the decision, −1 if none
   std::array<bool, kNumTasks> executable{};  ///< task t at index t − 1: not excluded
   std::array<double, kNumTasks> priority{};  ///< ranking score of task t (index t − 1)
   std::string reason;                  ///< one line a person can read
@@ -77,6 +81,7 @@ struct Feedback {
   int64_t utime = 0;        ///< when it was entered [us]
   int64_t decision_id = 0;  ///< the decision it corrects
   Task task = Task::kWait;  ///< the right task (0 = the robot should have waited)
+  bool revision = false;    ///< a late correction of what was taught for decision_id
 
   std::string to_string() const;
 };

@@ -24,17 +24,13 @@
 namespace hrc::sim {
 
 /// Stock, capacities and goal of the task. Plain parameters; validate() checks them.
-struct CellParams {
+struct CellParams : StockCapacities {
   int small_size = 7;        ///< blocks in a small assembly (goes to WS3)
   int large_size = 13;       ///< blocks in a large assembly (goes to WS4)
   int small_count = 2;       ///< small assemblies per task
   int large_count = 2;       ///< large assemblies per task
   int initial_blocks = 20;   ///< blocks at WS1 when the task starts
   int initial_containers = 2;  ///< empty containers at WS1 when the task starts
-  int block_capacity = 20;   ///< most blocks WS1 holds
-  int container_capacity = 2;  ///< most empty containers WS1 holds
-  int refill_size = 10;      ///< blocks one refill brings (task 1)
-  int container_supply = 1;  ///< containers one supply brings (task 2)
   int product_capacity = 1;  ///< products WS3 (and WS4) hold at once
   double time_limit = 300.0;  ///< task time limit [s] (§VI.A: about 5 minutes)
 

@@ -49,6 +49,12 @@ void visit_fields(Profile& p, F&& f) {
   f("notice_prob", p.notice_prob);
   f("notice_delay.median", p.notice_delay.median);
   f("notice_delay.spread", p.notice_delay.spread);
+  f("wait_patience_s", p.wait_patience_s);
+  f("mistype_prob", p.mistype_prob);
+  f("revise_prob", p.revise_prob);
+  f("revise_delay.median", p.revise_delay.median);
+  f("revise_delay.spread", p.revise_delay.spread);
+  f("answer_prob", p.answer_prob);
 }
 
 void require(bool ok, const std::string& key, double value, const std::string& rule) {
@@ -196,6 +202,11 @@ void WorkerProfile::validate() const {
   neighbour_rest.validate("neighbour_rest");
   check_probability("notice_prob", notice_prob);
   notice_delay.validate("notice_delay");
+  check_positive("wait_patience_s", wait_patience_s, "[s]");
+  check_probability("mistype_prob", mistype_prob);
+  check_probability("revise_prob", revise_prob);
+  revise_delay.validate("revise_delay");
+  check_probability("answer_prob", answer_prob);
 }
 
 std::map<std::string, double> WorkerProfile::to_map() const {

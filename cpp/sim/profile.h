@@ -70,6 +70,12 @@ struct WorkerProfile {
   // --- feedback (paper 000 §V.B, §VI.A) ---
   double notice_prob = 0.85;      ///< probability a wrong robot action is noticed [-]
   Lognormal notice_delay{2.5, 0.3};  ///< from the robot's decision to the typed number [s]
+  /// A wait is judged once it has lasted this long while a task was needed [s].
+  double wait_patience_s = 3.0;
+  double mistype_prob = 0.1;      ///< probability the typed number is a wrong task [-]
+  double revise_prob = 0.5;       ///< probability a mistyped number is corrected later [-]
+  Lognormal revise_delay{30.0, 0.4};  ///< from the mistyped number to its correction [s]
+  double answer_prob = 0.9;       ///< probability the worker answers a robot that asks [-]
 
   /// Throws ModelError naming the field and the allowed range for any bad value.
   void validate() const;

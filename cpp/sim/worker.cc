@@ -508,4 +508,27 @@ std::optional<Feedback> SimulatedWorker::notice(int64_t decision_utime, Task rob
   return Feedback{decision_utime + to_us(delay), right_task};
 }
 
+std::pair<Feedback, std::optional<Feedback>> SimulatedWorker::type_number(
+    const Feedback& noticed) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  if (u(notice_rng_) >= profile_.mistype_prob) return {noticed, std::nullopt};
+  // A slip of the finger: any other task number, 0 (wait) included.
+  const int shift = std::uniform_int_distribution<int>(1, kNumTasks)(notice_rng_);
+  const Task typed = static_cast<Task>((static_cast<int>(noticed.task) + shift) % (kNumTasks + 1));
+  std::optional<Feedback> revision;
+  if (u(notice_rng_) < profile_.revise_prob) {
+    revision = Feedback{noticed.utime + to_us(draw_lognormal(notice_rng_, profile_.revise_delay)),
+                        noticed.task};
+  }
+  return {Feedback{noticed.utime, typed}, revision};
+}
+
+std::optional<Feedback> SimulatedWorker::answer(int64_t decision_utime, Task right_task) {
+  if (std::uniform_real_distribution<double>(0.0, 1.0)(notice_rng_) >= profile_.answer_prob) {
+    return std::nullopt;
+  }
+  return Feedback{decision_utime + to_us(draw_lognormal(notice_rng_, profile_.notice_delay)),
+                  right_task};
+}
+
 }  // namespace hrc::sim

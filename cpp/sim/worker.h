@@ -108,6 +108,15 @@ class SimulatedWorker {
   /// notice_delay draw. Uses its own random stream, so motion does not depend on it.
   std::optional<Feedback> notice(int64_t decision_utime, Task robot_task, Task right_task);
 
+  /// The number typed for a noticed action (paper 000 §VI.A): @p noticed's task, or with
+  /// mistype_prob another task number; a mistyped number is then corrected with
+  /// revise_prob after a revise_delay draw (returned as the second element).
+  std::pair<Feedback, std::optional<Feedback>> type_number(const Feedback& noticed);
+
+  /// Whether and when the worker answers a robot that asks which task to run (beyond the
+  /// paper): with answer_prob, `right_task` after a notice_delay draw.
+  std::optional<Feedback> answer(int64_t decision_utime, Task right_task);
+
   const WorkerProfile& profile() const { return profile_; }
   const CellLayout& layout() const { return layout_; }
   /// Work position of station `s` in the current task (nominal + per-task offset) [m].

@@ -69,6 +69,7 @@ _LOGNORMALS = (
     "pass_over_linger",
     "neighbour_rest",
     "notice_delay",
+    "revise_delay",
 )
 PROFILE_KEYS = tuple(
     sorted(
@@ -92,6 +93,10 @@ PROFILE_KEYS = tuple(
             "pass_over_radius",
             "neighbour_rest_prob",
             "notice_prob",
+            "wait_patience_s",
+            "mistype_prob",
+            "revise_prob",
+            "answer_prob",
         ]
         + [f"{n}.{p}" for n in _LOGNORMALS for p in ("median", "spread")]
     )

@@ -127,13 +127,29 @@ TEST_F(TaskProcessTest, ScriptedWorkLog) {
   EXPECT_EQ(e.next_skt_prob, Eigen::Vector3d(0, 1, 0));
   EXPECT_TRUE(dut_.estimate(10'600'000).human_error);
 
-  // The redo: still after SKT 0.
+  EXPECT_EQ(e.completed_accesses, (std::vector<int64_t>{1, 0, 0}));  // the error does not count
+
+  // The redo, still after SKT 0: the worker is where the estimate said they would work
+  // next (§IV: current = estimated next, the robot waits as a human error) until the
+  // redo passes SKT 1's 1 s threshold.
   e = dut_.on_enter(11'000'000, 1);
-  EXPECT_FALSE(e.human_error);
+  EXPECT_TRUE(e.human_error);
+  EXPECT_EQ(e.current_skt, 1);
+  EXPECT_EQ(e.estimated_next_skt, 1);
+  EXPECT_EQ(e.work_time_class, 0);
   EXPECT_EQ(e.previous_skt, 0);
+  e = dut_.estimate(11'900'000);
+  EXPECT_TRUE(e.human_error);
+  EXPECT_EQ(e.estimated_next_skt, 1);
+  e = dut_.estimate(12'000'000);  // 1 s in: real work now
+  EXPECT_FALSE(e.human_error);
+  EXPECT_EQ(e.work_time_class, 1);
+  EXPECT_EQ(e.next_skt_prob, markov_.next_distribution(1, 0, 1));
   e = dut_.on_exit(14'000'000, 1, 3.0);
+  EXPECT_FALSE(e.human_error);
   EXPECT_EQ(e.previous_skt, 1);
   EXPECT_EQ(e.next_skt_prob, markov_.next_distribution(1, 0, 1));
+  EXPECT_EQ(e.completed_accesses, (std::vector<int64_t>{1, 1, 0}));
 
   // Re-entering the SKT just completed continues that access.
   e = dut_.on_enter(15'000'000, 1);
@@ -142,8 +158,10 @@ TEST_F(TaskProcessTest, ScriptedWorkLog) {
   EXPECT_EQ(e.previous_skt, 1);
   EXPECT_EQ(e.work_time_class, 2);
   EXPECT_EQ(e.next_skt_prob, markov_.next_distribution(1, 0, 2));
+  EXPECT_EQ(e.completed_accesses, (std::vector<int64_t>{1, 1, 0}));  // one access, not two
 
   dut_.reset();
+  EXPECT_EQ(dut_.estimate(0).completed_accesses, (std::vector<int64_t>{0, 0, 0}));
   EXPECT_EQ(dut_.estimate(0).estimated_next_skt, -1);
   EXPECT_NEAR(dut_.expected_work_time(0), 5.0 * std::exp(0.025), 1e-12);
 }
@@ -188,10 +206,19 @@ TEST_F(TaskProcessTest, RandomEventStreams) {
   std::uniform_int_distribution<int> skt(0, 2);
   std::exponential_distribution<double> dwell(1.0 / 3.0);
   int64_t t = 0;
+  int error_at = -1;  // SKT of the human error just seen
+  int last_done = -1;
+  std::vector<int64_t> completed(3, 0);
   for (int i = 0; i < 500; ++i) {
     const int k = skt(rng);
     TaskEstimate e = dut_.on_enter(t, k);
-    EXPECT_NE(e.estimated_next_skt, k);
+    if (k == error_at) {  // the redo of §IV: current = estimated next, a human-error wait
+      EXPECT_EQ(e.estimated_next_skt, k);
+      EXPECT_TRUE(e.human_error);
+    } else {
+      EXPECT_NE(e.estimated_next_skt, k);
+      EXPECT_FALSE(e.human_error);
+    }
     const double d = dwell(rng);
     t += static_cast<int64_t>(d * 1e6);
     e = dut_.estimate(t);
@@ -201,6 +228,13 @@ TEST_F(TaskProcessTest, RandomEventStreams) {
     if (e.human_error) EXPECT_EQ(e.estimated_next_skt, k);
     else EXPECT_EQ(e.previous_skt, k);
     EXPECT_NEAR(e.next_skt_prob.sum(), 1.0, 1e-12);
+    // Completed accesses: exits at or over the threshold, a repeat of one SKT once.
+    error_at = e.human_error ? k : -1;
+    if (!e.human_error && k != last_done) {
+      ++completed[static_cast<size_t>(k)];
+      last_done = k;
+    }
+    EXPECT_EQ(e.completed_accesses, completed);
     t += 100'000;
   }
 }

@@ -129,6 +129,7 @@ TEST(LcmBusTest, EveryTypeRoundTripsByteForByte) {
   e.previous_skt = 0;
   e.num_skts = 3;
   e.next_skt_prob = {0.2, 0.0, 0.8};
+  e.completed_accesses = {3, 0, 1};
   e.estimated_next_skt = 2;
   expect_same_bytes(e, round_trip(e).at(0));
 }

@@ -8,6 +8,7 @@
 
 #include "runtime/perception.h"
 #include "runtime/run.h"
+#include "selection/rule_based.h"
 #include "station_model.h"
 
 namespace hrc::runtime {
@@ -158,13 +159,40 @@ TEST(CommandGateTest, StartsThenFinishesOrTimesOut) {
   EXPECT_FALSE(dut.update(s).has_value());
   EXPECT_FALSE(dut.idle(5000));  // started: no timeout while running
   s.task = 0;
-  EXPECT_EQ(dut.update(s), Task::kRetrieveWs3);
+  const auto done = dut.update(s);
+  ASSERT_TRUE(done.has_value());
+  EXPECT_EQ(done->task, Task::kRetrieveWs3);
+  EXPECT_TRUE(done->completed);
   EXPECT_TRUE(dut.idle(5000));
   dut.commanded(Task::kRefillBlocks, 10000);
   std::optional<Task> lost;
   EXPECT_FALSE(dut.idle(10500, &lost));
   EXPECT_TRUE(dut.idle(11001, &lost));
   EXPECT_EQ(lost, Task::kRefillBlocks);
+}
+
+// A task that fails part-way (task = -T on HRC_ROBOT_STATE) ends as not done, so the
+// selector can retry it; one that fails at once is not left to time out as lost.
+TEST(CommandGateTest, FailureIsNotDone) {
+  CommandGate dut(1000000);
+  dut.commanded(Task::kRetrieveWs4, 0);
+  hrc::robot_state_t s{};
+  s.task = 4;
+  EXPECT_FALSE(dut.update(s).has_value());
+  s.task = -4;
+  auto end = dut.update(s);
+  ASSERT_TRUE(end.has_value());
+  EXPECT_EQ(end->task, Task::kRetrieveWs4);
+  EXPECT_FALSE(end->completed);
+  EXPECT_TRUE(dut.idle(10));
+  dut.commanded(Task::kRefillBlocks, 20);
+  s.task = -1;  // failed at once: nothing to pick up
+  end = dut.update(s);
+  ASSERT_TRUE(end.has_value());
+  EXPECT_FALSE(end->completed);
+  std::optional<Task> lost;
+  EXPECT_TRUE(dut.idle(30, &lost));
+  EXPECT_FALSE(lost.has_value());
 }
 
 TEST(AccessAccuracyTest, KnownAnswer) {
@@ -212,6 +240,67 @@ TEST(RunConfigTest, ValidateNamesTheField) {
   c.profile = {{"base", "average"}};
   c.duration_s = std::nan("");
   EXPECT_NE(msg().find("duration_s"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace hrc::runtime
+
+namespace hrc::runtime {
+namespace {
+
+// paper 000 §IV: a visit under the threshold is a human error; back in that SKT the worker
+// is where the estimate says they work next, and the robot waits as a human error. The
+// aborted visit must not add to the need counts ("the robot erroneously recognizes that
+// additional work is required").
+TEST(HumanErrorTest, ErrorVisitGivesHumanErrorWaitAndNoExtraNeed) {
+  const CellModel model = load_cell_model(testing::write_station_model("human_error_model"));
+  LcmBus bus("memq://");
+  TaskEstimatorComponent estimator(model, 100000);
+  SelectorComponent selector(model, std::make_unique<selection::RuleBasedSelector>(), {},
+                             100000);
+  estimator.on_start(bus, 0);
+  selector.on_start(bus, 0);
+  std::vector<hrc::selection_decision_t> decisions;
+  bus.subscribe_msg<hrc::selection_decision_t>(
+      kChannelDecision,
+      [&](const std::string&, const hrc::selection_decision_t& d) { decisions.push_back(d); });
+  auto access = [&](int64_t utime, int8_t kind, double duration) {
+    hrc::access_event_t e{};
+    e.utime = utime;
+    e.skt = 0;  // WS1, threshold 1 s
+    e.kind = kind;
+    e.duration_s = duration;
+    bus.publish_msg(kChannelAccess, e);
+  };
+  auto run_until = [&](int64_t from, int64_t to) {
+    for (int64_t t = from; t <= to; t += 100000) {
+      bus.handle_pending();
+      estimator.on_tick(t);
+      bus.handle_pending();
+      selector.on_tick(t);
+      bus.handle_pending();
+    }
+  };
+  access(0, hrc::access_event_t::ENTER, 0.0);
+  run_until(0, 400000);
+  access(500000, hrc::access_event_t::EXIT, 0.5);  // aborted: 0.5 s < 1 s
+  run_until(500000, 900000);
+  access(1000000, hrc::access_event_t::ENTER, 0.0);  // the redo
+  const size_t before_redo = decisions.size();
+  run_until(1000000, 1500000);
+  ASSERT_GT(decisions.size(), before_redo);
+  const auto& d = decisions.back();
+  EXPECT_TRUE(d.human_error);
+  EXPECT_EQ(d.task, 0);
+  EXPECT_EQ(d.current_skt, 0);
+  EXPECT_EQ(d.estimated_next_skt, 0);
+  EXPECT_NE(d.reason.find("human error"), std::string::npos) << d.reason;
+  EXPECT_EQ(selector.last_input().skt_access_count, (std::vector<int64_t>{0, 0, 0, 0}));
+  // The redo completes (2.5 s >= 1 s): one access of WS1, and the robot owes its work.
+  access(3500000, hrc::access_event_t::EXIT, 2.5);
+  run_until(3500000, 4000000);
+  EXPECT_EQ(selector.last_input().skt_access_count, (std::vector<int64_t>{1, 0, 0, 0}));
+  EXPECT_FALSE(decisions.back().human_error);
 }
 
 }  // namespace

@@ -31,7 +31,13 @@ void init_runtime(py::module_ m) {
                      "sim.parse_profile key/values: base, name, field overrides")
       .def_readwrite("seed", &RunConfig::seed)
       .def_readwrite("task_index", &RunConfig::task_index)
-      .def_readwrite("mode", &RunConfig::mode, "'operator' or 'rule_based'")
+      .def_readwrite("mode", &RunConfig::mode,
+                     "'operator', 'rule_based', 'training' or 'after_learning'")
+      .def_readwrite("learning_path", &RunConfig::learning_path,
+                     "teaching journal of the learning modes")
+      .def_readwrite("reteach", &RunConfig::reteach, "after_learning keeps learning")
+      .def_readwrite("ask_margin", &RunConfig::ask_margin,
+                     "after_learning asks when Q* margins are below it; 0 never")
       .def_readwrite("lcm_url", &RunConfig::lcm_url)
       .def_readwrite("duration_s", &RunConfig::duration_s, "task time limit [s]")
       .def_readwrite("stop_when_finished", &RunConfig::stop_when_finished)
@@ -49,6 +55,8 @@ void init_runtime(py::module_ m) {
                              "True visits and how many were recognized (paper 000 §VI.C).")
       .def_readonly("visits", &AccessAccuracy::visits)
       .def_readonly("recognized", &AccessAccuracy::recognized)
+      .def_readonly("accesses", &AccessAccuracy::accesses)
+      .def_readonly("false_accesses", &AccessAccuracy::false_accesses)
       .def_property_readonly("rate", &AccessAccuracy::rate);
 
   py::class_<RecognizerCounts>(m, "RecognizerCounts", "Skeleton frames by what became of them.")
@@ -74,6 +82,17 @@ void init_runtime(py::module_ m) {
       .def_readonly("wrong_decisions", &TaskSummary::wrong_decisions)
       .def_readonly("feedback", &TaskSummary::feedback)
       .def_readonly("feedback_received", &TaskSummary::feedback_received)
+      .def_readonly("feedback_refused", &TaskSummary::feedback_refused)
+      .def_readonly("feedback_should", &TaskSummary::feedback_should,
+                    "robot actions the worker should have corrected (paper 000 Table I)")
+      .def_readonly("feedback_given", &TaskSummary::feedback_given,
+                    "corrections the worker entered (Table I)")
+      .def_readonly("revisions", &TaskSummary::revisions,
+                    "late corrections of what was taught (Table I)")
+      .def_readonly("actions_judged", &TaskSummary::actions_judged)
+      .def_readonly("asks", &TaskSummary::asks)
+      .def_readonly("taught", &TaskSummary::taught)
+      .def_readonly("journal_steps", &TaskSummary::journal_steps)
       .def_readonly("robot_tasks_done", &TaskSummary::robot_tasks_done)
       .def_readonly("robot_tasks_failed", &TaskSummary::robot_tasks_failed)
       .def_readonly("robot_tasks_refused", &TaskSummary::robot_tasks_refused)

@@ -188,9 +188,14 @@ void TeachingJournal::append(const TaughtStep& step, bool durable) {
 
 FeedbackLearner::FeedbackLearner(int num_states, int num_actions, const QLearningParams& params,
                                  double reward)
-    : learner_(num_states, num_actions, params, 0), reward_(reward) {
+    : learner_(num_states, num_actions, params, 0,
+               params.gamma < 1.0 ? reward / (1.0 - params.gamma) : 0.0),
+      reward_(reward) {
   if (!(reward > 0.0) || !std::isfinite(reward)) {
     throw ModelError("the feedback reward must be a positive finite number");
+  }
+  if (!(params.gamma < 1.0)) {
+    throw ModelError("learning from feedback needs gamma < 1 (paper 000: 0.9)");
   }
 }
 
@@ -251,6 +256,18 @@ bool FeedbackLearner::visited(int state) const {
     if (it->second > 0) return true;
   }
   return false;
+}
+
+int FeedbackLearner::greedy_action(int state) const {
+  q().check_state(state);
+  int best = -1;
+  for (auto it = transitions_.lower_bound({state, 0, 0});
+       it != transitions_.end() && std::get<0>(it->first) == state; ++it) {
+    const int a = std::get<1>(it->first);
+    if (it->second <= 0) continue;
+    if (best < 0 || q().value(state, a) > q().value(state, best)) best = a;
+  }
+  return best;
 }
 
 Mdp FeedbackLearner::mdp() const {

@@ -81,7 +81,10 @@ class TeachingJournal {
 class FeedbackLearner {
  public:
   /// @p params: α, γ (ε is unused: the robot acts by the §IV rule while it learns).
-  /// @p reward: R for a right action; −R for a corrected one.
+  /// @p reward: R for a right action; −R for a corrected one. Q starts at R / (1 − γ),
+  /// the value of an action that is always right: an action nobody corrected is presumed
+  /// right, so one correction puts the taught task above the corrected one (from Q = 0,
+  /// the action the rule repeats most would outweigh any correction for a long time).
   FeedbackLearner(int num_states, int num_actions, const QLearningParams& params,
                   double reward = 1.0);
 
@@ -95,6 +98,10 @@ class FeedbackLearner {
   const QTable& q() const { return learner_.q_table(); }
   /// Whether any step started in @p state.
   bool visited(int state) const;
+  /// The greedy action of @p state among the actions its experience holds (executed or
+  /// taught there; lowest index on ties), −1 if none. Untried actions keep their initial
+  /// value and do not count.
+  int greedy_action(int state) const;
   /// Steps applied, and of them the ones with feedback (revisions included).
   int64_t steps() const { return steps_; }
   int64_t taught() const { return taught_; }

@@ -99,7 +99,8 @@ void SelectorComponent::on_tick(int64_t utime) {
     selector_->on_task_done(*lost, utime, false);
   }
   if (!idle || utime < next_decision_) return;
-  if (cell_ && cell_->finished) return;
+  // Without the cell's state the robot cannot tell which tasks it can run at all.
+  if (!cell_ || cell_->finished) return;
 
   const selection::Decision d = selector_->decide(input_);
   max_decision_id_ = std::max(max_decision_id_, d.decision_id);

@@ -88,8 +88,7 @@ void WorkerComponent::judge(const hrc::selection_decision_t& d, Task robot_task,
   if (robot_task == Task::kWait) {
     if (!waiting_) {
       waiting_ = true;
-      wait_judged_ = false;
-      wait_start_ = d.utime;
+      wait_need_ = Task::kWait;
     }
     wait_last_id_ = d.decision_id;
     return;
@@ -175,13 +174,21 @@ void WorkerComponent::on_tick(int64_t utime) {
     if (!oracle_.acceptable(robot_task, cell_, truth)) ++wrong_;
     judge(d, robot_task, truth);
   }
-  // A wait is an action too: judged once it has lasted the worker's patience.
-  if (waiting_ && !wait_judged_ &&
-      utime - wait_start_ >= static_cast<int64_t>(params_.profile.wait_patience_s * 1e6)) {
-    wait_judged_ = true;
-    ++actions_;
-    if (!oracle_.acceptable(Task::kWait, cell_, truth)) {
-      correct(utime, wait_last_id_, Task::kWait, oracle_.decide(cell_, truth));
+  // A wait is an action too: while the robot waits, each task the worker needs is judged
+  // once, when it has been needed for the worker's patience.
+  if (waiting_) {
+    const Task needed =
+        oracle_.acceptable(Task::kWait, cell_, truth) ? Task::kWait : oracle_.decide(cell_, truth);
+    if (needed != wait_need_) {
+      wait_need_ = needed;
+      wait_start_ = utime;
+      wait_judged_ = false;
+    }
+    if (needed != Task::kWait && !wait_judged_ &&
+        utime - wait_start_ >= static_cast<int64_t>(params_.profile.wait_patience_s * 1e6)) {
+      wait_judged_ = true;
+      ++actions_;
+      correct(utime, wait_last_id_, Task::kWait, needed);
     }
   }
   std::stable_sort(pending_.begin(), pending_.end(),

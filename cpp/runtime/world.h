@@ -112,8 +112,9 @@ class WorkerComponent final : public Component {
   std::deque<hrc::robot_state_t> robot_inbox_;
   std::deque<hrc::selection_decision_t> decision_inbox_;
   std::vector<PendingFeedback> pending_;
-  // The robot's current run of wait decisions, judged once (paper 000 §V.B).
+  // The robot's current run of wait decisions: each task needed meanwhile judged once.
   bool waiting_ = false;
+  Task wait_need_ = Task::kWait;
   bool wait_judged_ = false;
   int64_t wait_start_ = 0;
   int64_t wait_last_id_ = 0;

@@ -234,17 +234,22 @@ Decision AfterLearningSelector::decide(const SelectionInput& input) {
     if (params_.reteach) teacher_.on_decision(d, s);
     return d;
   }
-  // §V.C: the learned estimate, among what safety and the preconditions allow; the need
-  // counts of §IV (priority) break ties.
+  // §V.C: the learned estimate, among what safety and the preconditions allow. Near-equal
+  // values (never corrected either way) are settled by the need counts of §IV: a task
+  // the work log says is owed, else waiting, else the task most owed.
   const double nan = std::numeric_limits<double>::quiet_NaN();
-  int best = -1, second = -1;
+  constexpr double kTie = 1e-9;
+  auto need = [&](int a) { return a == 0 ? 0.0 : d.priority[static_cast<size_t>(a - 1)]; };
+  auto rank = [&](int a) {  // higher is preferred among tied values
+    if (a == 0) return 0.5;
+    return need(a) > 0.0 ? 1.0 + need(a) : need(a) * 1e-3 + 0.25;
+  };
   auto better = [&](int a, int b) {
     const double va = q_star_(s, a), vb = q_star_(s, b);
-    if (va != vb) return va > vb;
-    const double pa = a == 0 ? 0.0 : d.priority[static_cast<size_t>(a - 1)];
-    const double pb = b == 0 ? 0.0 : d.priority[static_cast<size_t>(b - 1)];
-    return pa > pb;
+    if (std::abs(va - vb) > kTie) return va > vb;
+    return rank(a) > rank(b);
   };
+  int best = -1, second = -1;
   for (int a = 0; a < LearningStates::num_actions(); ++a) {
     if (!allowed(a) || !std::isfinite(q_star_(s, a))) continue;
     if (best < 0 || better(a, best)) {

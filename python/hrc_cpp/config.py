@@ -7,10 +7,13 @@ model the demonstration phase is skipped.
 
 .. code-block:: toml
 
-    mode = "rule_based"         # evaluation phase: operator | rule_based
+    mode = "rule_based"         # evaluation phase: operator | rule_based | training | after_learning
+    learning_dir = ""           # teaching journals LEARNING_DIR/PROFILE/teaching.journal; "": out_dir
+    reteach = false             # after_learning keeps learning from feedback
+    ask_margin = 0.0            # after_learning asks the worker below this value margin
     seed = 7                    # every task's seed derives from it
     lcm_url = "memq://"         # memq:// | tcpq://HOST:PORT | udpm://ADDR:PORT | file://PATH
-    task_time_limit_s = 420.0   # a task stops after this much simulated time [s]
+    task_time_limit_s = 300.0   # a task stops after this much simulated time [s]
     model_dir = ""              # a fitted cell model; empty: fit one from the demonstrations
     out_dir = "out/run"         # logs, pictures and the fitted model go here
 
@@ -44,7 +47,9 @@ import tomllib
 
 from hrc_cpp import ModelError
 
-MODES = ("operator", "rule_based")
+MODES = ("operator", "rule_based", "training", "after_learning")
+LEARNING_MODES = ("training", "after_learning")
+JOURNAL_NAME = "teaching.journal"
 URL_SCHEMES = ("memq", "tcpq", "udpm", "file")
 MAX_TASKS_PER_PHASE = 1000
 MAX_TASK_TIME_LIMIT_S = 24 * 3600.0
@@ -178,6 +183,13 @@ class RunConfig:
         A task ends after this much (simulated) time [s].
     model_dir : Path or None
         A fitted cell model; None fits one from the demonstration phase.
+    learning_dir : Path or None
+        Where each profile's teaching journal lives (``LEARNING_DIR/PROFILE/teaching.journal``):
+        training appends to it, after_learning reads it; None: ``out_dir``.
+    reteach : bool
+        after_learning keeps learning from the worker's feedback (beyond paper 000 §V.C).
+    ask_margin : float
+        after_learning asks the worker when its two best values differ by less; 0 never.
     out_dir : Path
         Where logs, pictures and the fitted model are written.
     source : str
@@ -190,8 +202,11 @@ class RunConfig:
     demonstration_tasks: int = 2
     evaluation_tasks: int = 2
     lcm_url: str = "memq://"
-    task_time_limit_s: float = 600.0
+    task_time_limit_s: float = 300.0
     model_dir: Path | None = None
+    learning_dir: Path | None = None
+    reteach: bool = False
+    ask_margin: float = 0.0
     out_dir: Path = Path("out/run")
     source: str = "<config>"
 
@@ -201,6 +216,11 @@ class RunConfig:
         the random draws of that task.)"""
         return (self.seed * 1_000_003 + profile_index * 10_007 + task_index) % (2**63)
 
+    def journal(self, profile: str, out_dir: Path | None = None) -> Path:
+        """The teaching journal of one profile's worker."""
+        base = self.learning_dir or out_dir or self.out_dir
+        return Path(base) / profile / JOURNAL_NAME
+
 
 _TOP_KEYS = (
     "mode",
@@ -208,6 +228,9 @@ _TOP_KEYS = (
     "lcm_url",
     "task_time_limit_s",
     "model_dir",
+    "learning_dir",
+    "reteach",
+    "ask_margin",
     "out_dir",
     "tasks",
     "profiles",
@@ -352,6 +375,18 @@ def from_dict(data: dict[str, Any], source: str = "<config>") -> RunConfig:
     if "model_dir" in data:
         md = _str(source, "model_dir", data["model_dir"])
         kw["model_dir"] = Path(md) if md else None
+    if "learning_dir" in data:
+        ld = _str(source, "learning_dir", data["learning_dir"])
+        kw["learning_dir"] = Path(ld) if ld else None
+    if "reteach" in data:
+        if not isinstance(data["reteach"], bool):
+            raise _fail(source, "reteach", f"must be true or false, got {data['reteach']!r}")
+        kw["reteach"] = data["reteach"]
+    if "ask_margin" in data:
+        v = data["ask_margin"]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v < math.inf:
+            raise _fail(source, "ask_margin", f"must be a number >= 0 (0 never asks), got {v!r}")
+        kw["ask_margin"] = float(v)
     if "out_dir" in data:
         od = _str(source, "out_dir", data["out_dir"])
         if not od:
@@ -386,11 +421,11 @@ def from_dict(data: dict[str, Any], source: str = "<config>") -> RunConfig:
             )
     kw["profiles"] = specs
     cfg = RunConfig(**kw)
-    if cfg.model_dir is None and cfg.demonstration_tasks == 0 and cfg.mode == "rule_based":
+    if cfg.model_dir is None and cfg.demonstration_tasks == 0 and cfg.mode != "operator":
         raise _fail(
             source,
             "tasks.demonstration",
-            "is 0 and model_dir is empty: rule_based needs a cell model; give "
+            f"is 0 and model_dir is empty: {cfg.mode} needs a cell model; give "
             "model_dir or at least one demonstration task",
         )
     return cfg

@@ -430,6 +430,12 @@ def run_task(
     rc.duration_s = cfg.task_time_limit_s
     rc.model_dir = str(model_dir) if model_dir is not None else ""
     rc.log_path = str(log_path)
+    if mode in ("training", "after_learning"):
+        journal = cfg.journal(spec.name, log_path.parents[2])
+        journal.parent.mkdir(parents=True, exist_ok=True)
+        rc.learning_path = str(journal)
+        rc.reteach = cfg.reteach
+        rc.ask_margin = cfg.ask_margin
     s = runtime.EmbeddedRun(rc).run()
     return TaskResult(
         profile=spec.name,
@@ -618,7 +624,7 @@ def demo(
                 "seed": seed,
                 "mode": "rule_based",
                 "out_dir": str(out_dir),
-                "task_time_limit_s": 360.0,
+                "task_time_limit_s": 300.0,
                 "tasks": {"demonstration": tasks or DEMO_TASKS, "evaluation": tasks or DEMO_TASKS},
                 "profiles": list(DEMO_PROFILES),
             },

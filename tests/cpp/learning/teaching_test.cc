@@ -45,34 +45,39 @@ std::string temp_path(const std::string& name) {
   return p.string();
 }
 
-// Q values worked out by hand with α = 0.1, γ = 0.9, R = 1, Q = 0 at the start.
+// Q values worked out by hand with α = 0.1, γ = 0.9, R = 1; Q starts at R / (1 − γ) = 10.
 TEST(FeedbackLearnerTest, ThreeRewardCasesByHand) {
   FeedbackLearner dut(2, 3, paper_params());
-  // 1. No feedback: the executed action is rewarded. Q(0,1) = 0.1 (1 + 0.9·0) = 0.1.
+  EXPECT_DOUBLE_EQ(dut.q().value(1, 2), 10.0);
+  // 1. No feedback: the executed action is rewarded. Q(0,1) = 10 + 0.1 (1 + 0.9·10 − 10)
+  //    = 10: an action that is always right keeps the value of being right.
   dut.apply(step(1, 0, 1, 1));
-  EXPECT_NEAR(dut.q().value(0, 1), 0.1, 1e-15);
-  // 2. Feedback 2 for action 0 in state 1: Q(1,0) = 0.1 (−1 + 0.9·0.1) = −0.091, then
-  //    Q(1,2) = 0.1 (1 + 0.9·0.1) = 0.109.
+  EXPECT_NEAR(dut.q().value(0, 1), 10.0, 1e-12);
+  // 2. Feedback 2 for action 0 in state 1: Q(1,0) = 10 + 0.1 (−1 + 9 − 10) = 9.8, and
+  //    Q(1,2) = 10 + 0.1 (1 + 9 − 10) = 10: the taught task is now above the corrected one.
   dut.apply(step(2, 1, 0, 0, 2));
-  EXPECT_NEAR(dut.q().value(1, 0), -0.091, 1e-15);
-  EXPECT_NEAR(dut.q().value(1, 2), 0.109, 1e-15);
-  // 3. Feedback naming the executed action itself: a reward, as no feedback.
-  //    Q(0,1) = 0.1 + 0.1 (1 + 0.9·0.109 − 0.1) = 0.19981.
-  dut.apply(step(3, 0, 1, 1, 1));
-  EXPECT_NEAR(dut.q().value(0, 1), 0.19981, 1e-15);
-  EXPECT_EQ(dut.q().greedy_action(1), 2);
-  // A revision of decision 2: task 1, not 2. Q(1,2) = 0.109 + 0.1 (−1 + 0.9·0.19981 −
-  // 0.109) = 0.0160829; Q(1,1) = 0.1 (1 + 0.9·0.19981) = 0.1179829.
+  EXPECT_NEAR(dut.q().value(1, 0), 9.8, 1e-12);
+  EXPECT_NEAR(dut.q().value(1, 2), 10.0, 1e-12);
+  EXPECT_EQ(dut.greedy_action(1), 2);  // among what state 1 has seen: 0 (9.8) and 2 (10)
+  // Corrected again: Q(1,0) = 9.8 + 0.1 (−1 + 9 − 9.8) = 9.62.
+  dut.apply(step(3, 1, 0, 0, 2));
+  EXPECT_NEAR(dut.q().value(1, 0), 9.62, 1e-12);
+  // 3. Feedback naming the executed action itself is a reward, as no feedback: from
+  //    9.62, Q(1,0) = 9.62 + 0.1 (1 + 0.9·10 − 9.62) = 9.658.
+  dut.apply(step(4, 1, 0, 0, 0));
+  EXPECT_NEAR(dut.q().value(1, 0), 9.658, 1e-12);
+  // A revision of decision 2: task 1, not 2. Q(1,2) = 10 + 0.1 (−1 + 9 − 10) = 9.8;
+  // Q(1,1) = 10 + 0.1 (1 + 9 − 10) = 10.
   dut.apply(revise(2, 1));
-  EXPECT_EQ(dut.steps(), 4);
-  EXPECT_NEAR(dut.q().value(1, 2), 0.0160829, 1e-12);
-  EXPECT_NEAR(dut.q().value(1, 1), 0.1179829, 1e-12);
-  EXPECT_EQ(dut.q().greedy_action(1), 1);
+  EXPECT_EQ(dut.steps(), 5);
+  EXPECT_NEAR(dut.q().value(1, 2), 9.8, 1e-12);
+  EXPECT_NEAR(dut.q().value(1, 1), 10.0, 1e-12);
+  EXPECT_EQ(dut.greedy_action(1), 1);
   // Revision of a decision never seen, and bad numbers.
   TaughtStep bad = step(99, 0, 0, 0, 1, true);
   EXPECT_THROW(dut.apply(bad), InputError);
-  EXPECT_THROW(dut.apply(step(5, 0, 0, 0, 3)), InputError);
-  EXPECT_THROW(dut.apply(step(5, 2, 0, 0)), InputError);
+  EXPECT_THROW(dut.apply(step(6, 0, 0, 0, 3)), InputError);
+  EXPECT_THROW(dut.apply(step(6, 2, 0, 0)), InputError);
 }
 
 TEST(FeedbackLearnerTest, ExperienceMdpHasTaughtTransitionsAndQAsReward) {

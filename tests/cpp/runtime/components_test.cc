@@ -281,6 +281,12 @@ TEST(HumanErrorTest, ErrorVisitGivesHumanErrorWaitAndNoExtraNeed) {
       bus.handle_pending();
     }
   };
+  hrc::cell_state_t cell{};
+  cell.blocks_ws1 = 5;  // every robot task could run: only the human error makes it wait
+  cell.products_ws3 = 1;
+  cell.products_ws4 = 1;
+  cell.assemblies_total = 4;
+  bus.publish_msg(kChannelCell, cell);
   access(0, hrc::access_event_t::ENTER, 0.0);
   run_until(0, 400000);
   access(500000, hrc::access_event_t::EXIT, 0.5);  // aborted: 0.5 s < 1 s

@@ -68,8 +68,9 @@ TEST_F(LearningSelectorTest, TrainingLearnsTheTaughtTaskAndResumes) {
   EXPECT_EQ(d1.task, Task::kWait);
   // The worker corrects the wait: retrieve from WS3.
   dut.on_feedback({3000000, d1.decision_id, Task::kRetrieveWs3});
-  const auto& q = dut.teacher().learner().q();
-  EXPECT_EQ(q.greedy_action(states_.state(idle)), 3);
+  const auto& learner = dut.teacher().learner();
+  const auto& q = learner.q();
+  EXPECT_EQ(learner.greedy_action(states_.state(idle)), 3);
   EXPECT_EQ(dut.teacher().journal().steps().size(), 1u);
   // The rule refills after a WS1 access; no feedback: rewarded once the window passes.
   const SelectionInput after_ws1 = input(4000000, 1, 0, 1, 1, 0);
@@ -80,7 +81,7 @@ TEST_F(LearningSelectorTest, TrainingLearnsTheTaughtTaskAndResumes) {
   EXPECT_EQ(dut.teacher().journal().steps().size(), 1u);  // still open
   dut.observe(input(15000000, 1, 0, 1, 1, 0));
   EXPECT_EQ(dut.teacher().journal().steps().size(), 2u);
-  EXPECT_EQ(q.greedy_action(states_.state(after_ws1)), 1);
+  EXPECT_EQ(learner.greedy_action(states_.state(after_ws1)), 1);
   // Bad feedback is refused and teaches nothing.
   EXPECT_THROW(dut.on_feedback({16000000, 99, Task::kRefillBlocks}), InputError);
   EXPECT_EQ(dut.teacher().journal().steps().size(), 2u);

@@ -5,6 +5,8 @@
 #include <pybind11/stl.h>
 
 #include <optional>
+#include <string>
+#include <vector>
 
 #include "common/cell.h"
 #include "common/error.h"
@@ -68,6 +70,19 @@ class PySelector : public Selector {
 }  // namespace
 
 void init_selection(py::module_ m) {
+  // paper 000 §V.B: the worker corrects the robot by typing a task number.
+  m.def(
+      "task_names",
+      [] {
+        std::vector<std::string> names;
+        for (int t = 0; t <= kNumTasks; ++t) names.emplace_back(task_name(static_cast<Task>(t)));
+        return names;
+      },
+      "The robot's task names by number: [0] wait, [1] .. [4] the tasks.");
+  m.def(
+      "task_from_number", [](int number) { return static_cast<int>(task_from_number(number)); },
+      py::arg("number"), "The task number itself if valid (0 wait, 1..4); InputError otherwise.");
+
   py::enum_<Mode>(m, "Mode", "How a decision was made (selection_decision_t constants).")
       .value("RULE_BASED", Mode::kRuleBased)
       .value("TRAINING", Mode::kTraining)

@@ -109,7 +109,9 @@ def test_feedback_corrects_the_robots_current_action():
     v.on_robot_state(robot_state(9_000, -1))  # refill failed, then idle
     assert v.feedback(4).decision_id == 2
     v.on_robot_state(robot_state(9_001, 0))
-    assert v.feedback(4).decision_id == 2  # no decision since the task: still that one
+    assert v.feedback(2).decision_id == 2  # no decision since the task: still that one
+    with pytest.raises(InputError, match="decision 2 is already corrected to 4 retrieve ws4"):
+        v.feedback(4)  # feedback is given once (DESIGN.md): a repeat would count twice
     v.on_decision(decision(9_500, 3, 0))
     v.on_decision(decision(9_600, 4, 0))
     f = v.feedback(3)  # the latest wait

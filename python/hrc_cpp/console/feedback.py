@@ -17,7 +17,7 @@ import os
 import re
 import select
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TextIO
 
 import lcm
@@ -83,6 +83,7 @@ class CellView:
     latest: selection_decision_t | None = None  #: the latest decision
     started: selection_decision_t | None = None  #: the latest decision that started a task
     utime: int = 0  #: the cell's clock as last heard [us]
+    sent: set[tuple[int, int]] = field(default_factory=set)  #: (decision_id, correct_task)
 
     def on_robot_state(self, s: robot_state_t) -> bool:
         """Record a robot state; True when the robot's task changed."""
@@ -112,13 +113,19 @@ class CellView:
         return self.started
 
     def feedback(self, correct_task: int) -> feedback_t:
-        """The ``feedback_t`` for the worker's task number (already validated)."""
+        """The ``feedback_t`` for the worker's task number (already validated), recorded as
+        sent; InputError when there is nothing to correct or it would say nothing new."""
         d = self.corrected()
         if d.task == correct_task:
             raise InputError(
                 f"the robot chose {task_label(d.task)} in decision {d.decision_id}: "
                 "feedback is for a wrong action, type the task it should have chosen"
             )
+        if (d.decision_id, correct_task) in self.sent:
+            raise InputError(
+                f"decision {d.decision_id} is already corrected to {task_label(correct_task)}"
+            )
+        self.sent.add((d.decision_id, correct_task))
         f = feedback_t()
         f.utime = self.utime
         f.decision_id = d.decision_id

@@ -150,9 +150,8 @@ def _wait_port(port: int, timeout_s: float = 10.0) -> None:
     raise TimeoutError(f"LCM TCP hub did not listen on {port}")
 
 
-@pytest.fixture
-def hub_url():
-    """LCM's own TCP hub on a free loopback port."""
+def _start_hub() -> tuple[subprocess.Popen, str]:
+    """LCM's own TCP hub on a free loopback port, and its URL."""
     port = _free_port()
     hub = subprocess.Popen(
         ["java", "-cp", str(LCM_JAR), "lcm.lcm.TCPService", str(port)],
@@ -161,7 +160,17 @@ def hub_url():
     )
     try:
         _wait_port(port)
-        yield f"tcpq://127.0.0.1:{port}"
+    except TimeoutError:
+        hub.kill()
+        raise
+    return hub, f"tcpq://127.0.0.1:{port}"
+
+
+@pytest.fixture
+def hub_url():
+    hub, url = _start_hub()
+    try:
+        yield url
     finally:
         hub.terminate()
         hub.wait(timeout=10)
@@ -315,3 +324,19 @@ def test_console_without_a_hub_says_so():
     assert r.returncode == 1
     assert "hrc feedback: error: cannot open LCM at 'tcpq://127.0.0.1:" in r.stderr
     assert "is the hub running?" in r.stderr
+
+
+def test_console_says_when_the_hub_goes_away():
+    hub, url = _start_hub()
+    try:
+        child = _spawn(url)
+    finally:
+        hub.terminate()
+        hub.wait(timeout=10)
+    try:
+        child.expect_exact(f"hrc feedback: error: lost LCM at '{url}'")
+        child.expect_exact("did the hub stop?")
+        child.expect(pexpect.EOF)
+    finally:
+        child.close(force=True)
+    assert child.exitstatus == 1

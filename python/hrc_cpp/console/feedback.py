@@ -230,7 +230,10 @@ class FeedbackConsole:
             while True:
                 ready, _, _ = select.select([self._lc.fileno(), self._stdin], [], [])
                 if self._lc.fileno() in ready:
-                    self._lc.handle()
+                    try:
+                        self._lc.handle()
+                    except OSError as e:
+                        raise OSError(f"lost LCM at {self._url!r} ({e}); did the hub stop?") from e
                 if self._stdin in ready:
                     chunk = os.read(self._stdin, 4096)
                     if not chunk:  # end of input

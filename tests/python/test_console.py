@@ -239,11 +239,16 @@ def test_console_in_a_terminal_publishes_task_numbers_and_refuses_the_rest(hub_u
             "decision 12: 1 refill blocks (rule_based) WS1 [blocks] low",
         )
         assert "robot: running 1 refill blocks" in plain(shown)
+        good = decision(4_995_000, 99, 4).encode()
+        for junk in (b"junk", good[:-3], b"\0" * 8 + good[8:]):  # short, truncated, foreign
+            cell.lc.publish("HRC_DECISION", junk)
+        child.expect_exact("a message could not be decoded; ignoring such messages")
         child.sendline("3")
         child.expect_exact("sent")
         child.expect_exact("decision 12, robot chose 1 refill blocks, correct task 3 retrieve ws3")
         f = cell.next_feedback()
         assert (f.utime, f.decision_id, f.robot_task, f.correct_task) == (5_000_000, 12, 1, 3)
+        assert "decision 99" not in plain(child.before)
 
         for typed, why in [
             ("7", f"invalid task number 7: {CORE_ALLOWED}"),

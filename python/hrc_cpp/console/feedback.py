@@ -16,6 +16,7 @@ import argparse
 import os
 import re
 import select
+import struct
 import sys
 from dataclasses import dataclass, field
 from typing import TextIO
@@ -166,7 +167,7 @@ class FeedbackConsole:
     def _decode(self, cls, data: bytes):
         try:
             return cls.decode(data)
-        except (ValueError, IndexError, UnicodeDecodeError):
+        except (ValueError, IndexError, struct.error):  # UnicodeDecodeError is a ValueError
             self.decode_errors += 1
             if self.decode_errors == 1:
                 self._say("[yellow]a message could not be decoded; ignoring such messages[/]")

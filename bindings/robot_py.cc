@@ -220,6 +220,25 @@ void init_robot(py::module_ m) {
           return inverse_kinematics(arm, as_vector3(y, "y"), elbow_sign);
         },
         py::arg("arm"), py::arg("y"), py::arg("elbow_sign") = 1, "Joint angles [rad] for a tool pose.");
+  m.def("joint_points",
+        [](const ScaraParams& arm, const DoubleArray& q) {
+          const auto p = joint_points(arm, as_vector3(q, "q"));
+          Eigen::Matrix<double, kNumJoints + 1, 3, Eigen::RowMajor> out;
+          for (int i = 0; i <= kNumJoints; ++i) out.row(i) = p[i].transpose();
+          return out;
+        },
+        py::arg("arm"), py::arg("q"),
+        "(4, 3) joint 1, joint 2, joint 3 and tool point in the cell frame [m].");
+  m.def("cell_layout",
+        [] {
+          const CellLayout cell;
+          Eigen::Matrix<double, kNumStations, 3, Eigen::RowMajor> stations;
+          for (int s = 0; s < kNumStations; ++s) stations.row(s) = cell.station[s].transpose();
+          return py::dict(py::arg("stations") = stations, py::arg("robot_base") = cell.robot_base,
+                          py::arg("table_height") = cell.table_height);
+        },
+        "The default hrc::CellLayout: stations (5, 3) (WS1, WS2, WS3, WS4, Storage), "
+        "robot_base (3,) [m], table_height [m].");
   m.def("home_pose", &home_pose, py::arg("arm"));
   m.def("home_joint_angles", &home_joint_angles, py::arg("arm"));
   m.def("minimum_jerk", &minimum_jerk, py::arg("phase"), "(s, ds/dτ) of the minimum-jerk profile.");

@@ -310,15 +310,25 @@ def _column_array(vals: list[Any]) -> np.ndarray:
 
 @dataclass
 class ChannelSummary:
-    """One row of the lcm-spy view."""
+    """One row of the lcm-spy view, on both clocks: the logger's receive time and the
+    messages' own ``utime`` (the cell's clock; sim time in a simulated run)."""
 
     channel: str
     type_name: str
     count: int
-    rate_hz: float
+    rate_hz: float  # events per second of receive time
     first_utime: int  # logger time of the first event [us]
     last_utime: int  # logger time of the last event [us]
     decode_errors: int
+    timed: int = 0  # decoded messages with a utime field
+    first_msg_utime: int = 0  # message time of the first of them [us]
+    last_msg_utime: int = 0  # message time of the last of them [us]
+
+    @property
+    def msg_rate_hz(self) -> float:
+        """Messages per second of message time; 0 with fewer than 2 timed messages."""
+        span = (self.last_msg_utime - self.first_msg_utime) * 1e-6
+        return (self.timed - 1) / span if self.timed > 1 and span > 0 else 0.0
 
 
 @dataclass
@@ -333,50 +343,77 @@ class LogSummary:
 
     @property
     def duration_s(self) -> float:
-        """From the first to the last event of the log [s]."""
+        """From the first to the last event of the log, receive time [s]."""
         if not self.channels:
             return 0.0
         first = min(c.first_utime for c in self.channels)
         last = max(c.last_utime for c in self.channels)
         return (last - first) * 1e-6
 
+    @property
+    def msg_duration_s(self) -> float:
+        """From the first to the last message time of the log [s]; 0 if nothing is timed."""
+        timed = [c for c in self.channels if c.timed]
+        if not timed:
+            return 0.0
+        first = min(c.first_msg_utime for c in timed)
+        last = max(c.last_msg_utime for c in timed)
+        return (last - first) * 1e-6
+
 
 def summary(path: str | os.PathLike) -> LogSummary:
-    """Channels, counts, rates [Hz], first / last time and decode errors of a log."""
-    log = read(path, channels=set())
-    rows = [
-        ChannelSummary(
-            c.name,
-            c.type_name or "?",
-            c.count,
-            c.rate_hz,
-            c.first_utime,
-            c.last_utime,
-            c.decode_errors,
+    """Channels, counts, rates [Hz], first / last time and decode errors of a log, by
+    receive time and by message time."""
+    log = read(path)
+    rows = []
+    for c in sorted(log.channels.values(), key=lambda c: c.name):
+        msg_t = [m.utime for m in c.messages if isinstance(getattr(m, "utime", None), int)]
+        rows.append(
+            ChannelSummary(
+                c.name,
+                c.type_name or "?",
+                c.count,
+                c.rate_hz,
+                c.first_utime,
+                c.last_utime,
+                c.decode_errors,
+                len(msg_t),
+                min(msg_t, default=0),
+                max(msg_t, default=0),
+            )
         )
-        for c in sorted(log.channels.values(), key=lambda c: c.name)
-    ]
     return LogSummary(log.path, rows, log.events, log.decode_errors, log.truncated)
 
 
 def format_summary(s: LogSummary) -> str:
-    """The summary as a fixed-width table for a terminal."""
+    """The summary as a fixed-width table for a terminal: receive time from the log's first
+    event, message time from its first message ("-" for a channel without timed messages)."""
     t0 = min((c.first_utime for c in s.channels), default=0)
+    m0 = min((c.first_msg_utime for c in s.channels if c.timed), default=0)
     head = (
         f"{'channel':<20} {'type':<22} {'count':>7} {'rate[Hz]':>9} "
-        f"{'first[s]':>9} {'last[s]':>9} {'errors':>6}"
+        f"{'first[s]':>9} {'last[s]':>9} {'errors':>6} "
+        f"{'msg_rate[Hz]':>12} {'msg_first[s]':>12} {'msg_last[s]':>12}"
     )
     lines = [
-        f"{s.path}: {s.events} events, {s.duration_s:.3f} s, "
+        f"{s.path}: {s.events} events, {s.duration_s:.3f} s received, "
+        f"{s.msg_duration_s:.3f} s of message time, "
         f"{s.decode_errors} decode errors" + (" (file cut short)" if s.truncated else ""),
         head,
         "-" * len(head),
     ]
     for c in s.channels:
+        if c.timed:
+            msg = (
+                f"{c.msg_rate_hz:>12.2f} {(c.first_msg_utime - m0) * 1e-6:>12.3f} "
+                f"{(c.last_msg_utime - m0) * 1e-6:>12.3f}"
+            )
+        else:
+            msg = f"{'-':>12} {'-':>12} {'-':>12}"
         lines.append(
             f"{c.channel:<20} {c.type_name:<22} {c.count:>7} {c.rate_hz:>9.2f} "
             f"{(c.first_utime - t0) * 1e-6:>9.3f} {(c.last_utime - t0) * 1e-6:>9.3f} "
-            f"{c.decode_errors:>6}"
+            f"{c.decode_errors:>6} {msg}"
         )
     return "\n".join(lines)
 

@@ -1,11 +1,16 @@
-"""A timeline picture of one task from its LCM log (matplotlib, Agg, PNG).
+"""A timeline figure of one task from its LCM log (matplotlib, Agg).
 
 Three panels over the task's time [s]: the worker's SKT accesses (HRC_ACCESS enter/exit
 intervals, paper 000 §III.B), the robot's task (HRC_ROBOT_STATE, with HRC_ROBOT_CMD
-commands), and the cell's inventory (HRC_CELL, §VI.A). Every robot decision that starts a task
-(HRC_DECISION) is a vertical line across all panels labelled with the task number; a
-wait for a human error (§III.C) is a red dotted line;
-worker feedback (HRC_FEEDBACK, §V.B) is a triangle on the robot panel.
+commands and the worker's feedback HRC_FEEDBACK, §V.B), and the cell's inventory (HRC_CELL,
+§VI.A). Every robot decision that starts a task (HRC_DECISION) is a vertical line across
+all panels, coloured by its task number (in the legend); a wait for a human error (§III.C)
+is a red dotted line.
+
+Time is message time: each message's own ``utime`` (the cell's clock, simulated or wall),
+from the first message of the log. The logger's receive time is another clock — the wall
+clock when Debian's lcm-logger recorded the log — and is used only for messages without a
+``utime`` field.
 """
 
 from __future__ import annotations
@@ -17,10 +22,12 @@ from pathlib import Path
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 
 from hrc_cpp import InputError, logs
 
 TASK_NAMES = ("wait", "refill blocks", "supply container", "retrieve WS3", "retrieve WS4")
+MODE_NAMES = {1: "rule_based", 2: "training", 3: "after_learning", 4: "operator"}
 _INVENTORY = (
     ("blocks_ws1", "blocks at WS1"),
     ("containers_ws1", "containers at WS1"),
@@ -29,12 +36,33 @@ _INVENTORY = (
     ("stored", "stored"),
     ("assemblies_made", "assemblies made"),
 )
+# Decision lines by task number (1..4): colours that stay apart from the inventory's.
+_TASK_COLORS = {1: "#1b9e77", 2: "#d95f02", 3: "#7570b3", 4: "#e7298a"}
+_HUMAN_ERROR_COLOR = "#d62728"
+
+
+def message_utime(c: logs.ChannelData) -> np.ndarray:
+    """Message time of each decoded message on a channel [us]: its ``utime`` field, or the
+    logger's receive time for a message type without one."""
+    return np.asarray(
+        [getattr(m, "utime", t) for m, t in zip(c.messages, c.log_utime, strict=True)],
+        dtype=np.int64,
+    )
+
+
+def time_span(log: logs.Log) -> tuple[int, int]:
+    """(first, last) message time over every decoded message of the log [us]; (0, 0) if
+    nothing decoded."""
+    spans = [(t.min(), t.max()) for c in log.channels.values() if len(t := message_utime(c))]
+    if not spans:
+        return 0, 0
+    return int(min(a for a, _ in spans)), int(max(b for _, b in spans))
 
 
 def access_intervals(log: logs.Log) -> list[tuple[int, int, int]]:
     """(skt, enter utime, exit utime) [us] from the access events; an access still open at
-    the end of the log closes at the last event of the log."""
-    end = max((c.last_utime for c in log.channels.values()), default=0)
+    the end of the log closes at the log's last message time."""
+    end = time_span(log)[1]
     open_at: dict[int, int] = {}
     out = []
     for e in log.messages(logs.ACCESS):
@@ -47,23 +75,32 @@ def access_intervals(log: logs.Log) -> list[tuple[int, int, int]]:
     return sorted(out, key=lambda x: x[1])
 
 
-def plot_task(
+def run_mode(log: logs.Log) -> str:
+    """The selection mode of the log's decisions ("" if it has none)."""
+    modes = {d.mode for d in log.messages(logs.DECISION)}
+    return ", ".join(MODE_NAMES.get(m, f"mode {m}") for m in sorted(modes))
+
+
+def task_figure(
     log: logs.Log | str | os.PathLike,
-    png: str | os.PathLike,
     *,
+    profile: str = "",
+    mode: str = "",
+    task: str | int = "",
     title: str = "",
     skt_labels: Sequence[str] | None = None,
-) -> Path:
-    """Draw the timeline of the task in ``log`` to ``png``.
+) -> Figure:
+    """The timeline of the task in ``log`` as a matplotlib Figure (the caller saves it).
 
     Parameters
     ----------
     log : Log or path-like
         A log read by hrc_cpp.logs.read, or its path.
-    png : path-like
-        Output file (parent directories are created).
+    profile, mode, task : str
+        Name the worker profile, the selection mode (read from the decisions when empty)
+        and the task in the title.
     title : str
-        Figure title; the log's file name by default.
+        Replaces the title made from profile, mode and task.
     skt_labels : sequence of str, optional
         Label of each SKT index (e.g. its station); "SKT k" by default.
 
@@ -77,18 +114,18 @@ def plot_task(
     wanted = (logs.ACCESS, logs.ROBOT_STATE, logs.CELL, logs.DECISION, logs.SKELETON)
     if not any(log.messages(c) for c in wanted):
         raise InputError(f"{log.path}: no {', '.join(wanted)} messages to draw a timeline from")
-    t0 = min(c.first_utime for c in log.channels.values())
+    t0, t1 = time_span(log)
 
-    def sec(us: float | np.ndarray) -> float | np.ndarray:
+    def sec(us: float | np.ndarray) -> np.ndarray:
         return (np.asarray(us, dtype=float) - t0) * 1e-6
 
-    fig = Figure(figsize=(11, 7.5), layout="constrained")
+    fig = Figure(figsize=(12, 8), layout="constrained")
     FigureCanvasAgg(fig)
-    ax_w, ax_r, ax_c = fig.subplots(3, 1, sharex=True, height_ratios=[1.2, 1.0, 1.2])
+    ax_w, ax_r, ax_c = fig.subplots(3, 1, sharex=True, height_ratios=[1.2, 1.1, 1.2])
+    legend_kw = dict(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9, frameon=False)
 
     intervals = access_intervals(log)
-    skts = sorted({s for s, _, _ in intervals})
-    n_skt = max(skts, default=-1) + 1
+    n_skt = max((s for s, _, _ in intervals), default=-1) + 1
     for skt, a, b in intervals:
         ax_w.broken_barh(
             [(sec(a), max(sec(b) - sec(a), 1e-3))], (skt - 0.35, 0.7), color=f"C{skt % 10}"
@@ -105,85 +142,97 @@ def plot_task(
     rs = log.channels.get(logs.ROBOT_STATE)
     if rs and rs.messages:
         cols = rs.columns()
-        ax_r.step(
-            sec(cols["utime"]), cols["task"], where="post", color="k", lw=1.2, label="executing"
-        )
+        t = sec(cols["utime"])
+        task_now = np.maximum(cols["task"], 0)  # -T marks a failed task T once
         hold = cols["holding"].astype(bool)
         if hold.any():
             ax_r.fill_between(
-                sec(cols["utime"]),
-                0,
-                cols["task"],
-                where=hold,
-                step="post",
-                color="0.8",
-                label="holding",
+                t, 0, task_now, where=hold, step="post", color="0.85", label="holding an object"
             )
+        ax_r.step(t, task_now, where="post", color="k", lw=1.2, label="task executing")
     cmds = log.messages(logs.ROBOT_CMD)
     if cmds:
         ax_r.plot(
-            sec([c.utime for c in cmds]),
-            [c.task for c in cmds],
-            "o",
-            ms=5,
-            color="C0",
-            label="command",
-        )
+            sec([c.utime for c in cmds]), [c.task for c in cmds], "o", ms=5, mfc="none",
+            mec="C0", label="command",
+        )  # fmt: skip
     fbs = log.messages(logs.FEEDBACK)
     if fbs:
+        # Drawn above the task's level so that a mark never hides a command or another mark.
         ax_r.plot(
-            sec([f.utime for f in fbs]),
-            [f.correct_task for f in fbs],
-            "v",
-            ms=9,
-            color="C3",
-            label="worker feedback",
-        )
-    ax_r.set_yticks(range(len(TASK_NAMES)), TASK_NAMES)
-    ax_r.set_ylim(-0.5, len(TASK_NAMES) - 0.5)
+            sec([f.utime for f in fbs]), [f.correct_task + 0.3 for f in fbs], "v", ms=8,
+            color=_HUMAN_ERROR_COLOR, mec="white", mew=0.8, ls="none", zorder=5,
+            label="worker feedback (task number)",
+        )  # fmt: skip
+    ax_r.set_yticks(range(len(TASK_NAMES)), [f"{k} {n}" for k, n in enumerate(TASK_NAMES)])
+    ax_r.set_ylim(-0.5, len(TASK_NAMES) - 0.3)
     ax_r.set_ylabel("robot task")
     if not (rs or cmds or fbs):
         ax_r.text(0.5, 0.5, "no robot messages in this log", transform=ax_r.transAxes, ha="center")
-    else:
-        ax_r.legend(loc="upper left", bbox_to_anchor=(1.07, 1.0), fontsize=7)
 
     cell = log.channels.get(logs.CELL)
     if cell and cell.messages:
         cols = cell.columns()
+        t = sec(cols["utime"])
         for i, (k, label) in enumerate(_INVENTORY):
-            ax_c.step(sec(cols["utime"]), cols[k], where="post", color=f"C{i}", label=label)
+            ax_c.step(t, cols[k], where="post", color=f"C{i}", label=label)
         ax_a = ax_c.twinx()
-        ax_a.plot(sec(cols["utime"]), cols["achievement_rate"], "--", color="k", lw=1)
+        ax_a.plot(t, cols["achievement_rate"], "--", color="k", lw=1)
         ax_a.set_ylim(0, 1.05)
-        ax_a.set_ylabel("achievement rate (--)")
-        ax_c.legend(loc="upper left", bbox_to_anchor=(1.07, 1.0), fontsize=7)
+        ax_a.set_ylabel("achievement rate")
+        handles, names = ax_c.get_legend_handles_labels()
+        handles.append(Line2D([], [], ls="--", color="k", lw=1))
+        names.append("achievement rate (right axis)")
+        ax_c.legend(handles, names, **{**legend_kw, "bbox_to_anchor": (1.06, 1.0)})
     else:
         ax_c.text(
             0.5, 0.5, "no HRC_CELL messages in this log", transform=ax_c.transAxes, ha="center"
         )
     ax_c.set_ylabel("inventory [count]")
     ax_c.set_xlabel("time [s]")
+    ax_c.set_xlim(0, max(sec(t1), 1e-3))
 
     # Waits are re-decided every few tenths of a second: draw only the decisions that
-    # start a task, and waits for a human error (paper 000 §III.C) in red.
+    # start a task, and waits for a human error (paper 000 §III.C).
+    decision_handles: dict[str, Line2D] = {}
     for d in log.messages(logs.DECISION):
         if d.task == 0 and not d.human_error:
             continue
-        color = "C3" if d.human_error else "0.55"
+        if d.human_error:
+            color, ls, name = _HUMAN_ERROR_COLOR, ":", "wait: human error"
+        else:
+            color, ls = _TASK_COLORS.get(d.task, "0.5"), "-"
+            name = f"decision: task {d.task} {TASK_NAMES[d.task] if d.task < 5 else ''}"
         for ax in (ax_w, ax_r, ax_c):
-            ax.axvline(sec(d.utime), color=color, lw=0.8, ls=":" if d.task == 0 else "-")
-        if d.task != 0:
-            ax_w.annotate(
-                str(d.task),
-                (sec(d.utime), 1.0),
-                xycoords=("data", "axes fraction"),
-                fontsize=7,
-                ha="center",
-                va="bottom",
-                color=color,
-            )
-    fig.suptitle(title or log.path.name)
+            ax.axvline(sec(d.utime), color=color, lw=0.9, ls=ls, alpha=0.8)
+        decision_handles.setdefault(name, Line2D([], [], color=color, ls=ls, lw=1.2))
+    handles, names = ax_r.get_legend_handles_labels()
+    for name in sorted(decision_handles):
+        handles.append(decision_handles[name])
+        names.append(name)
+    if handles:
+        ax_r.legend(handles, names, **legend_kw)
+
+    if not title:
+        mode = mode or run_mode(log)
+        parts = [
+            f"profile {profile}" if profile else "",
+            mode,
+            f"task {task}" if task != "" else "",
+        ]
+        title = ", ".join(p for p in parts if p) or log.path.name
+    fig.suptitle(title, fontsize=13)
+    return fig
+
+
+def save(fig: Figure, png: str | os.PathLike, dpi: int = 150) -> Path:
+    """Write a figure to ``png`` (parent directories are created); returns the path."""
     png = Path(png)
     png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png, dpi=100)
+    fig.savefig(png, dpi=dpi)
     return png
+
+
+def plot_task(log: logs.Log | str | os.PathLike, png: str | os.PathLike, **kwargs) -> Path:
+    """task_figure(log, **kwargs) written to ``png``; returns the path."""
+    return save(task_figure(log, **kwargs), png)

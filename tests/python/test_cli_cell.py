@@ -165,9 +165,13 @@ def test_timeline_access_intervals_known_answer(tmp_path):
     e = msg.access_event_t()
     e.utime, e.skt, e.kind, e.position = 10, 2, msg.access_event_t.ENTER, [0.0] * 3
     w.write_event(10, "HRC_ACCESS", e.encode())
-    w.write_event(500, "OTHER", b"01234567xx")
+    c = msg.cell_state_t()
+    c.utime = 500
+    w.write_event(9_000_000, "HRC_CELL", c.encode())  # received later, on another clock
+    w.write_event(9_500_000, "OTHER", b"01234567xx")
     w.close()
-    assert timeline.access_intervals(logs.read(p)) == [(2, 10, 500)]  # still open at the end
+    # still open at the end: closed at the last message time, not the receive time
+    assert timeline.access_intervals(logs.read(p)) == [(2, 10, 500)]
     q = tmp_path / "foreign.lcmlog"
     w = lcm.EventLog(str(q), "w")
     w.write_event(1, "OTHER", b"01234567xx")

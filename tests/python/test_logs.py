@@ -48,7 +48,11 @@ def test_format_summary_table():
     lines = text.splitlines()
     assert "69 events" in lines[0] and "2 decode errors" in lines[0]
     row = next(line for line in lines if line.startswith("HRC_SKELETON"))
-    assert row.split() == ["HRC_SKELETON", "skeleton_t", "30", "25.00", "0.000", "1.160", "0"]
+    assert row.split() == ["HRC_SKELETON", "skeleton_t", "30", "25.00", "0.000", "1.160", "0"] + [
+        "25.00",
+        "0.000",
+        "1.160",
+    ]  # the fixture's receive times equal its message times
 
 
 def test_types_resolved_by_fingerprint_and_channel():

@@ -10,7 +10,7 @@ from hrc_cpp import HrcError
 
 def build_parser() -> argparse.ArgumentParser:
     # Each group of subcommands lives beside the code it drives and registers itself here.
-    from hrc_cpp import cli_cell, cli_model
+    from hrc_cpp import bridges, cli_cell, cli_model
     from hrc_cpp.view import cli as view_cli
 
     parser = argparse.ArgumentParser(prog="hrc", description=__doc__)
@@ -18,6 +18,7 @@ def build_parser() -> argparse.ArgumentParser:
     cli_model.register(sub)  # fit, show, worklog
     cli_cell.register(sub)  # demo, run, log, spy
     view_cli.register(sub)  # view
+    bridges.register(sub)  # bridge openpose
     return parser
 
 

@@ -198,7 +198,7 @@ def task_figure(
     for d in log.messages(logs.DECISION):
         if d.task == 0 and not d.human_error:
             continue
-        if d.human_error:
+        if d.task == 0:
             color, ls, name = _HUMAN_ERROR_COLOR, ":", "wait: human error"
         else:
             color, ls = _TASK_COLORS.get(d.task, "0.5"), "-"

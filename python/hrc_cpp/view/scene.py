@@ -128,6 +128,19 @@ class CellScene:
 
     # -- static scene --------------------------------------------------------------
 
+    @staticmethod
+    def set_camera(vis, centre: Sequence[float], offset: Sequence[float]) -> None:
+        """Look at ``centre`` from ``offset`` [m] (cell frame) away.
+
+        meshcat's orbit controls turn the camera towards the world origin, so the cell is
+        shifted to put ``centre`` there; the camera's position is given in three.js's y-up
+        frame.
+        """
+        vis.set_transform(tf.translation_matrix(-np.asarray(centre, dtype=float)))
+        vis["/Cameras/default"].set_transform(np.eye(4))
+        x, y, z = offset
+        vis["/Cameras/default/rotated/<object>"].set_property("position", [x, z, -y])
+
     def build(self, vis: meshcat.Visualizer) -> None:
         """Create every object and set the camera on a white background."""
         vis.delete()
@@ -135,10 +148,7 @@ class CellScene:
         vis["/Background"].set_property("bottom_color", [1.0, 1.0, 1.0])
         vis["/Grid"].set_property("visible", False)
         vis["/Axes"].set_property("visible", False)
-        target = np.array([0.0, 0.35, self.table_height + 0.1])
-        vis["/Cameras/default"].set_transform(tf.translation_matrix(target))
-        # Camera offset (1.5, -1.2, 1.0) in the cell frame, given in three.js's y-up frame.
-        vis["/Cameras/default/rotated/<object>"].set_property("position", [1.5, 1.0, 1.2])
+        self.set_camera(vis, [0.0, 0.25, self.table_height + 0.25], [1.1, -1.0, 0.75])
 
         th = self.table_height
         vis["cell/table"].set_object(g.Box([1.4, 1.4, 0.04]), g.MeshLambertMaterial(color=0xD8D8D8))

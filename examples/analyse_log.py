@@ -28,7 +28,7 @@ def main(log_path: str, out_dir: str) -> int:
     print(f"{len(decisions)} decisions, {waits} waited for a human error")
     for f in logs.export(log_path, Path(out_dir) / "csv", "csv"):
         print("wrote", f)
-    print("wrote", timeline.plot_task(log, Path(out_dir) / "timeline.png"))
+    print("wrote", timeline.save(timeline.task_figure(log), Path(out_dir) / "timeline.png"))
     return 0
 
 

@@ -69,6 +69,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     q = lsub.add_parser("timeline", help="a PNG timeline of the task in a log")
     q.add_argument("file", type=Path, help="an .lcmlog file")
     q.add_argument("--out", type=Path, required=True, help="output .png")
+    q.add_argument("--profile", default="", help="worker profile, for the title")
+    q.add_argument("--task", default="", help="task name or number, for the title")
     q.set_defaults(func=cmd_log_timeline)
 
     p = sub.add_parser(
@@ -116,7 +118,8 @@ def cmd_log_export(args: argparse.Namespace) -> int:
 def cmd_log_timeline(args: argparse.Namespace) -> int:
     from hrc_cpp import timeline
 
-    print(timeline.plot_task(args.file, args.out))
+    fig = timeline.task_figure(args.file, profile=args.profile, task=args.task)
+    print(timeline.save(fig, args.out))
     return 0
 
 

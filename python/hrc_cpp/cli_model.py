@@ -60,7 +60,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def cmd_fit(args: argparse.Namespace) -> int:
     from hrc_cpp.fit import SktFitter, WorkTimeFitter, fit_cell_model
     from hrc_cpp.io import read_any
-    from hrc_cpp.plots import trajectory_png
+    from hrc_cpp.plots import png_bytes, trajectory_figure
 
     trajs = [read_any(p, fps=args.fps) for p in args.inputs]
     model = fit_cell_model(
@@ -70,7 +70,7 @@ def cmd_fit(args: argparse.Namespace) -> int:
         fps=args.fps,
         progress=not args.quiet,
     )
-    png = trajectory_png(model, trajs)
+    png = png_bytes(trajectory_figure(model, trajs))
     model.save(args.out, extra_files={"trajectory.png": png})
     for tr in trajs:
         print(f"{tr.source}: {tr.report.summary()}")
@@ -126,7 +126,7 @@ def cmd_worklog(args: argparse.Namespace) -> int:
     from hrc_cpp.fit import track_trajectory
     from hrc_cpp.io import read_any
     from hrc_cpp.model import CellModel
-    from hrc_cpp.plots import worklog_png
+    from hrc_cpp.plots import png_bytes, worklog_figure
 
     model = CellModel.load(args.model)
     traj = read_any(args.input, fps=args.fps)
@@ -140,7 +140,8 @@ def cmd_worklog(args: argparse.Namespace) -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     _atomic_write(out, buf.getvalue().encode("utf-8"))
     png = out.with_suffix(".png")
-    _atomic_write(png, worklog_png(log, model.num_skts, t_range=(traj.t[0], traj.t[-1])))
+    fig = worklog_figure(log, model.num_skts, t_range=(traj.t[0], traj.t[-1]))
+    _atomic_write(png, png_bytes(fig))
     print(f"{traj.source}: {traj.report.summary()}")
     print(f"{len(log)} accesses of {model.num_skts} SKTs -> {out} and {png}")
     return 0

@@ -338,12 +338,12 @@ def synthetic_demo(
         alog = write_access_log(
             out_dir / "demonstration" / f"task_{i:02d}_access.lcmlog", work_logs[i], logs_[i]
         )
-        png = timeline.plot_task(
+        fig = timeline.task_figure(
             alog,
-            out_dir / f"timeline_task_{i:02d}.png",
             title=f"synthetic demonstration task {i}",
             skt_labels=[f"SKT {k} {s or ''}" for k, s in enumerate(stations)],
         )
+        png = timeline.save(fig, out_dir / f"timeline_task_{i:02d}.png")
         pictures.append(png)
         say(f"timeline -> {png}")
     return SyntheticResult(model, logs_, work_logs, acc, pictures, model_dir)
@@ -570,12 +570,10 @@ def run(
                 pdir / "evaluation" / f"task_{j:02d}.lcmlog",
             )
             if pictures:
-                t.picture = timeline.plot_task(
-                    t.log,
-                    t.log.with_suffix(".png"),
-                    title=f"{spec.name}, {cfg.mode} task {j}",
-                    skt_labels=labels,
+                fig = timeline.task_figure(
+                    t.log, profile=spec.name, mode=cfg.mode, task=j, skt_labels=labels
                 )
+                t.picture = timeline.save(fig, t.log.with_suffix(".png"))
             res.tasks.append(t)
             say(
                 f"{spec.name}: {cfg.mode} task {j}: access accuracy {t.access_accuracy:.3f} "

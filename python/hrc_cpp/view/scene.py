@@ -54,7 +54,7 @@ def text_texture(text: str, color: int, width_px: int = 512, height_px: int = 12
     fig = Figure(figsize=(width_px / 100, height_px / 100), dpi=100)
     FigureCanvasAgg(fig)
     fig.patch.set_facecolor(_hex(color))
-    fig.text(0.5, 0.5, text, ha="center", va="center", color="white", fontsize=30, weight="bold")
+    fig.text(0.5, 0.5, text, ha="center", va="center", color="white", fontsize=26, weight="bold")
     buf = _io.BytesIO()
     fig.savefig(buf, format="png", facecolor=fig.get_facecolor())
     return buf.getvalue()
@@ -148,7 +148,7 @@ class CellScene:
         vis["/Background"].set_property("bottom_color", [1.0, 1.0, 1.0])
         vis["/Grid"].set_property("visible", False)
         vis["/Axes"].set_property("visible", False)
-        self.set_camera(vis, [0.0, 0.25, self.table_height + 0.25], [1.1, -1.0, 0.75])
+        self.set_camera(vis, [0.0, 0.25, self.table_height + 0.2], [0.95, -0.9, 0.65])
 
         th = self.table_height
         vis["cell/table"].set_object(g.Box([1.4, 1.4, 0.04]), g.MeshLambertMaterial(color=0xD8D8D8))

@@ -75,6 +75,19 @@ def access_intervals(log: logs.Log) -> list[tuple[int, int, int]]:
     return sorted(out, key=lambda x: x[1])
 
 
+def feedback_groups(feedback: Sequence, min_gap_us: float) -> list[tuple[int, int, int, int]]:
+    """(first, last utime [us], correct task, count) per burst: consecutive feedback with
+    the same task number, each less than ``min_gap_us`` after the one before."""
+    out: list[list[int]] = []
+    for f in feedback:
+        if out and f.correct_task == out[-1][2] and f.utime - out[-1][1] < min_gap_us:
+            out[-1][1] = f.utime
+            out[-1][3] += 1
+        else:
+            out.append([f.utime, f.utime, f.correct_task, 1])
+    return [(a, b, task, n) for a, b, task, n in out]
+
+
 def run_mode(log: logs.Log) -> str:
     """The selection mode of the log's decisions ("" if it has none)."""
     modes = {d.mode for d in log.messages(logs.DECISION)}
@@ -158,12 +171,22 @@ def task_figure(
         )  # fmt: skip
     fbs = log.messages(logs.FEEDBACK)
     if fbs:
-        # Drawn above the task's level so that a mark never hides a command or another mark.
+        # Above the task's level, so that a mark never hides a command; a burst of the same
+        # number is one mark with its count, so that marks stay apart.
+        groups = feedback_groups(fbs, min_gap_us=(t1 - t0) / 30)
+        x = sec([g[0] for g in groups])
+        y = [g[2] + 0.3 for g in groups]
         ax_r.plot(
-            sec([f.utime for f in fbs]), [f.correct_task + 0.3 for f in fbs], "v", ms=8,
-            color=_HUMAN_ERROR_COLOR, mec="white", mew=0.8, ls="none", zorder=5,
-            label="worker feedback (task number)",
+            x, y, "v", ms=8, color=_HUMAN_ERROR_COLOR, mec="white", mew=0.8, ls="none",
+            zorder=5, label="worker feedback (task number)",
         )  # fmt: skip
+        for xi, yi, (_, end, _, n) in zip(x, y, groups, strict=True):
+            if n > 1:  # the burst's extent and count
+                ax_r.hlines(yi, xi, sec(end), color=_HUMAN_ERROR_COLOR, lw=1.2, zorder=4)
+                ax_r.annotate(
+                    f"×{n}", (xi, yi), xytext=(0, 5), textcoords="offset points", fontsize=9,
+                    color=_HUMAN_ERROR_COLOR, ha="left", va="bottom",
+                )  # fmt: skip
     ax_r.set_yticks(range(len(TASK_NAMES)), [f"{k} {n}" for k, n in enumerate(TASK_NAMES)])
     ax_r.set_ylim(-0.5, len(TASK_NAMES) - 0.3)
     ax_r.set_ylabel("robot task")

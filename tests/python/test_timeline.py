@@ -172,3 +172,18 @@ def test_trajectory_figure_has_a_legend_and_no_overlapping_labels(demo_trajector
     for (ta, a), (tb, b) in itertools.combinations(texts, 2):
         assert not a.overlaps(b), (ta, tb)
     assert plots.png_bytes(fig)[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_feedback_bursts_become_one_mark_with_a_count():
+    from types import SimpleNamespace as F
+
+    fbs = [F(utime=t, correct_task=k) for t, k in
+           [(0, 1), (500, 1), (1000, 1), (1200, 2), (5000, 1), (5600, 1)]]  # fmt: skip
+    assert timeline.feedback_groups(fbs, min_gap_us=750) == [
+        (0, 1000, 1, 3),
+        (1200, 1200, 2, 1),
+        (5000, 5600, 1, 2),
+    ]
+    assert timeline.feedback_groups(fbs, min_gap_us=1) == [
+        (f.utime, f.utime, f.correct_task, 1) for f in fbs
+    ]

@@ -180,6 +180,12 @@ def test_chromium_screenshot_of_replay_shows_arm_and_ellipsoids(recorded, tmp_pa
     assert arm.sum() > 300 and skt.sum() > 1000 and skeleton.sum() > 300, (arm.sum(), skt.sum())
     # the arm lies beyond the work stations from the camera: its pixels sit higher up
     assert np.nonzero(arm)[0].mean() < np.nonzero(skt)[0].mean()
+    # the robot's task at 12 s, from the log, is the one label drawn
+    states = logs.read(log_path).messages(logs.ROBOT_STATE)
+    task = max(next(s for s in reversed(states) if s.utime <= states[0].utime + 12e6).task, 0)
+    label = {k: hue_pixels(png, c).sum() for k, c in enumerate(sc.TASK_COLORS[1:], start=1)}
+    assert label[task] > 500
+    assert all(n < label[task] / 10 for k, n in label.items() if k != task), label  # edges
 
 
 def _free_port() -> int:
@@ -200,8 +206,9 @@ def _wait_port(port: int, timeout_s: float = 10.0) -> None:
 
 
 @pytest.mark.slow
-def test_live_view_over_tcpq_draws_what_the_bus_says(tmp_path):
+def test_live_view_over_tcpq_draws_what_the_bus_says(tmp_path, recorded):
     assert LCM_JAR.exists() and shutil.which("java"), "scripts/setup.sh installs liblcm-java"
+    worker = logs.read(recorded[0]).messages(logs.SKELETON)[300]  # the simulated worker
     model = CellModel.load(station_cell_model(tmp_path / "m"))
     port = _free_port()
     url = f"tcpq://127.0.0.1:{port}"
@@ -230,6 +237,7 @@ def test_live_view_over_tcpq_draws_what_the_bus_says(tmp_path):
                     r.utime = e.utime = int(time.time() * 1e6)
                     lc.publish(logs.ROBOT_STATE, r.encode())
                     lc.publish(logs.ACCESS, e.encode())
+                    lc.publish(logs.SKELETON, worker.encode())
                     time.sleep(0.05)
 
             th = threading.Thread(target=publish, daemon=True)
@@ -238,6 +246,7 @@ def test_live_view_over_tcpq_draws_what_the_bus_says(tmp_path):
             stop.set()
             th.join(timeout=5)
             assert live.received[logs.ROBOT_STATE] > 5 and live.accessed == {2}
+            assert live.received[logs.SKELETON] > 5
             assert live.decode_errors == 0
             png = screenshot(v.url, tmp_path / "live.png", (960, 600))
     finally:
@@ -246,3 +255,4 @@ def test_live_view_over_tcpq_draws_what_the_bus_says(tmp_path):
     assert hue_pixels(png, sc.ARM_COLOR).sum() > 300
     assert hue_pixels(png, sc.SKT_ACCESS_COLOR).sum() > 200  # WS3's SKT accessed: red
     assert hue_pixels(png, sc.TASK_COLORS[3]).sum() > 200  # the label of task 3
+    assert hue_pixels(png, sc.SKELETON_COLOR).sum() > 300

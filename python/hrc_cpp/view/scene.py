@@ -148,7 +148,7 @@ class CellScene:
         vis["/Background"].set_property("bottom_color", [1.0, 1.0, 1.0])
         vis["/Grid"].set_property("visible", False)
         vis["/Axes"].set_property("visible", False)
-        self.set_camera(vis, [0.0, 0.25, self.table_height + 0.2], [0.95, -0.9, 0.65])
+        self.set_camera(vis, [0.0, 0.2, self.table_height - 0.05], [1.15, -1.15, 0.6])
 
         th = self.table_height
         vis["cell/table"].set_object(g.Box([1.4, 1.4, 0.04]), g.MeshLambertMaterial(color=0xD8D8D8))

@@ -129,7 +129,7 @@ def task_figure(
         raise InputError(f"{log.path}: no {', '.join(wanted)} messages to draw a timeline from")
     t0, t1 = time_span(log)
 
-    def sec(us: float | np.ndarray) -> np.ndarray:
+    def sec(us: float | Sequence[float] | np.ndarray) -> np.ndarray:
         return (np.asarray(us, dtype=float) - t0) * 1e-6
 
     fig = Figure(figsize=(12, 8), layout="constrained")

@@ -160,14 +160,11 @@ def test_timeline_figure_legend_title_and_units():
     assert set(np.round(fb.get_ydata(), 6)).isdisjoint(np.round(cmd.get_ydata(), 6))
 
 
-def test_trajectory_figure_has_a_legend_and_no_overlapping_labels(demo_trajectories):
-    from hrc_cpp.fit import fit_cell_model
-
-    model: CellModel = fit_cell_model(demo_trajectories[:2], progress=False)
+def test_trajectory_figure_has_a_legend_and_no_overlapping_labels(demo_trajectories, tmp_path):
+    model = CellModel.load(station_cell_model(tmp_path / "m"))  # four SKTs 0.1-0.4 m apart
     fig = plots.trajectory_figure(model, demo_trajectories[:2])
     legend = [t.get_text() for t in fig.legends[0].texts]
-    assert legend[0] == "right wrist"
-    assert legend[1:] == [f"SKT {k}" for k in range(model.num_skts)]
+    assert legend == ["right wrist", "SKT 0 (WS1)", "SKT 1 (WS2)", "SKT 2 (WS3)", "SKT 3 (WS4)"]
     texts = [(t, b) for t, b in _texts(fig) if not t.lstrip("-−").replace(".", "").isdigit()]
     for (ta, a), (tb, b) in itertools.combinations(texts, 2):
         assert not a.overlaps(b), (ta, tb)

@@ -184,6 +184,7 @@ def test_chromium_screenshot_of_replay_shows_arm_and_ellipsoids(recorded, tmp_pa
     states = logs.read(log_path).messages(logs.ROBOT_STATE)
     task = max(next(s for s in reversed(states) if s.utime <= states[0].utime + 12e6).task, 0)
     label = {k: hue_pixels(png, c).sum() for k, c in enumerate(sc.TASK_COLORS[1:], start=1)}
+    assert task > 0, "seed 5 has the robot on a task at 12 s"
     assert label[task] > 500
     assert all(n < label[task] / 10 for k, n in label.items() if k != task), label  # edges
 

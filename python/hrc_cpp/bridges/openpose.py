@@ -330,7 +330,7 @@ class OpenPoseBridge:
             self.stats.empty += 1
             return
         self.stats.layouts[frame.layout] = self.stats.layouts.get(frame.layout, 0) + 1
-        msg = skeleton_message(frame, time.time() * 1e6, self.person_id)
+        msg = skeleton_message(frame, round(time.time() * 1e6), self.person_id)
         self.lc.publish(self.channel, msg.encode())
         self.stats.published += 1
 
@@ -343,8 +343,9 @@ class OpenPoseBridge:
         files = self._files()
         if not files:
             raise InputError(f"no .json files in {self.directory}")
-        numbers = [frame_number(p) for p in files]
-        if None in numbers or len(set(numbers)) != len(numbers):
+        named = [frame_number(p) for p in files]
+        numbers = [n for n in named if n is not None]
+        if len(set(numbers)) != len(files):
             numbers = list(range(len(files)))  # no counters in the names: one per file
         start = time.monotonic()
         for p, n in zip(files, numbers, strict=True):

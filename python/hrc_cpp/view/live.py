@@ -4,6 +4,7 @@ channel, the loop draws what changed at most ``max_rate_hz`` times a second."""
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import lcm
 
@@ -38,10 +39,10 @@ class LiveView:
             raise InputError(f"cannot open LCM URL {lcm_url!r}: {e}") from e
         self.vis, self.scene = vis, scene
         self._types = logs.message_types()
-        self._latest: dict[str, object] = {}
+        self._latest: dict[str, Any] = {}
         self._changed: set[str] = set()
         self.accessed: set[int] = set()
-        self.decision = None
+        self.decision: Any = None  # the latest selection_decision_t
         self.received = dict.fromkeys(CHANNELS, 0)
         self.decode_errors = 0
         for c in CHANNELS:

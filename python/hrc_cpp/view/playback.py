@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -12,7 +13,7 @@ from hrc_cpp import InputError, logs, timeline
 from hrc_cpp.view._meshcat import meshcat
 from hrc_cpp.view.scene import CellScene
 
-Animation = meshcat.animation.Animation
+Animation: Any = meshcat.animation.Animation
 
 
 @dataclass
@@ -23,7 +24,7 @@ class Replay:
     fps: float
     duration_s: float  # message time from the log's first to its last message [s]
     shown_at_s: float  # the state drawn before the animation is played [s]
-    animation: Animation  # what was sent (keyframes equal to both neighbours dropped)
+    animation: Any  # the meshcat Animation sent (keyframes equal to both neighbours dropped)
 
 
 class _Latest:
@@ -39,7 +40,7 @@ class _Latest:
         return self.messages[i] if i >= 0 else None
 
 
-def _compact(anim: Animation) -> None:
+def _compact(anim: Any) -> None:
     """Drop keyframes equal to both neighbours (exact for step and linear tracks)."""
     for clip in anim.clips.values():
         for track in clip.tracks.values():

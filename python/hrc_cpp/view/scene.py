@@ -262,7 +262,9 @@ class CellScene:
         for k in range(len(TASK_NAMES)):
             _set_visible(target[f"robot/task/{k}"], k == task)
 
-    def show_skeleton(self, target, position: np.ndarray, confidence: Sequence[float]) -> None:
+    def show_skeleton(
+        self, target, position: np.ndarray, confidence: np.ndarray | Sequence[float]
+    ) -> None:
         """Joints and bones; a joint not seen (NaN or confidence 0) is hidden with its bones."""
         position = np.asarray(position, dtype=float).reshape(-1, 3)
         seen = np.isfinite(position).all(axis=1) & (np.asarray(confidence) > 0)

@@ -4,6 +4,7 @@ and what a real headless Chromium draws from meshcat's page, replayed and live o
 from __future__ import annotations
 
 import math
+import re
 import shutil
 import socket
 import subprocess
@@ -19,6 +20,7 @@ from hrc_cpp._core import robot, runtime
 from hrc_cpp.model import CellModel, SktParams
 from hrc_cpp.view import CellScene, LiveView, Viewer, replay, screenshot
 from hrc_cpp.view import scene as sc
+from hrc_cpp.view.server import page_dom
 from matplotlib.colors import rgb_to_hsv
 from matplotlib.image import imread
 
@@ -151,6 +153,19 @@ def test_replay_tracks_follow_the_log(recorded):
                 if e.skt == k and e.utime <= now:
                     inside = e.kind == msg.access_event_t.ENTER
             assert vis[i] == inside, (k, f)
+
+
+@pytest.mark.slow
+def test_replay_gives_the_page_a_time_slider(recorded):
+    log_path, model_dir = recorded
+    with Viewer() as v:
+        empty = page_dom(v.url)
+        replay(v.vis, CellScene(CellModel.load(model_dir)), log_path, fps=5.0)
+        dom = page_dom(v.url)
+    slider = re.compile(r'<li class="cr number has-slider">.*?property-name">time<')
+    folder = dom[dom.index('<li class="title">Animations</li>') :]
+    assert slider.search(folder) and "play" in folder and "timeScale" in folder
+    assert not slider.search(empty)  # no animation, no slider
 
 
 def test_replay_says_what_is_wrong(tmp_path, recorded):

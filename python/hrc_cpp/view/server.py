@@ -79,19 +79,8 @@ def chromium() -> str:
     raise InputError("no chromium found: apt-get install chromium (scripts/setup.sh installs it)")
 
 
-def screenshot(
-    url: str,
-    png: str | os.PathLike,
-    size: tuple[int, int] = (1280, 800),
-    wait_ms: int = 6000,
-    timeout_s: float = 120.0,
-) -> Path:
-    """Render ``url`` in headless Chromium (software WebGL) and write a PNG.
-
-    ``wait_ms`` is Chromium's virtual-time budget: how long the page may load and draw.
-    """
-    png = Path(png).resolve()
-    png.parent.mkdir(parents=True, exist_ok=True)
+def _headless(url: str, args: list[str], wait_ms: int, timeout_s: float) -> str:
+    """Run headless Chromium (software WebGL) on ``url`` with ``args``; returns stdout."""
     with tempfile.TemporaryDirectory(prefix="hrc-chromium-") as profile:
         cmd = [
             chromium(),
@@ -103,14 +92,37 @@ def screenshot(
             "--no-first-run",
             "--hide-scrollbars",
             f"--user-data-dir={profile}",
-            f"--window-size={size[0]},{size[1]}",
             f"--virtual-time-budget={wait_ms}",
-            f"--screenshot={png}",
+            *args,
             url,
         ]
         r = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s)
-    if r.returncode != 0 or not png.is_file():
-        raise RuntimeError(
-            f"chromium screenshot of {url} failed ({r.returncode}): {r.stderr[-800:]}"
-        )
+    if r.returncode != 0:
+        raise RuntimeError(f"chromium on {url} failed ({r.returncode}): {r.stderr[-800:]}")
+    return r.stdout
+
+
+def screenshot(
+    url: str,
+    png: str | os.PathLike,
+    size: tuple[int, int] = (1280, 800),
+    wait_ms: int = 6000,
+    timeout_s: float = 120.0,
+) -> Path:
+    """Render ``url`` in headless Chromium and write a PNG.
+
+    ``wait_ms`` is Chromium's virtual-time budget: how long the page may load and draw.
+    """
+    png = Path(png).resolve()
+    png.parent.mkdir(parents=True, exist_ok=True)
+    _headless(
+        url, [f"--window-size={size[0]},{size[1]}", f"--screenshot={png}"], wait_ms, timeout_s
+    )
+    if not png.is_file():
+        raise RuntimeError(f"chromium wrote no screenshot of {url} to {png}")
     return png
+
+
+def page_dom(url: str, wait_ms: int = 3000, timeout_s: float = 120.0) -> str:
+    """The page's DOM after ``wait_ms`` in headless Chromium (e.g. to find its controls)."""
+    return _headless(url, ["--dump-dom"], wait_ms, timeout_s)

@@ -110,6 +110,7 @@ def cell_small(path: Path) -> None:
         e.estimated_next_skt = 0
         e.num_skts = 4
         e.next_skt_prob = [0.7, 0.1, 0.1, 0.1]
+        e.completed_accesses = [i, 0, 0, 0]
         events.append((e.utime, "HRC_TASK_ESTIMATE", e.encode()))
 
     for i, task in enumerate([1, 3]):

@@ -138,8 +138,22 @@ def test_missing_profiles():
 
 
 def test_bad_mode():
-    msg = _err('profiles = ["skilled"]\nmode = "after_learning"')
-    assert "mode: 'after_learning' is not a mode; use one of operator, rule_based" in msg
+    msg = _err('profiles = ["skilled"]\nmode = "after-learning"')
+    assert (
+        "mode: 'after-learning' is not a mode; use one of operator, rule_based, training, "
+        "after_learning" in msg
+    )
+
+
+def test_learning_keys():
+    cfg = config.loads(
+        'profiles = ["skilled"]\nmode = "after_learning"\nlearning_dir = "out/x"\n'
+        "reteach = true\nask_margin = 0.5\n"
+    )
+    assert cfg.mode == "after_learning" and cfg.reteach and cfg.ask_margin == 0.5
+    assert cfg.journal("skilled") == Path("out/x/skilled/teaching.journal")
+    assert "ask_margin" in _err('profiles = ["skilled"]\nask_margin = -1')
+    assert "reteach" in _err('profiles = ["skilled"]\nreteach = 1')
 
 
 def test_bad_profile_name_suggests():

@@ -120,6 +120,15 @@ void LcmBus::count_decode_error(const std::string& channel) {
   }
 }
 
+void LcmBus::count_rejected(const std::string& channel, const std::string& why) {
+  if (stats_[channel].rejected++ == 0) {
+    std::fprintf(stderr,
+                 "hrc: a message on %s was rejected (%s); further ones on this channel are "
+                 "counted silently\n",
+                 channel.c_str(), why.c_str());
+  }
+}
+
 void LcmBus::flush_log() {
   if (log_) std::fflush(log_->getFilePtr());
 }

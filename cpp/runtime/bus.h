@@ -38,6 +38,8 @@ struct ChannelStats {
   int64_t published = 0;      ///< messages this bus published on the channel
   int64_t received = 0;       ///< messages this bus received on the channel
   int64_t decode_errors = 0;  ///< received messages a typed handler could not decode
+  /// Decoded messages a component refused: stamped beyond the clock, another run's tick.
+  int64_t rejected = 0;
 };
 
 /// Publish bytes, subscribe handlers to channel regexes, handle what has arrived.
@@ -67,6 +69,9 @@ class Bus {
 
   /// Records one decode failure on @p channel (the typed helpers call this).
   virtual void count_decode_error(const std::string& channel) = 0;
+  /// Records one decoded message on @p channel that a component refused, @p why in a few
+  /// words (printed for the first one per channel).
+  virtual void count_rejected(const std::string& channel, const std::string& why) = 0;
 
   /// Encodes and publishes an lcm-gen message.
   template <typename Msg>
@@ -119,6 +124,7 @@ class LcmBus final : public Bus {
   int handle_pending(int timeout_ms = 0) override;
   std::map<std::string, ChannelStats> stats() const override;
   void count_decode_error(const std::string& channel) override;
+  void count_rejected(const std::string& channel, const std::string& why) override;
 
   /// The URL the bus was opened on.
   const std::string& url() const { return url_; }

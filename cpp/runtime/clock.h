@@ -70,6 +70,8 @@ class LockstepOwner {
   /// Publishes the end-of-run tick (step -1).
   void finish(int64_t utime);
 
+  /// The id of this run, announced in the handshake and carried by every tick.
+  int64_t run_id() const { return run_id_; }
   /// Wall time spent waiting for acks so far [s].
   double wait_s() const { return wait_s_; }
   /// Called on every pass of the ack wait (e.g. to service a second bus in this
@@ -83,6 +85,7 @@ class LockstepOwner {
   Bus& bus_;
   std::vector<std::string> followers_;
   int ack_timeout_ms_;
+  int64_t run_id_ = 0;
   int64_t waiting_step_ = -2;
   std::set<std::string> acked_;
   double wait_s_ = 0.0;

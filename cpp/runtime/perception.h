@@ -29,9 +29,15 @@ struct RecognizerCounts {
   int64_t frames = 0;           ///< skeleton frames received
   int64_t nan_wrist = 0;        ///< right wrist NaN or not finite: a missing sample
   int64_t backwards_time = 0;   ///< utime not after the previous frame's: skipped
+  int64_t future_time = 0;      ///< utime beyond the clock + tolerance: rejected
   int64_t malformed = 0;        ///< num_joints too small for the right wrist: skipped
   int64_t events = 0;           ///< access events published
 };
+
+/// How far a frame may be stamped ahead of the recognizer's clock [us]: one camera
+/// period at 30 Hz and some skew. A frame further ahead is rejected, so one stamped far
+/// in the future cannot make every later real frame look "backwards".
+inline constexpr int64_t kFrameFutureToleranceUs = 50000;
 
 /// HRC_SKELETON → HRC_ACCESS (paper 000 §III.B): the right wrist of person 0 through the
 /// hysteresis access tracker. Bad frames are counted and skipped, never thrown.

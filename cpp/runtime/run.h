@@ -98,6 +98,7 @@ struct TaskSummary {
   int64_t control_steps = 0;      ///< control periods (physics or idle)
   std::map<std::string, ChannelStats> messages;  ///< per channel
   int64_t decode_errors = 0;      ///< over all channels
+  int64_t rejected = 0;           ///< decoded messages refused, over all channels
   int64_t logged_events = 0;
 
   std::string to_string() const;

@@ -1,0 +1,276 @@
+// The hostile messages the issue saw on the bus, each replayed: a zero-length string, a
+// huge array count, a frame stamped in the future, a spoofed end-of-run tick, a forged
+// ack; one by one on a bus, then all together into a whole cell run on memq://.
+#include <gtest/gtest.h>
+
+#include <functional>
+#include <hrc/selection_decision_t.hpp>
+#include <hrc/sim_clock_t.hpp>
+#include <hrc/skeleton_t.hpp>
+
+#include "counting_new.h"  // the one definition of the allocation counter in runtime_test
+#include "hostile_messages.h"
+#include "runtime/clock.h"
+#include "runtime/perception.h"
+#include "runtime/run.h"
+#include "station_model.h"
+
+namespace hrc::runtime {
+namespace {
+
+using testing::bytes_allocated_on_this_thread;
+using testing::encode;
+using testing::skeleton_header;
+using testing::zero_length_last_string;
+
+void publish(Bus& bus, const std::string& channel, const std::vector<uint8_t>& b) {
+  bus.publish(channel, b.data(), static_cast<int>(b.size()));
+}
+
+TEST(SeenTest, ZeroLengthStringsAreCountedNotThrown) {
+  LcmBus bus("memq://");
+  int delivered = 0;
+  bus.subscribe_msg<hrc::sim_clock_t>(
+      kChannelSimAck, [&](const std::string&, const hrc::sim_clock_t&) { ++delivered; });
+  bus.subscribe_msg<hrc::selection_decision_t>(
+      kChannelDecision,
+      [&](const std::string&, const hrc::selection_decision_t&) { ++delivered; });
+  const auto clock = zero_length_last_string(encode(hrc::sim_clock_t{}));
+  const auto decision = zero_length_last_string(encode(hrc::selection_decision_t{}));
+  publish(bus, kChannelSimAck, clock);
+  publish(bus, kChannelDecision, decision);
+  EXPECT_NO_THROW(bus.handle_pending());
+  EXPECT_EQ(delivered, 0);
+  EXPECT_EQ(bus.stats()[kChannelSimAck].decode_errors, 1);
+  EXPECT_EQ(bus.stats()[kChannelDecision].decode_errors, 1);
+}
+
+TEST(SeenTest, HugeSkeletonCountIsRefusedBeforeAnythingIsAllocated) {
+  LcmBus bus("memq://");
+  int delivered = 0;
+  bus.subscribe_msg<hrc::skeleton_t>(
+      kChannelSkeleton, [&](const std::string&, const hrc::skeleton_t&) { ++delivered; });
+  // 2^20 joints in a 32-byte message: the generated decoder would resize to 24 MiB of
+  // vectors before finding no payload (the issue's 3.5 GB used ~1.5e8).
+  const auto header = skeleton_header<hrc::skeleton_t>(1 << 20);
+  ASSERT_EQ(header.size(), 32u);
+  const auto negative = skeleton_header<hrc::skeleton_t>(-7);
+  publish(bus, kChannelSkeleton, header);
+  publish(bus, kChannelSkeleton, negative);
+  const int64_t before = bytes_allocated_on_this_thread();
+  EXPECT_NO_THROW(bus.handle_pending());
+  // memq copies each message (< 100 bytes) and the handler makes a Msg: a few hundred
+  // bytes, nothing near the claimed size.
+  EXPECT_LT(bytes_allocated_on_this_thread() - before, 4096);
+  EXPECT_EQ(delivered, 0);
+  EXPECT_EQ(bus.stats()[kChannelSkeleton].decode_errors, 2);
+}
+
+hrc::skeleton_t frame(int64_t utime, const Eigen::Vector3d& wrist) {
+  hrc::skeleton_t s{};
+  s.utime = utime;
+  s.num_joints = 18;
+  s.position.assign(18, std::vector<double>{0.0, -0.5, 1.2});
+  s.position[4] = {wrist.x(), wrist.y(), wrist.z()};
+  s.confidence.assign(18, 1.0f);
+  return s;
+}
+
+// Runs the recognizer on a dwell at WS1, with @p extra published before frame @p at;
+// returns the access events.
+std::vector<hrc::access_event_t> dwell(const std::function<void(Bus&, int64_t)>& extra,
+                                       RecognizerCounts* counts = nullptr,
+                                       int64_t* rejected = nullptr) {
+  const CellModel model = load_cell_model(testing::write_station_model("hostile_recognizer"));
+  LcmBus bus("memq://");
+  AccessRecognizer dut(model);
+  dut.on_start(bus, 0);
+  std::vector<hrc::access_event_t> events;
+  bus.subscribe_msg<hrc::access_event_t>(
+      kChannelAccess,
+      [&](const std::string&, const hrc::access_event_t& e) { events.push_back(e); });
+  const Eigen::Vector3d ws1 = CellLayout().position(Station::kWs1);
+  const Eigen::Vector3d away(0.0, -0.4, 1.1);
+  for (int i = 0; i < 90; ++i) {
+    const int64_t t = 1000000 + 33333 * i;
+    extra(bus, t);
+    bus.publish_msg(kChannelSkeleton, frame(t, i >= 10 && i < 70 ? ws1 : away));
+    bus.handle_pending();
+    dut.on_tick(t);  // the clock's time: the frame was captured now
+    bus.handle_pending();
+  }
+  if (counts) *counts = dut.counts();
+  if (rejected) *rejected = bus.stats()[kChannelSkeleton].rejected;
+  return events;
+}
+
+TEST(SeenTest, FrameStampedInTheFutureIsRejectedAndDoesNotPoisonLaterFrames) {
+  const auto clean = dwell([](Bus&, int64_t) {});
+  ASSERT_EQ(clean.size(), 2u);  // enter, exit
+  RecognizerCounts counts;
+  int64_t rejected = 0;
+  const auto hostile = dwell(
+      [](Bus& bus, int64_t t) {
+        if (t == 1000000 + 33333 * 5) bus.publish_msg(kChannelSkeleton, frame(t + 60000000, {}));
+      },
+      &counts, &rejected);
+  ASSERT_EQ(hostile.size(), clean.size());
+  for (size_t i = 0; i < clean.size(); ++i) {
+    EXPECT_EQ(encode(hostile[i]), encode(clean[i])) << "event " << i;
+  }
+  EXPECT_EQ(counts.future_time, 1);
+  EXPECT_EQ(counts.backwards_time, 0);
+  EXPECT_EQ(rejected, 1);
+}
+
+TEST(SeenTest, FrameWithinTheToleranceIsAccepted) {
+  RecognizerCounts counts;
+  dwell(
+      [](Bus& bus, int64_t t) {
+        if (t == 1000000) bus.publish_msg(kChannelSkeleton, frame(t - 1000, {}));
+      },
+      &counts);
+  EXPECT_EQ(counts.future_time, 0);
+  EXPECT_EQ(counts.frames, 91);
+  // A frame stamped exactly the tolerance ahead is still a frame; the real frames of that
+  // tick and the next (both before it) are skipped as backwards, no more.
+  counts = {};
+  dwell(
+      [](Bus& bus, int64_t t) {
+        if (t == 1000000) bus.publish_msg(kChannelSkeleton, frame(t + kFrameFutureToleranceUs, {}));
+      },
+      &counts);
+  EXPECT_EQ(counts.future_time, 0);
+  EXPECT_EQ(counts.backwards_time, 2);
+}
+
+TEST(SeenTest, SpoofedEndOfRunTickIsRejectedAndTheRunGoesOn) {
+  LcmBus bus("memq://");
+  std::vector<int64_t> steps;
+  LockstepFollower f(bus, "f", [&](int64_t s, int64_t) { steps.push_back(s); });
+  LockstepOwner owner(bus, {"f"}, 1000);
+  owner.handshake(0, 1000);
+  owner.tick(1, 10000);
+  hrc::sim_clock_t spoof{};
+  spoof.step = -1;
+  spoof.utime = 37000000;
+  spoof.run_id = owner.run_id() + 1;
+  bus.publish_msg(kChannelSimClock, spoof);
+  owner.tick(2, 20000);
+  EXPECT_FALSE(f.finished());
+  owner.tick(3, 30000);
+  owner.finish(40000);
+  bus.handle_pending();
+  EXPECT_TRUE(f.finished());
+  EXPECT_EQ(steps, (std::vector<int64_t>{0, 1, 2, 3}));
+  EXPECT_EQ(bus.stats()[kChannelSimClock].rejected, 1);
+}
+
+TEST(SeenTest, ForgedAckDoesNotStandInForAMissingFollower) {
+  LcmBus bus("memq://");
+  LockstepFollower a(bus, "a", [](int64_t, int64_t) {});
+  LockstepOwner owner(bus, {"a", "ghost"}, 300);
+  hrc::sim_clock_t forged{};
+  forged.step = 1;
+  forged.utime = 10;
+  forged.component = "ghost";
+  forged.run_id = owner.run_id() ^ 1;
+  bus.publish_msg(kChannelSimAck, forged);
+  EXPECT_THROW(owner.tick(1, 10), Error);
+  EXPECT_EQ(bus.stats()[kChannelSimAck].rejected, 1);
+}
+
+// The cell as hrc_runtime's processes run it, every component following the lockstep
+// clock, here on one memq:// bus. @p inject(bus, step, utime, run_id) may publish before
+// each tick.
+using Injector = std::function<void(Bus&, int64_t, int64_t)>;
+TaskSummary run_cell(const RunConfig& config, const Injector& inject, bool* finished_early) {
+  LcmBus bus(config.lcm_url);
+  DecisionTally tally(bus);
+  ComponentSet set = make_components(config, {"all"});
+  for (auto& c : set.components) c->on_start(bus, 0);
+  int64_t now = 0;
+  LockstepFollower follower(bus, "cell", [&](int64_t, int64_t t) {
+    now = t;
+    for (auto& c : set.components) c->on_tick(t);
+  });
+  LockstepOwner owner(bus, {"cell"}, 10000);
+  owner.handshake(0, 5000);
+  const auto end_us = static_cast<int64_t>(config.duration_s * 1e6);
+  int64_t step = 1;
+  *finished_early = false;
+  for (int64_t t = config.tick_us; t <= end_us; t += config.tick_us, ++step) {
+    inject(bus, step, t);
+    owner.tick(step, t);
+    if (follower.finished()) *finished_early = true;
+  }
+  owner.finish(end_us);
+  bus.handle_pending();
+  return summarize(config, set, bus, tally, 1e-6 * static_cast<double>(now), 0.0);
+}
+
+TEST(HostileRunTest, EverySeenMessageLeavesTheDecisionsOfACleanRun) {
+  RunConfig c;
+  c.seed = 9;
+  c.mode = "rule_based";
+  c.model_dir = testing::write_station_model("hostile_run_model");
+  c.duration_s = 20.0;
+  c.stop_when_finished = false;
+  bool early = false;
+  const TaskSummary clean = run_cell(c, [](Bus&, int64_t, int64_t) {}, &early);
+  ASSERT_FALSE(early);
+  ASSERT_GT(clean.decisions, 5);
+  EXPECT_EQ(clean.decode_errors, 0);
+  EXPECT_EQ(clean.rejected, 0);
+
+  std::mt19937_64 rng(4242);
+  const std::vector<uint8_t> good_frame = encode(frame(0, {}));
+  int64_t random_bodies = 0;
+  const TaskSummary hostile = run_cell(
+      c,
+      [&](Bus& bus, int64_t step, int64_t t) {
+        if (step == 100) {
+          publish(bus, kChannelSimClock, zero_length_last_string(encode(hrc::sim_clock_t{})));
+          publish(bus, kChannelSimAck, zero_length_last_string(encode(hrc::sim_clock_t{})));
+          publish(bus, kChannelDecision,
+                  zero_length_last_string(encode(hrc::selection_decision_t{})));
+        } else if (step == 300) {
+          bus.publish_msg(kChannelSkeleton, frame(t + 30000000, {0.4, 0.2, 0.8}));
+        } else if (step == 500) {
+          publish(bus, kChannelSkeleton, skeleton_header<hrc::skeleton_t>(150000000));
+        } else if (step > 600 && step <= 700) {  // random bodies after a valid fingerprint
+          std::vector<uint8_t> b = good_frame;
+          for (size_t i = 8; i < b.size(); ++i) b[i] = static_cast<uint8_t>(rng());
+          publish(bus, kChannelSkeleton, b);
+          ++random_bodies;
+        } else if (step == 800) {
+          hrc::sim_clock_t end{};
+          end.step = -1;
+          end.utime = t;
+          end.run_id = 1;  // the owner draws a random 64-bit id: not this one
+          bus.publish_msg(kChannelSimClock, end);
+        }
+      },
+      &early);
+  EXPECT_FALSE(early);
+  EXPECT_DOUBLE_EQ(hostile.sim_duration_s, clean.sim_duration_s);
+  EXPECT_EQ(hostile.decisions, clean.decisions);
+  EXPECT_EQ(hostile.decisions_per_task, clean.decisions_per_task);
+  EXPECT_EQ(hostile.wrong_decisions, clean.wrong_decisions);
+  EXPECT_EQ(hostile.robot_tasks_done, clean.robot_tasks_done);
+  EXPECT_EQ(hostile.access.recognized, clean.access.recognized);
+  // Counted where they arrived: three zero-length strings, the huge header, the random
+  // bodies (a random num_joints matches the body's length with odds 2^-32).
+  EXPECT_EQ(hostile.messages.at(kChannelSimClock).decode_errors, 1);
+  EXPECT_EQ(hostile.messages.at(kChannelSimAck).decode_errors, 1);
+  EXPECT_EQ(hostile.messages.at(kChannelDecision).decode_errors, 1);
+  EXPECT_EQ(hostile.messages.at(kChannelSkeleton).decode_errors, 1 + random_bodies);
+  EXPECT_EQ(hostile.messages.at(kChannelSimClock).rejected, 1);  // the spoofed end
+  EXPECT_GE(hostile.messages.at(kChannelSkeleton).rejected, 1);  // the future frame
+  EXPECT_EQ(hostile.recognizer.future_time, hostile.messages.at(kChannelSkeleton).rejected);
+  EXPECT_GT(hostile.rejected + hostile.decode_errors, 0);
+  std::cerr << "clean:   " << clean.to_string() << "\nhostile: " << hostile.to_string() << "\n";
+}
+
+}  // namespace
+}  // namespace hrc::runtime

@@ -4,6 +4,10 @@
 //   hrc_runtime --component all --model DIR --seed 7 --log run.lcmlog      (embedded, memq://)
 //   hrc_runtime --clock-owner --expect worker,robot --lcm tcpq://127.0.0.1:7700 ...
 //   hrc_runtime --component worker --lcm tcpq://127.0.0.1:7700 ...         (a follower)
+//
+// Exit status: 0 the run completed and every message was accepted; 3 it completed but
+// messages were refused (undecodable, stamped beyond the clock, another run's clock):
+// the summary's decode_errors and rejected say where; 2 bad input; 1 any other error.
 #include <chrono>
 #include <cstdlib>
 #include <fstream>
@@ -38,7 +42,14 @@ const char* kUsage =
     "  --clock-owner       own the simulated clock and tick it\n"
     "  --expect NAMES      with --clock-owner: comma-separated follower names to wait for\n"
     "  --name NAME         this follower's name in acks (default: its components, joined by +)\n"
-    "  --no-early-stop     run the full duration even when the task is finished\n";
+    "  --no-early-stop     run the full duration even when the task is finished\n"
+    "  --run-id N          lockstep run id: the owner announces N (default: a random one);\n"
+    "                      a follower given N ignores every other run's clock\n"
+    "exit status: 0 done, 3 done but messages were refused (see the summary), 2 bad input,\n"
+    "1 other errors\n";
+
+/// The exit status of a run that completed but refused messages (docs/hostile_messages.md).
+constexpr int kExitRefusedMessages = 3;
 
 std::vector<std::string> split(const std::string& s) {
   std::vector<std::string> out;
@@ -54,7 +65,7 @@ nlohmann::json to_json(const hrc::runtime::TaskSummary& s) {
   nlohmann::json m = nlohmann::json::object();
   for (const auto& [ch, st] : s.messages) {
     m[ch] = {{"published", st.published}, {"received", st.received},
-             {"decode_errors", st.decode_errors}};
+             {"decode_errors", st.decode_errors}, {"rejected", st.rejected}};
   }
   const double acc = s.access.rate();
   return {{"mode", s.mode},
@@ -77,7 +88,9 @@ nlohmann::json to_json(const hrc::runtime::TaskSummary& s) {
           {"robot_tasks_done", s.robot_tasks_done},
           {"nan_wrist_frames", s.recognizer.nan_wrist},
           {"backwards_frames", s.recognizer.backwards_time},
+          {"future_frames", s.recognizer.future_time},
           {"decode_errors", s.decode_errors},
+          {"rejected", s.rejected},
           {"messages", m}};
 }
 
@@ -100,6 +113,7 @@ int run(int argc, char** argv) {
   std::vector<std::string> expect;
   std::string summary, name;
   bool owner = false;
+  int64_t run_id = 0;
   std::string profile = "average";
   std::map<std::string, std::string> overrides;
   for (int i = 1; i < argc; ++i) {
@@ -142,6 +156,9 @@ int run(int argc, char** argv) {
       expect = split(value());
     } else if (a == "--name") {
       name = value();
+    } else if (a == "--run-id") {
+      run_id = std::stoll(value());
+      if (run_id == 0) throw hrc::InputError("--run-id must not be 0 (0 means: draw one)");
     } else if (a == "--no-early-stop") {
       cfg.stop_when_finished = false;
     } else if (a == "--help" || a == "-h") {
@@ -161,8 +178,9 @@ int run(int argc, char** argv) {
     if (!(components.size() == 1 && components[0] == "all")) {
       throw hrc::InputError("on memq:// every component runs in this process: use --component all");
     }
-    write_summary(summary, hrc::runtime::EmbeddedRun(cfg).run());
-    return 0;
+    const hrc::runtime::TaskSummary s = hrc::runtime::EmbeddedRun(cfg).run();
+    write_summary(summary, s);
+    return s.decode_errors + s.rejected > 0 ? kExitRefusedMessages : 0;
   }
 
   const auto wall0 = std::chrono::steady_clock::now();
@@ -182,16 +200,19 @@ int run(int argc, char** argv) {
     tally = std::make_unique<hrc::runtime::DecisionTally>(*bus);
     for (auto& c : set.components) c->on_start(*bus, 0);
     follower = std::make_unique<hrc::runtime::LockstepFollower>(
-        *bus, name, [&](int64_t, int64_t utime) {
+        *bus, name,
+        [&](int64_t, int64_t utime) {
           now = utime;
           for (auto& c : set.components) c->on_tick(utime);
-        });
+        },
+        run_id);
   }
+  int64_t refused = 0;  // messages refused on this process's buses
   if (owner) {
     hrc::runtime::LcmBus clock_bus(cfg.lcm_url);
     std::vector<std::string> followers = expect;
     if (follower) followers.push_back(name);
-    hrc::runtime::LockstepOwner lockstep(clock_bus, followers);
+    hrc::runtime::LockstepOwner lockstep(clock_bus, followers, 10000, run_id);
     if (bus) lockstep.set_pump([&] { bus->handle_pending(0); });
     lockstep.handshake(0);
     const auto end_us = static_cast<int64_t>(std::llround(cfg.duration_s * 1e6));
@@ -203,6 +224,11 @@ int run(int argc, char** argv) {
     if (bus) {
       for (int i = 0; i < 50 && !follower->finished(); ++i) bus->handle_pending(10);
     }
+    for (const auto& [ch, st] : clock_bus.stats()) refused += st.decode_errors + st.rejected;
+    if (refused > 0) {
+      std::cerr << "hrc_runtime: clock owner: " << refused
+                << " messages refused on the clock's connection\n";
+    }
   } else if (follower) {
     follower->run();
   }
@@ -210,10 +236,12 @@ int run(int argc, char** argv) {
     bus->flush_log();
     const double wall =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-    write_summary(summary, hrc::runtime::summarize(cfg, set, *bus, *tally,
-                                                   1e-6 * static_cast<double>(now), wall));
+    const hrc::runtime::TaskSummary s =
+        hrc::runtime::summarize(cfg, set, *bus, *tally, 1e-6 * static_cast<double>(now), wall);
+    write_summary(summary, s);
+    refused += s.decode_errors + s.rejected;
   }
-  return 0;
+  return refused > 0 ? kExitRefusedMessages : 0;
 }
 
 }  // namespace

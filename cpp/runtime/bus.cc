@@ -111,12 +111,16 @@ int LcmBus::handle_pending(int timeout_ms) {
 
 std::map<std::string, ChannelStats> LcmBus::stats() const { return stats_; }
 
-void LcmBus::count_decode_error(const std::string& channel) {
-  if (stats_[channel].decode_errors++ == 0) {
+void LcmBus::count_decode_error(const std::string& channel, const char* why) {
+  ChannelStats& st = stats_[channel];
+  auto [at, first] = decode_error_at_.try_emplace(channel, st.received);
+  if (!first && at->second == st.received) return;  // this message is counted already
+  at->second = st.received;
+  if (st.decode_errors++ == 0) {
     std::fprintf(stderr,
-                 "hrc: a message on %s could not be decoded (wrong type or truncated); "
-                 "further ones on this channel are counted silently\n",
-                 channel.c_str());
+                 "hrc: a message on %s could not be decoded (%s); further ones on this "
+                 "channel are counted silently\n",
+                 channel.c_str(), why);
   }
 }
 

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "common/error.h"
+#include "runtime/guarded_decode.h"
 
 namespace lcm {
 class LCM;
@@ -37,15 +38,18 @@ inline constexpr const char* kChannelSimAck = "HRC_SIM_ACK";
 struct ChannelStats {
   int64_t published = 0;      ///< messages this bus published on the channel
   int64_t received = 0;       ///< messages this bus received on the channel
-  int64_t decode_errors = 0;  ///< received messages a typed handler could not decode
+  /// Received messages the typed handlers could not decode (once per message, however
+  /// many handlers tried).
+  int64_t decode_errors = 0;
   /// Decoded messages a component refused: stamped beyond the clock, another run's tick.
   int64_t rejected = 0;
 };
 
 /// Publish bytes, subscribe handlers to channel regexes, handle what has arrived.
 /// Typed helpers encode and decode lcm-gen types; a message a typed handler cannot
-/// decode (wrong fingerprint, truncated, a foreign type on our channel) is counted per
-/// channel and skipped, never thrown.
+/// decode (wrong fingerprint, truncated, a count or string length that does not fit its
+/// payload, a foreign type on our channel) is counted per channel and skipped, never
+/// thrown, and nothing is allocated for it (guarded_decode.h).
 class Bus {
  public:
   /// A raw message handler: channel, payload, payload size [bytes].
@@ -67,8 +71,9 @@ class Bus {
   /// Counters per channel, for channels that saw any traffic.
   virtual std::map<std::string, ChannelStats> stats() const = 0;
 
-  /// Records one decode failure on @p channel (the typed helpers call this).
-  virtual void count_decode_error(const std::string& channel) = 0;
+  /// Records one decode failure on @p channel, @p why in a few words (printed for the
+  /// first one per channel; the typed helpers call this).
+  virtual void count_decode_error(const std::string& channel, const char* why) = 0;
   /// Records one decoded message on @p channel that a component refused, @p why in a few
   /// words (printed for the first one per channel).
   virtual void count_rejected(const std::string& channel, const std::string& why) = 0;
@@ -92,8 +97,9 @@ class Bus {
     subscribe(channel_regex, [this, handler = std::move(handler)](
                                  const std::string& channel, const void* data, int size) {
       Msg msg;
-      if (msg.decode(data, 0, size) != size) {
-        count_decode_error(channel);
+      const DecodeStatus status = guarded_decode(data, size, msg);
+      if (status != DecodeStatus::kOk) {
+        count_decode_error(channel, describe(status));
         return;
       }
       handler(channel, msg);
@@ -123,7 +129,7 @@ class LcmBus final : public Bus {
   void subscribe(const std::string& channel_regex, RawHandler handler) override;
   int handle_pending(int timeout_ms = 0) override;
   std::map<std::string, ChannelStats> stats() const override;
-  void count_decode_error(const std::string& channel) override;
+  void count_decode_error(const std::string& channel, const char* why) override;
   void count_rejected(const std::string& channel, const std::string& why) override;
 
   /// The URL the bus was opened on.
@@ -147,6 +153,9 @@ class LcmBus final : public Bus {
   std::vector<std::unique_ptr<Sub>> subs_;
   std::exception_ptr handler_error_;  ///< thrown by a handler during handle_pending
   std::map<std::string, ChannelStats> stats_;
+  /// Per channel, the received count when the last decode error was counted: the typed
+  /// handlers of one message count it once (on_any runs first for every message).
+  std::map<std::string, int64_t> decode_error_at_;
   int64_t log_events_ = 0;
   int tcp_fd_ = -1;
   bool quickack_ = true;

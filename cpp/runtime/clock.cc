@@ -1,6 +1,7 @@
 #include "runtime/clock.h"
 
 #include <hrc/sim_clock_t.hpp>
+#include <random>
 
 namespace hrc::runtime {
 
@@ -20,13 +21,33 @@ void SimClock::advance(int64_t dt_us) {
   now_ += dt_us;
 }
 
-LockstepOwner::LockstepOwner(Bus& bus, std::vector<std::string> followers, int ack_timeout_ms)
-    : bus_(bus), followers_(std::move(followers)), ack_timeout_ms_(ack_timeout_ms) {
+namespace {
+// A run id nobody can guess from the seed or the time: it only has to differ between
+// runs, so that a tick of another run (or an invented one) is told apart.
+int64_t draw_run_id() {
+  std::random_device rd;
+  for (;;) {
+    const uint64_t id = (uint64_t{rd()} << 32) | rd();
+    if (id != 0) return static_cast<int64_t>(id);
+  }
+}
+}  // namespace
+
+LockstepOwner::LockstepOwner(Bus& bus, std::vector<std::string> followers, int ack_timeout_ms,
+                             int64_t run_id)
+    : bus_(bus),
+      followers_(std::move(followers)),
+      ack_timeout_ms_(ack_timeout_ms),
+      run_id_(run_id != 0 ? run_id : draw_run_id()) {
   if (ack_timeout_ms_ <= 0) {
     throw InputError("the lockstep ack timeout must be positive [ms]");
   }
   bus_.subscribe_msg<hrc::sim_clock_t>(
-      kChannelSimAck, [this](const std::string&, const hrc::sim_clock_t& ack) {
+      kChannelSimAck, [this](const std::string& channel, const hrc::sim_clock_t& ack) {
+        if (ack.run_id != run_id_) {
+          bus_.count_rejected(channel, "an ack of another run");
+          return;
+        }
         if (ack.step == waiting_step_) acked_.insert(ack.component);
       });
 }
@@ -35,6 +56,7 @@ void LockstepOwner::publish_tick(int64_t step, int64_t utime) {
   hrc::sim_clock_t tick;
   tick.utime = utime;
   tick.step = step;
+  tick.run_id = run_id_;
   bus_.publish_msg(kChannelSimClock, tick);
 }
 
@@ -98,30 +120,40 @@ void LockstepOwner::finish(int64_t utime) {
   bus_.handle_pending(0);
 }
 
-LockstepFollower::LockstepFollower(Bus& bus, std::string name, TickFn on_tick)
-    : bus_(bus), name_(std::move(name)), on_tick_(std::move(on_tick)) {
+LockstepFollower::LockstepFollower(Bus& bus, std::string name, TickFn on_tick, int64_t run_id)
+    : bus_(bus), name_(std::move(name)), on_tick_(std::move(on_tick)), run_id_(run_id) {
   bus_.subscribe_msg<hrc::sim_clock_t>(
-      kChannelSimClock, [this](const std::string&, const hrc::sim_clock_t& tick) {
-        if (!tick.component.empty()) return;
-        if (tick.step < 0) {
-          finished_ = true;
-          return;
-        }
-        if (tick.step > last_step_) {
-          if (tick.utime < utime_) {
-            throw InputError("lockstep tick " + std::to_string(tick.step) +
-                             " goes back in time: check only one clock owner runs");
-          }
-          utime_ = tick.utime;
-          on_tick_(tick.step, tick.utime);
-          last_step_ = tick.step;
-        }
-        hrc::sim_clock_t ack;
-        ack.utime = tick.utime;
-        ack.step = tick.step;
-        ack.component = name_;
-        bus_.publish_msg(kChannelSimAck, ack);
-      });
+      kChannelSimClock,
+      [this](const std::string&, const hrc::sim_clock_t& tick) { on_clock(tick); });
+}
+
+void LockstepFollower::on_clock(const hrc::sim_clock_t& tick) {
+  if (!tick.component.empty()) return;  // an ack on the wrong channel: not a tick
+  if (run_id_ == 0 && tick.step == 0 && tick.run_id != 0) run_id_ = tick.run_id;
+  if (tick.run_id != run_id_ || run_id_ == 0) {
+    bus_.count_rejected(kChannelSimClock, run_id_ == 0 ? "a tick before the handshake"
+                                                       : "a tick of another run");
+    return;
+  }
+  if (tick.step < 0) {
+    finished_ = true;
+    return;
+  }
+  if (tick.step > last_step_) {
+    if (tick.utime < utime_) {
+      throw InputError("lockstep tick " + std::to_string(tick.step) +
+                       " goes back in time: check only one clock owner runs");
+    }
+    utime_ = tick.utime;
+    on_tick_(tick.step, tick.utime);
+    last_step_ = tick.step;
+  }
+  hrc::sim_clock_t ack;
+  ack.utime = tick.utime;
+  ack.step = tick.step;
+  ack.run_id = run_id_;
+  ack.component = name_;
+  bus_.publish_msg(kChannelSimAck, ack);
 }
 
 void LockstepFollower::run(int idle_timeout_ms) {

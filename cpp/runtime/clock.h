@@ -9,6 +9,12 @@
 /// (step k, utime t_k, its name) on HRC_SIM_ACK. The owner waits for every expected
 /// ack before tick k + 1. Step 0 is the handshake: the owner repeats it until every
 /// follower has acked it. A tick with step < 0 ends the run.
+///
+/// Every tick and ack carries the run's id, which the owner draws (or is given) and
+/// announces in the handshake; a follower takes the id of the first handshake it hears
+/// (or is given one), and from then on both sides reject and count (Bus::count_rejected)
+/// ticks and acks of any other run: a stray or spoofed end-of-run tick does not end the
+/// run, a forged ack does not stand in for a missing follower.
 
 #include <chrono>
 #include <cstdint>
@@ -16,6 +22,8 @@
 #include <set>
 #include <string>
 #include <vector>
+
+#include <hrc/sim_clock_t.hpp>
 
 #include "runtime/bus.h"
 
@@ -58,8 +66,9 @@ class LockstepOwner {
  public:
   /// @p followers: the names that must ack every tick. @p ack_timeout_ms [ms]: how long
   /// to wait for the acks of one tick before giving up with an Error naming the missing
-  /// followers.
-  LockstepOwner(Bus& bus, std::vector<std::string> followers, int ack_timeout_ms = 10000);
+  /// followers. @p run_id: this run's id; 0 draws a random one.
+  LockstepOwner(Bus& bus, std::vector<std::string> followers, int ack_timeout_ms = 10000,
+                int64_t run_id = 0);
 
   /// Repeats the step-0 tick at @p utime [us] until every follower acked it, for up to
   /// @p timeout_ms [ms]; throws Error naming the followers that never answered.
@@ -93,11 +102,12 @@ class LockstepOwner {
 };
 
 /// A follower's side of lockstep: calls @p on_tick(step, utime) once per tick (a repeated
-/// handshake tick is acked again but not re-run), then acks as @p name.
+/// handshake tick is acked again but not re-run), then acks as @p name. @p run_id: the
+/// run to follow; 0 follows the first handshake heard.
 class LockstepFollower {
  public:
   using TickFn = std::function<void(int64_t step, int64_t utime)>;
-  LockstepFollower(Bus& bus, std::string name, TickFn on_tick);
+  LockstepFollower(Bus& bus, std::string name, TickFn on_tick, int64_t run_id = 0);
 
   /// Handles messages until the end-of-run tick; throws Error if nothing at all arrives
   /// for @p idle_timeout_ms [ms] (the owner died).
@@ -106,11 +116,16 @@ class LockstepFollower {
   bool finished() const { return finished_; }
   /// Last simulated time seen [us].
   int64_t utime() const { return utime_; }
+  /// The run followed; 0 until the first handshake.
+  int64_t run_id() const { return run_id_; }
 
  private:
+  void on_clock(const hrc::sim_clock_t& tick);
+
   Bus& bus_;
   std::string name_;
   TickFn on_tick_;
+  int64_t run_id_;
   int64_t last_step_ = -1;
   int64_t utime_ = 0;
   bool finished_ = false;

@@ -13,6 +13,7 @@
 /// check it against the generated encoder for every type.
 
 #include <cstdint>
+#include <cstring>
 #include <exception>
 #include <hrc/access_event_t.hpp>
 #include <hrc/cell_state_t.hpp>
@@ -48,11 +49,13 @@ class WireWalk {
   }
   /// @p n elements of @p elem_bytes each (n, elem_bytes >= 0 and < 2^31: no overflow).
   void array(int64_t n, int64_t elem_bytes) { fixed(n * elem_bytes); }
-  /// A string: its length counts the terminating NUL, so it is at least 1 and the last
-  /// byte is 0 (lcm's encoder writes it; the decoder assumes it).
+  /// A string as lcm's encoder writes a C string: its length counts the terminating NUL,
+  /// so it is at least 1, the last byte is 0 and no other is (the decoder would keep an
+  /// inner NUL that re-encoding drops).
   void string() {
     const int64_t n = int32();
-    if (!ok_ || n < 1 || n > size_ - pos_ || data_[pos_ + n - 1] != 0) {
+    if (!ok_ || n < 1 || n > size_ - pos_ || data_[pos_ + n - 1] != 0 ||
+        std::memchr(data_ + pos_, 0, static_cast<size_t>(n - 1)) != nullptr) {
       ok_ = false;
       return;
     }

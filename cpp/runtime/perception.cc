@@ -51,7 +51,7 @@ void AccessRecognizer::on_start(Bus& bus, int64_t) {
       [this](const std::string&, const hrc::skeleton_t& s) { inbox_.push_back(s); });
 }
 
-void AccessRecognizer::on_tick(int64_t) {
+void AccessRecognizer::on_tick(int64_t utime) {
   while (!inbox_.empty()) {
     const hrc::skeleton_t s = std::move(inbox_.front());
     inbox_.pop_front();
@@ -60,6 +60,15 @@ void AccessRecognizer::on_tick(int64_t) {
     if (s.num_joints <= kRightWrist ||
         static_cast<int>(s.position.size()) != s.num_joints) {
       ++counts_.malformed;
+      continue;
+    }
+    // Checked before the order: a frame from the future must not become the last one,
+    // or every real frame after it would look backwards.
+    if (s.utime > utime + kFrameFutureToleranceUs) {
+      ++counts_.future_time;
+      bus_->count_rejected(kChannelSkeleton, "a frame stamped " +
+                                                 std::to_string(s.utime - utime) +
+                                                 " us ahead of the clock");
       continue;
     }
     if (has_last_ && s.utime <= last_utime_) {

@@ -111,7 +111,7 @@ std::string TaskSummary::to_string() const {
      << access.visits << "), decisions=" << decisions << ", feedback=" << feedback
      << ", robot_tasks_done=" << robot_tasks_done
      << ", robot_tasks_failed=" << robot_tasks_failed << ", decode_errors=" << decode_errors
-     << ")";
+     << ", rejected=" << rejected << ")";
   return os.str();
 }
 
@@ -243,7 +243,10 @@ TaskSummary summarize(const RunConfig& config, const ComponentSet& set, const Lc
     s.control_steps = set.robot->control_steps();
   }
   s.messages = bus.stats();
-  for (const auto& [ch, st] : s.messages) s.decode_errors += st.decode_errors;
+  for (const auto& [ch, st] : s.messages) {
+    s.decode_errors += st.decode_errors;
+    s.rejected += st.rejected;
+  }
   s.logged_events = bus.logged_events();
   return s;
 }

@@ -162,6 +162,22 @@ TEST(LcmBusTest, ForeignAndTruncatedMessagesAreCountedNotDelivered) {
   EXPECT_EQ(dut.stats()[kChannelSkeleton].decode_errors, 4);
 }
 
+TEST(LcmBusTest, AMessageEveryHandlerRefusesIsOneDecodeError) {
+  LcmBus dut("memq://");
+  int delivered = 0;
+  for (int i = 0; i < 3; ++i) {
+    dut.subscribe_msg<hrc::robot_cmd_t>(
+        "CMD", [&](const std::string&, const hrc::robot_cmd_t&) { ++delivered; });
+  }
+  const auto bad = encode(hrc::feedback_t{});
+  for (int i = 0; i < 2; ++i) dut.publish("CMD", bad.data(), static_cast<int>(bad.size()));
+  dut.publish_msg("CMD", hrc::robot_cmd_t{});
+  dut.handle_pending();
+  EXPECT_EQ(delivered, 3);
+  EXPECT_EQ(dut.stats()["CMD"].received, 3);
+  EXPECT_EQ(dut.stats()["CMD"].decode_errors, 2);
+}
+
 TEST(LcmBusTest, RandomBytesNeverCrashAndAreCounted) {
   LcmBus dut("memq://");
   int delivered = 0;

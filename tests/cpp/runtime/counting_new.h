@@ -15,13 +15,13 @@ thread_local int64_t g_bytes_allocated = 0;
 int64_t bytes_allocated_on_this_thread() { return g_bytes_allocated; }
 }  // namespace hrc::runtime::testing
 
-void* operator new(std::size_t n) {
+// Not inlined: GCC would otherwise see a malloc() pointer reach operator delete.
+__attribute__((noinline)) void* operator new(std::size_t n) {
   hrc::runtime::testing::g_bytes_allocated += static_cast<int64_t>(n);
   if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
   throw std::bad_alloc();
 }
-void* operator new[](std::size_t n) { return ::operator new(n); }
-// Not inlined: GCC would otherwise see free() on a pointer from a new-expression.
+__attribute__((noinline)) void* operator new[](std::size_t n) { return ::operator new(n); }
 __attribute__((noinline)) void operator delete(void* p) noexcept { std::free(p); }
 __attribute__((noinline)) void operator delete[](void* p) noexcept { std::free(p); }
 __attribute__((noinline)) void operator delete(void* p, std::size_t) noexcept { std::free(p); }

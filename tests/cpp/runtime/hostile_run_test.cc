@@ -66,6 +66,8 @@ TEST(SeenTest, HugeSkeletonCountIsRefusedBeforeAnythingIsAllocated) {
   EXPECT_EQ(bus.stats()[kChannelSkeleton].decode_errors, 2);
 }
 
+const Eigen::Vector3d kAway(0.0, -0.4, 1.1);  // the wrist near no station
+
 hrc::skeleton_t frame(int64_t utime, const Eigen::Vector3d& wrist) {
   hrc::skeleton_t s{};
   s.utime = utime;
@@ -90,11 +92,10 @@ std::vector<hrc::access_event_t> dwell(const std::function<void(Bus&, int64_t)>&
       kChannelAccess,
       [&](const std::string&, const hrc::access_event_t& e) { events.push_back(e); });
   const Eigen::Vector3d ws1 = CellLayout().position(Station::kWs1);
-  const Eigen::Vector3d away(0.0, -0.4, 1.1);
   for (int i = 0; i < 90; ++i) {
     const int64_t t = 1000000 + 33333 * i;
     extra(bus, t);
-    bus.publish_msg(kChannelSkeleton, frame(t, i >= 10 && i < 70 ? ws1 : away));
+    bus.publish_msg(kChannelSkeleton, frame(t, i >= 10 && i < 70 ? ws1 : kAway));
     bus.handle_pending();
     dut.on_tick(t);  // the clock's time: the frame was captured now
     bus.handle_pending();
@@ -111,7 +112,7 @@ TEST(SeenTest, FrameStampedInTheFutureIsRejectedAndDoesNotPoisonLaterFrames) {
   int64_t rejected = 0;
   const auto hostile = dwell(
       [](Bus& bus, int64_t t) {
-        if (t == 1000000 + 33333 * 5) bus.publish_msg(kChannelSkeleton, frame(t + 60000000, {}));
+        if (t == 1000000 + 33333 * 5) bus.publish_msg(kChannelSkeleton, frame(t + 60000000, kAway));
       },
       &counts, &rejected);
   ASSERT_EQ(hostile.size(), clean.size());
@@ -127,7 +128,7 @@ TEST(SeenTest, FrameWithinTheToleranceIsAccepted) {
   RecognizerCounts counts;
   dwell(
       [](Bus& bus, int64_t t) {
-        if (t == 1000000) bus.publish_msg(kChannelSkeleton, frame(t - 1000, {}));
+        if (t == 1000000) bus.publish_msg(kChannelSkeleton, frame(t - 1000, kAway));
       },
       &counts);
   EXPECT_EQ(counts.future_time, 0);
@@ -137,7 +138,7 @@ TEST(SeenTest, FrameWithinTheToleranceIsAccepted) {
   counts = {};
   dwell(
       [](Bus& bus, int64_t t) {
-        if (t == 1000000) bus.publish_msg(kChannelSkeleton, frame(t + kFrameFutureToleranceUs, {}));
+        if (t == 1000000) bus.publish_msg(kChannelSkeleton, frame(t + kFrameFutureToleranceUs, kAway));
       },
       &counts);
   EXPECT_EQ(counts.future_time, 0);
@@ -214,7 +215,7 @@ TEST(HostileRunTest, EverySeenMessageLeavesTheDecisionsOfACleanRun) {
   c.seed = 9;
   c.mode = "rule_based";
   c.model_dir = testing::write_station_model("hostile_run_model");
-  c.duration_s = 20.0;
+  c.duration_s = 40.0;
   c.stop_when_finished = false;
   bool early = false;
   const TaskSummary clean = run_cell(c, [](Bus&, int64_t, int64_t) {}, &early);
@@ -224,7 +225,7 @@ TEST(HostileRunTest, EverySeenMessageLeavesTheDecisionsOfACleanRun) {
   EXPECT_EQ(clean.rejected, 0);
 
   std::mt19937_64 rng(4242);
-  const std::vector<uint8_t> good_frame = encode(frame(0, {}));
+  const std::vector<uint8_t> good_frame = encode(frame(0, kAway));
   int64_t random_bodies = 0;
   const TaskSummary hostile = run_cell(
       c,
@@ -266,7 +267,7 @@ TEST(HostileRunTest, EverySeenMessageLeavesTheDecisionsOfACleanRun) {
   EXPECT_EQ(hostile.messages.at(kChannelDecision).decode_errors, 1);
   EXPECT_EQ(hostile.messages.at(kChannelSkeleton).decode_errors, 1 + random_bodies);
   EXPECT_EQ(hostile.messages.at(kChannelSimClock).rejected, 1);  // the spoofed end
-  EXPECT_GE(hostile.messages.at(kChannelSkeleton).rejected, 1);  // the future frame
+  EXPECT_EQ(hostile.messages.at(kChannelSkeleton).rejected, 1);  // the future frame
   EXPECT_EQ(hostile.recognizer.future_time, hostile.messages.at(kChannelSkeleton).rejected);
   EXPECT_GT(hostile.rejected + hostile.decode_errors, 0);
   std::cerr << "clean:   " << clean.to_string() << "\nhostile: " << hostile.to_string() << "\n";

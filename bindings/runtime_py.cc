@@ -19,10 +19,13 @@ void init_runtime(py::module_ m) {
       .def_readonly("published", &ChannelStats::published)
       .def_readonly("received", &ChannelStats::received)
       .def_readonly("decode_errors", &ChannelStats::decode_errors)
+      .def_readonly("rejected", &ChannelStats::rejected,
+                    "decoded but refused: stamped beyond the clock, another run's clock")
       .def("__repr__", [](const ChannelStats& s) {
         return "ChannelStats(published=" + std::to_string(s.published) +
                ", received=" + std::to_string(s.received) +
-               ", decode_errors=" + std::to_string(s.decode_errors) + ")";
+               ", decode_errors=" + std::to_string(s.decode_errors) +
+               ", rejected=" + std::to_string(s.rejected) + ")";
       });
 
   py::class_<RunConfig>(m, "RunConfig", "What one run of the cell does (cpp/runtime/run.h).")
@@ -55,6 +58,7 @@ void init_runtime(py::module_ m) {
       .def_readonly("frames", &RecognizerCounts::frames)
       .def_readonly("nan_wrist", &RecognizerCounts::nan_wrist)
       .def_readonly("backwards_time", &RecognizerCounts::backwards_time)
+      .def_readonly("future_time", &RecognizerCounts::future_time)
       .def_readonly("malformed", &RecognizerCounts::malformed)
       .def_readonly("events", &RecognizerCounts::events);
 
@@ -84,6 +88,7 @@ void init_runtime(py::module_ m) {
       .def_readonly("control_steps", &TaskSummary::control_steps)
       .def_readonly("messages", &TaskSummary::messages)
       .def_readonly("decode_errors", &TaskSummary::decode_errors)
+      .def_readonly("rejected", &TaskSummary::rejected)
       .def_readonly("logged_events", &TaskSummary::logged_events)
       .def("__repr__", &TaskSummary::to_string);
 

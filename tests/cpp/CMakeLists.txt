@@ -12,3 +12,9 @@ foreach(area skt estimation learning selection robot sim runtime)
     gtest_discover_tests(${area}_test DISCOVERY_MODE PRE_TEST PROPERTIES LABELS ${area})
   endif()
 endforeach()
+
+# The decoder fuzzer (scripts/fuzz_decoders.sh builds it with HRC_SANITIZE): the guard is
+# header-only, so it needs the message types and nothing else.
+add_executable(decode_fuzz fuzz/decode_fuzz.cc)
+target_include_directories(decode_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../../cpp)
+target_link_libraries(decode_fuzz PRIVATE hrc_options hrc::lcmtypes)

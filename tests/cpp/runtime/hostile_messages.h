@@ -31,14 +31,14 @@ std::vector<uint8_t> encode(const Msg& m) {
   return b;
 }
 
-/// Writes @p v big-endian at @p at (lcm's byte order).
+/// Writes @p v big-endian at @p at (lcm's byte order); nothing if it does not fit.
 inline void put_be32(std::vector<uint8_t>& b, size_t at, uint32_t v) {
   if (b.size() < 4 || at > b.size() - 4) return;
-  for (int i = 0; i < 4; ++i) b[at + static_cast<size_t>(i)] = static_cast<uint8_t>(v >> (24 - 8 * i));
+  for (size_t i = 0; i < 4; ++i) b[at + i] = static_cast<uint8_t>(v >> (24 - 8 * i));
 }
 inline void put_be64(std::vector<uint8_t>& b, size_t at, uint64_t v) {
   if (b.size() < 8 || at > b.size() - 8) return;
-  for (int i = 0; i < 8; ++i) b[at + static_cast<size_t>(i)] = static_cast<uint8_t>(v >> (56 - 8 * i));
+  for (size_t i = 0; i < 8; ++i) b[at + i] = static_cast<uint8_t>(v >> (56 - 8 * i));
 }
 
 /// @p encoded ends in an empty string (length 1, then its NUL): drops the NUL and writes

@@ -138,7 +138,9 @@ TEST(SeenTest, FrameWithinTheToleranceIsAccepted) {
   counts = {};
   dwell(
       [](Bus& bus, int64_t t) {
-        if (t == 1000000) bus.publish_msg(kChannelSkeleton, frame(t + kFrameFutureToleranceUs, kAway));
+        if (t == 1000000) {
+          bus.publish_msg(kChannelSkeleton, frame(t + kFrameFutureToleranceUs, kAway));
+        }
       },
       &counts);
   EXPECT_EQ(counts.future_time, 0);

@@ -1,0 +1,187 @@
+"""Hostile messages on the bus of the multi-process cell: the issue's "seen" list published
+into a lockstep run through LCM's Java TCP hub. The run completes with the decisions of a
+clean embedded run, every process counts what it refused and exits with status 3."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import signal
+import struct
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import lcm
+import pytest
+from hrc_cpp.msg import selection_decision_t, sim_clock_t, skeleton_t
+from test_runtime import (
+    LCM_JAR,
+    _free_port,
+    _runtime_binary,
+    _wait_port,
+    config,
+    decisions,
+    runtime,
+    station_model,
+)
+
+EXIT_REFUSED = 3  # hrc_runtime: completed, but messages were refused (docs/hostile_messages.md)
+
+
+def _zero_length_last_string(msg) -> bytes:
+    """The encoding of ``msg`` (last field an empty string) with that string's length 0."""
+    b = msg.encode()
+    assert b[-5:] == b"\x00\x00\x00\x01\x00"
+    return b[:-5] + b"\x00\x00\x00\x00"
+
+
+def _hostile_messages() -> list[tuple[str, bytes]]:
+    future = skeleton_t()
+    future.utime = 10**15  # ~31 years after the run's clock started
+    future.num_joints = 18
+    future.position = [[0.4, 0.2, 0.8]] * 18
+    future.confidence = [1.0] * 18
+    header = bytearray(skeleton_t().encode())  # 32 bytes, num_joints 0
+    header[28:32] = struct.pack(">i", 150_000_000)
+    end = sim_clock_t()
+    end.step = -1
+    end.utime = 37_000_000
+    end.run_id = 12345  # not the owner's random 64-bit id
+    return [
+        ("HRC_SIM_CLOCK", _zero_length_last_string(sim_clock_t())),
+        ("HRC_SIM_ACK", _zero_length_last_string(sim_clock_t())),
+        ("HRC_DECISION", _zero_length_last_string(selection_decision_t())),
+        ("HRC_SKELETON", future.encode()),
+        ("HRC_SKELETON", bytes(header)),
+        ("HRC_SIM_CLOCK", end.encode()),
+    ]
+
+
+def _inject_at_step(url: str, step: int, stop: threading.Event) -> threading.Thread:
+    """Publishes the hostile messages once the owner's tick ``step`` is seen on the hub."""
+    lc = lcm.LCM(url)
+    seen = threading.Event()
+
+    def on_tick(_channel, data):
+        try:
+            tick = sim_clock_t.decode(data)
+        except (ValueError, struct.error):
+            return
+        if tick.step >= step and not tick.component:
+            seen.set()
+
+    lc.subscribe("HRC_SIM_CLOCK", on_tick)
+
+    def loop():
+        while not stop.is_set() and not seen.is_set():
+            lc.handle_timeout(50)
+        if seen.is_set():
+            for channel, data in _hostile_messages():
+                lc.publish(channel, data)
+
+    t = threading.Thread(target=loop, daemon=True)
+    t.start()
+    return t
+
+
+def _without(log: Path, drop: set[bytes]) -> Path:
+    """A copy of the LCM log ``log`` without the events whose bytes are in ``drop``."""
+    out = log.with_name(log.stem + "-clean.lcmlog")
+    w = lcm.EventLog(str(out), "w", overwrite=True)
+    for ev in lcm.EventLog(str(log), "r"):
+        if ev.data not in drop:
+            w.write_event(ev.timestamp, ev.channel, ev.data)
+    w.close()
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(
+    not LCM_JAR.exists() or shutil.which("java") is None or shutil.which("lcm-logger") is None,
+    reason="needs java, lcm.jar and lcm-logger (scripts/setup.sh)",
+)
+def test_hostile_messages_into_lockstep_processes_leave_the_clean_decisions(tmp_path):
+    model = station_model(tmp_path / "m")
+    seed, duration = 9, 20.0
+    embedded_log = tmp_path / "embedded.lcmlog"
+    clean = runtime.EmbeddedRun(config(model, seed, duration, embedded_log)).run()
+    assert clean.decode_errors == 0 and clean.rejected == 0
+    want = decisions(embedded_log)
+    assert len(want) > 5
+
+    exe = str(_runtime_binary())
+    port = _free_port()
+    url = f"tcpq://127.0.0.1:{port}"
+    procs: list[subprocess.Popen] = []
+    stop = threading.Event()
+    try:
+        hub = subprocess.Popen(
+            ["java", "-cp", str(LCM_JAR), "lcm.lcm.TCPService", str(port)],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        procs.append(hub)
+        _wait_port(port)
+        hub_log = tmp_path / "hub.lcmlog"
+        logger = subprocess.Popen(
+            ["lcm-logger", f"--lcm-url={url}", "-f", str(hub_log)],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        procs.append(logger)
+        common = ["--lcm", url, "--model", str(model), "--seed", str(seed)]
+        common += ["--duration", str(duration), "--no-early-stop", "--profile", "average"]
+        names = ["worker", "recognizer", "estimator", "selector", "robot"]
+        followers = {
+            n: subprocess.Popen(
+                [exe, "--component", n, *common, "--summary", str(tmp_path / f"{n}.json")],
+                stderr=subprocess.PIPE,
+                text=True,
+            )
+            for n in names
+        }
+        procs.extend(followers.values())
+        injector = _inject_at_step(url, 300, stop)  # 3 s into the 20 s run
+        time.sleep(1.0)  # lcm-logger subscribes once connected; the owner's handshake waits
+        owner = subprocess.run(
+            [exe, "--clock-owner", "--component", "none", "--expect", ",".join(names), *common],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        injector.join(timeout=5)
+        assert not injector.is_alive()
+        assert owner.returncode == EXIT_REFUSED, owner.stderr
+        assert "refused" in owner.stderr
+        for n, f in followers.items():
+            _, err = f.communicate(timeout=30)
+            assert f.returncode == EXIT_REFUSED, (n, err)
+            assert "HRC_SIM_CLOCK" in err and "another run" in err, (n, err)
+        logger.send_signal(signal.SIGINT)
+        logger.wait(timeout=10)
+    finally:
+        stop.set()
+        for p in reversed(procs):
+            if p.poll() is None:
+                p.terminate()
+                try:
+                    p.wait(timeout=5)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+
+    hostile = {data for _, data in _hostile_messages()}
+    assert decisions(_without(hub_log, hostile)) == want  # the whole run, the same decisions
+    summary = {n: json.loads((tmp_path / f"{n}.json").read_text()) for n in names}
+    for n, s in summary.items():
+        clock = s["messages"]["HRC_SIM_CLOCK"]
+        assert (clock["decode_errors"], clock["rejected"]) == (1, 1), n  # zero-length, end
+        assert s["sim_duration_s"] == pytest.approx(duration), n
+    for n in ("recognizer", "robot"):  # the two that decode skeletons
+        assert summary[n]["messages"]["HRC_SKELETON"]["decode_errors"] == 1, n  # huge count
+    assert summary["recognizer"]["future_frames"] == 1
+    assert summary["recognizer"]["messages"]["HRC_SKELETON"]["rejected"] == 1
+    for n, s in summary.items():  # every process tallies the decisions it hears
+        assert s["messages"]["HRC_DECISION"]["decode_errors"] == 1, n
+    assert summary["worker"]["wrong_decisions"] == clean.wrong_decisions

@@ -116,8 +116,8 @@ struct WireLayout<hrc::cell_state_t> {
 
 template <>
 struct WireLayout<hrc::feedback_t> {
-  // utime, decision_id, robot_task, correct_task
-  static void walk(WireWalk& w) { w.fixed(8 + 8 + 4 + 4); }
+  // utime, decision_id, robot_task, correct_task, revision
+  static void walk(WireWalk& w) { w.fixed(8 + 8 + 4 + 4 + 1); }
 };
 
 template <>
@@ -140,8 +140,8 @@ struct WireLayout<hrc::robot_state_t> {
 template <>
 struct WireLayout<hrc::selection_decision_t> {
   static void walk(WireWalk& w) {
-    // utime, decision_id, mode, task, current_skt, estimated_next_skt, human_error
-    w.fixed(8 + 8 + 1 + 4 + 4 + 4 + 1);
+    // utime, decision_id, mode, task, current_skt, estimated_next_skt, human_error, asking
+    w.fixed(8 + 8 + 1 + 4 + 4 + 4 + 1 + 1);
     const int64_t n = w.count();  // num_tasks
     w.array(n, 1);                // executable
     w.array(n, 8);                // priority
@@ -173,7 +173,9 @@ struct WireLayout<hrc::task_estimate_t> {
     // utime, current_skt, previous_skt, work_time_class, elapsed_s,
     // expected_work_time_s, human_error, estimated_next_skt
     w.fixed(8 + 4 + 4 + 4 + 8 + 8 + 1 + 4);
-    w.array(w.count(), 8);  // num_skts, next_skt_prob
+    const int64_t n = w.count();  // num_skts
+    w.array(n, 8);                // next_skt_prob
+    w.array(n, 8);                // completed_accesses
   }
 };
 

@@ -131,6 +131,7 @@ class RandomMessages {
     m.decision_id = i64();
     m.robot_task = i32();
     m.correct_task = i32();
+    m.revision = static_cast<int8_t>(i32());
   }
   void fill(hrc::robot_cmd_t& m) {
     m.utime = i64();
@@ -158,6 +159,7 @@ class RandomMessages {
     m.current_skt = i32();
     m.estimated_next_skt = i32();
     m.human_error = static_cast<int8_t>(i32());
+    m.asking = static_cast<int8_t>(i32());
     m.num_tasks = count();
     m.executable.resize(static_cast<size_t>(m.num_tasks));
     m.priority.resize(static_cast<size_t>(m.num_tasks));
@@ -197,6 +199,8 @@ class RandomMessages {
     m.num_skts = count();
     m.next_skt_prob.resize(static_cast<size_t>(m.num_skts));
     for (double& p : m.next_skt_prob) p = f64();
+    m.completed_accesses.resize(static_cast<size_t>(m.num_skts));
+    for (int64_t& n : m.completed_accesses) n = i64();
   }
 
   template <typename Msg>

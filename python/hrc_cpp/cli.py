@@ -20,12 +20,39 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one ``hrc`` command. A failure is one line on stderr, ``hrc COMMAND: error:
+    what (file, field) and what to do``, and exit status 1 (130 when interrupted)."""
     args = build_parser().parse_args(argv)
+    command = " ".join(
+        str(c) for c in (args.command, getattr(args, "log_command", None)) if c is not None
+    )
     try:
         return int(args.func(args) or 0)
     except (HrcError, ValueError, OSError) as e:
-        print(f"hrc {args.command}: error: {e}", file=sys.stderr)
+        print(f"hrc {command}: error: {error_text(e)}", file=sys.stderr)
         return 1
+    except RecursionError:
+        print(
+            f"hrc {command}: error: an input is nested too deeply to be read; check the files",
+            file=sys.stderr,
+        )
+        return 1
+    except MemoryError:
+        print(
+            f"hrc {command}: error: out of memory; give fewer or shorter recordings",
+            file=sys.stderr,
+        )
+        return 1
+    except KeyboardInterrupt:
+        print(f"hrc {command}: interrupted; no output was half-written", file=sys.stderr)
+        return 130
+
+
+def error_text(e: BaseException) -> str:
+    """The message of an exception for the error line: an OSError names its file first."""
+    if isinstance(e, OSError) and e.strerror and e.filename and str(e.filename) not in e.args:
+        return f"{e.filename}: {e.strerror}"
+    return str(e)
 
 
 if __name__ == "__main__":

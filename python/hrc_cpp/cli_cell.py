@@ -54,6 +54,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--config", type=Path, required=True, help="TOML run configuration")
     p.add_argument("--out", type=Path, default=None, help="output directory (overrides out_dir)")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="replace a non-empty output directory (only once the new run is complete)",
+    )
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("log", help="read LCM logs: summary, export")
@@ -230,5 +235,5 @@ def cmd_run(args: argparse.Namespace) -> int:
     from hrc_cpp import config, study
 
     cfg = config.load(args.config)
-    study.run(cfg, out_dir=args.out)
+    study.run(cfg, out_dir=args.out, force=args.force)
     return 0

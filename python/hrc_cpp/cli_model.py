@@ -32,6 +32,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=30.0,
         help="frame rate of .txt / .csv inputs without times [Hz] (default 30)",
     )
+    _add_units(p)
     p.add_argument("--seed", type=int, default=0, help="seed of the mixture and HMM fits")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=cmd_fit)
@@ -54,24 +55,51 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--model", required=True, type=Path, metavar="DIR", help="bundle")
     p.add_argument("--out", required=True, type=Path, metavar="FILE.csv")
     p.add_argument("--fps", type=float, default=30.0, help="frame rate [Hz] (default 30)")
+    _add_units(p)
     p.set_defaults(func=cmd_worklog)
+
+
+def _add_units(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--units",
+        choices=("m", "mm"),
+        default=None,
+        help="unit of the recorded positions (default: metres; values that look like "
+        "millimetres are an error asking for --units mm)",
+    )
+
+
+#: Most points of one trajectory drawn in trajectory.png (a line of more is not visible).
+MAX_DRAWN_POINTS = 20_000
+
+
+def _thinned(tr):
+    from hrc_cpp.io import Trajectory
+
+    step = -(-len(tr) // MAX_DRAWN_POINTS)
+    if step <= 1:
+        return tr
+    return Trajectory(t=tr.t[::step], wrist=tr.wrist[::step], source=tr.source)
 
 
 def cmd_fit(args: argparse.Namespace) -> int:
     from hrc_cpp.fit import SktFitter, WorkTimeFitter, fit_cell_model
     from hrc_cpp.io import read_any
+    from hrc_cpp.model import add_file, output_lock
     from hrc_cpp.plots import trajectory_png
 
-    trajs = [read_any(p, fps=args.fps) for p in args.inputs]
-    model = fit_cell_model(
-        trajs,
-        skt_fitter=SktFitter(random_state=args.seed),
-        work_time_fitter=WorkTimeFitter(random_state=args.seed),
-        fps=args.fps,
-        progress=not args.quiet,
-    )
-    png = trajectory_png(model, trajs)
-    model.save(args.out, extra_files={"trajectory.png": png})
+    # The lock is taken first: a second fit to the same --out fails now, not after the fit.
+    with output_lock(args.out):
+        trajs = [read_any(p, fps=args.fps, units=args.units) for p in args.inputs]
+        model = fit_cell_model(
+            trajs,
+            skt_fitter=SktFitter(random_state=args.seed),
+            work_time_fitter=WorkTimeFitter(random_state=args.seed),
+            fps=args.fps,
+            progress=not args.quiet,
+        )
+        model.save(args.out)  # the bundle first: a picture that fails loses no fit
+        add_file(args.out, "trajectory.png", trajectory_png(model, [_thinned(t) for t in trajs]))
     for tr in trajs:
         print(f"{tr.source}: {tr.report.summary()}")
     used = sum(tr.report.frames_used for tr in trajs)
@@ -129,7 +157,7 @@ def cmd_worklog(args: argparse.Namespace) -> int:
     from hrc_cpp.plots import worklog_png
 
     model = CellModel.load(args.model)
-    traj = read_any(args.input, fps=args.fps)
+    traj = read_any(args.input, fps=args.fps, units=args.units)
     log = track_trajectory(model.skt_set(), model.tracker_params(), traj)
     buf = _io.StringIO()
     w = csv.writer(buf, lineterminator="\n")

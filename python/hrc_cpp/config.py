@@ -36,6 +36,7 @@ from __future__ import annotations
 import difflib
 import math
 import os
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -96,6 +97,21 @@ PROFILE_KEYS = tuple(
         + [f"{n}.{p}" for n in _LOGNORMALS for p in ("median", "spread")]
     )
 )
+
+
+#: A profile name: one plain file-name component (logs go to OUT/NAME/), 1-64 characters.
+PROFILE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
+
+
+def name_problem(name: str) -> str | None:
+    """Why ``name`` cannot name a profile (its logs go to ``OUT/NAME/``), or None if it can:
+    1-64 letters, digits, ``_``, ``.``, ``-``, starting with a letter or digit."""
+    if PROFILE_NAME.fullmatch(name):
+        return None
+    return (
+        f"{name!r} is not a plain folder name: use 1-64 letters, digits, '_', '.' or '-', "
+        "starting with a letter or digit (no '/', no '..', no absolute path)"
+    )
 
 
 class ConfigError(ModelError):
@@ -288,6 +304,9 @@ def _profile(
     base = _str(source, f"{key}.base", flat.pop("base", name))
     if not name:
         raise _fail(source, key, "needs a name (a shipped profile) or a base")
+    problem = name_problem(name)
+    if problem:
+        raise _fail(source, f"{key}.name", problem)
     if base not in shipped:
         near = difflib.get_close_matches(base, shipped, n=1, cutoff=0.5)
         hint = f"did you mean '{near[0]}'? " if near else ""

@@ -16,7 +16,10 @@ An input with nothing usable left raises :class:`hrc_cpp.InputError` (a ``ValueE
 from __future__ import annotations
 
 import csv
+import io as _io
 import math
+from array import array
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -34,6 +37,7 @@ __all__ = [
     "read_csv",
     "read_human_assembly",
     "read_lcm_log",
+    "to_metres",
 ]
 
 #: Joint names in COCO-18 order, as the RealSense skeleton SDK reports them (paper 000 §III.A).
@@ -73,6 +77,7 @@ class ReadReport:
     repeated: int = 0  #: skipped: exact repeat of the previous frame's wrist
     dropouts: int = 0  #: skipped: single-frame jumps away from the running median
     decode_errors: int = 0  #: skipped: messages on the channel that are not skeleton_t
+    damage: str = ""  #: where an LCM log stopped being readable ("" if it did not)
 
     @property
     def frames_skipped(self) -> int:
@@ -102,6 +107,7 @@ class ReadReport:
             f"{self.frames_used}/{self.frames_read} frames used "
             f"(skipped {self.nan_rows} NaN, {self.repeated} repeated, "
             f"{self.dropouts} dropouts, {self.decode_errors} undecodable)"
+            + (f"; read stopped at the {self.damage}" if self.damage else "")
         )
 
 
@@ -219,10 +225,7 @@ def clean_wrist(
         t, wrist = t[fresh], wrist[fresh]
 
     if wrist.shape[0] >= 5:
-        padded = np.pad(wrist, ((2, 2), (0, 0)), mode="edge")
-        windows = np.lib.stride_tricks.sliding_window_view(padded, 5, axis=0)  # (N, 3, 5)
-        median = np.median(windows, axis=2)
-        ok = np.linalg.norm(wrist - median, axis=1) <= spike_m
+        ok = _near_running_median(wrist, spike_m)
         report.dropouts += int(np.count_nonzero(~ok))
         t, wrist = t[ok], wrist[ok]
 
@@ -234,6 +237,95 @@ def clean_wrist(
     return Trajectory(t=t, wrist=wrist, source=source, report=report)
 
 
+def _near_running_median(wrist: np.ndarray, spike_m: float, block: int = 1 << 18) -> np.ndarray:
+    """Per frame: is it within ``spike_m`` of the per-axis median of itself and its two
+    neighbours on each side (edges repeated)? Computed in blocks, so memory stays a few
+    times one block whatever the length of the recording."""
+    padded = np.pad(wrist, ((2, 2), (0, 0)), mode="edge")
+    ok = np.empty(wrist.shape[0], dtype=bool)
+    for a in range(0, wrist.shape[0], block):
+        b = min(a + block, wrist.shape[0])
+        windows = np.lib.stride_tricks.sliding_window_view(padded[a : b + 4], 5, axis=0)
+        median = np.median(windows, axis=2)
+        ok[a:b] = np.linalg.norm(wrist[a:b] - median, axis=1) <= spike_m
+    return ok
+
+
+#: Units a recording's positions may be in, and the factor to metres.
+UNITS = {"m": 1.0, "mm": 1e-3}
+#: A wrist further than this from the camera / cell origin is not in metres [m].
+MAX_PLAUSIBLE_M = 10.0
+#: Longest line a text recording may have [bytes] (a human-assembly row is ~200).
+MAX_LINE_BYTES = 1 << 16
+_BLOCK_BYTES = 1 << 22
+
+
+def to_metres(wrist: np.ndarray, units: str | None, source: str) -> np.ndarray:
+    """Scale positions to metres.
+
+    Parameters
+    ----------
+    wrist : ndarray (N, 3)
+        Positions in ``units``; NaN where not seen.
+    units : {"m", "mm"} or None
+        None: metres, unless the values look like millimetres (the median distance from
+        the origin above :data:`MAX_PLAUSIBLE_M`), which is an error asking for the unit.
+
+    Raises
+    ------
+    hrc_cpp.InputError
+        Unknown unit, or millimetre-sized values without ``units``.
+    """
+    if units is not None and units not in UNITS:
+        raise InputError(f"units must be one of {', '.join(UNITS)}, got {units!r}")
+    if units is None:
+        norms = np.linalg.norm(wrist, axis=1)
+        norms = norms[np.isfinite(norms)]
+        if norms.size and float(np.median(norms)) > MAX_PLAUSIBLE_M:
+            raise InputError(
+                f"{source}: the wrist is a median {float(np.median(norms)):.4g} from the "
+                f"origin, which looks like millimetres: pass --units mm (or units='mm'); "
+                "--units m if it really is metres"
+            )
+        return wrist
+    return wrist * UNITS[units] if units != "m" else wrist
+
+
+def _line_blocks(path: Path, skip: int = 0) -> Iterator[tuple[int, bytes]]:
+    """Whole lines of a text file in blocks of about 4 MB: (line number of the block's
+    first line, bytes). Refuses binary data and lines longer than MAX_LINE_BYTES, so a
+    device or a file without newlines (/dev/zero) is an error, not an unbounded read."""
+    lineno = 1
+    carry = b""
+    with path.open("rb") as f:
+        if skip:
+            f.seek(skip)
+            lineno = 2
+        while True:
+            block = f.read(_BLOCK_BYTES)
+            if not block:
+                break
+            if b"\0" in block:
+                raise InputError(
+                    f"{path}: binary data (a NUL byte) after line {lineno}; a recording is "
+                    "a text file (.txt rows of 18 numbers, .csv t,x,y,z) or an .lcmlog"
+                )
+            buf = carry + block
+            cut = buf.rfind(b"\n") + 1
+            if len(buf) - cut > MAX_LINE_BYTES:
+                at = lineno + buf.count(b"\n", 0, cut)
+                raise InputError(
+                    f"{path}:{at}: a line longer than "
+                    f"{MAX_LINE_BYTES} bytes; this is not a text recording"
+                )
+            carry = buf[cut:]
+            if cut:
+                yield lineno, buf[:cut]
+                lineno += buf.count(b"\n", 0, cut)
+    if carry:
+        yield lineno, carry
+
+
 def _check_fps(fps: float) -> float:
     fps = float(fps)
     if not (math.isfinite(fps) and fps > 0):
@@ -241,12 +333,46 @@ def _check_fps(fps: float) -> float:
     return fps
 
 
-def read_human_assembly(path: str | Path, fps: float = 30.0, **clean_kw) -> Trajectory:
+def _rows_slow(path: Path, lineno: int, block: bytes, ncols: int) -> np.ndarray:
+    """Parse whitespace-separated rows one by one, raising the exact error of a bad row."""
+    rows = []
+    for i, line in enumerate(block.decode("utf-8", errors="replace").split("\n")):
+        parts = line.split()
+        if not parts:
+            continue
+        if len(parts) != ncols:
+            raise InputError(
+                f"{path}:{lineno + i}: expected {ncols} numbers per row (6 joints x xyz), got "
+                f"{len(parts)}; is this a human-assembly trial file?"
+            )
+        try:
+            rows.append([float(p) for p in parts])
+        except ValueError as e:
+            raise InputError(f"{path}:{lineno + i}: not a number: {e}") from None
+    return np.asarray(rows, dtype=np.float64).reshape(-1, ncols)
+
+
+def _whitespace_rows(path: Path, lineno: int, block: bytes, ncols: int) -> np.ndarray:
+    if not block.strip():
+        return np.zeros((0, ncols))
+    try:
+        rows = np.loadtxt(_io.BytesIO(block), dtype=np.float64, comments=None, ndmin=2)
+    except ValueError:
+        rows = None
+    if rows is None or rows.shape[1] != ncols:
+        rows = _rows_slow(path, lineno, block, ncols)  # says which line is wrong
+    return rows
+
+
+def read_human_assembly(
+    path: str | Path, fps: float = 30.0, *, units: str | None = None, **clean_kw
+) -> Trajectory:
     """Read one trial of the Human_Motion_Data_Assembly_Tasks data set.
 
     Each row is one camera frame of 18 numbers: left wrist, right wrist, left elbow, right
     elbow, left shoulder, right shoulder (x, y, z each) [m], camera frame (z is depth).
     The right wrist is columns 4-6 (1-based). The source does not state a frame rate.
+    The file is parsed in blocks, so memory is the wrist columns, not the rows.
 
     Parameters
     ----------
@@ -254,6 +380,8 @@ def read_human_assembly(path: str | Path, fps: float = 30.0, **clean_kw) -> Traj
         A ``trialN.txt`` file.
     fps : float
         Frame rate [Hz]; frame i is at ``i / fps`` seconds.
+    units : {"m", "mm"}, optional
+        Unit of the positions; see :func:`to_metres`.
     **clean_kw
         Passed to :func:`clean_wrist` (``spike_m``).
 
@@ -263,40 +391,79 @@ def read_human_assembly(path: str | Path, fps: float = 30.0, **clean_kw) -> Traj
     """
     fps = _check_fps(fps)
     path = Path(path)
-    rows: list[list[float]] = []
-    with path.open("r", encoding="utf-8") as f:
-        for lineno, line in enumerate(f, start=1):
-            parts = line.split()
-            if not parts:
-                continue
-            if len(parts) != 18:
-                raise InputError(
-                    f"{path}:{lineno}: expected 18 numbers per row (6 joints x xyz), got "
-                    f"{len(parts)}; is this a human-assembly trial file?"
-                )
-            try:
-                rows.append([float(p) for p in parts])
-            except ValueError as e:
-                raise InputError(f"{path}:{lineno}: not a number: {e}") from None
-    report = ReadReport(frames_read=len(rows))
-    if not rows:
+    parts = [_whitespace_rows(path, n, block, 18)[:, 3:6] for n, block in _line_blocks(path)]
+    wrist = np.concatenate(parts) if parts else np.zeros((0, 3))
+    del parts
+    if not wrist.shape[0]:
         raise InputError(f"{path}: the file has no rows; nothing to read")
-    data = np.asarray(rows)
-    t = np.arange(data.shape[0], dtype=np.float64) / fps
-    return clean_wrist(t, data[:, 3:6], report, source=str(path), **clean_kw)
+    report = ReadReport(frames_read=wrist.shape[0])
+    wrist = to_metres(wrist, units, str(path))
+    t = np.arange(wrist.shape[0], dtype=np.float64) / fps
+    return clean_wrist(t, wrist, report, source=str(path), **clean_kw)
 
 
-def read_csv(path: str | Path, fps: float = 30.0, **clean_kw) -> Trajectory:
+def _csv_rows_slow(path: Path, lineno: int, block: bytes, ncols: int) -> np.ndarray:
+    """Parse CSV rows one by one (blank rows skipped, empty cells NaN), raising the exact
+    error of a bad row."""
+    rows = []
+    text = block.decode("utf-8", errors="replace")
+    for i, row in enumerate(csv.reader(text.split("\n"))):
+        if not row or all(not c.strip() for c in row):
+            continue
+        if len(row) != ncols:
+            raise InputError(f"{path}:{lineno + i}: {len(row)} columns, the header has {ncols}")
+        vals = []
+        for cell in row:
+            cell = cell.strip()
+            try:
+                vals.append(float(cell) if cell else math.nan)
+            except ValueError:
+                raise InputError(f"{path}:{lineno + i}: not a number: {cell!r}") from None
+        rows.append(vals)
+    return np.asarray(rows, dtype=np.float64).reshape(-1, ncols)
+
+
+def _csv_rows(path: Path, lineno: int, block: bytes, ncols: int) -> np.ndarray:
+    import pandas as pd
+
+    try:
+        rows = pd.read_csv(
+            _io.BytesIO(block),
+            header=None,
+            names=list(range(ncols)),
+            dtype=np.float64,
+            engine="c",
+            skip_blank_lines=True,
+        ).to_numpy()
+    except (ValueError, pd.errors.ParserError, pd.errors.EmptyDataError):
+        rows = None
+    # pandas fills short rows with NaN and keeps rows of empty cells: check the commas
+    # and fall back to the row-by-row parser, which says exactly what is wrong.
+    if (
+        rows is None
+        or block.count(b",") != (ncols - 1) * rows.shape[0]
+        or np.any(np.all(np.isnan(rows), axis=1))
+    ):
+        rows = _csv_rows_slow(path, lineno, block, ncols)
+    return rows
+
+
+def read_csv(
+    path: str | Path, fps: float = 30.0, *, units: str | None = None, **clean_kw
+) -> Trajectory:
     """Read a wrist trajectory from a CSV file with a header.
 
     The header names the columns ``t,x,y,z`` (time [s], position [m]) or ``x,y,z`` (frames
-    at ``fps``). Other columns are ignored; empty cells and ``nan`` are NaN.
+    at ``fps``). Other columns are ignored; empty cells and ``nan`` are NaN. The file is
+    parsed in blocks (pandas' C parser), so memory is the four columns, not the rows.
 
     Parameters
     ----------
     path : str or Path
     fps : float
         Frame rate [Hz] when there is no ``t`` column.
+    units : {"m", "mm"}, optional
+        Unit of the positions; see :func:`to_metres`.
     **clean_kw
         Passed to :func:`clean_wrist`.
 
@@ -306,53 +473,48 @@ def read_csv(path: str | Path, fps: float = 30.0, **clean_kw) -> Trajectory:
     """
     fps = _check_fps(fps)
     path = Path(path)
-    with path.open("r", encoding="utf-8", newline="") as f:
-        reader = csv.reader(f)
-        header = next(reader, None)
-        if header is None:
-            raise InputError(f"{path}: the file is empty; expected a header t,x,y,z or x,y,z")
-        names = [h.strip().lower() for h in header]
-        missing = [c for c in ("x", "y", "z") if c not in names]
-        if missing:
-            raise InputError(
-                f"{path}: header {header} lacks column(s) {missing}; expected t,x,y,z or x,y,z"
-            )
-        cols = [names.index(c) for c in ("x", "y", "z")]
-        tcol = names.index("t") if "t" in names else None
-        ts: list[float] = []
-        xyz: list[list[float]] = []
-        for lineno, row in enumerate(reader, start=2):
-            if not row or all(not c.strip() for c in row):
-                continue
-            if len(row) != len(names):
-                raise InputError(
-                    f"{path}:{lineno}: {len(row)} columns, the header has {len(names)}"
-                )
-
-            def num(cell: str, lineno: int = lineno) -> float:
-                cell = cell.strip()
-                if not cell:
-                    return math.nan
-                try:
-                    return float(cell)
-                except ValueError:
-                    raise InputError(f"{path}:{lineno}: not a number: {cell!r}") from None
-
-            xyz.append([num(row[c]) for c in cols])
-            ts.append(num(row[tcol]) if tcol is not None else (len(ts)) / fps)
-    report = ReadReport(frames_read=len(xyz))
-    if not xyz:
+    with path.open("rb") as f:
+        first = f.readline(MAX_LINE_BYTES + 1)
+    if not first.strip():
+        raise InputError(f"{path}: the file is empty; expected a header t,x,y,z or x,y,z")
+    if len(first) > MAX_LINE_BYTES or b"\0" in first:
+        raise InputError(f"{path}: the first line is not a CSV header t,x,y,z or x,y,z")
+    header = next(csv.reader([first.decode("utf-8", errors="replace").strip("\r\n")]))
+    names = [h.strip().lower() for h in header]
+    missing = [c for c in ("x", "y", "z") if c not in names]
+    if missing:
+        raise InputError(
+            f"{path}: header {header} lacks column(s) {missing}; expected t,x,y,z or x,y,z"
+        )
+    cols = [names.index(c) for c in ("x", "y", "z")]
+    tcol = names.index("t") if "t" in names else None
+    wrist_parts, t_parts = [], []
+    for lineno, block in _line_blocks(path, skip=len(first)):
+        rows = _csv_rows(path, lineno, block, len(names))
+        wrist_parts.append(rows[:, cols])
+        if tcol is not None:
+            t_parts.append(rows[:, tcol])
+        del rows
+    wrist = np.concatenate(wrist_parts) if wrist_parts else np.zeros((0, 3))
+    del wrist_parts
+    if not wrist.shape[0]:
         raise InputError(f"{path}: no data rows after the header; nothing to read")
-    t = np.asarray(ts)
+    report = ReadReport(frames_read=wrist.shape[0])
+    if tcol is None:
+        t = np.arange(wrist.shape[0], dtype=np.float64) / fps
+    else:
+        t = np.concatenate(t_parts)
+        del t_parts
     if not np.all(np.isfinite(t)):
         raise InputError(f"{path}: column t has empty or non-finite times")
     if np.any(np.diff(t) <= 0):
         i = int(np.argmax(np.diff(t) <= 0))
         raise InputError(
-            f"{path}: times must strictly increase, row {i + 3} has t={t[i + 1]!r} after "
+            f"{path}: times must strictly increase, data row {i + 2} has t={t[i + 1]!r} after "
             f"{t[i]!r}; sort the rows"
         )
-    return clean_wrist(t, np.asarray(xyz), report, source=str(path), **clean_kw)
+    wrist = to_metres(wrist, units, str(path))
+    return clean_wrist(t, wrist, report, source=str(path), **clean_kw)
 
 
 def read_lcm_log(
@@ -361,9 +523,14 @@ def read_lcm_log(
     *,
     person_id: int = 0,
     min_confidence: float = 0.3,
+    units: str | None = None,
     **clean_kw,
 ) -> Trajectory:
     """Read the right wrist from ``skeleton_t`` messages in an LCM log file.
+
+    The log is read by :mod:`hrc_cpp.lcmlog`, which checks every event header: at a
+    corrupt or cut-off event reading stops, the frames before it are used, and the
+    report says where (``report.damage``, one more decode error).
 
     Parameters
     ----------
@@ -375,6 +542,8 @@ def read_lcm_log(
         Only this tracked person is read (0 = the worker); others are ignored.
     min_confidence : float
         A wrist below this confidence counts as not seen.
+    units : {"m", "mm"}, optional
+        Unit of the positions (skeleton_t says metres); see :func:`to_metres`.
     **clean_kw
         Passed to :func:`clean_wrist`.
 
@@ -383,25 +552,25 @@ def read_lcm_log(
     Trajectory
         Times are the messages' ``utime`` in seconds.
     """
-    import lcm
-
-    from hrc_cpp.msg import skeleton_t
+    from hrc_cpp import lcmlog, logs
 
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such LCM log file")
+    types = logs.message_types()
     report = ReadReport()
-    ts: list[float] = []
-    xyz: list[list[float]] = []
-    log = lcm.EventLog(str(path), "r")
-    try:
-        for event in log:
+    utimes = array("q")
+    xyz = array("d")
+    with lcmlog.EventReader(path) as events:
+        for event in events:
             if event.channel != channel:
                 continue
             report.frames_read += 1
             try:
-                msg = skeleton_t.decode(event.data)
-            except ValueError:
+                msg = logs.decode(event.data, channel, types)
+            except InputError:
+                msg = None
+            if type(msg).__name__ != "skeleton_t":
                 report.decode_errors += 1
                 continue
             if msg.person_id != person_id:
@@ -410,24 +579,26 @@ def read_lcm_log(
             if msg.num_joints <= RIGHT_WRIST:
                 report.nan_rows += 1
                 continue
-            t = msg.utime * 1e-6
-            if ts and t <= ts[-1]:
+            if utimes and msg.utime <= utimes[-1]:
                 raise InputError(
                     f"{path}: utime {msg.utime} us on {channel} is not after the previous "
-                    f"frame's {round(ts[-1] * 1e6)} us; the log is out of order"
+                    f"frame's {utimes[-1]} us; the log is out of order"
                 )
-            p = list(msg.position[RIGHT_WRIST])
+            utimes.append(msg.utime)
             if msg.confidence[RIGHT_WRIST] < min_confidence:
-                p = [math.nan] * 3
-            ts.append(t)
-            xyz.append(p)
-    finally:
-        log.close()
+                xyz.extend((math.nan,) * 3)
+            else:
+                xyz.extend(msg.position[RIGHT_WRIST])
+        if events.damage is not None:
+            report.damage = str(events.damage)
     if report.frames_read == 0:
-        raise InputError(f"{path}: no messages on channel {channel!r}; nothing to read")
-    if not xyz:
+        why = f" before the {report.damage}" if report.damage else ""
+        raise InputError(f"{path}: no messages on channel {channel!r}{why}; nothing to read")
+    if not utimes:
         raise InputError(f"{path}: no usable wrist frames ({report.summary()})")
-    return clean_wrist(np.asarray(ts), np.asarray(xyz), report, source=str(path), **clean_kw)
+    t = np.frombuffer(utimes, dtype=np.int64) * 1e-6
+    wrist = to_metres(np.frombuffer(xyz, dtype=np.float64).reshape(-1, 3), units, str(path))
+    return clean_wrist(t, wrist, report, source=str(path), **clean_kw)
 
 
 def read_any(path: str | Path, fps: float = 30.0, **kw) -> Trajectory:

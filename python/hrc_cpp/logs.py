@@ -17,15 +17,15 @@ import io
 import math
 import os
 import struct
+import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import lcm
 import numpy as np
 
-from hrc_cpp import InputError
+from hrc_cpp import InputError, lcmlog
 
 # Channel names the runtime publishes on (DESIGN.md, data flow).
 SKELETON = "HRC_SKELETON"
@@ -171,6 +171,7 @@ class Log:
     channels: dict[str, ChannelData]
     events: int
     truncated: bool  # the file ended inside an event; the partial event is a decode error
+    damage: lcmlog.Damage | None = None  # where and why reading stopped early
 
     @property
     def decode_errors(self) -> int:
@@ -182,32 +183,15 @@ class Log:
         return c.messages if c else []
 
 
-_EVENT_HEADER_BYTES = 28  # sync word, event number, timestamp, channel and data lengths
-
-
-def _events(path: Path) -> Iterator[tuple[int, str, bytes] | None]:
-    """(timestamp [us], channel, data) per event; a final None if bytes are left that are
-    not a whole event (a file cut short while it was written)."""
-    try:
-        log = lcm.EventLog(str(path), "r")
-    except (OSError, ValueError) as e:
-        raise InputError(f"cannot open LCM log {path}: {e}") from e
-    try:
-        size = log.size()
-        used = 0
-        while True:
-            try:
-                ev = log.read_next_event()
-            except (OSError, ValueError):
-                ev = None
-            if ev is None:
-                if used < size:
-                    yield None
-                return
-            used += _EVENT_HEADER_BYTES + len(ev.channel.encode()) + len(ev.data)
-            yield ev.timestamp, ev.channel, ev.data
-    finally:
-        log.close()
+def _events(path: Path) -> Iterator[tuple[int, str, bytes] | lcmlog.Damage]:
+    """(timestamp [us], channel, data) per event, then a final lcmlog.Damage if the file
+    does not end after a whole event (cut short while written, or corrupt): the headers
+    are checked by hrc_cpp.lcmlog before any length in them is trusted."""
+    for ev in lcmlog.events(path):
+        if isinstance(ev, lcmlog.Damage):
+            yield ev
+            return
+        yield ev.timestamp, ev.channel, ev.data
 
 
 def read(path: str | os.PathLike, channels: set[str] | None = None) -> Log:
@@ -231,10 +215,10 @@ def read(path: str | os.PathLike, channels: set[str] | None = None) -> Log:
     types = message_types()
     out: dict[str, ChannelData] = {}
     n = 0
-    truncated = False
+    damage = None
     for ev in _events(path):
-        if ev is None:
-            truncated = True
+        if isinstance(ev, lcmlog.Damage):
+            damage = ev
             break
         ts, name, data = ev
         n += 1
@@ -253,12 +237,12 @@ def read(path: str | os.PathLike, channels: set[str] | None = None) -> Log:
         if channels is None or name in channels:
             c.messages.append(m)
             c.log_utime.append(ts)
-    if n == 0 and path.stat().st_size > 0:
+    if n == 0 and damage is not None:
         raise InputError(
-            f"{path} is not an LCM log: no whole event in {path.stat().st_size} "
-            "bytes; give a file written by lcm-logger or hrc run"
+            f"{path} is not an LCM log: no whole event in {path.stat().st_size} bytes "
+            f"({damage}); give a file written by lcm-logger or hrc run"
         )
-    return Log(path, out, n, truncated)
+    return Log(path, out, n, damage is not None, damage)
 
 
 # -- flattening ------------------------------------------------------------------------
@@ -423,13 +407,25 @@ def export(path: str | os.PathLike, out_dir: str | os.PathLike, format: str = "c
             continue
         cols = c.columns()
         f = out_dir / f"{c.name}.{format}"
-        if format == "csv":
-            with open(f, "w", newline="") as fh:
-                w = csv.writer(fh)
-                w.writerow(cols)
-                w.writerows(zip(*(cols[k].tolist() for k in cols), strict=False))
-        else:
-            table = pa.table({k: (v.tolist() if v.dtype == object else v) for k, v in cols.items()})
-            pq.write_table(table, f)
+        # Each table is written beside its final name and renamed into place when whole.
+        fd, tmp = tempfile.mkstemp(prefix=f".{f.name}.tmp-", dir=out_dir)
+        try:
+            text = {"mode": "w", "newline": ""} if format == "csv" else {"mode": "wb"}
+            with os.fdopen(fd, **text) as fh:
+                if format == "csv":
+                    w = csv.writer(fh)
+                    w.writerow(cols)
+                    w.writerows(zip(*(cols[k].tolist() for k in cols), strict=False))
+                else:
+                    table = pa.table(
+                        {k: (v.tolist() if v.dtype == object else v) for k, v in cols.items()}
+                    )
+                    pq.write_table(table, fh)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, f)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
         written.append(f)
     return written

@@ -5,27 +5,35 @@ runtime too.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import errno
+import fcntl
 import json
 import math
 import os
 import shutil
 import sys
 import tempfile
+import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from hrc_cpp import ModelError, __version__
+from hrc_cpp import HrcError, ModelError, __version__
 
 __all__ = [
     "DEFAULT_TRACKER",
     "SCHEMA_VERSION",
     "CellModel",
     "SktParams",
+    "add_file",
+    "lock_path",
+    "move_into_place",
+    "output_lock",
 ]
 
 #: Version of cell_model.json this code writes and the newest it reads.
@@ -34,6 +42,23 @@ SCHEMA_VERSION = 1
 DEFAULT_TRACKER: dict[str, float] = {"hysteresis": 0.15, "min_dwell_s": 0.2, "max_gap_s": 0.5}
 JSON_NAME = "cell_model.json"
 ARRAYS_NAME = "arrays.npz"
+#: Largest cell_model.json read [bytes] (a 20-SKT bundle is ~1 MB).
+MAX_JSON_BYTES = 64 << 20
+
+# Plausibility bounds of a cell in a room: a bundle outside them is damaged or not in
+# metres and seconds, whatever its types say.
+#: Range of an SKT covariance's eigenvalues [m^2]: sd 0.1 mm to 1 m.
+COV_EIGENVALUES_M2 = (1e-8, 1.0)
+#: Largest distance of an SKT centre from the origin [m].
+MAX_POSITION_M = 100.0
+#: Largest access radius (a Mahalanobis distance; 99.99 % of a 3D Gaussian is 4.4) [-].
+MAX_ACCESS_RADIUS = 10.0
+#: Largest tracker hysteresis (outer radius = radius * (1 + hysteresis)) [-].
+MAX_HYSTERESIS = 1.0
+#: Largest tracker min_dwell_s and max_gap_s [s].
+MAX_TRACKER_S = 60.0
+#: Largest work-time class edge [s] (a day).
+MAX_WORK_TIME_S = 86400.0
 STATIONS = ("WS1", "WS2", "WS3", "WS4", "Storage")
 
 
@@ -265,31 +290,54 @@ class CellModel:
         k = len(self.skts)
         if k == 0:
             raise ModelError("skts must hold at least one SKT")
+        if not isinstance(self.hrc_version, str) or not self.hrc_version:
+            raise ModelError(f"hrc_version must be a non-empty string, got {self.hrc_version!r}")
+        lo, hi = COV_EIGENVALUES_M2
         for i, s in enumerate(self.skts):
             mean = np.asarray(s.mean, dtype=float)
             cov = np.asarray(s.covariance, dtype=float)
             if mean.shape != (3,) or not np.all(np.isfinite(mean)):
                 raise ModelError(f"skts[{i}].mean must be 3 finite numbers [m], got {s.mean!r}")
+            if np.linalg.norm(mean) > MAX_POSITION_M:
+                raise ModelError(
+                    f"skts[{i}].mean is {np.linalg.norm(mean):.4g} m from the origin, more than "
+                    f"{MAX_POSITION_M:g} m: the bundle is not in metres; refit it with hrc fit"
+                )
             if cov.shape != (3, 3) or not np.all(np.isfinite(cov)):
                 raise ModelError(f"skts[{i}].covariance must be a finite 3x3 matrix [m^2]")
             if not np.allclose(cov, cov.T, rtol=1e-9, atol=1e-15):
                 raise ModelError(f"skts[{i}].covariance must be symmetric")
-            if np.linalg.eigvalsh(cov).min() <= 0:
+            eig = np.linalg.eigvalsh(cov)
+            if eig.min() <= 0:
                 raise ModelError(f"skts[{i}].covariance must be positive definite")
-            if not (math.isfinite(s.access_radius) and s.access_radius > 0):
-                raise ModelError(f"skts[{i}].access_radius must be > 0, got {s.access_radius!r}")
+            if not (lo <= eig.min() and eig.max() <= hi):
+                raise ModelError(
+                    f"skts[{i}].covariance has eigenvalues {eig.min():.3g}..{eig.max():.3g} m^2, "
+                    f"outside [{lo:g}, {hi:g}] m^2 (an SKT's sd from 0.1 mm to 1 m); refit "
+                    "it with hrc fit (recordings in millimetres need --units mm)"
+                )
+            if not (math.isfinite(s.access_radius) and 0 < s.access_radius <= MAX_ACCESS_RADIUS):
+                raise ModelError(
+                    f"skts[{i}].access_radius must be in (0, {MAX_ACCESS_RADIUS:g}], "
+                    f"got {s.access_radius!r}"
+                )
             if not (math.isfinite(s.weight) and 0 <= s.weight <= 1):
                 raise ModelError(f"skts[{i}].weight must be in [0, 1], got {s.weight!r}")
         for name in DEFAULT_TRACKER:
             if name not in self.tracker:
                 raise ModelError(f"tracker.{name} is missing")
         t = self.tracker
-        if not (math.isfinite(t["hysteresis"]) and t["hysteresis"] >= 0):
-            raise ModelError(f"tracker.hysteresis must be >= 0, got {t['hysteresis']!r}")
-        if not (math.isfinite(t["min_dwell_s"]) and t["min_dwell_s"] >= 0):
-            raise ModelError(f"tracker.min_dwell_s must be >= 0 s, got {t['min_dwell_s']!r}")
-        if not (math.isfinite(t["max_gap_s"]) and t["max_gap_s"] > 0):
-            raise ModelError(f"tracker.max_gap_s must be > 0 s, got {t['max_gap_s']!r}")
+        for name, low, high, closed in (
+            ("hysteresis", 0.0, MAX_HYSTERESIS, True),
+            ("min_dwell_s", 0.0, MAX_TRACKER_S, True),
+            ("max_gap_s", 0.0, MAX_TRACKER_S, False),
+        ):
+            v = t[name]
+            ok = isinstance(v, (int, float)) and math.isfinite(v) and v <= high
+            ok = ok and (v >= low if closed else v > low)
+            if not ok:
+                rng = f"[{low:g}, {high:g}]" if closed else f"({low:g}, {high:g}]"
+                raise ModelError(f"tracker.{name} must be in {rng}, got {v!r}")
         if len(self.work_time_edges) != k:
             raise ModelError(
                 f"work_time.edges has {len(self.work_time_edges)} entries, one per SKT ({k}) needed"
@@ -301,8 +349,10 @@ class CellModel:
                     f"work_time.edges[{i}] has {len(e)} edges; every SKT needs the same "
                     f"number (>= 1, here {n_edges})"
                 )
-            if not all(math.isfinite(v) and v > 0 for v in e):
-                raise ModelError(f"work_time.edges[{i}] must be positive seconds, got {e!r}")
+            if not all(math.isfinite(v) and 0 < v <= MAX_WORK_TIME_S for v in e):
+                raise ModelError(
+                    f"work_time.edges[{i}] must be seconds in (0, {MAX_WORK_TIME_S:g}], got {e!r}"
+                )
             if any(b <= a for a, b in zip(e, e[1:], strict=False)):
                 raise ModelError(f"work_time.edges[{i}] must be strictly ascending, got {e!r}")
         if len(self.work_time_hmm) != k:
@@ -355,9 +405,12 @@ class CellModel:
         """
         directory = Path(directory)
         doc = self.to_json()
-        parent = directory.resolve().parent
-        parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{directory.name}.tmp-", dir=parent))
+        with output_lock(directory):
+            return self._save_locked(directory, doc, extra_files or {})
+
+    def _save_locked(self, directory: Path, doc: dict, extra_files: dict[str, bytes]) -> Path:
+        parent, name = directory.resolve().parent, directory.resolve().name
+        tmp = Path(tempfile.mkdtemp(prefix=f".{name}.tmp-", dir=parent))
         try:
             text = json.dumps(doc, indent=1, allow_nan=False) + "\n"
             _write_synced(tmp / JSON_NAME, text.encode("utf-8"))
@@ -365,35 +418,16 @@ class CellModel:
                 np.savez(f, points=np.asarray(self.points, dtype=np.float64))
                 f.flush()
                 os.fsync(f.fileno())
-            for name, data in (extra_files or {}).items():
-                if "/" in name or name in (JSON_NAME, ARRAYS_NAME, "", ".", ".."):
-                    raise ValueError(f"bad bundle file name {name!r}")
-                _write_synced(tmp / name, data)
+            for file, data in extra_files.items():
+                _check_file_name(file)
+                _write_synced(tmp / file, data)
             _fsync_dir(tmp)
-            old = None
-            if directory.exists():
-                if not (directory / JSON_NAME).is_file():
-                    raise OSError(
-                        f"{directory} exists and is not a cell-model bundle; refusing to replace it"
-                    )
-                if _exchange(tmp, directory):
-                    # One atomic step: the new bundle is in place, the old one is in tmp.
-                    _fsync_dir(parent)
-                    shutil.rmtree(tmp, ignore_errors=True)
-                    return directory
-                # No renameat2: move the old bundle aside, then the new one in.
-                old = Path(tempfile.mkdtemp(prefix=f".{directory.name}.old-", dir=parent))
-                os.replace(directory, old / "bundle")
-            try:
-                os.replace(tmp, directory)
-            except BaseException:
-                if old is not None:
-                    os.replace(old / "bundle", directory)
-                    shutil.rmtree(old, ignore_errors=True)
-                raise
-            _fsync_dir(parent)
-            if old is not None:
-                shutil.rmtree(old, ignore_errors=True)
+            if directory.exists() and not (directory / JSON_NAME).is_file():
+                raise OSError(
+                    f"{directory} exists and is not a cell-model bundle; refusing to "
+                    "replace it: remove it or write the bundle to another --out"
+                )
+            move_into_place(tmp, directory)
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
@@ -414,10 +448,20 @@ class CellModel:
         path = directory / JSON_NAME
         if not path.is_file():
             raise FileNotFoundError(f"{directory}: no {JSON_NAME}; is this a cell-model bundle?")
+        with open(path, "rb") as f:
+            raw = f.read(MAX_JSON_BYTES + 1)
+        if len(raw) > MAX_JSON_BYTES:
+            raise ModelError(
+                f"{path}: larger than {MAX_JSON_BYTES >> 20} MB, not a cell model; re-run hrc fit"
+            )
         try:
-            doc = json.loads(path.read_text(encoding="utf-8"), parse_constant=_reject_constant)
+            doc = json.loads(raw.decode("utf-8"), parse_constant=_reject_constant)
         except (json.JSONDecodeError, UnicodeDecodeError) as e:
             raise ModelError(f"{path}: corrupt JSON ({e}); re-run hrc fit") from None
+        except RecursionError:
+            raise ModelError(
+                f"{path}: JSON nested too deeply to be a cell model; re-run hrc fit"
+            ) from None
         points = None
         arrays = directory / ARRAYS_NAME
         if arrays.is_file():
@@ -429,7 +473,144 @@ class CellModel:
         try:
             return cls.from_json(doc, points=points)
         except ModelError as e:
-            raise ModelError(f"{path}: {e}") from None
+            raise ModelError(f"{path}: {e}; re-run hrc fit") from None
+        except RecursionError:
+            raise ModelError(f"{path}: a field is nested too deeply; re-run hrc fit") from None
+
+
+# ---- output folders ----------------------------------------------------------------
+
+_held: dict[Path, int] = {}  # lock files this process holds, and how often (re-entrant)
+
+
+def lock_path(directory: str | Path) -> Path:
+    """The lock file of an output folder: ``.NAME.lock`` beside it (the folder itself is
+    replaced whole, so its lock cannot live inside it)."""
+    d = Path(directory).resolve()
+    return d.parent / f".{d.name}.lock"
+
+
+@contextlib.contextmanager
+def output_lock(directory: str | Path) -> Iterator[Path]:
+    """Hold the lock of an output folder while writing it (``fcntl.flock``).
+
+    On taking the lock, the temporaries an earlier, killed writer left beside the folder
+    (``.NAME.tmp-*``, ``.NAME.old-*``, older than this lock) are removed: no other
+    writer can own them while the lock is free. Re-entrant within one process.
+
+    Raises
+    ------
+    hrc_cpp.HrcError
+        Another process holds the lock; the message names its pid.
+    """
+    directory = Path(directory)
+    lock = lock_path(directory)
+    if lock in _held:
+        _held[lock] += 1
+        try:
+            yield lock
+        finally:
+            _held[lock] -= 1
+        return
+    lock.parent.mkdir(parents=True, exist_ok=True)
+    fd = _take_lock(lock, directory)
+    try:
+        since = time.time()
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        name = directory.resolve().name
+        for stale in (*lock.parent.glob(f".{name}.tmp-*"), *lock.parent.glob(f".{name}.old-*")):
+            if stale.lstat().st_mtime < since:
+                if stale.is_dir() and not stale.is_symlink():
+                    shutil.rmtree(stale, ignore_errors=True)
+                else:
+                    stale.unlink(missing_ok=True)
+        _held[lock] = 1
+        try:
+            yield lock
+        finally:
+            del _held[lock]
+            lock.unlink(missing_ok=True)  # while still locked: see _take_lock
+    finally:
+        os.close(fd)  # releases the flock
+
+
+def _take_lock(lock: Path, directory: Path) -> int:
+    """An fd of ``lock`` holding its exclusive flock. A holder deletes the file before it
+    lets go, so a lock taken on a file no longer at ``lock`` is stale: try again."""
+    while True:
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
+            os.close(fd)
+            raise HrcError(
+                f"{directory} is being written by another hrc process (pid {holder}, lock "
+                f"{lock}); wait for it to finish or write to another --out"
+            ) from None
+        try:
+            same = os.stat(lock).st_ino == os.fstat(fd).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            return fd
+        os.close(fd)
+
+
+def move_into_place(tmp: str | Path, directory: str | Path) -> Path:
+    """Rename the finished folder ``tmp`` to ``directory``, replacing an existing one whole.
+
+    ``tmp`` must be a sibling of ``directory`` (same file system). With renameat2 the swap
+    is one atomic step; without it the old folder is moved aside first and put back if the
+    rename fails. Either way a crash leaves the old folder or the new one, never a mix.
+    """
+    tmp, directory = Path(tmp), Path(directory)
+    parent, name = directory.resolve().parent, directory.resolve().name
+    old = None
+    if directory.exists():
+        if _exchange(tmp, directory):
+            _fsync_dir(parent)  # the new folder is in place, the old one is at tmp
+            shutil.rmtree(tmp, ignore_errors=True)
+            return directory
+        old = Path(tempfile.mkdtemp(prefix=f".{name}.old-", dir=parent))
+        os.replace(directory, old / "previous")
+    try:
+        os.replace(tmp, directory)
+    except BaseException:
+        if old is not None:
+            os.replace(old / "previous", directory)
+            shutil.rmtree(old, ignore_errors=True)
+        raise
+    _fsync_dir(parent)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+    return directory
+
+
+def add_file(directory: str | Path, name: str, data: bytes) -> Path:
+    """Add (or replace) one extra file of a saved bundle, atomically (e.g. a picture
+    drawn after the bundle was saved)."""
+    directory = Path(directory)
+    _check_file_name(name)
+    with output_lock(directory):
+        if not (directory / JSON_NAME).is_file():
+            raise FileNotFoundError(f"{directory}: no {JSON_NAME}; save the bundle first")
+        fd, tmp = tempfile.mkstemp(prefix=f".{name}.tmp-", dir=directory)
+        os.close(fd)
+        try:
+            _write_synced(Path(tmp), data)
+            os.replace(tmp, directory / name)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        _fsync_dir(directory)
+    return directory / name
+
+
+def _check_file_name(name: str) -> None:
+    if "/" in name or "\0" in name or name in (JSON_NAME, ARRAYS_NAME, "", ".", ".."):
+        raise ValueError(f"bad bundle file name {name!r}: a plain file name is needed")
 
 
 def _reject_constant(name: str) -> float:

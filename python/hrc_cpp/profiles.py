@@ -50,10 +50,17 @@ def load(table: Mapping[str, Any]) -> Any:
     Raises
     ------
     hrc_cpp.InputError
-        An unknown key or a value that is not a number; the message names the key.
+        An unknown key, a value that is not a number, or a ``name`` that is not a plain
+        folder name (see hrc_cpp.config.name_problem); the message names the key.
     hrc_cpp.ModelError
         A value out of range; the message names the field and the allowed range.
     """
+    from hrc_cpp import InputError
+    from hrc_cpp.config import name_problem
+
+    name = table.get("name")
+    if name is not None and (problem := name_problem(str(name))):
+        raise InputError(f"profile name: {problem}")
     return sim.parse_profile(
         {str(k): v if isinstance(v, float) else str(v) for k, v in table.items()}
     )

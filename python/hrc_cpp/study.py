@@ -17,7 +17,9 @@ from __future__ import annotations
 
 import math
 import os
+import shutil
 import sys
+import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -463,7 +465,9 @@ def _fit_from_logs(log_paths: Sequence[Path], model_dir: Path, quiet: bool) -> A
     return model
 
 
-def _write_results(path: Path, results: Sequence[ProfileResult]) -> Path:
+def _write_results(path: Path, results: Sequence[ProfileResult], status: str = "complete") -> Path:
+    """results.csv: one row per finished task; ``status`` says whether the run finished
+    (``complete``) or stopped before its last task (``partial``)."""
     import csv
 
     cols = [
@@ -486,10 +490,12 @@ def _write_results(path: Path, results: Sequence[ProfileResult]) -> Path:
     ]
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(cols)
+        w.writerow([*cols, "status"])
         for r in results:
             for t in r.tasks:
-                w.writerow([getattr(t, c) for c in cols])
+                w.writerow([*(getattr(t, c) for c in cols), status])
+        fh.flush()
+        os.fsync(fh.fileno())
     return path
 
 
@@ -499,6 +505,7 @@ def run(
     *,
     pictures: bool = True,
     quiet: bool = False,
+    force: bool = False,
 ) -> list[ProfileResult]:
     """``hrc run``: the phases a RunConfig describes (hrc_cpp.config), per profile.
 
@@ -507,10 +514,21 @@ def run(
     evaluation phase in ``cfg.mode``. Writes ``OUT/PROFILE/PHASE/task_NN.lcmlog``,
     a timeline picture per evaluation task and ``OUT/results.csv``; prints access
     accuracy and task achievement rate per profile (paper 000 §VI.C).
-    """
-    if not runtime_available():
-        from hrc_cpp import HrcError
 
+    The run writes into a new folder beside OUT (``.OUT.tmp-*``, holding a ``PARTIAL``
+    marker) and renames it to OUT when every task is done, so OUT is always a whole
+    run. A non-empty OUT is refused unless ``force`` (then it is replaced at the end).
+    A run stopped by an error, Ctrl-C or SIGTERM leaves its finished tasks in
+    ``OUT.partial`` (marked PARTIAL, results.csv status ``partial``); a killed one leaves
+    its ``.OUT.tmp-*``, removed by the next run to OUT.
+    """
+    import signal
+    import tempfile
+
+    from hrc_cpp import HrcError
+    from hrc_cpp.model import move_into_place, output_lock
+
+    if not runtime_available():
         raise HrcError(
             "hrc run needs the C++ runtime (hrc_cpp._core.runtime.EmbeddedRun), "
             "which this build does not have; `hrc demo --synthetic` runs without it"
@@ -518,73 +536,127 @@ def run(
     from hrc_cpp import timeline
 
     say = (lambda s: None) if quiet else _say
-    out = Path(out_dir) if out_dir is not None else cfg.out_dir
-    out.mkdir(parents=True, exist_ok=True)
-    results = []
-    for pi, spec in enumerate(cfg.profiles):
-        pdir = out / spec.name
-        res = ProfileResult(spec.name, cfg.model_dir)
-        demo_logs = []
-        n_demo = cfg.demonstration_tasks if cfg.model_dir is None else 0
-        for j in range(n_demo):
-            t = run_task(
-                cfg,
-                spec,
-                pi,
-                "demonstration",
-                j,
-                "operator",
-                None,
-                pdir / "demonstration" / f"task_{j:02d}.lcmlog",
+    final = Path(out_dir) if out_dir is not None else cfg.out_dir
+    results: list[ProfileResult] = []
+    with output_lock(final):
+        if final.exists() and not final.is_dir():
+            raise HrcError(f"--out {final} is a file; give a folder for the run's output")
+        if final.is_dir() and any(final.iterdir()) and not force:
+            raise HrcError(
+                f"--out {final} is not empty (an earlier run?); pass --force to replace it "
+                "once this run is complete, or choose another --out"
             )
-            res.tasks.append(t)
-            demo_logs.append(t.log)
-            say(
-                f"{spec.name}: demonstration task {j} (operator): achievement "
-                f"{t.achievement_rate:.3f}, {t.sim_duration_s:.0f} s simulated in "
-                f"{t.wall_s:.1f} s -> {t.log}"
-            )
-        if cfg.model_dir is None and demo_logs:
-            res.model_dir = pdir / "model"
-            model = _fit_from_logs(demo_logs, res.model_dir, quiet)
-            say(
-                f"{spec.name}: cell model of {len(model.skts)} SKTs at "
-                f"{', '.join(s.station or '-' for s in model.skts)} -> {res.model_dir}"
-            )
-        labels = None
-        if res.model_dir is not None and cfg.evaluation_tasks:
-            from hrc_cpp.model import CellModel
+        where = final.resolve()
+        out = Path(tempfile.mkdtemp(prefix=f".{where.name}.tmp-", dir=where.parent))
+        marker = out / "PARTIAL"
+        marker.write_text(
+            "This run did not finish: the tasks in results.csv are complete, the rest is missing.\n"
+        )
 
-            skts = CellModel.load(res.model_dir).skts
-            labels = [f"SKT {k} {s.station or ''}" for k, s in enumerate(skts)]
-        for j in range(cfg.evaluation_tasks):
-            md = res.model_dir
-            t = run_task(
-                cfg,
-                spec,
-                pi,
-                "evaluation",
-                n_demo + j,
-                cfg.mode,
-                md,
-                pdir / "evaluation" / f"task_{j:02d}.lcmlog",
+        def moved(p: Path | None, dst: Path) -> Path | None:
+            return None if p is None or not p.is_relative_to(out) else dst / p.relative_to(out)
+
+        def relocate(dst: Path) -> None:
+            for r in results:
+                r.model_dir = moved(r.model_dir, dst) or r.model_dir
+                for t in r.tasks:
+                    t.log = moved(t.log, dst) or t.log
+                    t.picture = moved(t.picture, dst)
+
+        def stop(signum: int, frame: Any) -> None:
+            raise KeyboardInterrupt(f"signal {signum}")
+
+        on_term = None
+        if threading.current_thread() is threading.main_thread():
+            on_term = signal.signal(signal.SIGTERM, stop)
+        try:
+            for pi, spec in enumerate(cfg.profiles):
+                pdir = out / spec.name
+                if pdir.resolve().parent != out.resolve():  # config.name_problem says why
+                    raise InputError(f"profile name {spec.name!r} is not a plain folder name")
+                res = ProfileResult(spec.name, cfg.model_dir)
+                results.append(res)
+                demo_logs = []
+                n_demo = cfg.demonstration_tasks if cfg.model_dir is None else 0
+                for j in range(n_demo):
+                    t = run_task(
+                        cfg,
+                        spec,
+                        pi,
+                        "demonstration",
+                        j,
+                        "operator",
+                        None,
+                        pdir / "demonstration" / f"task_{j:02d}.lcmlog",
+                    )
+                    res.tasks.append(t)
+                    demo_logs.append(t.log)
+                    say(
+                        f"{spec.name}: demonstration task {j} (operator): achievement "
+                        f"{t.achievement_rate:.3f}, {t.sim_duration_s:.0f} s simulated in "
+                        f"{t.wall_s:.1f} s"
+                    )
+                if cfg.model_dir is None and demo_logs:
+                    res.model_dir = pdir / "model"
+                    model = _fit_from_logs(demo_logs, res.model_dir, quiet)
+                    say(
+                        f"{spec.name}: cell model of {len(model.skts)} SKTs at "
+                        f"{', '.join(s.station or '-' for s in model.skts)}"
+                    )
+                labels = None
+                if res.model_dir is not None and cfg.evaluation_tasks:
+                    from hrc_cpp.model import CellModel
+
+                    skts = CellModel.load(res.model_dir).skts
+                    labels = [f"SKT {k} {s.station or ''}" for k, s in enumerate(skts)]
+                for j in range(cfg.evaluation_tasks):
+                    md = res.model_dir
+                    t = run_task(
+                        cfg,
+                        spec,
+                        pi,
+                        "evaluation",
+                        n_demo + j,
+                        cfg.mode,
+                        md,
+                        pdir / "evaluation" / f"task_{j:02d}.lcmlog",
+                    )
+                    if pictures:
+                        t.picture = timeline.plot_task(
+                            t.log,
+                            t.log.with_suffix(".png"),
+                            title=f"{spec.name}, {cfg.mode} task {j}",
+                            skt_labels=labels,
+                        )
+                    res.tasks.append(t)
+                    say(
+                        f"{spec.name}: {cfg.mode} task {j}: access accuracy "
+                        f"{t.access_accuracy:.3f} ({t.visits} visits), achievement "
+                        f"{t.achievement_rate:.3f}, {t.decisions} decisions "
+                        f"({t.wrong_decisions} wrong), {t.wall_s:.1f} s wall"
+                    )
+            relocate(final)
+            _write_results(out / "results.csv", results)
+            marker.unlink()
+            move_into_place(out, final)
+        except BaseException as e:
+            partial = final.with_name(final.name + ".partial")
+            relocate(partial)
+            _write_results(out / "results.csv", results, status="partial")
+            if partial.exists():
+                shutil.rmtree(partial)
+            os.replace(out, partial)
+            done = sum(len(r.tasks) for r in results)
+            print(
+                f"hrc run: stopped ({type(e).__name__}: {e}); {final} is unchanged, the "
+                f"{done} finished task(s) are in {partial} (marked PARTIAL)",
+                file=sys.stderr,
             )
-            if pictures:
-                t.picture = timeline.plot_task(
-                    t.log,
-                    t.log.with_suffix(".png"),
-                    title=f"{spec.name}, {cfg.mode} task {j}",
-                    skt_labels=labels,
-                )
-            res.tasks.append(t)
-            say(
-                f"{spec.name}: {cfg.mode} task {j}: access accuracy {t.access_accuracy:.3f} "
-                f"({t.visits} visits), achievement {t.achievement_rate:.3f}, "
-                f"{t.decisions} decisions ({t.wrong_decisions} wrong), "
-                f"{t.wall_s:.1f} s wall"
-            )
-        results.append(res)
-    path = _write_results(out / "results.csv", results)
+            raise
+        finally:
+            if on_term is not None:
+                signal.signal(signal.SIGTERM, on_term)
+    path = final / "results.csv"
     phase = "evaluation" if cfg.evaluation_tasks else "demonstration"
     say(f"\n{'profile':<16} {'tasks':>5} {'access accuracy':>16} {'achievement rate':>17}")
     for r in results:
@@ -592,7 +664,7 @@ def run(
         acc = r.mean(phase, "access_accuracy")
         acc_text = "- (no model)" if math.isnan(acc) else f"{acc:.3f}"
         say(f"{r.name:<16} {n:>5} {acc_text:>16} {r.mean(phase, 'achievement_rate'):>17.3f}")
-    say(f"results -> {path}")
+    say(f"logs, models and pictures -> {final}/PROFILE/; results -> {path}")
     return results
 
 

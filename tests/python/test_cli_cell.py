@@ -28,7 +28,7 @@ def test_log_summary_prints_table(capsys):
 def test_log_summary_missing_file_is_clean_error(capsys, tmp_path):
     assert cli.main(["log", "summary", str(tmp_path / "nope.lcmlog")]) == 1
     err = capsys.readouterr().err
-    assert err.startswith("hrc log: error: no LCM log at")
+    assert err.startswith("hrc log summary: error: no LCM log at")
 
 
 def test_log_export_csv(tmp_path, capsys):

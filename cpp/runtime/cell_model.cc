@@ -16,7 +16,7 @@ using nlohmann::json;
 
 [[noreturn]] void fail(const std::string& field, const std::string& what) {
   throw ModelError("cell_model.json: field '" + field + "' " + what +
-                   " (see docs/cell_model.md; refit with `hrc model fit`)");
+                   " (see docs/cell_model.md; refit with `hrc fit`)");
 }
 
 const json& need(const json& j, const std::string& key, const std::string& path) {
@@ -262,7 +262,7 @@ CellModel load_cell_model(const std::string& dir) {
   std::ifstream in(path);
   if (!in) {
     throw InputError("cannot read " + path +
-                     ": pass the directory of a cell-model bundle (hrc model fit writes one)");
+                     ": pass the directory of a cell-model bundle (hrc fit writes one)");
   }
   std::stringstream ss;
   ss << in.rdbuf();

@@ -26,7 +26,7 @@ void RunConfig::validate() const {
     throw ModelError("duration_s must be in (0, 86400] s, got " + std::to_string(duration_s));
   }
   if (mode == "rule_based" && model_dir.empty()) {
-    throw ModelError("mode rule_based needs model_dir, a fitted cell model (hrc model fit); "
+    throw ModelError("mode rule_based needs model_dir, a fitted cell model (hrc fit); "
                      "run the demonstrations in mode operator first");
   }
   if (task_index < 0) throw ModelError("task_index must be >= 0");
@@ -144,7 +144,7 @@ ComponentSet make_components(const RunConfig& config, const std::vector<std::str
   auto need_model = [&](const char* who) -> const CellModel& {
     if (!set.model) {
       throw ModelError(std::string("component ") + who +
-                       " needs model_dir, a fitted cell model (hrc model fit)");
+                       " needs model_dir, a fitted cell model (hrc fit)");
     }
     return *set.model;
   };

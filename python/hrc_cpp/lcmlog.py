@@ -111,19 +111,26 @@ class EventReader:
         self.damage = Damage(offset, reason)
 
     def __iter__(self) -> Iterator[Event]:
+        try:
+            yield from self._read()
+        finally:
+            self.close()  # one pass: the file is closed when the loop ends
+
+    def _read(self) -> Iterator[Event]:
         f = self._f
         while True:
             offset = f.tell()
             head = f.read(_HEADER.size)
             if not head:
                 return
+            sync = int.from_bytes(head[:4], "big")
+            if len(head) >= 4 and sync != SYNC_WORD:
+                self._stop(offset, f"no sync word 0x{SYNC_WORD:08X} (found 0x{sync:08X})")
+                return
             if len(head) < _HEADER.size:
                 self._stop(offset, f"the file ends inside an event header ({len(head)} of 28 B)")
                 return
-            sync, number, timestamp, chan_len, data_len = _HEADER.unpack(head)
-            if sync != SYNC_WORD:
-                self._stop(offset, f"no sync word 0x{SYNC_WORD:08X} (found 0x{sync:08X})")
-                return
+            _, number, timestamp, chan_len, data_len = _HEADER.unpack(head)
             if not 0 < chan_len <= MAX_CHANNEL_BYTES:
                 self._stop(
                     offset,

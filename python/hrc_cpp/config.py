@@ -49,6 +49,8 @@ MODES = ("operator", "rule_based")
 URL_SCHEMES = ("memq", "tcpq", "udpm", "file")
 MAX_TASKS_PER_PHASE = 1000
 MAX_TASK_TIME_LIMIT_S = 24 * 3600.0
+#: Largest run configuration read [bytes]; /dev/zero is not one.
+MAX_CONFIG_BYTES = 1 << 20
 
 # The sim's shipped profiles and their keys (cpp/sim/profile.h). Used when the sim binding
 # is not in this build; the bound list wins when it is (tests check the two agree).
@@ -423,7 +425,17 @@ def load(path: str | os.PathLike) -> RunConfig:
     """Read and validate a TOML run configuration file."""
     path = Path(path)
     try:
-        text = path.read_text()
+        with open(path, "rb") as f:
+            raw = f.read(MAX_CONFIG_BYTES + 1)
     except OSError as e:
         raise ConfigError(f"{path}: cannot read the run configuration: {e.strerror}") from e
+    if len(raw) > MAX_CONFIG_BYTES:
+        raise ConfigError(
+            f"{path}: larger than {MAX_CONFIG_BYTES >> 10} kB, not a run configuration; "
+            "give the TOML file"
+        )
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ConfigError(f"{path}: not UTF-8 text ({e}); give the TOML file") from None
     return loads(text, str(path))

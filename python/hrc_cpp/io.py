@@ -214,20 +214,44 @@ def clean_wrist(
     if t.size and (not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0)):
         raise InputError(f"{name}: frame times must be finite and strictly increasing")
 
-    seen = np.all(np.isfinite(wrist), axis=1)
-    report.nan_rows += int(np.count_nonzero(~seen))
-    t, wrist = t[seen], wrist[seen]
-
-    if wrist.shape[0] > 1:
-        fresh = np.ones(wrist.shape[0], dtype=bool)
-        fresh[1:] = np.any(wrist[1:] != wrist[:-1], axis=1)
+    # In blocks, into one output buffer: memory is the input plus the output, whatever
+    # the length of the recording (10^7 frames are 320 MB each).
+    n = wrist.shape[0]
+    out_t, out_w = np.empty(n), np.empty((n, 3))
+    m = 0
+    prev = None  # the last seen frame of the previous block
+    for a in range(0, n, _CLEAN_BLOCK):
+        w, tt = wrist[a : a + _CLEAN_BLOCK], t[a : a + _CLEAN_BLOCK]
+        seen = np.all(np.isfinite(w), axis=1)
+        report.nan_rows += int(np.count_nonzero(~seen))
+        w, tt = w[seen], tt[seen]
+        if not w.shape[0]:
+            continue
+        fresh = np.ones(w.shape[0], dtype=bool)
+        fresh[1:] = np.any(w[1:] != w[:-1], axis=1)
+        if prev is not None:
+            fresh[0] = bool(np.any(w[0] != prev))
+        prev = w[-1].copy()
         report.repeated += int(np.count_nonzero(~fresh))
-        t, wrist = t[fresh], wrist[fresh]
+        k = int(np.count_nonzero(fresh))
+        out_w[m : m + k], out_t[m : m + k] = w[fresh], tt[fresh]
+        m += k
 
-    if wrist.shape[0] >= 5:
-        ok = _near_running_median(wrist, spike_m)
+    if m >= 5:
+        ok = _near_running_median(out_w[:m], spike_m)
         report.dropouts += int(np.count_nonzero(~ok))
-        t, wrist = t[ok], wrist[ok]
+        j = 0
+        for a in range(0, m, _CLEAN_BLOCK):  # compact in place: j <= a, blocks copied first
+            b = min(a + _CLEAN_BLOCK, m)
+            sel = ok[a:b]
+            k = int(np.count_nonzero(sel))
+            out_w[j : j + k], out_t[j : j + k] = out_w[a:b][sel], out_t[a:b][sel]
+            j += k
+        m = j
+    # Shrink the buffers in place (no view of them is left).
+    out_t.resize((m,), refcheck=False)
+    out_w.resize((m, 3), refcheck=False)
+    t, wrist = out_t, out_w
 
     if wrist.shape[0] == 0:
         raise InputError(
@@ -237,15 +261,20 @@ def clean_wrist(
     return Trajectory(t=t, wrist=wrist, source=source, report=report)
 
 
-def _near_running_median(wrist: np.ndarray, spike_m: float, block: int = 1 << 18) -> np.ndarray:
+_CLEAN_BLOCK = 1 << 18  # frames per block of clean_wrist
+
+
+def _near_running_median(wrist: np.ndarray, spike_m: float) -> np.ndarray:
     """Per frame: is it within ``spike_m`` of the per-axis median of itself and its two
     neighbours on each side (edges repeated)? Computed in blocks, so memory stays a few
     times one block whatever the length of the recording."""
-    padded = np.pad(wrist, ((2, 2), (0, 0)), mode="edge")
-    ok = np.empty(wrist.shape[0], dtype=bool)
-    for a in range(0, wrist.shape[0], block):
-        b = min(a + block, wrist.shape[0])
-        windows = np.lib.stride_tricks.sliding_window_view(padded[a : b + 4], 5, axis=0)
+    n = wrist.shape[0]
+    ok = np.empty(n, dtype=bool)
+    for a in range(0, n, _CLEAN_BLOCK):
+        b = min(a + _CLEAN_BLOCK, n)
+        lo, hi = max(a - 2, 0), min(b + 2, n)
+        seg = np.pad(wrist[lo:hi], ((2 - (a - lo), 2 - (hi - b)), (0, 0)), mode="edge")
+        windows = np.lib.stride_tricks.sliding_window_view(seg, 5, axis=0)  # (b - a, 3, 5)
         median = np.median(windows, axis=2)
         ok[a:b] = np.linalg.norm(wrist[a:b] - median, axis=1) <= spike_m
     return ok

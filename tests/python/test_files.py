@@ -201,6 +201,38 @@ def test_block_parsing_equals_a_whole_file_parse(tmp_path, monkeypatch):
     np.testing.assert_array_equal(tr.wrist, rows[keep, :3])
 
 
+def clean_by_hand(t, w, spike_m):
+    """clean_wrist's three rules, one frame at a time (the reference)."""
+    seen = [i for i in range(len(t)) if all(np.isfinite(w[i]))]
+    fresh = [i for j, i in enumerate(seen) if j == 0 or any(w[i] != w[seen[j - 1]])]
+    n = len(fresh)
+    keep = []
+    for j, i in enumerate(fresh):
+        window = [fresh[min(max(j + d, 0), n - 1)] for d in range(-2, 3)]
+        med = np.median(w[window], axis=0)
+        if n < 5 or np.linalg.norm(w[i] - med) <= spike_m:
+            keep.append(i)
+    return keep, len(t) - len(seen), len(seen) - n, n - len(keep)
+
+
+@pytest.mark.parametrize("block", [1, 4, 7, 1 << 18])
+def test_clean_in_blocks_equals_the_frame_by_frame_rules(monkeypatch, block):
+    monkeypatch.setattr(io, "_CLEAN_BLOCK", block)
+    rng = np.random.default_rng(block)
+    n = 60
+    w = np.cumsum(rng.normal(0, 0.005, (n, 3)), axis=0)
+    w[rng.choice(n, 6, replace=False)] = np.nan
+    for i in rng.choice(np.arange(1, n), 8, replace=False):
+        w[i] = w[i - 1]  # repeats (some after a NaN row: compared with the last seen)
+    w[rng.choice(n, 5, replace=False)] += 0.3  # dropouts
+    t = np.arange(n) / 30.0
+    tr = io.clean_wrist(t, w, io.ReadReport(frames_read=n))
+    keep, nan, rep, drop = clean_by_hand(t, w, io.DEFAULT_SPIKE_M)
+    np.testing.assert_array_equal(tr.t, t[keep])
+    np.testing.assert_array_equal(tr.wrist, w[keep])
+    assert (tr.report.nan_rows, tr.report.repeated, tr.report.dropouts) == (nan, rep, drop)
+
+
 @pytest.mark.parametrize(
     ("line", "match"),
     [("1,2,3\n", ":205: 3 columns"), ("1,2,x,4\n", ":205: not a number: 'x'")],
@@ -241,8 +273,8 @@ def test_reading_a_long_recording_takes_memory_for_the_wrist_only(tmp_path):
     assert float(grown_mb) < 120.0
 
 
-def test_fit_on_dev_zero_is_a_clear_error():
-    p = hrc("fit", "/dev/zero", "--out", "/nonexistent-dir/m", timeout=30)
+def test_fit_on_dev_zero_is_a_clear_error(tmp_path):
+    p = hrc("fit", "/dev/zero", "--out", str(tmp_path / "m"), timeout=30)
     assert p.returncode == 1
     assert p.stderr.startswith("hrc fit: error: /dev/zero: binary data (a NUL byte)")
 
@@ -437,6 +469,11 @@ def test_profile_names_are_plain_folder_names(name):
     if name:
         with pytest.raises(hrc_cpp.InputError, match="not a plain folder name"):
             profiles.load({"base": "average", "name": name})
+
+
+def test_run_config_from_dev_zero_is_a_clear_error():
+    with pytest.raises(config.ConfigError, match="/dev/zero: larger than 1024 kB"):
+        config.load("/dev/zero")
 
 
 def test_shipped_and_usual_names_pass():

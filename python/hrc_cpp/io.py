@@ -176,6 +176,7 @@ def clean_wrist(
     *,
     source: str = "",
     spike_m: float = DEFAULT_SPIKE_M,
+    overwrite_input: bool = False,
 ) -> Trajectory:
     """Drop NaN rows, exact repeats and single-frame dropouts; count each in ``report``.
 
@@ -192,6 +193,9 @@ def clean_wrist(
     spike_m : float
         A frame further than this from the per-axis median of itself and its two
         neighbours on each side is a dropout [m].
+    overwrite_input : bool
+        Clean in the memory of ``t`` and ``wrist`` (float64 arrays the caller gives up):
+        the readers do, so a long recording is held once, not twice.
 
     Returns
     -------
@@ -217,7 +221,12 @@ def clean_wrist(
     # In blocks, into one output buffer: memory is the input plus the output, whatever
     # the length of the recording (10^7 frames are 320 MB each).
     n = wrist.shape[0]
-    out_t, out_w = np.empty(n), np.empty((n, 3))
+    # Rows are written at or before the block being read, after it is copied: in place
+    # is safe.
+    if overwrite_input and t.flags.writeable and wrist.flags.c_contiguous and wrist.flags.writeable:
+        out_t, out_w = t, wrist
+    else:
+        out_t, out_w = np.empty(n), np.empty((n, 3))
     m = 0
     prev = None  # the last seen frame of the previous block
     for a in range(0, n, _CLEAN_BLOCK):
@@ -248,10 +257,7 @@ def clean_wrist(
             out_w[j : j + k], out_t[j : j + k] = out_w[a:b][sel], out_t[a:b][sel]
             j += k
         m = j
-    # Shrink the buffers in place (no view of them is left).
-    out_t.resize((m,), refcheck=False)
-    out_w.resize((m, 3), refcheck=False)
-    t, wrist = out_t, out_w
+    t, wrist = _shrunk(out_t, (m,)), _shrunk(out_w, (m, 3))
 
     if wrist.shape[0] == 0:
         raise InputError(
@@ -261,7 +267,19 @@ def clean_wrist(
     return Trajectory(t=t, wrist=wrist, source=source, report=report)
 
 
-_CLEAN_BLOCK = 1 << 18  # frames per block of clean_wrist
+_CLEAN_BLOCK = 1 << 16  # frames per block of clean_wrist (the median's copy is 8 MB)
+
+
+def _shrunk(a: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    """The first rows of ``a`` as an array of ``shape``: resized in place when ``a`` owns
+    its memory (no copy, the rest is freed), else copied."""
+    if a.shape == shape:
+        return a
+    try:
+        a.resize(shape, refcheck=False)  # callers hold no view of a's tail
+        return a
+    except ValueError:
+        return a[: shape[0]].copy()
 
 
 def _near_running_median(wrist: np.ndarray, spike_m: float) -> np.ndarray:
@@ -308,7 +326,8 @@ def to_metres(wrist: np.ndarray, units: str | None, source: str) -> np.ndarray:
     if units is not None and units not in UNITS:
         raise InputError(f"units must be one of {', '.join(UNITS)}, got {units!r}")
     if units is None:
-        norms = np.linalg.norm(wrist, axis=1)
+        sample = wrist[:: max(1, wrist.shape[0] // 100_000)]  # the median of ~1e5 frames
+        norms = np.linalg.norm(sample, axis=1)
         norms = norms[np.isfinite(norms)]
         if norms.size and float(np.median(norms)) > MAX_PLAUSIBLE_M:
             raise InputError(
@@ -420,7 +439,8 @@ def read_human_assembly(
     """
     fps = _check_fps(fps)
     path = Path(path)
-    parts = [_whitespace_rows(path, n, block, 18)[:, 3:6] for n, block in _line_blocks(path)]
+    # Copies of the wrist columns, not views that would keep every 18-column block alive.
+    parts = [_whitespace_rows(path, n, block, 18)[:, 3:6].copy() for n, block in _line_blocks(path)]
     wrist = np.concatenate(parts) if parts else np.zeros((0, 3))
     del parts
     if not wrist.shape[0]:
@@ -428,7 +448,7 @@ def read_human_assembly(
     report = ReadReport(frames_read=wrist.shape[0])
     wrist = to_metres(wrist, units, str(path))
     t = np.arange(wrist.shape[0], dtype=np.float64) / fps
-    return clean_wrist(t, wrist, report, source=str(path), **clean_kw)
+    return clean_wrist(t, wrist, report, source=str(path), overwrite_input=True, **clean_kw)
 
 
 def _csv_rows_slow(path: Path, lineno: int, block: bytes, ncols: int) -> np.ndarray:
@@ -520,9 +540,9 @@ def read_csv(
     wrist_parts, t_parts = [], []
     for lineno, block in _line_blocks(path, skip=len(first)):
         rows = _csv_rows(path, lineno, block, len(names))
-        wrist_parts.append(rows[:, cols])
+        wrist_parts.append(np.ascontiguousarray(rows[:, cols]))  # pandas' blocks are F-order
         if tcol is not None:
-            t_parts.append(rows[:, tcol])
+            t_parts.append(rows[:, tcol].copy())  # not a view that keeps the block alive
         del rows
     wrist = np.concatenate(wrist_parts) if wrist_parts else np.zeros((0, 3))
     del wrist_parts
@@ -543,7 +563,7 @@ def read_csv(
             f"{t[i]!r}; sort the rows"
         )
     wrist = to_metres(wrist, units, str(path))
-    return clean_wrist(t, wrist, report, source=str(path), **clean_kw)
+    return clean_wrist(t, wrist, report, source=str(path), overwrite_input=True, **clean_kw)
 
 
 def read_lcm_log(

@@ -85,11 +85,13 @@ def _thinned(tr):
 def cmd_fit(args: argparse.Namespace) -> int:
     from hrc_cpp.fit import SktFitter, WorkTimeFitter, fit_cell_model
     from hrc_cpp.io import read_any
-    from hrc_cpp.model import add_file, output_lock
+    from hrc_cpp.model import add_file, check_replaceable, output_lock
     from hrc_cpp.plots import trajectory_png
 
-    # The lock is taken first: a second fit to the same --out fails now, not after the fit.
+    # The lock and --out are checked first: a second fit to the same --out, or an --out
+    # that is not a bundle, fails now, not after the fit.
     with output_lock(args.out):
+        check_replaceable(args.out)
         trajs = [read_any(p, fps=args.fps, units=args.units) for p in args.inputs]
         model = fit_cell_model(
             trajs,

@@ -31,6 +31,7 @@ __all__ = [
     "CellModel",
     "SktParams",
     "add_file",
+    "check_replaceable",
     "lock_path",
     "move_into_place",
     "output_lock",
@@ -422,11 +423,7 @@ class CellModel:
                 _check_file_name(file)
                 _write_synced(tmp / file, data)
             _fsync_dir(tmp)
-            if directory.exists() and not (directory / JSON_NAME).is_file():
-                raise OSError(
-                    f"{directory} exists and is not a cell-model bundle; refusing to "
-                    "replace it: remove it or write the bundle to another --out"
-                )
+            check_replaceable(directory)
             move_into_place(tmp, directory)
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
@@ -556,6 +553,20 @@ def _take_lock(lock: Path, directory: Path) -> int:
         if same:
             return fd
         os.close(fd)
+
+
+def check_replaceable(directory: str | Path) -> None:
+    """Raise OSError unless ``directory`` is missing, empty, or a cell-model bundle: a
+    bundle replaces only a bundle, never a folder of other files."""
+    directory = Path(directory)
+    if not directory.exists() or (directory / JSON_NAME).is_file():
+        return
+    if directory.is_dir() and not any(directory.iterdir()):
+        return
+    raise OSError(
+        f"{directory} exists and is not a cell-model bundle; refusing to replace it: "
+        "remove it or write the bundle to another --out"
+    )
 
 
 def move_into_place(tmp: str | Path, directory: str | Path) -> Path:

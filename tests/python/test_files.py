@@ -448,6 +448,21 @@ def test_stale_temporaries_of_a_killed_writer_are_removed(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == [".other.tmp-x"]
 
 
+def test_fit_to_a_folder_of_other_files_fails_before_fitting(tmp_path, monkeypatch, capsys):
+    from hrc_cpp import fit
+
+    rec = write_csv(tmp_path / "r.csv", *recording(0))
+    (tmp_path / "notes").mkdir()
+    (tmp_path / "notes" / "todo.txt").write_text("mine")
+    monkeypatch.setattr(fit, "fit_cell_model", lambda *a, **k: pytest.fail("fitted"))
+    assert main(["fit", str(rec), "--out", str(tmp_path / "notes"), "--quiet"]) == 1
+    assert "is not a cell-model bundle; refusing to replace it" in capsys.readouterr().err
+    assert (tmp_path / "notes" / "todo.txt").read_text() == "mine"
+    monkeypatch.undo()
+    (tmp_path / "empty").mkdir()
+    assert main(["fit", str(rec), "--out", str(tmp_path / "empty"), "--quiet"]) == 0
+
+
 def test_killed_fit_leaves_no_temporaries_after_the_next(tmp_path):
     rec = write_csv(tmp_path / "r.csv", *recording(0))
     out = tmp_path / "m"

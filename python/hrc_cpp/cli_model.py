@@ -177,7 +177,10 @@ def cmd_worklog(args: argparse.Namespace) -> int:
 
 
 def _atomic_write(path: Path, data: bytes) -> None:
+    from hrc_cpp.model import made_public
+
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    made_public(tmp)
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)

@@ -398,6 +398,8 @@ def export(path: str | os.PathLike, out_dir: str | os.PathLike, format: str = "c
             raise InputError(
                 "parquet export needs pyarrow: pip install pyarrow, or use --format csv"
             ) from e
+    from hrc_cpp.model import made_public
+
     log = read(path)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -409,6 +411,7 @@ def export(path: str | os.PathLike, out_dir: str | os.PathLike, format: str = "c
         f = out_dir / f"{c.name}.{format}"
         # Each table is written beside its final name and renamed into place when whole.
         fd, tmp = tempfile.mkstemp(prefix=f".{f.name}.tmp-", dir=out_dir)
+        made_public(tmp)
         try:
             text = {"mode": "w", "newline": ""} if format == "csv" else {"mode": "wb"}
             with os.fdopen(fd, **text) as fh:

@@ -33,6 +33,7 @@ __all__ = [
     "add_file",
     "check_replaceable",
     "lock_path",
+    "made_public",
     "move_into_place",
     "output_lock",
 ]
@@ -411,7 +412,7 @@ class CellModel:
 
     def _save_locked(self, directory: Path, doc: dict, extra_files: dict[str, bytes]) -> Path:
         parent, name = directory.resolve().parent, directory.resolve().name
-        tmp = Path(tempfile.mkdtemp(prefix=f".{name}.tmp-", dir=parent))
+        tmp = made_public(tempfile.mkdtemp(prefix=f".{name}.tmp-", dir=parent))
         try:
             text = json.dumps(doc, indent=1, allow_nan=False) + "\n"
             _write_synced(tmp / JSON_NAME, text.encode("utf-8"))
@@ -555,6 +556,16 @@ def _take_lock(lock: Path, directory: Path) -> int:
         os.close(fd)
 
 
+def made_public(path: str | Path) -> Path:
+    """Give a file or folder from ``tempfile`` (created 0600 / 0700) the mode an ordinary
+    ``open`` or ``mkdir`` would have (0666 / 0777 less the umask)."""
+    path = Path(path)
+    mask = os.umask(0o022)
+    os.umask(mask)
+    os.chmod(path, (0o777 if path.is_dir() else 0o666) & ~mask)
+    return path
+
+
 def check_replaceable(directory: str | Path) -> None:
     """Raise OSError unless ``directory`` is missing, empty, or a cell-model bundle: a
     bundle replaces only a bundle, never a folder of other files."""
@@ -609,6 +620,7 @@ def add_file(directory: str | Path, name: str, data: bytes) -> Path:
             raise FileNotFoundError(f"{directory}: no {JSON_NAME}; save the bundle first")
         fd, tmp = tempfile.mkstemp(prefix=f".{name}.tmp-", dir=directory)
         os.close(fd)
+        made_public(tmp)
         try:
             _write_synced(Path(tmp), data)
             os.replace(tmp, directory / name)

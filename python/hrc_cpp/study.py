@@ -526,7 +526,7 @@ def run(
     import tempfile
 
     from hrc_cpp import HrcError
-    from hrc_cpp.model import move_into_place, output_lock
+    from hrc_cpp.model import made_public, move_into_place, output_lock
 
     if not runtime_available():
         raise HrcError(
@@ -547,7 +547,7 @@ def run(
                 "once this run is complete, or choose another --out"
             )
         where = final.resolve()
-        out = Path(tempfile.mkdtemp(prefix=f".{where.name}.tmp-", dir=where.parent))
+        out = made_public(tempfile.mkdtemp(prefix=f".{where.name}.tmp-", dir=where.parent))
         marker = out / "PARTIAL"
         marker.write_text(
             "This run did not finish: the tasks in results.csv are complete, the rest is missing.\n"

@@ -463,6 +463,20 @@ def test_fit_to_a_folder_of_other_files_fails_before_fitting(tmp_path, monkeypat
     assert main(["fit", str(rec), "--out", str(tmp_path / "empty"), "--quiet"]) == 0
 
 
+def test_outputs_get_ordinary_permissions(tmp_path):
+    rec = write_csv(tmp_path / "r.csv", *recording(0))
+    out = tmp_path / "m"
+    mask = os.umask(0o027)
+    try:
+        assert main(["fit", str(rec), "--out", str(out), "--quiet"]) == 0
+        assert main(["log", "export", str(FIXTURE), "--out", str(tmp_path / "x")]) == 0
+    finally:
+        os.umask(mask)
+    assert out.stat().st_mode & 0o777 == 0o750  # not tempfile's 0700 / 0600
+    for f in [*out.iterdir(), *(tmp_path / "x").iterdir()]:
+        assert f.stat().st_mode & 0o777 == 0o640, f
+
+
 def test_killed_fit_leaves_no_temporaries_after_the_next(tmp_path):
     rec = write_csv(tmp_path / "r.csv", *recording(0))
     out = tmp_path / "m"

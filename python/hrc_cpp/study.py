@@ -541,11 +541,17 @@ def run(
     with output_lock(final):
         if final.exists() and not final.is_dir():
             raise HrcError(f"--out {final} is a file; give a folder for the run's output")
-        if final.is_dir() and any(final.iterdir()) and not force:
-            raise HrcError(
-                f"--out {final} is not empty (an earlier run?); pass --force to replace it "
-                "once this run is complete, or choose another --out"
-            )
+        if final.is_dir() and any(final.iterdir()):
+            if not force:
+                raise HrcError(
+                    f"--out {final} is not empty (an earlier run?); pass --force to replace "
+                    "it once this run is complete, or choose another --out"
+                )
+            if not (final / "results.csv").is_file():
+                raise HrcError(
+                    f"--out {final} holds files but no results.csv: it is not an earlier "
+                    "run's output, so not even --force replaces it; choose another --out"
+                )
         where = final.resolve()
         out = made_public(tempfile.mkdtemp(prefix=f".{where.name}.tmp-", dir=where.parent))
         marker = out / "PARTIAL"

@@ -604,6 +604,15 @@ def test_run_killed_over_an_earlier_run_leaves_it_whole(tmp_path):
 
 
 @needs_runtime
+def test_force_replaces_only_an_earlier_run(tmp_path):
+    cfg = config.loads(RUN_TOML.format(seed=3, tasks=1))
+    (tmp_path / "notes.txt").write_text("mine")
+    with pytest.raises(hrc_cpp.HrcError, match="no results.csv: it is not an earlier run"):
+        study.run(cfg, tmp_path, pictures=False, quiet=True, force=True)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
+
+
+@needs_runtime
 @pytest.mark.slow
 def test_run_stopped_by_an_error_marks_its_partial_output(tmp_path, monkeypatch):
     cfg = config.loads(RUN_TOML.format(seed=3, tasks=2))

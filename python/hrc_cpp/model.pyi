@@ -1,3 +1,4 @@
+from contextlib import AbstractContextManager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -9,6 +10,13 @@ DEFAULT_TRACKER: dict[str, float]
 JSON_NAME: str
 ARRAYS_NAME: str
 STATIONS: tuple[str, ...]
+MAX_JSON_BYTES: int
+COV_EIGENVALUES_M2: tuple[float, float]
+MAX_POSITION_M: float
+MAX_ACCESS_RADIUS: float
+MAX_HYSTERESIS: float
+MAX_TRACKER_S: float
+MAX_WORK_TIME_S: float
 
 @dataclass
 class SktParams:
@@ -47,3 +55,10 @@ class CellModel:
     ) -> Path: ...
     @classmethod
     def load(cls, directory: str | Path) -> CellModel: ...
+
+def add_file(directory: str | Path, name: str, data: bytes) -> Path: ...
+def check_replaceable(directory: str | Path) -> None: ...
+def lock_path(directory: str | Path) -> Path: ...
+def made_public(path: str | Path) -> Path: ...
+def move_into_place(tmp: str | Path, directory: str | Path) -> Path: ...
+def output_lock(directory: str | Path) -> AbstractContextManager[Path]: ...

@@ -471,7 +471,8 @@ class CellModel:
         try:
             return cls.from_json(doc, points=points)
         except ModelError as e:
-            raise ModelError(f"{path}: {e}; re-run hrc fit") from None
+            fix = "" if "hrc fit" in str(e) else "; re-run hrc fit"
+            raise ModelError(f"{path}: {e}{fix}") from None
         except RecursionError:
             raise ModelError(f"{path}: a field is nested too deeply; re-run hrc fit") from None
 

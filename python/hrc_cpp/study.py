@@ -555,9 +555,10 @@ def run(
         where = final.resolve()
         out = made_public(tempfile.mkdtemp(prefix=f".{where.name}.tmp-", dir=where.parent))
         marker = out / "PARTIAL"
-        marker.write_text(
+        unfinished = (
             "This run did not finish: the tasks in results.csv are complete, the rest is missing.\n"
         )
+        marker.write_text(unfinished)
 
         def moved(p: Path | None, dst: Path) -> Path | None:
             return None if p is None or not p.is_relative_to(out) else dst / p.relative_to(out)
@@ -644,10 +645,10 @@ def run(
             relocate(final)
             _write_results(out / "results.csv", results)
             marker.unlink()
-            move_into_place(out, final)
         except BaseException as e:
             partial = final.with_name(final.name + ".partial")
             relocate(partial)
+            marker.write_text(unfinished)
             _write_results(out / "results.csv", results, status="partial")
             if partial.exists():
                 shutil.rmtree(partial)
@@ -662,6 +663,7 @@ def run(
         finally:
             if on_term is not None:
                 signal.signal(signal.SIGTERM, on_term)
+        move_into_place(out, final)  # crash-safe on its own: the old run or the new one
     path = final / "results.csv"
     phase = "evaluation" if cfg.evaluation_tasks else "demonstration"
     say(f"\n{'profile':<16} {'tasks':>5} {'access accuracy':>16} {'achievement rate':>17}")

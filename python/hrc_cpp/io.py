@@ -11,6 +11,11 @@ so every reader cleans its input the same way (:func:`clean_wrist`) and says in
   grabbed another body part or the background), detected against a running median.
 
 An input with nothing usable left raises :class:`hrc_cpp.InputError` (a ``ValueError``).
+
+Text recordings are parsed in blocks and cleaned in place, so memory follows the wrist
+(32 bytes a frame), not the file; binary data and endless lines are errors; positions
+are metres unless ``units="mm"``, and millimetre-sized values without it are an error
+(docs/files.md).
 """
 
 from __future__ import annotations

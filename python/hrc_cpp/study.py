@@ -628,6 +628,7 @@ def run(
                         md,
                         pdir / "evaluation" / f"task_{j:02d}.lcmlog",
                     )
+                    res.tasks.append(t)  # its log is whole: listed even if the picture is not
                     if pictures:
                         t.picture = timeline.plot_task(
                             t.log,
@@ -635,7 +636,6 @@ def run(
                             title=f"{spec.name}, {cfg.mode} task {j}",
                             skt_labels=labels,
                         )
-                    res.tasks.append(t)
                     say(
                         f"{spec.name}: {cfg.mode} task {j}: access accuracy "
                         f"{t.access_accuracy:.3f} ({t.visits} visits), achievement "

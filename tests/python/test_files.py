@@ -604,6 +604,34 @@ def test_run_killed_over_an_earlier_run_leaves_it_whole(tmp_path):
 
 
 @needs_runtime
+@pytest.mark.slow
+def test_run_stopped_by_sigterm_keeps_its_finished_tasks(tmp_path):
+    cfg = tmp_path / "run.toml"
+    cfg.write_text(RUN_TOML.format(seed=4, tasks=3))
+    out = tmp_path / "out"
+    child = subprocess.Popen(
+        [sys.executable, "-m", "hrc_cpp.cli", "run", "--config", str(cfg), "--out", str(out)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=ENV,
+    )
+    deadline = time.monotonic() + 60
+    while not list(tmp_path.glob(".out.tmp-*/average/evaluation/task_00.png")):
+        assert time.monotonic() < deadline and child.poll() is None
+        time.sleep(0.05)
+    child.send_signal(signal.SIGTERM)
+    _, err = child.communicate(timeout=60)
+    assert child.returncode == 130, err
+    assert "finished task(s) are in" in err and "hrc run: interrupted" in err
+    assert not out.exists() and not list(tmp_path.glob(".out.tmp-*"))
+    partial = tmp_path / "out.partial"
+    assert (partial / "PARTIAL").is_file()
+    rows = results_agree_with_logs(partial)
+    assert 1 <= len(rows) < 3 and {r["status"] for r in rows} == {"partial"}
+
+
+@needs_runtime
 def test_force_replaces_only_an_earlier_run(tmp_path):
     cfg = config.loads(RUN_TOML.format(seed=3, tasks=1))
     (tmp_path / "notes.txt").write_text("mine")

@@ -11,6 +11,7 @@
 #include "common/cell.h"
 #include "common/error.h"
 #include "selection/decision.h"
+#include "selection/learning.h"
 #include "selection/rule_based.h"
 #include "selection/selector.h"
 
@@ -97,6 +98,8 @@ void init_selection(py::module_ m) {
       .def_readwrite("estimated_next_skt", &SelectionInput::estimated_next_skt,
                      "-1 if unknown")
       .def_readwrite("human_error", &SelectionInput::human_error)
+      .def_readwrite("previous_skt", &SelectionInput::previous_skt)
+      .def_readwrite("work_time_class", &SelectionInput::work_time_class)
       .def_property(
           "skt_station",
           [](const SelectionInput& in) {
@@ -141,6 +144,8 @@ void init_selection(py::module_ m) {
       .def_readwrite("current_skt", &Decision::current_skt)
       .def_readwrite("estimated_next_skt", &Decision::estimated_next_skt)
       .def_readwrite("human_error", &Decision::human_error)
+      .def_readwrite("asking", &Decision::asking)
+      .def_readwrite("state", &Decision::state)
       .def_property_readonly(
           "executable",
           [](const Decision& d) { return to_array(d.executable.data(), kNumTasks); },
@@ -227,6 +232,16 @@ void init_selection(py::module_ m) {
             return RuleBasedSelector::apply_rule(in, e, params);
           },
           py::arg("input"), py::arg("executed"), py::arg("params") = RuleBasedParams{});
+
+  using selection::LearningStates;
+  py::class_<LearningStates>(m, "LearningStates",
+                             "Learning states (current SKT, previous SKT, work-time class).")
+      .def(py::init<int, int>(), py::arg("num_skts"), py::arg("num_classes"))
+      .def_property_readonly("num_states", &LearningStates::num_states)
+      .def_property_readonly_static("num_actions",
+                                    [](py::object) { return LearningStates::num_actions(); })
+      .def("state", &LearningStates::state, py::arg("input"))
+      .def("describe", &LearningStates::describe, py::arg("state"));
 }
 
 }  // namespace hrc::py_bindings

@@ -170,7 +170,7 @@ ComponentSet make_components(const RunConfig& config, const std::vector<std::str
   auto need_model = [&](const char* who) -> const CellModel& {
     if (!set.model) {
       throw ModelError(std::string("component ") + who +
-                       " needs model_dir, a fitted cell model (hrc model fit)");
+                       " needs model_dir, a fitted cell model (hrc fit)");
     }
     return *set.model;
   };

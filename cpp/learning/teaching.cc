@@ -226,8 +226,14 @@ void FeedbackLearner::apply(const TaughtStep& step) {
     ++taught_;
     if (before == after) return;
     teach(a.state, before, after, a.next_state);
-    if (before != a.action) --transitions_[{a.state, before, a.next_state}];
-    if (after != a.action) ++transitions_[{a.state, after, a.next_state}];
+    if (before != a.action) {
+      --transitions_[{a.state, before, a.next_state}];
+      --taught_in_[{a.state, before}];
+    }
+    if (after != a.action) {
+      ++transitions_[{a.state, after, a.next_state}];
+      ++taught_in_[{a.state, after}];
+    }
     a.taught = step.taught;
     return;
   }
@@ -238,6 +244,7 @@ void FeedbackLearner::apply(const TaughtStep& step) {
     ++taught_;
     teach(step.state, step.action, step.taught, step.next_state);
     ++transitions_[{step.state, step.taught, step.next_state}];
+    ++taught_in_[{step.state, step.taught}];
   }
   by_decision_[step.decision_id] = {step.state, step.action, step.next_state, step.taught};
 }
@@ -256,6 +263,16 @@ bool FeedbackLearner::visited(int state) const {
     if (it->second > 0) return true;
   }
   return false;
+}
+
+std::vector<int> FeedbackLearner::taught_actions(int state) const {
+  q().check_state(state);
+  std::vector<int> out;
+  for (auto it = taught_in_.lower_bound({state, 0}); it != taught_in_.end() && it->first.first == state;
+       ++it) {
+    if (it->second > 0) out.push_back(it->first.second);
+  }
+  return out;
 }
 
 int FeedbackLearner::greedy_action(int state) const {

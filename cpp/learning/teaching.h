@@ -105,6 +105,8 @@ class FeedbackLearner {
   /// Steps applied, and of them the ones with feedback (revisions included).
   int64_t steps() const { return steps_; }
   int64_t taught() const { return taught_; }
+  /// The tasks the worker taught in @p state (and did not revise away), ascending.
+  std::vector<int> taught_actions(int state) const;
   /// The MDP of the experience: P from the observed transitions s, a → s' (a taught task
   /// counts as taken from s to s'), R(s, a, s') = the learned Q(s, a).
   Mdp mdp() const;
@@ -122,6 +124,8 @@ class FeedbackLearner {
   std::map<int64_t, Applied> by_decision_;
   /// (s, a, s') → count of the transitions the MDP is estimated from.
   std::map<std::tuple<int, int, int>, int64_t> transitions_;
+  /// (s, a) → times a was taught in s (revisions move the count).
+  std::map<std::pair<int, int>, int64_t> taught_in_;
   int64_t steps_ = 0;
   int64_t taught_ = 0;
 };

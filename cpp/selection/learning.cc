@@ -210,6 +210,35 @@ AfterLearningSelector::AfterLearningSelector(const LearningStates& states,
 void AfterLearningSelector::solve() {
   const learning::Mdp mdp = teacher_.learner().mdp();
   q_star_ = learning::value_iteration(mdp, params_.gamma).q;
+  const int na = LearningStates::num_actions();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  Eigen::MatrixXd sum_skt = Eigen::MatrixXd::Zero(states_.num_skts() + 1, na);
+  Eigen::MatrixXd n_skt = Eigen::MatrixXd::Zero(states_.num_skts() + 1, na);
+  for (int s = 0; s < q_star_.rows(); ++s) {
+    const int g = states_.current_skt(s) + 1;
+    for (int a = 0; a < na; ++a) {
+      if (!std::isfinite(q_star_(s, a))) continue;
+      sum_skt(g, a) += q_star_(s, a);
+      n_skt(g, a) += 1.0;
+    }
+  }
+  q_by_skt_ = Eigen::MatrixXd::Constant(sum_skt.rows(), na, nan);
+  q_all_ = Eigen::VectorXd::Constant(na, nan);
+  for (int a = 0; a < na; ++a) {
+    for (int g = 0; g < sum_skt.rows(); ++g) {
+      if (n_skt(g, a) > 0) q_by_skt_(g, a) = sum_skt(g, a) / n_skt(g, a);
+    }
+    if (n_skt.col(a).sum() > 0) q_all_[a] = sum_skt.col(a).sum() / n_skt.col(a).sum();
+  }
+}
+
+double AfterLearningSelector::value(int state, int action, bool* backed_off) const {
+  if (backed_off) *backed_off = false;
+  const double v = q_star_(state, action);
+  if (std::isfinite(v)) return v;
+  if (backed_off) *backed_off = true;
+  const double by_skt = q_by_skt_(states_.current_skt(state) + 1, action);
+  return std::isfinite(by_skt) ? by_skt : q_all_[action];
 }
 
 Decision AfterLearningSelector::decide(const SelectionInput& input) {
@@ -234,37 +263,49 @@ Decision AfterLearningSelector::decide(const SelectionInput& input) {
     if (params_.reteach) teacher_.on_decision(d, s);
     return d;
   }
-  // §V.C: the learned estimate, among what safety and the preconditions allow. Near-equal
-  // values (never corrected either way) are settled by the need counts of §IV: a task
-  // the work log says is owed, else waiting, else the task most owed.
+  // §V.C: the §IV choice (need counts from the work log) unless the worker taught
+  // something else here — in this state or, if nothing was taught in it, in the states
+  // with the same current SKT — that safety and the preconditions allow; the MDP's values
+  // rank them, a taught task winning a tie.
+  const learning::FeedbackLearner& learner = teacher_.learner();
+  std::vector<int> taught = learner.taught_actions(s);
+  bool similar = false;
+  if (taught.empty()) {
+    similar = true;
+    const int per_skt = states_.num_states() / (states_.num_skts() + 1);
+    const int first = (states_.current_skt(s) + 1) * per_skt;
+    for (int o = first; o < first + per_skt; ++o) {
+      for (int a : learner.taught_actions(o)) {
+        if (std::find(taught.begin(), taught.end(), a) == taught.end()) taught.push_back(a);
+      }
+    }
+  }
+  const int rule_choice = static_cast<int>(rule.task);
   const double nan = std::numeric_limits<double>::quiet_NaN();
-  constexpr double kTie = 1e-9;
-  auto need = [&](int a) { return a == 0 ? 0.0 : d.priority[static_cast<size_t>(a - 1)]; };
-  auto rank = [&](int a) {  // higher is preferred among tied values
-    if (a == 0) return 0.5;
-    return need(a) > 0.0 ? 1.0 + need(a) : need(a) * 1e-3 + 0.25;
+  auto v = [&](int a) {
+    const double x = value(s, a);
+    return std::isfinite(x) ? x : -std::numeric_limits<double>::infinity();
   };
-  auto better = [&](int a, int b) {
-    const double va = q_star_(s, a), vb = q_star_(s, b);
-    if (std::abs(va - vb) > kTie) return va > vb;
-    return rank(a) > rank(b);
-  };
-  int best = -1, second = -1;
-  for (int a = 0; a < LearningStates::num_actions(); ++a) {
-    if (!allowed(a) || !std::isfinite(q_star_(s, a))) continue;
-    if (best < 0 || better(a, best)) {
+  int best = rule_choice, second = -1;
+  for (int a : taught) {
+    if (!allowed(a) || a == best) continue;
+    if (v(a) >= v(best)) {
       second = best;
       best = a;
-    } else if (second < 0 || better(a, second)) {
+    } else if (second < 0 || v(a) > v(second)) {
       second = a;
     }
   }
-  if (best < 0) {
-    d.reason = "not in the training experience (" + states_.describe(s) + "), §IV rule: " +
-               rule.reason;
+  if (best == rule_choice) {
+    if (!learner.visited(s)) {
+      d.reason = "not in the training experience (" + states_.describe(s) + "), §IV rule: " +
+                 rule.reason;
+    } else {
+      d.reason = "§IV rule, nothing else taught for " + states_.describe(s) + ": " + rule.reason;
+    }
   } else {
-    const double vb = q_star_(s, best);
-    const double vs = second >= 0 ? q_star_(s, second) : nan;
+    const double vb = v(best);
+    const double vs = second >= 0 ? v(second) : nan;
     if (params_.ask_margin > 0.0 && second >= 0 && vb - vs < params_.ask_margin) {
       d.task = Task::kWait;
       d.asking = true;
@@ -276,8 +317,8 @@ Decision AfterLearningSelector::decide(const SelectionInput& input) {
       return d;
     }
     d.task = static_cast<Task>(best);
-    d.reason = std::string(task_name(d.task)) + ": learned in " + states_.describe(s) +
-               " (Q* " + fixed(vb) +
+    d.reason = std::string(task_name(d.task)) + ": taught in " +
+               (similar ? "states like " : "") + states_.describe(s) + " (Q* " + fixed(vb) +
                (second >= 0 ? ", next " + std::string(task_name(static_cast<Task>(second))) +
                                   " " + fixed(vs)
                             : std::string()) +

@@ -46,6 +46,8 @@ class LearningStates {
   int state(const SelectionInput& input) const;
   /// "SKT 2 after SKT 0, class 1" for reasons and logs.
   std::string describe(int state) const;
+  /// The current SKT of @p state (−1: none).
+  int current_skt(int state) const { return state / ((c_ + 1) * (k_ + 1)) - 1; }
   int num_skts() const { return k_; }
   int num_classes() const { return c_; }
 
@@ -162,6 +164,11 @@ class AfterLearningSelector final : public Selector {
 
   /// Q* of value iteration on the experience MDP (NaN where an action was never seen).
   const Eigen::MatrixXd& values() const { return q_star_; }
+  /// The value the selector ranks @p action by in @p state: Q*, or where the experience
+  /// of the state lacks the action, the mean Q* of the action over the states with the
+  /// same current SKT, then over all states (as the task-process model backs off to
+  /// coarser contexts); NaN if the action was never seen at all. @p backed_off tells which.
+  double value(int state, int action, bool* backed_off = nullptr) const;
   const Teacher& teacher() const { return teacher_; }
   /// Decisions that asked the worker.
   int64_t asks() const { return asks_; }
@@ -175,6 +182,8 @@ class AfterLearningSelector final : public Selector {
   RuleBasedSelector rule_;
   Teacher teacher_;
   Eigen::MatrixXd q_star_;
+  Eigen::MatrixXd q_by_skt_;  ///< (K + 1) × actions: mean finite Q* per current SKT
+  Eigen::VectorXd q_all_;     ///< mean finite Q* per action
   /// Answers to asks: state → the task the worker named.
   std::map<int, Task> answers_;
   std::map<int64_t, int> asked_state_;  ///< decision id of an ask → its state

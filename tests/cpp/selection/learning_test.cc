@@ -102,7 +102,7 @@ TEST_F(LearningSelectorTest, AfterLearningActsOnTheTaughtTaskSafetyFirst) {
   const Decision d = dut.decide(input(1000000, -1, 0, 1, 0, 0));
   EXPECT_EQ(d.mode, Mode::kAfterLearning);
   EXPECT_EQ(d.task, Task::kRetrieveWs3) << d.reason;
-  EXPECT_NE(d.reason.find("learned"), std::string::npos);
+  EXPECT_NE(d.reason.find("taught"), std::string::npos);
   // Not when the worker is at WS3 (safety exclusion of §IV comes first).
   SelectionInput at_ws3 = input(2000000, 1, 0, 1, 0, 0);
   const Decision safe = dut.decide(at_ws3);

@@ -7,6 +7,7 @@
 #include <BulletDynamics/Featherstone/btMultiBodyDynamicsWorld.h>
 #include <BulletDynamics/Featherstone/btMultiBodyFixedConstraint.h>
 #include <BulletDynamics/Featherstone/btMultiBodyLinkCollider.h>
+#include <array>
 #include <cmath>
 #include <map>
 #include <sstream>
@@ -23,7 +24,9 @@ constexpr int kGroupArm = 1 << 6;
 constexpr int kGroupTable = 1 << 7;
 constexpr int kGroupObject = 1 << 8;
 constexpr int kGroupWall = 1 << 9;
-constexpr int kMaskArm = kGroupWall;
+constexpr int kGroupHuman = 1 << 10;
+constexpr int kMaskArm = kGroupWall | kGroupHuman;
+constexpr int kMaskHuman = kGroupArm;
 constexpr int kMaskTable = kGroupObject;
 constexpr int kMaskObject = kGroupTable | kGroupObject | kGroupWall;
 constexpr int kMaskWall = kGroupArm | kGroupObject;
@@ -80,6 +83,10 @@ struct ScaraWorld::Impl {
   std::unique_ptr<btMultiBody> arm;
   std::vector<std::unique_ptr<btMultiBodyLinkCollider>> link_colliders;
   std::vector<std::unique_ptr<btRigidBody>> walls;
+  // The worker's hand (0) and forearm (1): kinematic bodies moved by move_human.
+  std::array<std::unique_ptr<btDefaultMotionState>, 2> human_motion;
+  std::array<std::unique_ptr<btRigidBody>, 2> human;
+  std::array<std::pair<btVector3, btVector3>, 2> human_aabbs;
   struct Object {
     ObjectKind kind;
     Eigen::Vector3d half_extents;
@@ -110,6 +117,10 @@ struct ScaraWorld::Impl {
     objects.clear();
     for (auto& w : walls) world->removeRigidBody(w.get());
     walls.clear();
+    for (auto& h : human) {
+      if (h) world->removeRigidBody(h.get());
+      h.reset();
+    }
     for (auto& c : link_colliders) world->removeCollisionObject(c.get());
     link_colliders.clear();
     if (arm) world->removeMultiBody(arm.get());
@@ -308,7 +319,7 @@ bool ScaraWorld::contact_free() const {
   const Impl& w = *impl_;
   if (w.held >= 0 || w.arm_touching) return false;
   if (w.asleep_revision != revision_) return false;
-  if (w.wall_aabbs.empty()) return true;
+  if (w.wall_aabbs.empty() && !w.human[0]) return true;
   // The arm's box grown by how far it can move in a step plus a 2 cm margin.
   const auto pts = joint_points(arm_, q());
   const btMultiBody& mb = *w.arm;
@@ -324,11 +335,15 @@ bool ScaraWorld::contact_free() const {
   }
   lo.array() -= grow;
   hi.array() += grow;
+  const auto overlaps = [&](const btVector3& blo, const btVector3& bhi) {
+    return lo.x() <= bhi.x() && hi.x() >= blo.x() && lo.y() <= bhi.y() && hi.y() >= blo.y() &&
+           lo.z() <= bhi.z() && hi.z() >= blo.z();
+  };
   for (const auto& [wlo, whi] : w.wall_aabbs) {
-    if (lo.x() <= whi.x() && hi.x() >= wlo.x() && lo.y() <= whi.y() && hi.y() >= wlo.y() &&
-        lo.z() <= whi.z() && hi.z() >= wlo.z()) {
-      return false;
-    }
+    if (overlaps(wlo, whi)) return false;
+  }
+  for (int h = 0; h < 2; ++h) {
+    if (w.human[h] && overlaps(w.human_aabbs[h].first, w.human_aabbs[h].second)) return false;
   }
   return true;
 }
@@ -366,18 +381,29 @@ void ScaraWorld::step(int n) {
       mb.clearForcesAndTorques();
       w.colliders_stale = true;
       w.last_step_fast = true;
+      human_force_ = 0.0;
       ++fast_steps_;
     } else {
       sync_colliders();
       w.world->stepSimulation(dt_, 0, dt_);
       w.last_step_fast = false;
       w.arm_touching = false;
+      human_force_ = 0.0;
       btDispatcher* d = w.world->getDispatcher();
-      for (int m = 0; m < d->getNumManifolds() && !w.arm_touching; ++m) {
+      for (int m = 0; m < d->getNumManifolds(); ++m) {
         const btPersistentManifold* man = d->getManifoldByIndexInternal(m);
         if (man->getNumContacts() == 0) continue;
+        bool arm = false, human = false;
         for (const auto& c : w.link_colliders) {
-          if (man->getBody0() == c.get() || man->getBody1() == c.get()) w.arm_touching = true;
+          arm = arm || man->getBody0() == c.get() || man->getBody1() == c.get();
+        }
+        for (const auto& h : w.human) {
+          human = human || (h && (man->getBody0() == h.get() || man->getBody1() == h.get()));
+        }
+        w.arm_touching = w.arm_touching || arm;
+        if (!(arm && human)) continue;
+        for (int p = 0; p < man->getNumContacts(); ++p) {
+          human_force_ += std::abs(man->getContactPoint(p).m_appliedImpulse) / dt_;
         }
       }
       // An object still for 0.2 s is put to sleep (Bullet's own timer waits 2 s).
@@ -517,6 +543,70 @@ Eigen::Vector3d ScaraWorld::wrench() const {
     }
   }
   return {force.x(), force.y(), nz};
+}
+
+void HumanBodyParams::validate() const {
+  const std::pair<const char*, double> fields[] = {
+      {"hand_radius_m", hand_radius_m},       {"forearm_radius_m", forearm_radius_m},
+      {"forearm_length_m", forearm_length_m}, {"stiffness_n_per_m", stiffness_n_per_m},
+      {"damping_n_s_per_m", damping_n_s_per_m}};
+  for (const auto& [key, v] : fields) {
+    if (!(std::isfinite(v) && v > 0.0)) {
+      throw ModelError(std::string("HumanBodyParams.") + key + " = " + std::to_string(v) +
+                       " must be finite and > 0");
+    }
+  }
+}
+
+void ScaraWorld::add_human(const HumanBodyParams& params) {
+  params.validate();
+  Impl& w = *impl_;
+  if (w.human[0]) throw InputError("add_human: the worker's hand and forearm are already added");
+  ++revision_;
+  auto hand = std::make_unique<btSphereShape>(params.hand_radius_m);
+  auto forearm = std::make_unique<btCapsuleShape>(params.forearm_radius_m, params.forearm_length_m);
+  btCollisionShape* shapes[2] = {hand.get(), forearm.get()};
+  w.shapes.push_back(std::move(hand));
+  w.shapes.push_back(std::move(forearm));
+  const btTransform parked(btQuaternion::getIdentity(), btVector3(0, 0, -10.0));
+  for (int h = 0; h < 2; ++h) {
+    w.human_motion[h] = std::make_unique<btDefaultMotionState>(parked);
+    btRigidBody::btRigidBodyConstructionInfo info(0.0, w.human_motion[h].get(), shapes[h]);
+    info.m_friction = 0.5;
+    w.human[h] = std::make_unique<btRigidBody>(info);
+    w.human[h]->setCollisionFlags(w.human[h]->getCollisionFlags() |
+                                  btCollisionObject::CF_KINEMATIC_OBJECT);
+    w.human[h]->setActivationState(DISABLE_DEACTIVATION);
+    w.human[h]->setContactStiffnessAndDamping(params.stiffness_n_per_m, params.damping_n_s_per_m);
+    w.world->addRigidBody(w.human[h].get(), kGroupHuman, kMaskHuman);
+    shapes[h]->getAabb(parked, w.human_aabbs[h].first, w.human_aabbs[h].second);
+  }
+}
+
+bool ScaraWorld::has_human() const { return impl_->human[0] != nullptr; }
+
+void ScaraWorld::move_human(const Eigen::Vector3d& elbow, const Eigen::Vector3d& wrist,
+                            bool teleport) {
+  Impl& w = *impl_;
+  if (!w.human[0]) throw InputError("move_human: call add_human first");
+  require_finite(elbow, "elbow position [m]");
+  require_finite(wrist, "wrist position [m]");
+  const Eigen::Vector3d along = wrist - elbow;
+  // btCapsuleShape lies along its local y axis.
+  const btQuaternion turn = along.norm() > 1e-9
+                                ? shortestArcQuat(btVector3(0, 1, 0), bt(along.normalized()))
+                                : btQuaternion::getIdentity();
+  const btTransform poses[2] = {btTransform(btQuaternion::getIdentity(), bt(wrist)),
+                                btTransform(turn, bt(0.5 * (elbow + wrist)))};
+  for (int h = 0; h < 2; ++h) {
+    w.human_motion[h]->setWorldTransform(poses[h]);
+    if (teleport) {
+      w.human[h]->setWorldTransform(poses[h]);
+      w.human[h]->setInterpolationWorldTransform(poses[h]);
+    }
+    w.human[h]->getCollisionShape()->getAabb(poses[h], w.human_aabbs[h].first,
+                                             w.human_aabbs[h].second);
+  }
 }
 
 void ScaraWorld::grasp(int id, double max_offset) {

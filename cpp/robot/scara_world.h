@@ -41,6 +41,21 @@ struct ObjectInfo {
   bool resting = false;                     ///< asleep in Bullet (not moving)
 };
 
+/// The worker's hand and forearm in the Bullet world: kinematic bodies (a sphere at the
+/// wrist, a capsule from the elbow to the wrist) that touch only the arm, with the hand's
+/// contact stiffness (ISO/TS 15066 Annex A: 75 N/mm) so a contact's force is the spring
+/// force Bullet's solver finds, not an assumption.
+struct HumanBodyParams {
+  double hand_radius_m = 0.06;             ///< [m]
+  double forearm_radius_m = 0.04;          ///< [m]
+  double forearm_length_m = 0.27;          ///< elbow to wrist [m]
+  double stiffness_n_per_m = 75000.0;      ///< contact stiffness [N/m]
+  double damping_n_s_per_m = 20.0;         ///< contact damping [N s/m]
+
+  /// Throws ModelError naming the first invalid field.
+  void validate() const;
+};
+
 /// Owns the Bullet world (btMultiBodyDynamicsWorld with btMultiBodyConstraintSolver and
 /// a dbvt broadphase) and everything in it. Non-copyable; parts are destroyed in
 /// reverse creation order. Collision filtering is lean: arm links collide only with
@@ -131,6 +146,21 @@ class ScaraWorld {
   /// Id of the held object, or −1.
   int held_object() const;
 
+  /// Adds the worker's hand and forearm (once; throws InputError if already added) parked
+  /// out of reach until move_human places them.
+  void add_human(const HumanBodyParams& params = HumanBodyParams{});
+  /// Moves the hand to `wrist` and the forearm along elbow → wrist [m] for the next
+  /// physics step; Bullet derives their velocity from the motion, except when
+  /// `teleport` (placed at rest). Throws InputError before add_human or for a
+  /// non-finite point.
+  void move_human(const Eigen::Vector3d& elbow, const Eigen::Vector3d& wrist,
+                  bool teleport = false);
+  /// True once add_human was called.
+  bool has_human() const;
+  /// Normal force between the arm and the hand/forearm over the last physics step: the
+  /// sum of the contact points' normal impulses / dt [N] (0 after a contact-free step).
+  double human_contact_force() const { return human_force_; }
+
   /// Physics step [s].
   double dt() const { return dt_; }
   /// Simulated time [s] since construction.
@@ -160,6 +190,7 @@ class ScaraWorld {
   int64_t revision_ = 0;
   int64_t fast_steps_ = 0;
   bool fast_path_ = true;
+  double human_force_ = 0.0;
   bool contact_free() const;
   void sync_colliders() const;
   std::unique_ptr<Impl> impl_;

@@ -276,10 +276,18 @@ bool RobotTaskExecutor::arrived(const Eigen::Vector3d& target) const {
 }
 
 void RobotTaskExecutor::step(const Eigen::Vector3d* wrist) {
+  if (wrist == nullptr) return step(nullptr, false);
+  const HumanPose hand{*wrist, *wrist};
+  step(wrist->allFinite() ? &hand : nullptr, true);
+}
+
+void RobotTaskExecutor::step(const HumanPose* human, bool present) {
   const double dt = world_.dt();
   const bool holding = world_.held_object() >= 0;
-  const double scale = wrist ? monitor_.update(*wrist, world_.q(), world_.qd(), holding, dt)
-                             : monitor_.update_clear(dt);
+  const double scale =
+      human || present ? monitor_.update(human, world_.q(), world_.qd(),
+                                      controller_.reference_velocity(), holding, dt)
+                    : monitor_.update_clear(dt);
   if (!busy()) {
     controller_.step(world_, scale);
     return;

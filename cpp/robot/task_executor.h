@@ -93,8 +93,12 @@ class RobotTaskExecutor {
   /// A task that cannot start (nothing to retrieve, no free place) ends at once with
   /// status kFailed and a message.
   void start(Task task);
-  /// One control period. `wrist` is the worker's wrist position [m] (cell frame), or
-  /// nullptr when no worker is in the cell.
+  /// One control period with the worker's forearm as the robot sees it (nullptr: unseen)
+  /// while the worker is `present` in the cell; unseen and present is a protective stop,
+  /// not present lets the arm run at full speed.
+  void step(const HumanPose* human, bool present);
+  /// One control period. `wrist` is the worker's wrist position [m] (cell frame, a hand
+  /// without a forearm; NaN: unseen), or nullptr when no worker is in the cell.
   void step(const Eigen::Vector3d* wrist = nullptr);
   /// n control periods with the wrist held where it is.
   void run(int n, const Eigen::Vector3d* wrist = nullptr);

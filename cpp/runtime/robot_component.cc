@@ -27,9 +27,17 @@ void RobotParams::validate() const {
 }
 
 RobotComponent::RobotComponent(const RobotParams& params, std::string name)
-    : Component(std::move(name)), params_((params.validate(), params)) {
+    : Component(std::move(name)),
+      params_((params.validate(), params)),
+      gate_(params_.executor.safety) {
   world_ = std::make_unique<robot::ScaraWorld>(params_.arm, std::nullopt, params_.controller.dt(),
                                                params_.layout.table_height);
+  const robot::SafetyParams& sp = params_.executor.safety;
+  robot::HumanBodyParams body;
+  body.hand_radius_m = sp.hand_radius_m;
+  body.forearm_radius_m = sp.forearm_radius_m;
+  body.stiffness_n_per_m = sp.hand_stiffness_n_per_m;
+  world_->add_human(body);
   controller_ = std::make_unique<robot::TaskSpaceController>(params_.arm, params_.controller);
   controller_->set_reference(world_->y());
   executor_ = std::make_unique<robot::RobotTaskExecutor>(*world_, *controller_, params_.executor,
@@ -61,13 +69,35 @@ void RobotComponent::on_start(Bus& bus, int64_t utime) {
       kChannelCell,
       [this](const std::string&, const hrc::cell_state_t& c) { cell_inbox_.push_back(c); });
   bus.subscribe_msg<hrc::skeleton_t>(
-      kChannelSkeleton, [this](const std::string&, const hrc::skeleton_t& s) {
-        // paper 000 §III.A: joint 4 is the wrist the worker reaches with.
-        if (s.person_id != 0 || s.num_joints <= 4 || s.position.size() <= 4) return;
-        const auto& w = s.position[4];
-        const Eigen::Vector3d p(w[0], w[1], w[2]);
-        if (p.allFinite()) wrist_ = p;
-      });
+      kChannelSkeleton,
+      [this](const std::string&, const hrc::skeleton_t& s) { skeleton_inbox_.push_back(s); });
+}
+
+void RobotComponent::on_skeleton(const hrc::skeleton_t& s) {
+  // paper 000 §III.A: joint 4 is the wrist the worker reaches with, joint 3 its elbow.
+  constexpr int kElbow = 3, kWrist = 4;
+  if (s.person_id != 0 || s.num_joints <= kWrist || s.position.size() <= kWrist ||
+      s.confidence.size() <= kWrist) {
+    return;
+  }
+  const auto point = [&](int j) {
+    return Eigen::Vector3d(s.position[j][0], s.position[j][1], s.position[j][2]);
+  };
+  const robot::HumanPose pose{point(kWrist), point(kElbow)};
+  if (!gate_.offer(s.utime, pose, s.confidence[kWrist], s.confidence[kElbow])) return;
+  const int64_t t = now_;
+  body_from_ = body_to_ ? human_at(t) : pose;
+  body_to_ = pose;
+  body_start_us_ = t;
+}
+
+std::optional<robot::HumanPose> RobotComponent::human_at(int64_t utime) {
+  if (!body_to_) return std::nullopt;
+  const double period_us = 1e6 * params_.executor.safety.camera_period_s;
+  const double a =
+      std::clamp(static_cast<double>(utime - body_start_us_) / period_us, 0.0, 1.0);
+  return robot::HumanPose{body_from_->wrist + a * (body_to_->wrist - body_from_->wrist),
+                          body_from_->elbow + a * (body_to_->elbow - body_from_->elbow)};
 }
 
 void RobotComponent::add_products(Station s, int n) {
@@ -178,8 +208,21 @@ void RobotComponent::on_tick(int64_t utime) {
     was_busy_ = true;  // a task that cannot start ends at once as kFailed
     after_executor();
   }
+  while (!skeleton_inbox_.empty()) {
+    on_skeleton(skeleton_inbox_.front());
+    skeleton_inbox_.pop_front();
+  }
+  const double t_r = params_.executor.safety.reaction_time_s(params_.controller.dt());
   while (now_ + dt_us_ <= utime) {
-    executor_->step(wrist_ ? &*wrist_ : nullptr);
+    const int64_t t = now_ + dt_us_;
+    if (const auto body = human_at(t)) {
+      world_->move_human(body->elbow, body->wrist, !body_placed_);  // first: placed at rest
+      body_placed_ = true;
+    }
+    // Unseen (never, or not for T_r) while the cell runs: a protective stop.
+    const std::optional<robot::HumanPose> seen = gate_.current(t, t_r);
+    executor_->step(seen ? &*seen : nullptr, true);
+    max_hand_force_n_ = std::max(max_hand_force_n_, world_->human_contact_force());
     after_executor();
     ++control_steps_;
     now_ += dt_us_;

@@ -11,6 +11,14 @@
 /// WS1 leave the robot's world. Storage is stocked and cleared from outside the cell
 /// (robot::RobotTaskExecutor::start).
 ///
+/// The worker (HRC_SKELETON person 0, wrist joint 4 and elbow joint 3) is believed only
+/// through robot::HumanGate: a frame of low confidence, outside the cell or reached by a
+/// jump faster than any hand is refused, and a believed pose older than the reaction
+/// time T_r counts as unseen, which is a protective stop. The arm never moves without a
+/// current view of the worker. The believed hand and forearm are kinematic bodies in the
+/// arm's Bullet world, moved toward each new pose over one camera period, so a contact
+/// with them is measured from Bullet's manifolds (max_hand_force_n).
+///
 /// Task reporting on HRC_ROBOT_STATE: `task` is T while task T runs and 0 when idle; a
 /// task that failed (executor status kFailed: nothing to retrieve, no free place, arm
 /// blocked) is reported by one state with task = −T before the idle states, so the cell
@@ -72,6 +80,13 @@ class RobotComponent final : public Component {
   /// Control periods run with physics, and all control periods.
   int64_t physics_steps() const;
   int64_t control_steps() const { return control_steps_; }
+  /// Largest normal force between the arm and the worker's hand/forearm bodies in any
+  /// physics step so far [N].
+  double max_hand_force_n() const { return max_hand_force_n_; }
+  /// Control periods spent in a protective stop (worker unseen).
+  int64_t protective_stop_steps() const { return executor_->monitor().protective_stop_steps(); }
+  /// Skeleton frames believed and refused, by reason.
+  const robot::HumanGateCounts& gate_counts() const { return gate_.counts(); }
   /// The task running, kWait when idle.
   Task task() const;
   /// The executor's progress of the current (or last) task.
@@ -87,6 +102,8 @@ class RobotComponent final : public Component {
   void remove_supplies(robot::ObjectKind kind, int n);
   void after_executor();
   void publish_state(int64_t utime);
+  void on_skeleton(const hrc::skeleton_t& s);
+  std::optional<robot::HumanPose> human_at(int64_t utime);
 
   RobotParams params_;
   Bus* bus_ = nullptr;
@@ -100,7 +117,13 @@ class RobotComponent final : public Component {
   int64_t control_steps_ = 0;
   std::deque<hrc::robot_cmd_t> inbox_;
   std::deque<hrc::cell_state_t> cell_inbox_;
-  std::optional<Eigen::Vector3d> wrist_;
+  std::deque<hrc::skeleton_t> skeleton_inbox_;
+  robot::HumanGate gate_;
+  // The hand/forearm bodies move from body_from_ to body_to_ over one camera period.
+  std::optional<robot::HumanPose> body_from_, body_to_;
+  int64_t body_start_us_ = 0;
+  bool body_placed_ = false;
+  double max_hand_force_n_ = 0.0;
   std::optional<hrc::cell_state_t> last_cell_;
   bool was_busy_ = false;
   Task failed_report_ = Task::kWait;  // a failed task to report once as −T

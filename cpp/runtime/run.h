@@ -90,6 +90,7 @@ struct TaskSummary {
   int64_t feedback_received = 0;  ///< HRC_FEEDBACK the selector counted
   int64_t robot_tasks_done = 0;   ///< tasks the arm completed
   int64_t robot_tasks_failed = 0; ///< tasks the arm failed (not applied to the cell)
+  double max_hand_force_n = 0.0;  ///< largest arm–hand contact force in Bullet [N]
   int64_t robot_tasks_refused = 0;  ///< finished robot tasks the cell could not apply
   int64_t commands_lost = 0;
   RecognizerCounts recognizer;    ///< frames skipped by reason

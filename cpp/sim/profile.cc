@@ -150,6 +150,16 @@ std::map<std::string, WorkerProfile> make_profiles() {
   careless.notice_delay = {6.0, 0.4};
   m.emplace(careless.name, careless);
 
+  // The fastest hand the safety of the cell must hold for (paper 000 §IV): short, quick
+  // reaches whose minimum-jerk peak (1.875 x the mean speed) passes 2 m/s on the longer
+  // paths between stations, as fast as workers reach in ISO/TS 15066's body-speed studies.
+  WorkerProfile fast_reach = skilled;
+  fast_reach.name = "fast_reach";
+  fast_reach.hand_speed = 1.2;
+  fast_reach.reach_time_min = 0.2;
+  fast_reach.reach_jitter = 0.1;
+  m.emplace(fast_reach.name, fast_reach);
+
   for (const auto& [name, p] : m) p.validate();
   return m;
 }

@@ -55,6 +55,7 @@ SHIPPED_PROFILES = (
     "average",
     "careless",
     "close_skts",
+    "fast_reach",
     "late_error",
     "skilled",
     "slow",

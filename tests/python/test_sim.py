@@ -34,6 +34,7 @@ def test_shipped_profiles():
         "close_skts",
         "late_error",
         "careless",
+        "fast_reach",
     }
     p = sim.profile("slow")
     assert p.dwell_ws2_large.median > p.dwell_ws2_small.median

@@ -9,6 +9,7 @@
 #include <hrc/robot_cmd_t.hpp>
 #include <hrc/robot_state_t.hpp>
 #include <hrc/skeleton_t.hpp>
+#include <optional>
 #include <random>
 
 #include "common/error.h"
@@ -20,6 +21,22 @@ namespace hrc::runtime {
 namespace {
 
 constexpr int64_t kTickUs = 10000;
+constexpr int64_t kFrameUs = 33333;  // HRC_SKELETON at 30 Hz
+// The worker standing back from the bench, out of the arm's way.
+const Eigen::Vector3d kStandingBack(0.0, -1.2, 1.0);
+
+// One camera frame of the worker: the wrist at `wrist`, the elbow 0.26 m back and up,
+// every other joint at the wrist; `spoof` puts every joint there (a forged frame).
+hrc::skeleton_t frame(int64_t utime, const Eigen::Vector3d& wrist, float confidence) {
+  hrc::skeleton_t s{};
+  s.utime = utime;
+  s.num_joints = 18;
+  s.position.assign(18, std::vector<double>{wrist.x(), wrist.y(), wrist.z()});
+  const Eigen::Vector3d elbow = wrist + Eigen::Vector3d(0.0, -0.2, 0.17);
+  s.position[3] = {elbow.x(), elbow.y(), elbow.z()};
+  s.confidence.assign(18, confidence);
+  return s;
+}
 
 class RobotComponentTest : public ::testing::Test {
  protected:
@@ -46,16 +63,14 @@ class RobotComponentTest : public ::testing::Test {
     c.task = static_cast<int32_t>(t);
     bus_.publish_msg(kChannelRobotCmd, c);
   }
-  void wrist(const Eigen::Vector3d& p) {
-    hrc::skeleton_t s{};
-    s.utime = now_;
-    s.num_joints = 18;
-    s.position.assign(18, std::vector<double>{p.x(), p.y(), p.z()});
-    s.confidence.assign(18, 1.0f);
-    bus_.publish_msg(kChannelSkeleton, s);
-  }
+  // Where the camera sees the worker's wrist from now on, at 30 Hz.
+  void wrist(const Eigen::Vector3d& p) { worker_ = p; }
   void tick(int n = 1) {
     for (int i = 0; i < n; ++i) {
+      for (; camera_on_ && next_frame_ <= now_; next_frame_ += kFrameUs) {
+        bus_.publish_msg(kChannelSkeleton, frame(next_frame_, worker_, confidence_));
+        if (spoof_) bus_.publish_msg(kChannelSkeleton, frame(next_frame_, *spoof_, 1.0f));
+      }
       bus_.handle_pending();
       now_ += kTickUs;
       dut_.on_tick(now_);
@@ -84,6 +99,11 @@ class RobotComponentTest : public ::testing::Test {
   std::vector<hrc::robot_state_t> states_;
   int64_t now_ = 0;
   int64_t id_ = 0;
+  Eigen::Vector3d worker_ = kStandingBack;
+  float confidence_ = 0.9f;
+  bool camera_on_ = true;
+  std::optional<Eigen::Vector3d> spoof_;
+  int64_t next_frame_ = 0;
 };
 
 TEST_F(RobotComponentTest, RetrievesTheProductTheCellReportsAndCarriesItToStorage) {
@@ -180,10 +200,89 @@ TEST_F(RobotComponentTest, StopsForAWristWithinTheSeparationDistanceAndResumes) 
   bool slowed = false;
   for (const auto& s : states_) slowed = slowed || (s.speed_scale > 0.0 && s.speed_scale < 1.0);
   EXPECT_TRUE(slowed);
-  wrist(Eigen::Vector3d(0.0, -1.5, 0.95));  // the worker steps back
+  wrist(kStandingBack);  // the worker steps back
   run_until_idle();
   EXPECT_EQ(dut_.tasks_done(), 1);
   EXPECT_DOUBLE_EQ(states_.back().speed_scale, 1.0);
+}
+
+bool moving(const hrc::robot_state_t& s) {
+  return Eigen::Vector3d(s.qd[0], s.qd[1], s.qd[2]).norm() > 0.05;
+}
+
+// Seen: spoofed frames of a wrist at (5, 5, 5) made the arm report 7.8 m separation and
+// run at full speed while the real worker was 0.18–0.88 m away.
+TEST_F(RobotComponentTest, SpoofedFramesOutsideTheCellDoNotHideTheRealWorker) {
+  const Eigen::Vector3d ws3 = CellLayout{}.position(Station::kWs3);
+  wrist(Eigen::Vector3d(ws3.x() + 0.15, ws3.y() - 0.25, 0.92));  // beside WS3, close
+  spoof_ = Eigen::Vector3d(5.0, 5.0, 5.0);
+  cell(1, 0);
+  tick(10);
+  command(Task::kRetrieveWs3);
+  tick(300);
+  ASSERT_FALSE(states_.empty());
+  for (const auto& s : states_) {
+    EXPECT_LT(s.separation_m, 1.0) << "at " << s.utime;  // the real worker, never the spoof
+  }
+  EXPECT_GT(dut_.gate_counts().outside_cell, 50);
+  EXPECT_GT(dut_.gate_counts().accepted, 50);
+}
+
+// Seen: the robot kept the last finite wrist forever, so a worker no longer seen never
+// stopped the arm. Now a view older than T_r is a protective stop, and the arm resumes
+// once the worker is seen again.
+TEST_F(RobotComponentTest, AWorkerNoLongerSeenIsAProtectiveStop) {
+  tick(5);
+  command(Task::kRefillBlocks);
+  tick(100);
+  ASSERT_TRUE(moving(states_.back()));
+  camera_on_ = false;
+  const int64_t lost = now_;
+  tick(5);  // 50 ms: more than T_r = 44.3 ms since the last frame
+  EXPECT_EQ(states_.back().speed_scale, 0.0);
+  EXPECT_EQ(states_.back().separation_m, -1.0);  // unseen
+  const double t_s = RobotParams{}.executor.safety.stopping_time_s;
+  tick(static_cast<int>(1e6 * t_s / kTickUs) + 1);
+  EXPECT_FALSE(moving(states_.back())) << "still moving " << (now_ - lost) / 1000 << " ms after";
+  EXPECT_GT(dut_.protective_stop_steps(), 200);
+  tick(200);
+  EXPECT_EQ(dut_.task(), Task::kRefillBlocks);  // waits, does not fail
+  camera_on_ = true;
+  next_frame_ = now_;
+  run_until_idle();
+  EXPECT_EQ(dut_.tasks_done(), 1);
+}
+
+// Joint confidence was ignored: a frame the camera is unsure of counts as unseen.
+TEST_F(RobotComponentTest, LowConfidenceFramesAreUnseen) {
+  tick(5);
+  command(Task::kRefillBlocks);
+  tick(50);
+  confidence_ = 0.2f;
+  tick(40);
+  EXPECT_EQ(states_.back().speed_scale, 0.0);
+  EXPECT_FALSE(moving(states_.back()));
+  EXPECT_GT(dut_.gate_counts().low_confidence, 10);
+  confidence_ = 0.9f;
+  run_until_idle();
+  EXPECT_EQ(dut_.tasks_done(), 1);
+}
+
+// A wrist that jumps faster than any hand between frames is refused; the believed one stays.
+TEST_F(RobotComponentTest, AJumpFasterThanAnyHandIsRefused) {
+  tick(5);
+  wrist(Eigen::Vector3d(0.9, -1.2, 1.0));  // 0.9 m in one frame: 27 m/s
+  tick(10);
+  EXPECT_GT(dut_.gate_counts().implausible, 0);
+}
+
+// Without any view of the worker the arm does not move at all.
+TEST_F(RobotComponentTest, TheArmNeverMovesWithoutAViewOfTheWorker) {
+  camera_on_ = false;
+  command(Task::kRefillBlocks);
+  tick(300);
+  for (const auto& s : states_) EXPECT_FALSE(moving(s));
+  EXPECT_EQ(dut_.task(), Task::kRefillBlocks);
 }
 
 TEST_F(RobotComponentTest, BadInputIsRefusedOrCounted) {
@@ -222,10 +321,13 @@ std::vector<std::string> random_session(uint64_t seed, int64_t* done, int64_t* f
   });
   std::mt19937_64 rng(seed);
   std::uniform_int_distribution<int> task(0, 5), coin(0, 9);
-  int64_t now = 0;
+  int64_t now = 0, next_frame = 0;
   int ws3 = 0, ws4 = 0;
   *commands = 0;
   for (int k = 0; k < 4000; ++k) {
+    for (; next_frame <= now; next_frame += kFrameUs) {
+      bus.publish_msg(kChannelSkeleton, frame(next_frame, kStandingBack, 0.9f));
+    }
     if (coin(rng) == 0) {
       hrc::robot_cmd_t c{};
       c.utime = now;

@@ -21,14 +21,14 @@ std::string error_of(const WorkerProfile& p) {
 
 TEST(Profiles, ShippedSetIsCompleteAndValid) {
   for (const char* name : {"skilled", "average", "slow", "small_skt", "close_skts",
-                           "late_error", "careless"}) {
+                           "late_error", "careless", "fast_reach"}) {
     SCOPED_TRACE(name);
     const WorkerProfile p = profile(name);
     EXPECT_EQ(p.name, name);
     EXPECT_NO_THROW(p.validate());
     EXPECT_GT(p.dwell_ws2_large.median, p.dwell_ws2_small.median);
   }
-  EXPECT_EQ(profiles().size(), 7u);
+  EXPECT_EQ(profiles().size(), 8u);
   EXPECT_THROW(profile("nobody"), InputError);
 }
 

@@ -1,0 +1,321 @@
+// The worker's safety around the arm (paper 000 §IV): ISO/TS 15066 speed and separation
+// monitoring with power and force limiting, the gate that decides which skeleton frames
+// are believed, and the hand's contact measured in Bullet.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "common/cell.h"
+#include "common/error.h"
+#include "robot/controller.h"
+#include "robot/kinematics.h"
+#include "robot/safety.h"
+#include "robot/scara_world.h"
+#include "robot/task_executor.h"
+
+namespace hrc::robot {
+namespace {
+
+constexpr double kDt = 0.001;
+
+// Hand computations with the defaults (docs/safety.md).
+TEST(SafetyParams, ProtectiveDistanceIsIso15066WithAnHonestHandSpeedAndReactionTime) {
+  const SafetyParams p;
+  EXPECT_GE(p.human_speed_mps, 1.6);  // ISO/TS 15066 §5.5.4: at least 1.6 m/s
+  // T_r = 1/30 s camera + 10 ms tick + 1 ms control period.
+  EXPECT_NEAR(p.reaction_time_s(kDt), 0.0443333, 1e-6);
+  // v_r = 0.5 m/s: S_h = 3.2 (0.044333 + 0.25), S_r = 0.5 · 0.044333, S_s = 0.5 · 0.25,
+  // C + Z_d + Z_r = 0.05 + 0.04 + 0.005.
+  const double s_p = 3.2 * 0.2943333 + 0.5 * 0.0443333 + 0.125 + 0.095;
+  EXPECT_NEAR(p.protective_distance_m(0.5, kDt), s_p, 1e-6);
+  EXPECT_NEAR(s_p, 1.1840, 1e-4);
+}
+
+TEST(SafetyParams, PflSpeedLimitIsAnnexAForTheHand) {
+  const ScaraParams arm;
+  const SafetyParams p;
+  // m_R = (4 + 2.5 + 0.8) / 2 + 0.45 = 4.1 kg; μ = (1/0.6 + 1/4.1)⁻¹ = 0.523404 kg.
+  EXPECT_NEAR(p.robot_effective_mass_kg(arm), 4.1, 1e-12);
+  EXPECT_NEAR(p.reduced_mass_kg(arm), 0.5234043, 1e-6);
+  // Free hand: 140 N / sqrt(0.523404 kg · 75000 N/m) = 0.70664 m/s; braced hand:
+  // 280 N / sqrt(4.1 kg · 75000 N/m) = 0.50491 m/s. The smaller holds.
+  EXPECT_NEAR(140.0 / std::sqrt(0.5234043 * 75000.0), 0.70664, 1e-4);
+  EXPECT_NEAR(p.pfl_speed_limit_mps(arm), 280.0 / std::sqrt(4.1 * 75000.0), 1e-9);
+  EXPECT_NEAR(p.pfl_speed_limit_mps(arm), 0.50491, 1e-4);
+}
+
+TEST(SafetyParams, BadValuesThrowModelErrorSayingWhatToChange) {
+  SafetyParams p;
+  p.human_speed_mps = 0.5;  // below ISO/TS 15066's 1.6 m/s
+  EXPECT_THROW(p.validate(), ModelError);
+  p = SafetyParams{};
+  p.camera_period_s = 0.0;
+  EXPECT_THROW(p.validate(), ModelError);
+  p = SafetyParams{};
+  p.hand_transient_force_n = 100.0;  // below the quasi-static limit
+  EXPECT_THROW(p.validate(), ModelError);
+  p = SafetyParams{};
+  p.plausible_hand_speed_mps = 1.0;
+  EXPECT_THROW(p.validate(), ModelError);
+  p = SafetyParams{};
+  p.cell_min.x() = 5.0;
+  EXPECT_THROW(p.validate(), ModelError);
+  p = SafetyParams{};
+  p.separation_m = 0.0;
+  EXPECT_THROW(SpeedSeparationMonitor(ScaraParams{}, p), ModelError);
+}
+
+HumanPose forearm_at(const Eigen::Vector3d& wrist) {
+  return {wrist, wrist + Eigen::Vector3d(0.0, -0.2, 0.17)};
+}
+
+TEST(HumanGate, AFrameIsBelievedOnlyWhenConfidentInsideTheCellAndPlausible) {
+  const SafetyParams p;
+  HumanGate dut(p);
+  const double t_r = p.reaction_time_s(kDt);
+  EXPECT_FALSE(dut.current(0, t_r));  // never seen
+  const HumanPose near = forearm_at({0.3, 0.0, 0.9});
+  EXPECT_TRUE(dut.offer(0, near, 0.9, 0.9));
+  ASSERT_TRUE(dut.current(44000, t_r));
+  EXPECT_FALSE(dut.current(45000, t_r));  // older than T_r: unseen
+
+  // Spoofed: a wrist at (5, 5, 5) is outside the cell.
+  EXPECT_FALSE(dut.offer(33333, forearm_at({5.0, 5.0, 5.0}), 1.0, 1.0));
+  EXPECT_FALSE(dut.offer(33333, forearm_at({NAN, 0.0, 0.9}), 1.0, 1.0));
+  EXPECT_EQ(dut.counts().outside_cell, 2);
+  // Low confidence at the wrist or the elbow.
+  EXPECT_FALSE(dut.offer(33333, near, 0.3, 0.9));
+  EXPECT_FALSE(dut.offer(33333, near, 0.9, 0.2));
+  EXPECT_EQ(dut.counts().low_confidence, 2);
+  // A jump of 0.5 m in one frame (15 m/s) is faster than any hand; 3.2 m/s is not.
+  EXPECT_FALSE(dut.offer(33333, forearm_at({0.8, 0.0, 0.9}), 0.9, 0.9));
+  EXPECT_TRUE(dut.offer(33333, forearm_at({0.3 + 3.2 / 30.0, 0.0, 0.9}), 0.9, 0.9));
+  // Out of time order.
+  EXPECT_FALSE(dut.offer(20000, near, 0.9, 0.9));
+  EXPECT_EQ(dut.counts().implausible, 2);
+  EXPECT_EQ(dut.counts().accepted, 2);
+  // The spoofed frames changed nothing: the believed wrist is the real one.
+  EXPECT_NEAR(dut.current(40000, t_r)->wrist.x(), 0.3 + 3.2 / 30.0, 1e-12);
+}
+
+TEST(SpeedSeparationMonitor, UnseenIsAProtectiveStopAndFarIsFullSpeed) {
+  const ScaraParams arm;
+  SpeedSeparationMonitor dut(arm, SafetyParams{});
+  const Eigen::Vector3d q = home_joint_angles(arm), qd = Eigen::Vector3d::Zero();
+  const Eigen::Vector3d yd(0.3, 0.0, 0.0);
+  EXPECT_EQ(dut.update(nullptr, q, qd, yd, false, kDt), 0.0);
+  EXPECT_TRUE(dut.protective_stop());
+  EXPECT_TRUE(std::isnan(dut.separation_m()));
+  const HumanPose far = forearm_at({0.0, -1.4, 1.0});
+  for (int k = 0; k < 600; ++k) dut.update(&far, q, qd, yd, false, kDt);
+  EXPECT_DOUBLE_EQ(dut.speed_scale(), 1.0);
+  EXPECT_FALSE(dut.protective_stop());
+  EXPECT_EQ(dut.protective_stop_steps(), 1);
+}
+
+TEST(ArmProximity, DistanceToTheForearmIsSurfaceToSurface) {
+  const ScaraParams arm;
+  const SafetyParams p;
+  const Eigen::Vector3d q(M_PI / 2, 0.0, 0.0);  // stretched out along +y
+  const Eigen::Vector3d tool = forward_kinematics(arm, q);
+  // A forearm lying across, 0.3 m beyond the tool (+y) in the arm plane: the gap is
+  // 0.3 − link radius − forearm radius.
+  const double z = arm.base_position.z();
+  const HumanPose h{{tool.x() + 0.35, tool.y() + 0.3, z}, {tool.x() - 0.35, tool.y() + 0.3, z}};
+  const ArmProximity a = arm_proximity(arm, p, q, Eigen::Vector3d::Zero(), h, false);
+  EXPECT_NEAR(a.distance_m, 0.3 - p.link_radius_m - p.forearm_radius_m, 1e-9);
+  EXPECT_NEAR(a.arm_point.y(), tool.y(), 1e-9);
+  // Turning joint 1 at 1 rad/s moves every point of the arm across, neither toward nor
+  // away from a forearm lying across beyond it; the tool (0.85 m from the base) fastest.
+  const ArmProximity b = arm_proximity(arm, p, q, Eigen::Vector3d(1, 0, 0), h, false);
+  EXPECT_NEAR(b.closest_speed_mps, 0.85, 1e-9);
+  EXPECT_NEAR(b.toward_speed_mps, 0.0, 1e-9);
+  EXPECT_NEAR(b.max_speed_mps, 0.85, 1e-9);
+  // Joint 3 alone turning at 1 rad/s swings the tool (0.1 m out) across as well.
+  EXPECT_NEAR(arm_proximity(arm, p, q, Eigen::Vector3d(0, 0, 1), h, false).max_speed_mps, 0.1, 1e-9);
+}
+
+// The arm with its executor and a hand the monitor sees.
+struct Arm {
+  explicit Arm(double cruise_mps) {
+    ExecutorParams e;
+    e.cruise_speed_mps = cruise_mps;
+    e.min_motion_s = 0.3;
+    dut = std::make_unique<RobotTaskExecutor>(world, controller, e, layout);
+  }
+  ScaraParams arm;
+  CellLayout layout;
+  ScaraWorld world{arm};
+  TaskSpaceController controller{arm, ControllerParams{}};
+  std::unique_ptr<RobotTaskExecutor> dut;
+};
+
+struct RefillRun {
+  double max_toward_inside = 0.0;  // fastest approach toward the hand within S_p [m/s]
+  double max_speed = 0.0;          // fastest point of the arm [m/s]
+  ExecStatus status = ExecStatus::kIdle;
+};
+
+// Runs a refill (Storage → WS1) with the hand at `h` seen (or no worker in the cell).
+RefillRun refill(double cruise_mps, const HumanPose& h, bool seen) {
+  Arm a(cruise_mps);
+  a.dut->start(Task::kRefillBlocks);
+  const SafetyParams& sp = a.dut->params().safety;
+  RefillRun r;
+  for (int k = 0; k < 40000 && a.dut->busy(); ++k) {
+    a.dut->step(seen ? &h : nullptr, seen);
+    const ArmProximity x = arm_proximity(a.arm, sp, a.world.q(), a.world.qd(), h,
+                                         a.world.held_object() >= 0);
+    r.max_speed = std::max(r.max_speed, x.max_speed_mps);
+    if (x.distance_m < sp.protective_distance_m(x.max_speed_mps, kDt)) {
+      r.max_toward_inside = std::max(r.max_toward_inside, x.toward_speed_mps);
+    }
+  }
+  r.status = a.dut->progress().status;
+  return r;
+}
+
+TEST(SpeedSeparationMonitor, NearTheHandTheArmApproachesItNoFasterThanThePflLimit) {
+  const double v_pfl = SafetyParams{}.pfl_speed_limit_mps(ScaraParams{});
+  // A hand beside WS1, where the refill puts its blocks: within S_p all the way.
+  const HumanPose h = forearm_at({-0.45, 0.02, 0.93});
+  // A fast arm (1.2 m/s cruise) would come at the hand at well over the limit...
+  const RefillRun free = refill(1.2, h, false);
+  EXPECT_GT(free.max_toward_inside, 1.3 * v_pfl);
+  // ...the monitor holds it under the limit and the task still gets done.
+  const RefillRun held = refill(1.2, h, true);
+  EXPECT_LE(held.max_toward_inside, v_pfl);
+  EXPECT_GT(held.max_toward_inside, 0.5 * v_pfl);  // it does approach, just not faster
+  EXPECT_EQ(held.status, ExecStatus::kDone);
+  // The default arm (0.35 m/s cruise) is under the limit without slowing down.
+  EXPECT_LE(refill(0.35, h, true).max_toward_inside, v_pfl);
+}
+
+// T_s: once the reference freezes the arm stops within stopping_time_s, and no point
+// travels farther than v_r T_s (the stopping distance S_s in S_p).
+TEST(SpeedSeparationMonitor, AProtectiveStopStopsTheArmWithinTsAndSs) {
+  for (double cruise : {0.35, 1.2}) {
+    Arm a(cruise);
+    const SafetyParams& sp = a.dut->params().safety;
+    a.dut->start(Task::kRefillBlocks);
+    const Eigen::Vector3d far(0.0, -1.4, 1.0);
+    double v0 = 0.0;
+    for (int k = 0; k < 20000 && a.dut->busy(); ++k) {  // until the tool is at its fastest
+      a.dut->step(nullptr, false);
+      const double v = arm_proximity(a.arm, sp, a.world.q(), a.world.qd(), far, false).max_speed_mps;
+      if (v < v0 && v0 > 0.5 * cruise) break;
+      v0 = std::max(v0, v);
+    }
+    const auto start = joint_points(a.arm, a.world.q());
+    int steps = 0;
+    double travelled = 0.0;
+    for (; steps < 2000; ++steps) {
+      a.dut->step(nullptr, true);  // worker present but unseen
+      const auto now = joint_points(a.arm, a.world.q());
+      for (int i = 1; i <= kNumJoints; ++i) travelled = std::max(travelled, (now[i] - start[i]).norm());
+      if (arm_proximity(a.arm, sp, a.world.q(), a.world.qd(), far, false).max_speed_mps < 0.01) break;
+    }
+    EXPECT_LE(steps * kDt, sp.stopping_time_s) << "cruise " << cruise;
+    EXPECT_LE(travelled, v0 * sp.stopping_time_s) << "cruise " << cruise << " v0 " << v0;
+    EXPECT_EQ(a.dut->monitor().speed_scale(), 0.0);
+  }
+}
+
+// The hand in Bullet: the arm's tool pressed into a still hand by the PD law
+// (paper 001 eq. (2)) settles where K_P (y_r − y) equals the hand's spring force k x, with
+// x the tool's depth in the hand: F = K_P e / (1 + K_P / k) for a reference e beyond the
+// hand's surface.
+TEST(HumanBodies, QuasiStaticPushIsTheSeriesSpringOfTheControllerAndTheHand) {
+  const ScaraParams arm;
+  ScaraWorld world(arm);
+  TaskSpaceController ctrl(arm, ControllerParams{});
+  HumanBodyParams hb;
+  world.add_human(hb);
+  const Eigen::Vector3d y0 = world.y();  // home: tool at (0, 0.9), pointing +y
+  const double z = arm.base_position.z();
+  // The hand 1 mm beyond the link's end face, its forearm running away from the arm.
+  const Eigen::Vector3d wrist(y0.x(), y0.y() + hb.hand_radius_m + 0.001, z);
+  world.move_human(wrist + Eigen::Vector3d(0.0, 0.27, 0.0), wrist, true);
+  const double e = 0.019;  // reference 2 cm past the tool, 1.9 cm past the hand's surface
+  ctrl.set_reference(y0 + Eigen::Vector3d(0.0, 0.001 + e, 0.0));
+  for (int k = 0; k < 3000; ++k) ctrl.step(world, 1.0);
+  const double k_p = ControllerParams{}.k_p(1, 1);
+  const double expected = k_p * e / (1.0 + k_p / hb.stiffness_n_per_m);  // 37.0 N
+  EXPECT_NEAR(world.human_contact_force(), expected, 0.05 * expected);
+  EXPECT_THROW(world.add_human(hb), InputError);
+  EXPECT_THROW(world.move_human(wrist, Eigen::Vector3d(NAN, 0, 0)), InputError);
+}
+
+// A hand in the arm's way: the uncapped fast arm hits it above the hand's transient
+// limit (the measurement is real); under the monitor the contact stays within it.
+double peak_force_into_hand(double cruise_mps, bool monitored) {
+  Arm a(cruise_mps);
+  a.world.add_human(HumanBodyParams{});
+  // A forearm hanging into the arm plane on the carry from Storage to WS1.
+  const HumanPose h{{-0.25, 0.62, 0.95}, {-0.25, 0.50, 1.18}};
+  a.world.move_human(h.elbow, h.wrist, true);
+  a.dut->start(Task::kRefillBlocks);
+  double peak = 0.0;
+  for (int k = 0; k < 20000 && a.dut->busy(); ++k) {
+    a.dut->step(monitored ? &h : nullptr, monitored);
+    peak = std::max(peak, a.world.human_contact_force());
+  }
+  return peak;
+}
+
+TEST(HumanBodies, AContactUnderTheMonitorStaysWithinTheHandsLimits) {
+  const SafetyParams sp;
+  const double free = peak_force_into_hand(1.2, false);
+  EXPECT_GT(free, sp.hand_transient_force_n);
+  const double held = peak_force_into_hand(1.2, true);
+  EXPECT_LE(held, sp.hand_transient_force_n);
+}
+
+
+// Property over seeded random hand paths at up to v_h (hand and forearm as the monitor
+// sees them): while the arm moves, it is at least S_p from the hand or approaches it no
+// faster than the PFL limit.
+TEST(SpeedSeparationMonitor, SeparationOrPflHoldsOverSeededRandomHandPaths) {
+  const int kTrials = 6;
+  int inside = 0;
+  for (int trial = 0; trial < kTrials; ++trial) {
+    Arm a(trial % 2 == 0 ? 0.35 : 0.7);
+    const SafetyParams& sp = a.dut->params().safety;
+    const double v_pfl = sp.pfl_speed_limit_mps(a.arm);
+    a.world.add_object(ObjectKind::kProduct7, a.layout.position(Station::kWs3).head<2>());
+    a.world.add_object(ObjectKind::kProduct13, a.layout.position(Station::kWs4).head<2>());
+    std::mt19937_64 rng(1000 + trial);
+    std::uniform_real_distribution<double> ux(-0.6, 0.6), uy(-0.3, 0.9), uz(0.85, 1.05),
+        speed(0.2, sp.human_speed_mps);
+    Eigen::Vector3d wrist(0.0, -0.1, 0.9), goal(ux(rng), uy(rng), uz(rng));
+    double v = speed(rng);
+    const Task tasks[] = {Task::kRefillBlocks, Task::kRetrieveWs3, Task::kSupplyContainer,
+                          Task::kRetrieveWs4};
+    int next_task = 0;
+    for (int k = 0; k < 30000; ++k) {
+      if (!a.dut->busy() && next_task < 4) a.dut->start(tasks[next_task++]);
+      const Eigen::Vector3d to_goal = goal - wrist;
+      if (to_goal.norm() <= v * kDt) {
+        wrist = goal;
+        goal = Eigen::Vector3d(ux(rng), uy(rng), uz(rng));
+        v = speed(rng);
+      } else {
+        wrist += to_goal.normalized() * v * kDt;
+      }
+      const HumanPose h = forearm_at(wrist);
+      a.dut->step(&h, true);
+      const ArmProximity x = arm_proximity(a.arm, sp, a.world.q(), a.world.qd(), h,
+                                           a.world.held_object() >= 0);
+      if (x.max_speed_mps < 0.01) continue;
+      if (x.distance_m >= sp.protective_distance_m(x.max_speed_mps, kDt)) continue;
+      ++inside;
+      ASSERT_LE(x.toward_speed_mps, v_pfl)
+          << "trial " << trial << " step " << k << " separation " << x.distance_m;
+    }
+  }
+  EXPECT_GT(inside, 1000);  // the arm does move inside S_p, near the hand
+}
+
+}  // namespace
+}  // namespace hrc::robot

@@ -133,6 +133,8 @@ void init_robot(py::module_ m) {
       .def_readwrite("pfl_margin", &SafetyParams::pfl_margin, "[-]")
       .def_readwrite("min_confidence", &SafetyParams::min_confidence, "[-]")
       .def_readwrite("plausible_hand_speed_mps", &SafetyParams::plausible_hand_speed_mps, "[m/s]")
+      .def_readwrite("cell_min", &SafetyParams::cell_min, "The cell's box, low corner [m].")
+      .def_readwrite("cell_max", &SafetyParams::cell_max, "The cell's box, high corner [m].")
       .def("reaction_time_s", &SafetyParams::reaction_time_s, py::arg("dt"),
            "T_r = camera period + transport + dt [s].")
       .def("pfl_speed_limit_mps", &SafetyParams::pfl_speed_limit_mps, py::arg("arm"),

@@ -103,9 +103,13 @@ Closest closest(const SafetyParams& p, const std::array<Eigen::Vector3d, kNumJoi
   return best;
 }
 
+// `turn_s` > 0 also bounds the approach speed a moment later (toward_bound): within turn_s
+// the hand, moving at v_h, turns the direction to it by up to v_h turn_s / distance, so an
+// arm point's sideways speed may become approach speed.
 ArmProximity proximity(const ScaraParams& arm, const SafetyParams& p, const Eigen::Vector3d& q,
                        const Eigen::Vector3d& qd, const HumanPose& human, double wrist_radius,
-                       bool forearm, bool holding) {
+                       bool forearm, bool holding, double turn_s = 0.0,
+                       double* toward_bound = nullptr) {
   const auto pts = joint_points(arm, q);
   const auto vel = point_velocities(pts, qd);
   const Closest c = closest(p, pts, human, wrist_radius, forearm, holding);
@@ -115,6 +119,7 @@ ArmProximity proximity(const ScaraParams& arm, const SafetyParams& p, const Eige
   // moving fast becomes the closest one a moment later): the fastest approach of any
   // point along the links toward the forearm's nearest point.
   out.toward_speed_mps = -INFINITY;
+  if (toward_bound) *toward_bound = -INFINITY;
   for (int i = 0; i < kNumJoints; ++i) {
     for (int k = 0; k <= kApproachSamples; ++k) {
       const double t = static_cast<double>(k) / kApproachSamples;
@@ -124,6 +129,11 @@ ArmProximity proximity(const ScaraParams& arm, const SafetyParams& p, const Eige
       const Eigen::Vector3d gap = human.elbow + u * (human.wrist - human.elbow) - at;
       const double toward = gap.norm() > 1e-9 ? v.dot(gap.normalized()) : v.norm();
       out.toward_speed_mps = std::max(out.toward_speed_mps, toward);
+      if (toward_bound) {
+        const double turn = std::min(1.0, p.human_speed_mps * turn_s / std::max(gap.norm(), 1e-9));
+        const double sideways = std::sqrt(std::max(0.0, v.squaredNorm() - toward * toward));
+        *toward_bound = std::max(*toward_bound, toward + turn * sideways);
+      }
     }
   }
   for (int i = 1; i <= kNumJoints; ++i) out.max_speed_mps = std::max(out.max_speed_mps, vel[i].norm());
@@ -292,13 +302,17 @@ double SpeedSeparationMonitor::update(const HumanPose* human, const Eigen::Vecto
   if (target < 1.0 && separation_ > 0.0) {
     // Power and force limiting: the scale at which the reference would move the closest
     // point toward the hand at the aimed speed; the measured approach corrects for lag.
+    // Both use the approach a reaction time later (the hand may turn toward a moving link).
     const double aim = p.pfl_margin * v_pfl_;
+    const double turn_s = p.reaction_time_s(dt);
     Eigen::Vector3d qd_full = Eigen::Vector3d::Zero();
     const Eigen::Matrix3d j = jacobian(arm_, q);
     if (std::abs(j.determinant()) > 1e-9) qd_full = j.inverse() * yd_ref;
-    const double full = arm_proximity(arm_, p, q, qd_full, *human, holding).toward_speed_mps;
+    double full = 0.0, measured = 0.0;
+    proximity(arm_, p, q, qd_full, *human, p.hand_radius_m, true, holding, turn_s, &full);
+    proximity(arm_, p, q, qd, *human, p.hand_radius_m, true, holding, turn_s, &measured);
     double pfl = full > aim ? aim / full : 1.0;
-    if (toward_ > aim) pfl = std::min(pfl, scale_ * aim / toward_);
+    if (measured > aim) pfl = std::min(pfl, scale_ * aim / measured);
     target = std::max(target, pfl);
   }
   scale_ = target < scale_ ? target : std::min(target, scale_ + p.resume_rate_per_s * dt);

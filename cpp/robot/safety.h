@@ -187,7 +187,7 @@ class SpeedSeparationMonitor {
   ScaraParams arm_;
   SafetyParams params_;
   double v_pfl_ = 0.0;
-  double scale_ = 1.0;
+  double scale_ = 0.0;  // nothing seen yet: the arm does not move
   double separation_ = INFINITY;
   double protective_ = 0.0;
   double toward_ = 0.0;

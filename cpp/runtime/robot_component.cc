@@ -208,10 +208,18 @@ void RobotComponent::on_tick(int64_t utime) {
     was_busy_ = true;  // a task that cannot start ends at once as kFailed
     after_executor();
   }
-  while (!skeleton_inbox_.empty()) {
-    on_skeleton(skeleton_inbox_.front());
-    skeleton_inbox_.pop_front();
+  // Frames captured before the last tick only: across processes a frame published in
+  // this tick may already have arrived, and must act from the next tick as embedded.
+  // A frame stamped more than a second ahead is dropped.
+  std::deque<hrc::skeleton_t> later;
+  for (const hrc::skeleton_t& f : skeleton_inbox_) {
+    if (f.utime <= now_) {
+      on_skeleton(f);
+    } else if (f.utime <= now_ + 1000000) {
+      later.push_back(f);
+    }
   }
+  skeleton_inbox_.swap(later);
   const double t_r = params_.executor.safety.reaction_time_s(params_.controller.dt());
   while (now_ + dt_us_ <= utime) {
     const int64_t t = now_ + dt_us_;

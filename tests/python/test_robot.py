@@ -167,10 +167,14 @@ def test_every_task_completes_and_reports_deliveries():
 
 
 def test_safety_property_random_wrist_paths():
-    """While the arm moves it never comes within the separation distance of the wrist."""
+    """While the arm moves it is at least S_p from the wrist, or it approaches the wrist no
+    faster than the power-and-force-limiting speed (docs/safety.md)."""
+    from safety_check import Limits, geometry
+
     arm = robot.ScaraParams()
     params = robot.ExecutorParams()
-    sep, vmax = params.safety.separation_m, params.safety.human_speed_mps
+    vmax = params.safety.human_speed_mps
+    lim = Limits.for_run(10000, 30.0, 1000.0)
     world = robot.ScaraWorld(arm)
     ctrl = robot.TaskSpaceController(arm, robot.ControllerParams())
     ex = robot.RobotTaskExecutor(world, ctrl, params)
@@ -192,13 +196,9 @@ def test_safety_property_random_wrist_paths():
         if not ex.busy:
             ex.start(int(rng.integers(1, 3)))
         if k % 5 == 0:
-            pts = [np.asarray(arm.base_position)]
-            angle = 0.0
-            for qi, li in zip(world.q, arm.link_length, strict=True):
-                angle += qi
-                pts.append(pts[-1] + li * np.array([np.cos(angle), np.sin(angle), 0.0]))
-            speed_arm = np.linalg.norm(robot.jacobian(arm, world.q)[:2] @ world.qd)
-            if speed_arm > 0.02:
+            q, qd = np.asarray(world.q), np.asarray(world.qd)
+            g = geometry(lim, q, qd, ex.state().holding, wrist, wrist)
+            if g.v_r > 0.02:
                 min_moving = min(min_moving, ex.separation_m)
-                assert ex.separation_m >= sep, (k, ex.separation_m, speed_arm)
+                assert g.separation >= lim.s_p(g.v_r) or g.toward <= lim.v_pfl, (k, g)
     assert min_moving < 1.0

@@ -1,40 +1,75 @@
-"""Safety first (paper 000 §IV), as a property of whole runs over random workers and seeds:
-no decision runs a task at the worker's current or estimated-next SKT, and within the
-separation distance of the worker's wrist the arm is stopped or stopping: its reference is
-frozen (speed scale 0) and only the PD settling of the last few centimetres remains. A
-simulated wrist can reach into the arm faster than the monitor's human-speed bound v_h, so
-"never closer while moving" holds for the arm's own motion, not for a hand that comes to it."""
+"""Safety first (paper 000 §IV) as a property of whole embedded runs over random workers,
+seeds and tasks: while the arm moves it is at least S_p (ISO/TS 15066 §5.5.4, with an honest
+hand speed and reaction time) from the worker's hand and forearm, or it approaches them no
+faster than the power-and-force-limiting speed (§5.5.5, Annex A); an unseen worker is a
+protective stop; no Bullet contact with the hand exceeds its transient limit; no decision
+runs a task at the worker's current or next SKT. The checker (safety_check.py) has its own
+geometry; scripts/safety_sweep.py runs the same property over thousands of runs."""
 
 from __future__ import annotations
 
-import math
-
-import lcm
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-runtime = pytest.importorskip("hrc_cpp._core").runtime
+core = pytest.importorskip("hrc_cpp._core")
+runtime, sim, robot = core.runtime, core.sim, core.robot
 if not hasattr(runtime, "EmbeddedRun"):
     pytest.skip("runtime binding not in this build", allow_module_level=True)
 
 from hrc_cpp import profiles  # noqa: E402
-from hrc_cpp.msg import robot_state_t, selection_decision_t  # noqa: E402
-from test_runtime import STATIONS, station_model  # noqa: E402
+from safety_check import Limits, check_log  # noqa: E402
+from test_runtime import station_model  # noqa: E402
 
-SEPARATION_M = 0.05  # hrc::robot::SafetyParams::separation_m, the C of ISO/TS 15066
-SETTLING_RAD_S = 0.1  # a frozen reference leaves the arm settling below this [rad/s];
-# a driven transfer runs at about 1 rad/s
-NO_WRIST_SEEN = -1.0  # robot_state_t.separation_m before the first skeleton arrives
-TASK_STATION = {1: "WS1", 2: "WS1", 3: "WS3", 4: "WS4"}  # hrc::task_station
-SKT_STATION = list(STATIONS)  # station_model: SKT k sits at the k-th station
+
+def peak_wrist_speed(profile: str, seeds, dt: float) -> float:
+    """Fastest true wrist speed of the simulated worker sampled every dt [s] [m/s]."""
+    peak = 0.0
+    for seed in seeds:
+        w = sim.SimulatedWorker(sim.profile(profile), seed)
+        cell = sim.Cell(sim.CellParams(), 0)
+        w.begin_task(9, cell, 0)
+        prev = np.array(w.wrist)
+        for _ in range(int(120.0 / dt)):
+            w.step(dt, cell)
+            cur = np.array(w.wrist)
+            peak = max(peak, float(np.linalg.norm(cur - prev)) / dt)
+            prev = cur
+            if w.done():
+                break
+    return peak
+
+
+def test_fast_reach_peaks_over_2_mps_and_v_h_bounds_every_profile():
+    # Sampled at the camera's 30 Hz, fast_reach's wrist passes 2 m/s...
+    assert peak_wrist_speed("fast_reach", (1, 2), 1.0 / 30.0) >= 2.0
+    # ...and at the lockstep tick no profile's wrist outruns the monitor's v_h.
+    v_h = robot.SafetyParams().human_speed_mps
+    assert v_h >= 1.6  # ISO/TS 15066 §5.5.4
+    for name in profiles.names():
+        assert peak_wrist_speed(name, (3,), 0.01) <= v_h, name
+
+
+def embedded_run(tmp_path, profile: str, seed: int, task_index: int, duration_s: float):
+    log = tmp_path / f"{profile}_{seed}_{task_index}.lcmlog"
+    cfg = runtime.RunConfig()
+    cfg.mode = "rule_based"
+    cfg.model_dir = str(station_model(tmp_path / "model"))
+    cfg.profile = {"base": profile, "name": profile}
+    cfg.seed = seed
+    cfg.task_index = task_index
+    cfg.duration_s = duration_s
+    cfg.log_path = str(log)
+    summary = runtime.EmbeddedRun(cfg).run()
+    lim = Limits.for_run(cfg.tick_us, cfg.skeleton_rate_hz, cfg.control_rate_hz)
+    label = f"profile={profile} seed={seed} task_index={task_index}"
+    return summary, lim, check_log(str(log), lim, cfg.tick_us, label), label
 
 
 @settings(
     max_examples=8,
     deadline=None,
-    derandomize=True,
     suppress_health_check=[HealthCheck.function_scoped_fixture],
 )
 @given(
@@ -42,40 +77,21 @@ SKT_STATION = list(STATIONS)  # station_model: SKT k sits at the k-th station
     seed=st.integers(min_value=1, max_value=2**31),
     task_index=st.integers(min_value=0, max_value=20),
 )
-def test_no_unsafe_decision_and_no_motion_within_separation(tmp_path, profile, seed, task_index):
-    log = tmp_path / f"{profile}_{seed}.lcmlog"
-    cfg = runtime.RunConfig()
-    cfg.mode = "rule_based"
-    cfg.model_dir = str(station_model(tmp_path / "model"))
-    cfg.profile = {"base": profile, "name": profile}
-    cfg.seed = seed
-    cfg.task_index = task_index
-    cfg.duration_s = 150.0
-    cfg.log_path = str(log)
-    runtime.EmbeddedRun(cfg).run()
+def test_separation_or_pfl_while_moving_and_no_unsafe_decision(tmp_path, profile, seed, task_index):
+    summary, lim, rep, label = embedded_run(tmp_path, profile, seed, task_index, 60.0)
+    n = len(rep.violations)
+    assert not rep.violations, f"{label}: {n} violations, first: {rep.violations[0]}"
+    force = summary.max_hand_force_n
+    assert force <= lim.p.hand_transient_force_n, f"{label}: hand contact {force:.1f} N"
+    assert rep.states > 0
+    assert rep.decisions_run > 0, label  # the property is about runs where the robot acts
 
-    tasks_run = states = 0
-    for ev in lcm.EventLog(str(log), "r"):
-        if ev.channel == "HRC_DECISION":
-            d = selection_decision_t.decode(ev.data)
-            if d.task == 0:
-                continue
-            tasks_run += 1
-            where = TASK_STATION[d.task]
-            for skt in (d.current_skt, d.estimated_next_skt):
-                assert skt < 0 or SKT_STATION[skt] != where, (
-                    f"decision {d.decision_id} runs task {d.task} at {where} with the worker "
-                    f"at or next at SKT {skt}: {d.reason}"
-                )
-        elif ev.channel == "HRC_ROBOT_STATE":
-            s = robot_state_t.decode(ev.data)
-            states += 1
-            seen = s.separation_m != NO_WRIST_SEEN
-            if seen and math.isfinite(s.separation_m) and s.separation_m < SEPARATION_M:
-                where = f"{s.separation_m:.3f} m from the wrist at t={s.utime / 1e6:.2f} s"
-                assert s.speed_scale == 0.0, f"reference not frozen {where}"
-                assert np.max(np.abs(s.qd)) < SETTLING_RAD_S, (
-                    f"arm driven (qd={list(s.qd)}) {where}"
-                )
-    assert states > 0
-    assert tasks_run > 0  # the property is about runs where the robot does act
+
+def test_the_fast_worker_is_near_the_moving_arm_and_the_arm_stays_useful(tmp_path):
+    # fast_reach near the moving arm: the property is not vacuous, and the arm still works.
+    summary, lim, rep, label = embedded_run(tmp_path, "fast_reach", 7, 10, 300.0)
+    assert not rep.violations, rep.violations[0]
+    assert rep.moving_inside_sp > 100, label  # PFL, not separation, was in charge
+    assert rep.max_toward_inside_sp > 0.5 * lim.v_pfl, label
+    assert summary.robot_tasks_done >= 6, label
+    assert summary.achievement_rate >= 0.75, label

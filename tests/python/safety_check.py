@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import lcm
 import numpy as np
-from hrc_cpp._core import robot
+from hrc_cpp._core import robot, sim
 from hrc_cpp.msg import robot_state_t, selection_decision_t, skeleton_t
 
 TASK_STATION = {1: "WS1", 2: "WS1", 3: "WS3", 4: "WS4"}  # hrc::task_station
@@ -205,3 +205,21 @@ def check_log(path: str, lim: Limits, tick_us: int, label: str) -> Report:
                 f"approaches the hand at {g.toward:.3f} m/s > {lim.v_pfl:.3f} m/s"
             )
     return rep
+
+
+def peak_wrist_speed(profile: str, seeds, dt: float, task_index: int = 9) -> float:
+    """Fastest true wrist speed of the simulated worker sampled every dt [s] [m/s]."""
+    peak = 0.0
+    for seed in seeds:
+        w = sim.SimulatedWorker(sim.profile(profile), seed)
+        cell = sim.Cell(sim.CellParams(), 0)
+        w.begin_task(task_index, cell, 0)
+        prev = np.array(w.wrist)
+        for _ in range(int(120.0 / dt)):
+            w.step(dt, cell)
+            cur = np.array(w.wrist)
+            peak = max(peak, float(np.linalg.norm(cur - prev)) / dt)
+            prev = cur
+            if w.done():
+                break
+    return peak

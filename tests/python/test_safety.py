@@ -8,7 +8,6 @@ geometry; scripts/safety_sweep.py runs the same property over thousands of runs.
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -19,26 +18,8 @@ if not hasattr(runtime, "EmbeddedRun"):
     pytest.skip("runtime binding not in this build", allow_module_level=True)
 
 from hrc_cpp import profiles  # noqa: E402
-from safety_check import Limits, check_log  # noqa: E402
+from safety_check import Limits, check_log, peak_wrist_speed  # noqa: E402
 from test_runtime import station_model  # noqa: E402
-
-
-def peak_wrist_speed(profile: str, seeds, dt: float) -> float:
-    """Fastest true wrist speed of the simulated worker sampled every dt [s] [m/s]."""
-    peak = 0.0
-    for seed in seeds:
-        w = sim.SimulatedWorker(sim.profile(profile), seed)
-        cell = sim.Cell(sim.CellParams(), 0)
-        w.begin_task(9, cell, 0)
-        prev = np.array(w.wrist)
-        for _ in range(int(120.0 / dt)):
-            w.step(dt, cell)
-            cur = np.array(w.wrist)
-            peak = max(peak, float(np.linalg.norm(cur - prev)) / dt)
-            prev = cur
-            if w.done():
-                break
-    return peak
 
 
 def test_fast_reach_peaks_over_2_mps_and_v_h_bounds_every_profile():

@@ -1,0 +1,1 @@
+"""Paper 001's learning space robot: its environments and learning experiments."""

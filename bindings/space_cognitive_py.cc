@@ -196,12 +196,12 @@ void init_space_cognitive(py::module_ m) {
   m.def(
       "collect_experience",
       [](PegInCorner& env, int episodes, int steps_per_episode, double sampling_s,
-         double reward, uint64_t seed) {
+         double reward, uint64_t seed, int start_margin) {
         space::Experience e;
         {
           py::gil_scoped_release release;
           e = space::collect_experience(env, episodes, steps_per_episode, sampling_s, reward,
-                                        seed);
+                                        seed, start_margin);
         }
         py::dict d;
         d["state"] = RowMatrix(e.state);
@@ -211,8 +211,8 @@ void init_space_cognitive(py::module_ m) {
         return d;
       },
       py::arg("env"), py::arg("episodes"), py::arg("steps_per_episode"), py::arg("sampling_s"),
-      py::arg("reward") = 10.0, py::arg("seed") = 0,
-      "Random-action experience from random free cells: dict of state (N, 9), action, "
+      py::arg("reward") = 10.0, py::arg("seed") = 0, py::arg("start_margin") = -1,
+      "Random-action experience from random cells (i, j >= -start_margin): dict of state (N, 9), action, "
       "reward, next_state.");
 
   m.attr("STATE_VARIABLES") =

@@ -202,6 +202,18 @@ void PegInCorner::reset(const Eigen::Vector3i& cell) {
   recent_count_ = 0;
 }
 
+void PegInCorner::reset_settled(const Eigen::Vector3i& cell, double settle_s) {
+  cell_reference(cell);  // range check
+  // Two cells back from the contact is free of both walls for every α of the grid.
+  const Eigen::Vector3i free(std::min(cell(0), -2), std::min(cell(1), -2), cell(2));
+  reset(free);
+  if (free != cell) {
+    controller_->set_reference(cell_reference(cell));
+    cell_ = cell;
+    hold(settle_s);
+  }
+}
+
 PegState PegInCorner::step(int action, double sampling_s,
                            std::vector<robot::RobotState>* trace) {
   const Eigen::Vector3i next = next_cell(cell_, action);

@@ -108,6 +108,10 @@ class PegInCorner {
   /// Puts the arm at rest with its tool at the reference of `cell`, which must be free
   /// of the walls. Throws InputError for a cell off the grid or touching a wall.
   void reset(const Eigen::Vector3i& cell);
+  /// Puts the arm at rest at any cell, also one in contact: at the nearest cell free of
+  /// the walls first, then the reference jumps to `cell` and the controller settles for
+  /// `settle_s` [s]. Throws InputError for a cell off the grid.
+  void reset_settled(const Eigen::Vector3i& cell, double settle_s = 1.0);
   /// Applies action `action` (δy_r, paper 001 §V.B: y_r(i+1) = y_r(i) + δy_r(i)), runs
   /// controller (2) for `sampling_s` [s] and returns the measured state (1). When
   /// `trace` is given, the robot state of every control period is appended to it.

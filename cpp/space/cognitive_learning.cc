@@ -1,5 +1,6 @@
 #include "space/cognitive_learning.h"
 
+#include <algorithm>
 #include <chrono>
 #include <ctime>
 #include <random>
@@ -155,27 +156,26 @@ Rollout greedy_rollout(PegInCorner& env, const StateEncoder& encoder,
 }
 
 Experience collect_experience(PegInCorner& env, int episodes, int steps_per_episode,
-                              double sampling_s, double reward, uint64_t seed) {
+                              double sampling_s, double reward, uint64_t seed,
+                              int start_margin) {
   if (episodes < 1 || steps_per_episode < 1) {
     throw InputError("collect_experience needs episodes >= 1 and steps_per_episode >= 1");
   }
   const PegInCornerParams& p = env.params();
-  std::vector<Eigen::Vector3i> free_cells;
-  for (int i = -p.free_cells; i <= p.press_cells; ++i)
-    for (int j = -p.free_cells; j <= p.press_cells; ++j)
-      for (int k = -p.alpha_cells; k <= p.alpha_cells; ++k) {
-        const Eigen::Vector3i c(i, j, k);
-        if (env.wall_gaps(env.cell_reference(c)).minCoeff() > 0.0) free_cells.push_back(c);
-      }
+  std::vector<Eigen::Vector3i> cells;
+  const int lo = start_margin < 0 ? p.free_cells : std::min(start_margin, p.free_cells);
+  for (int i = -lo; i <= p.press_cells; ++i)
+    for (int j = -lo; j <= p.press_cells; ++j)
+      for (int k = -p.alpha_cells; k <= p.alpha_cells; ++k) cells.emplace_back(i, j, k);
   std::mt19937_64 rng(seed);
-  std::uniform_int_distribution<size_t> pick(0, free_cells.size() - 1);
+  std::uniform_int_distribution<size_t> pick(0, cells.size() - 1);
   std::uniform_int_distribution<int> act(0, kNumPegActions - 1);
   const int n = episodes * steps_per_episode;
   Experience e{Eigen::MatrixXd(n, kNumStateVariables), Eigen::VectorXi(n), Eigen::VectorXd(n),
                Eigen::MatrixXd(n, kNumStateVariables)};
   int row = 0;
   for (int ep = 0; ep < episodes; ++ep) {
-    env.reset(free_cells[pick(rng)]);
+    env.reset_settled(cells[pick(rng)]);
     PegState s = env.observe();
     for (int k = 0; k < steps_per_episode; ++k, ++row) {
       const int a = act(rng);

@@ -72,8 +72,10 @@ Rollout greedy_rollout(PegInCorner& env, const StateEncoder& encoder,
                        const Eigen::Ref<const Eigen::MatrixXd>& q, const Eigen::Vector3i& start,
                        int max_steps, bool record_trace);
 
-/// Experience with uniformly random actions from the start cells, `steps_per_episode`
-/// steps each, sampled every `sampling_s` [s]: for the state-variable finder.
+/// Experience with uniformly random actions from uniformly random cells (i, j, k) of the
+/// grid with i, j ≥ −start_margin (reset_settled), `steps_per_episode` steps each,
+/// sampled every `sampling_s` [s]: for the state-variable finder. A negative margin
+/// means the whole grid.
 struct Experience {
   Eigen::MatrixXd state;       ///< N × 9, state (1) before each action
   Eigen::VectorXi action;      ///< N
@@ -81,6 +83,7 @@ struct Experience {
   Eigen::MatrixXd next_state;  ///< N × 9
 };
 Experience collect_experience(PegInCorner& env, int episodes, int steps_per_episode,
-                              double sampling_s, double reward, uint64_t seed);
+                              double sampling_s, double reward, uint64_t seed,
+                              int start_margin = -1);
 
 }  // namespace hrc::space

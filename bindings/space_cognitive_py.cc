@@ -212,8 +212,8 @@ void init_space_cognitive(py::module_ m) {
       },
       py::arg("env"), py::arg("episodes"), py::arg("steps_per_episode"), py::arg("sampling_s"),
       py::arg("reward") = 10.0, py::arg("seed") = 0, py::arg("start_margin") = -1,
-      "Random-action experience from random cells (i, j >= -start_margin): dict of state (N, 9), action, "
-      "reward, next_state.");
+      "Random-action experience from random cells (i, j >= -start_margin): dict of state "
+      "(N, 9), action, reward, next_state.");
 
   m.attr("STATE_VARIABLES") =
       py::make_tuple("x", "y", "alpha", "xd", "yd", "alphad", "fx", "fy", "nz");

@@ -6,19 +6,18 @@ from __future__ import annotations
 import csv
 
 import gymnasium
+import hrc_cpp.space  # noqa: F401  (registers hrc/PegInCorner-v0)
 import lcm
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
-from hypothesis import given, settings
-from hypothesis import strategies as st
-
-import hrc_cpp.space  # noqa: F401  (registers hrc/PegInCorner-v0)
 from hrc_cpp import InputError
 from hrc_cpp._core import space as core
 from hrc_cpp.cli import main
 from hrc_cpp.space.cognitive import REPRESENTATIONS, TABLE_COLUMNS
 from hrc_cpp.space.cognitive_finder import StateVariableFinder
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 
 def synthetic_experience(seed: int, n: int = 1500, d: int = 7, informative=(2, 5)):

@@ -1,5 +1,6 @@
 // hrc_cpp._core.space (cognitive part): the peg-into-corner task of paper 001 §V, its
-// state representations, the C++ learning loop, greedy rollouts and experience.
+// state representations, the C++ learning loop, greedy rollouts and experience; the
+// free-flying truss assembly of §II–III.
 #include <pybind11/eigen.h>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
@@ -9,6 +10,7 @@
 #include "space/cognitive_env.h"
 #include "space/cognitive_learning.h"
 #include "space/cognitive_state.h"
+#include "space/truss_robot.h"
 
 namespace py = pybind11;
 
@@ -214,6 +216,61 @@ void init_space_cognitive(py::module_ m) {
       py::arg("reward") = 10.0, py::arg("seed") = 0, py::arg("start_margin") = -1,
       "Random-action experience from random cells (i, j >= -start_margin): dict of state "
       "(N, 9), action, reward, next_state.");
+
+  m.def(
+      "run_truss_assembly",
+      [](double press_force_n) {
+        space::TrussResult r;
+        {
+          py::gil_scoped_release release;
+          r = space::run_truss_assembly(space::FreeFlyerParams{}, press_force_n);
+        }
+        const Eigen::Index n = static_cast<Eigen::Index>(r.samples.size());
+        Eigen::VectorXd t(n);
+        Eigen::VectorXi phase(n);
+        RowMatrix com(n, 2);
+        std::vector<RowMatrix> cols(10, RowMatrix(n, 3));
+        for (Eigen::Index i = 0; i < n; ++i) {
+          const space::TrussSample& s = r.samples[i];
+          t(i) = s.t;
+          phase(i) = s.phase;
+          com.row(i) = s.com.transpose();
+          const Eigen::Vector3d* v[10] = {&s.base,      &s.base_velocity, &s.tool_right,
+                                          &s.tool_left, &s.ref_right,     &s.ref_left,
+                                          &s.q_right,   &s.q_left,        &s.member,
+                                          &s.member_wrench};
+          for (int c = 0; c < 10; ++c) cols[c].row(i) = v[c]->transpose();
+        }
+        const char* names[10] = {"base",     "base_velocity", "tool_right", "tool_left",
+                                 "ref_right", "ref_left",     "q_right",    "q_left",
+                                 "member",   "member_wrench"};
+        py::dict samples;
+        samples["t"] = t;
+        samples["phase"] = phase;
+        samples["com"] = com;
+        for (int c = 0; c < 10; ++c) samples[names[c]] = cols[c];
+        RowMatrix boxes(static_cast<Eigen::Index>(r.boxes.size()), 4);
+        for (size_t i = 0; i < r.boxes.size(); ++i) boxes.row(i) = r.boxes[i].transpose();
+        py::dict d;
+        d["berthed"] = r.berthed;
+        d["installed"] = r.installed;
+        d["base_drift_m"] = r.base_drift_m;
+        d["com_drift_m"] = r.com_drift_m;
+        d["press_force_n"] = r.press_force_n;
+        d["press_force_expected_n"] = r.press_force_expected_n;
+        d["samples"] = samples;
+        d["boxes"] = boxes;
+        d["member_half_extents"] = r.member_half_extents;
+        d["arm_link_length"] = space::FreeFlyerParams{}.arm.link_length;
+        d["base_half_extents"] = space::FreeFlyerParams{}.base_half_extents;
+        d["mounts"] = std::make_pair(space::FreeFlyerParams{}.mount_right,
+                                     space::FreeFlyerParams{}.mount_left);
+        return d;
+      },
+      py::arg("press_force_n") = 10.0,
+      "The truss assembly of paper 001 §III on the free-flying dual-arm robot: dict of "
+      "berthed, installed, base_drift_m, com_drift_m, press forces, samples (every 10 ms), "
+      "boxes (cx, cy, hx, hy).");
 
   m.attr("STATE_VARIABLES") =
       py::make_tuple("x", "y", "alpha", "xd", "yd", "alphad", "fx", "fy", "nz");

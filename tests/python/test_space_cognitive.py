@@ -131,3 +131,31 @@ def test_cli_rejects_an_unknown_state(capsys):
         main(["cognitive", "--state", "partial"])
     assert "invalid choice" in capsys.readouterr().err
     assert "finder" in REPRESENTATIONS
+
+
+def test_cli_truss_writes_its_log_and_picture(tmp_path):
+    from hrc_cpp.msg import robot_state_t
+
+    out = tmp_path / "truss"
+    assert main(["truss", "--out", str(out), "--press-force", "8"]) == 0
+    with open(out / "truss.csv") as f:
+        rows = list(csv.DictReader(f))
+    phases = [r["phase"] for r in rows]
+    assert list(dict.fromkeys(phases)) == ["reach", "berthed", "carry", "insert", "latched"]
+    # The base recoils while the right hand reaches, then stays berthed.
+    reach = [r for r in rows if r["phase"] == "reach"]
+    berthed = [r for r in rows if r["phase"] != "reach"]
+    assert abs(float(reach[-1]["base_0"]) - float(reach[0]["base_0"])) > 0.005
+    assert {round(float(r["base_0"]), 9) for r in berthed} == {
+        round(float(berthed[0]["base_0"]), 9)
+    }
+    # …while the centre of mass stayed where it was (no external force before berthing).
+    assert abs(float(reach[-1]["com_0"]) - float(reach[0]["com_0"])) < 1e-4
+    # Pressed at 8 N before latching: the wall pushes back along −x.
+    insert = [float(r["member_wrench_0"]) for r in rows if r["phase"] == "insert"]
+    assert min(insert[-20:]) == pytest.approx(-8.0, abs=0.5)
+    events = list(lcm.EventLog(str(out / "truss.lcmlog"), "r"))
+    assert {e.channel for e in events} == {"HRC_SPACE_RIGHT_ARM", "HRC_SPACE_LEFT_ARM"}
+    left = [robot_state_t.decode(e.data) for e in events if e.channel == "HRC_SPACE_LEFT_ARM"]
+    assert left[0].holding and not left[-1].holding
+    assert (out / "truss.png").read_bytes()[:4] == b"\x89PNG"

@@ -38,7 +38,7 @@ class StateVariableFinder(BaseEstimator):
     ----------
     tolerance : float
         Accepted excess of the chosen variables' error (1 − score) over the error with
-        all variables, relative: 0.25 accepts 25 % more unexplained variance [-].
+        all variables, relative: 0.1 accepts 10 % more unexplained variance [-].
     min_samples_leaf : int
         Leaf size of the trees.
     cv : int
@@ -56,9 +56,9 @@ class StateVariableFinder(BaseEstimator):
 
     def __init__(
         self,
-        tolerance: float = 0.25,
+        tolerance: float = 0.1,
         min_samples_leaf: int = 3,
-        cv: int = 3,
+        cv: int = 5,
         random_state: int = 0,
     ) -> None:
         self.tolerance = tolerance

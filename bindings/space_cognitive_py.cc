@@ -217,6 +217,38 @@ void init_space_cognitive(py::module_ m) {
       "Random-action experience from random cells (i, j >= -start_margin): dict of state "
       "(N, 9), action, reward, next_state.");
 
+  py::class_<space::TrussLayout>(m, "TrussLayout", "Where things are in the truss assembly.")
+      .def(py::init<>())
+      .def_readonly("right_start", &space::TrussLayout::right_start)
+      .def_readonly("left_start", &space::TrussLayout::left_start)
+      .def_readonly("handle_center", &space::TrussLayout::handle_center)
+      .def_readonly("handle_half", &space::TrussLayout::handle_half)
+      .def_readonly("notch_y", &space::TrussLayout::notch_y)
+      .def_readonly("notch_bottom", &space::TrussLayout::notch_bottom)
+      .def_readonly("member_half", &space::TrussLayout::member_half);
+
+  py::class_<space::FreeFlyingRobot>(m, "FreeFlyingRobot",
+                                     "Free-flying dual-arm robot (paper 001 §II), Bullet.")
+      .def_static(
+          "assembly_start",
+          [] { return space::make_assembly_robot(space::FreeFlyerParams{}); },
+          "The robot at the assembly's start: base at the origin, tools at the start poses.")
+      .def("base_pose", &space::FreeFlyingRobot::base_pose)
+      .def("base_velocity", &space::FreeFlyingRobot::base_velocity)
+      .def("tool_pose", &space::FreeFlyingRobot::tool_pose, py::arg("arm"))
+      .def("center_of_mass", &space::FreeFlyingRobot::center_of_mass)
+      .def("reference", &space::FreeFlyingRobot::reference, py::arg("arm"))
+      .def("set_reference", &space::FreeFlyingRobot::set_reference, py::arg("arm"),
+           py::arg("y_ref"))
+      .def("step", &space::FreeFlyingRobot::step, py::arg("n") = 1,
+           py::call_guard<py::gil_scoped_release>())
+      .def("time_s", &space::FreeFlyingRobot::time_s)
+      .def("add_static_box", &space::FreeFlyingRobot::add_static_box, py::arg("center"),
+           py::arg("half_extents"), py::arg("yaw") = 0.0)
+      .def("berth", &space::FreeFlyingRobot::berth, py::arg("arm"), py::arg("box"),
+           py::arg("max_gap") = 0.01)
+      .def("berthed", &space::FreeFlyingRobot::berthed, py::arg("arm"));
+
   m.def(
       "run_truss_assembly",
       [](double press_force_n) {

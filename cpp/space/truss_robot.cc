@@ -455,40 +455,45 @@ bool FreeFlyingRobot::holding(int arm) const {
 
 // --- the assembly scenario (paper 001 §III, Fig. 3 scenes i–iii) ----------------------
 
+std::unique_ptr<FreeFlyingRobot> make_assembly_robot(const FreeFlyerParams& params,
+                                                     const TrussLayout& layout) {
+  params.validate();
+  robot::ScaraParams right = params.arm, left = params.arm;
+  right.base_position << params.mount_right, 0.0;
+  left.base_position << params.mount_left, 0.0;
+  return std::make_unique<FreeFlyingRobot>(
+      params, Eigen::Vector3d::Zero(), robot::inverse_kinematics(right, layout.right_start, 1),
+      robot::inverse_kinematics(left, layout.left_start, 1));
+}
+
 TrussResult run_truss_assembly(const FreeFlyerParams& params, double press_force_n) {
   if (!std::isfinite(press_force_n) || press_force_n <= 0.0 || press_force_n > 50.0) {
     throw InputError("press force " + std::to_string(press_force_n) + " N must be in (0, 50]");
   }
-  FreeFlyerParams p = params;
-  p.validate();
-  robot::ScaraParams right = p.arm, left = p.arm;
-  right.base_position << p.mount_right, 0.0;
-  left.base_position << p.mount_left, 0.0;
-  const Eigen::Vector3d q_r =
-      robot::inverse_kinematics(right, Eigen::Vector3d(0.50, -0.15, 0.0), 1);
-  const Eigen::Vector3d q_l =
-      robot::inverse_kinematics(left, Eigen::Vector3d(0.45, 0.25, M_PI / 2), 1);
-  FreeFlyingRobot dut(p, Eigen::Vector3d::Zero(), q_r, q_l);
+  const FreeFlyerParams& p = params;
+  const TrussLayout lay;
+  std::unique_ptr<FreeFlyingRobot> robot = make_assembly_robot(p, lay);
+  FreeFlyingRobot& dut = *robot;
 
   TrussResult out;
   // The worksite: a beam, the handle the right hand berths on, the node's notch (two
   // slot walls and a bottom) for the member.
-  const double member_half_len = 0.10, member_half_w = 0.015, clearance = 0.002;
-  const double notch_y = 0.15, notch_bottom = 0.90, wall = 0.01;
+  const double member_half_len = lay.member_half.x();
+  const double notch_y = lay.notch_y, notch_bottom = lay.notch_bottom, wall = lay.wall;
   auto add = [&](const Eigen::Vector2d& c, const Eigen::Vector2d& h) {
     out.boxes.emplace_back(c.x(), c.y(), h.x(), h.y());
     return dut.add_static_box(c, h);
   };
   add({0.97, 0.0}, {0.05, 0.40});
-  const int handle = add({0.75, -0.15}, {0.03, 0.03});
+  const int handle = add(lay.handle_center, lay.handle_half);
   add({0.85, -0.15}, {0.07, 0.012});
-  const double slot_off = member_half_w + clearance + wall;
+  const double slot_off = lay.member_half.y() + lay.clearance + wall;
   add({notch_bottom - 0.06, notch_y + slot_off}, {0.06, wall});
   add({notch_bottom - 0.06, notch_y - slot_off}, {0.06, wall});
   const int bottom = add({notch_bottom + wall, notch_y}, {wall, 0.04});
-  out.member_half_extents = Eigen::Vector2d(member_half_len, member_half_w);
+  out.member_half_extents = lay.member_half;
   const int member =
-      dut.add_held_member(kLeftArm, out.member_half_extents, 0.5, member_half_len);
+      dut.add_held_member(kLeftArm, lay.member_half, lay.member_mass_kg, member_half_len);
 
   int phase = kReach;
   int64_t n = 0;
@@ -529,7 +534,9 @@ TrussResult run_truss_assembly(const FreeFlyerParams& params, double press_force
   const Eigen::Vector3d base0 = dut.base_pose();
   sample();
   // Scene (i): the right hand reaches the handle; the base recoils (free-floating).
-  move(kRightArm, Eigen::Vector3d(0.72, -0.15, 0.0), 3.0, 1.5);
+  const Eigen::Vector3d handle_face(lay.handle_center.x() - lay.handle_half.x(),
+                                    lay.handle_center.y(), 0.0);
+  move(kRightArm, handle_face, 3.0, 1.5);
   for (const auto& s : out.samples)
     out.com_drift_m = std::max(out.com_drift_m, (s.com - com0).norm());
   out.base_drift_m = (dut.base_pose().head<2>() - base0.head<2>()).norm();
@@ -564,7 +571,7 @@ TrussResult run_truss_assembly(const FreeFlyerParams& params, double press_force
   move(kLeftArm, Eigen::Vector3d(tool_at_bottom - 0.10, notch_y, 0.0), 1.5, 1.0);
   const Eigen::Vector3d mp = dut.member_pose(member);
   out.installed = std::abs(mp.x() + member_half_len - notch_bottom) < 0.002 &&
-                  std::abs(mp.y() - notch_y) < clearance + 1e-3 && !dut.holding(kLeftArm);
+                  std::abs(mp.y() - notch_y) < lay.clearance + 1e-3 && !dut.holding(kLeftArm);
   return out;
 }
 

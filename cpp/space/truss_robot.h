@@ -117,6 +117,28 @@ class FreeFlyingRobot {
   std::unique_ptr<Impl> impl_;
 };
 
+/// Where things are in the assembly scenario (world frame, base starting at the origin).
+struct TrussLayout {
+  /// Start poses of the tools in the base frame (x [m], y [m], α [rad]).
+  Eigen::Vector3d right_start{0.50, -0.15, 0.0};
+  Eigen::Vector3d left_start{0.45, 0.25, 1.5707963267948966};
+  /// The worksite handle the right hand berths on: centre and half extents [m].
+  Eigen::Vector2d handle_center{0.75, -0.15};
+  Eigen::Vector2d handle_half{0.03, 0.03};
+  /// The node's notch: along x at y = notch_y, its bottom face at x = notch_bottom [m].
+  double notch_y = 0.15;
+  double notch_bottom = 0.90;
+  double wall = 0.01;        ///< half thickness of the notch's walls [m]
+  double clearance = 0.002;  ///< between the member and each wall [m]
+  Eigen::Vector2d member_half{0.10, 0.015};  ///< [m]
+  double member_mass_kg = 0.5;
+};
+
+/// The robot at the assembly's start: base at the origin at rest, tools at the layout's
+/// start poses (elbow branch +1).
+std::unique_ptr<FreeFlyingRobot> make_assembly_robot(const FreeFlyerParams& params,
+                                                     const TrussLayout& layout = TrussLayout{});
+
 /// One sample of the assembly, every 10 ms.
 struct TrussSample {
   double t = 0.0;                                   ///< [s]

@@ -159,3 +159,21 @@ def test_cli_truss_writes_its_log_and_picture(tmp_path):
     left = [robot_state_t.decode(e.data) for e in events if e.channel == "HRC_SPACE_LEFT_ARM"]
     assert left[0].holding and not left[-1].holding
     assert (out / "truss.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_truss_gym_environment_berths_after_reaching_the_handle():
+    env = gymnasium.make("hrc/FreeFlyingTruss-v0")
+    check_env(env.unwrapped, skip_render_check=True)
+    obs, info = env.reset(seed=0)
+    assert obs.shape == (12,) and not info["berthed"]
+    # The hand starts 0.22 m short of the handle's face, straight ahead in x.
+    rewards = []
+    for _ in range(30):
+        obs, reward, terminated, truncated, info = env.step(0 if len(rewards) < 22 else 1)
+        rewards.append(reward)
+        if terminated:
+            break
+    assert terminated and info["berthed"] and rewards[-1] == 10.0
+    assert len(rewards) == 22
+    assert obs[0] < -0.005  # the base recoiled from the reach
+    env.close()

@@ -416,13 +416,13 @@ class PegInCornerEnv(gymnasium.Env):
 
 
 def register_environments() -> None:
-    """Register ``hrc/PegInCorner-v0`` with Gymnasium (once)."""
-    if "hrc/PegInCorner-v0" not in gymnasium.registry:
-        gymnasium.register(
-            id="hrc/PegInCorner-v0",
-            entry_point="hrc_cpp.space.cognitive:PegInCornerEnv",
-            max_episode_steps=200,
-        )
+    """Register ``hrc/PegInCorner-v0`` and ``hrc/FreeFlyingTruss-v0`` with Gymnasium (once)."""
+    for env_id, entry in (
+        ("hrc/PegInCorner-v0", "hrc_cpp.space.cognitive:PegInCornerEnv"),
+        ("hrc/FreeFlyingTruss-v0", "hrc_cpp.space.truss:FreeFlyingTrussEnv"),
+    ):
+        if env_id not in gymnasium.registry:
+            gymnasium.register(id=env_id, entry_point=entry, max_episode_steps=200)
 
 
 register_environments()

@@ -5,7 +5,8 @@ and installs a member into a node's notch with the left under position/force con
 ``hrc truss --out DIR`` writes DIR/truss.csv (every 10 ms: base pose and velocity, centre of
 mass, both tools and references, joints, member pose and wrench), DIR/truss.lcmlog (each
 arm as robot_state_t, tool pose in the world frame, on HRC_SPACE_RIGHT_ARM and
-HRC_SPACE_LEFT_ARM) and DIR/truss.png.
+HRC_SPACE_LEFT_ARM) and DIR/truss.png. ``gymnasium.make("hrc/FreeFlyingTruss-v0")``: the
+berthing as an environment (registered on import of hrc_cpp.space).
 """
 
 from __future__ import annotations
@@ -15,8 +16,10 @@ import csv
 from pathlib import Path
 from typing import Any
 
+import gymnasium
 import numpy as np
 
+from hrc_cpp import InputError
 from hrc_cpp._core import space as _space
 
 PHASES = ("reach", "berthed", "carry", "insert", "latched")
@@ -179,3 +182,74 @@ def cmd_truss(args: argparse.Namespace) -> int:
     )
     print(f"wrote {args.out}/truss.csv, truss.lcmlog, truss.png")
     return 0
+
+
+# --- Gymnasium -----------------------------------------------------------------------
+
+#: Bounds of the observation: base pose, base velocity, right tool, left tool.
+TRUSS_OBS_HIGH = np.array([5.0, 5.0, 4 * np.pi, 5.0, 5.0, 20.0] + [5.0, 5.0, 4 * np.pi] * 2)
+
+
+class FreeFlyingTrussEnv(gymnasium.Env):
+    """``hrc/FreeFlyingTruss-v0``: berthing by the free-floating robot (paper 001 §III,
+    Fig. 3 scene i) as a Gymnasium environment.
+
+    The base floats; the right hand's reference moves by δy_r (Discrete(6): ±1 cm in x,
+    ±1 cm in y, ±5° in α, world frame) and controller (2) runs for ``sampling_s``; the left
+    arm holds its pose. Observation (Box of 12 float64): base pose and velocity, both tool
+    poses. The episode ends with reward 10 when the hand is at the handle's face (within
+    ``berth_tol_m``, |α| < 5°) with the base nearly at rest, and the robot berths.
+    """
+
+    metadata = {"render_modes": []}
+    STEPS = np.array(
+        [[0.01, 0, 0], [-0.01, 0, 0], [0, 0.01, 0], [0, -0.01, 0]]
+        + [[0, 0, np.radians(5)], [0, 0, -np.radians(5)]]
+    )
+
+    def __init__(self, sampling_s: float = 0.5, berth_tol_m: float = 0.005) -> None:
+        self.sampling_s = float(sampling_s)
+        self.berth_tol_m = float(berth_tol_m)
+        self.layout = _space.TrussLayout()
+        self.observation_space = gymnasium.spaces.Box(
+            -TRUSS_OBS_HIGH, TRUSS_OBS_HIGH, dtype=np.float64
+        )
+        self.action_space = gymnasium.spaces.Discrete(6)
+        self._robot: Any = None
+
+    def _obs(self) -> np.ndarray:
+        r = self._robot
+        s = np.concatenate([r.base_pose(), r.base_velocity(), r.tool_pose(0), r.tool_pose(1)])
+        return np.clip(s.astype(np.float64), -TRUSS_OBS_HIGH, TRUSS_OBS_HIGH)
+
+    def _target(self) -> np.ndarray:
+        c, h = np.asarray(self.layout.handle_center), np.asarray(self.layout.handle_half)
+        return np.array([c[0] - h[0], c[1]])
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        self._robot = _space.FreeFlyingRobot.assembly_start()
+        self._handle = self._robot.add_static_box(
+            self.layout.handle_center, self.layout.handle_half
+        )
+        return self._obs(), {"berthed": False}
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if self._robot is None:
+            raise InputError("call reset() before step()")
+        if not self.action_space.contains(action):
+            raise InputError(f"action {action!r} is not one of 0..5 (+x, -x, +y, -y, +a, -a)")
+        r = self._robot
+        r.set_reference(0, np.asarray(r.reference(0)) + self.STEPS[int(action)])
+        r.step(int(round(self.sampling_s / 1e-3)))
+        tool = np.asarray(r.tool_pose(0))
+        done = (
+            np.linalg.norm(tool[:2] - self._target()) < self.berth_tol_m
+            and abs(tool[2]) < np.radians(5)
+            and np.linalg.norm(np.asarray(r.base_velocity())[:2]) < 0.01
+        )
+        if done:
+            r.berth(0, self._handle)
+        return self._obs(), 10.0 if done else 0.0, bool(done), False, {"berthed": bool(done)}

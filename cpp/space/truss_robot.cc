@@ -436,8 +436,8 @@ void FreeFlyingRobot::latch(int member, int box) {
   if (m.latch) throw InputError("member already latched");
   const btTransform frame_b =
       w.statics[box]->getWorldTransform().inverse() * m.body->getWorldTransform();
-  m.latch = std::make_unique<btFixedConstraint>(*m.body, *w.statics[box], btTransform::getIdentity(),
-                                                frame_b);
+  m.latch = std::make_unique<btFixedConstraint>(*m.body, *w.statics[box],
+                                                btTransform::getIdentity(), frame_b);
   w.world->addConstraint(m.latch.get(), true);
   if (m.grasp) {
     w.world->removeMultiBodyConstraint(m.grasp.get());

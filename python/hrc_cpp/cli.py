@@ -11,6 +11,7 @@ from hrc_cpp import HrcError
 def build_parser() -> argparse.ArgumentParser:
     # Each group of subcommands lives beside the code it drives and registers itself here.
     from hrc_cpp import bridges, cli_cell, cli_model, console
+    from hrc_cpp.space import cognitive, truss
     from hrc_cpp.view import cli as view_cli
 
     parser = argparse.ArgumentParser(prog="hrc", description=__doc__)
@@ -20,6 +21,8 @@ def build_parser() -> argparse.ArgumentParser:
     console.register(sub)  # feedback
     view_cli.register(sub)  # view
     bridges.register(sub)  # bridge openpose
+    cognitive.register(sub)  # cognitive (paper 001 §V)
+    truss.register(sub)  # truss (paper 001 §II–III)
     return parser
 
 

@@ -1,15 +1,20 @@
 // hrc_cpp._core.learning: tabular Q-learning, MDPs, value iteration, Q-table files.
 #include <pybind11/eigen.h>
+#include <pybind11/functional.h>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <functional>
 #include <optional>
 
 #include "common/error.h"
+#include "learning/environment.h"
 #include "learning/mdp.h"
+#include "learning/q_episodes.h"
 #include "learning/q_learning.h"
 #include "learning/q_table_file.h"
+#include "learning/span_value_iteration.h"
 
 namespace py = pybind11;
 
@@ -61,6 +66,71 @@ py::array_t<double> stack_actions(const Mdp& mdp, bool reward) {
       for (int j = 0; j < ns; ++j) w(a, i, j) = m(i, j);
   }
   return out;
+}
+
+
+/// mdptoolbox's P (an (A, S, S) array, or a sequence of A scipy.sparse or dense S x S
+/// matrices) and R (S, A) solved by span value iteration, without copying P where its
+/// layout allows (C-contiguous float64; CSR with int32 indices).
+ValueIterationResult span_value_iteration(const py::object& transitions,
+                                          const py::object& reward,
+                                          const learning::SpanValueIterationParams& params) {
+  using Dense = py::array_t<double, py::array::c_style | py::array::forcecast>;
+  using Index = py::array_t<int32_t, py::array::c_style | py::array::forcecast>;
+  const Dense r = Dense::ensure(reward);
+  if (!r || r.ndim() != 2) {
+    throw InputError("reward must be a 2-D (states, actions) array, as mdptoolbox takes it");
+  }
+  const Eigen::MatrixXd r_sa = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic,
+                                                              Eigen::Dynamic, Eigen::RowMajor>>(
+      r.data(), r.shape(0), r.shape(1));
+  std::vector<py::array> keep;  // owners of the memory the maps below view
+  std::vector<learning::DenseTransition> dense;
+  std::vector<learning::SparseTransition> sparse;
+  const auto add_dense = [&](const py::handle& h, const std::string& what) {
+    const Dense d = Dense::ensure(h);
+    if (!d || d.ndim() != 2) throw InputError(what + " must be a 2-D states x states matrix");
+    keep.push_back(d);
+    dense.emplace_back(d.data(), d.shape(0), d.shape(1));
+  };
+  if (py::isinstance<py::array>(transitions)) {
+    const Dense d = Dense::ensure(transitions);
+    if (!d || d.ndim() != 3) {
+      throw InputError("transitions as an array must be 3-D (actions, states, states)");
+    }
+    keep.push_back(d);
+    for (py::ssize_t a = 0; a < d.shape(0); ++a) {
+      dense.emplace_back(d.data() + a * d.shape(1) * d.shape(2), d.shape(1), d.shape(2));
+    }
+  } else if (py::isinstance<py::sequence>(transitions)) {
+    const py::sequence seq = transitions.cast<py::sequence>();
+    for (size_t a = 0; a < seq.size(); ++a) {
+      const py::object m = seq[a];
+      const std::string what = "transitions[" + std::to_string(a) + "]";
+      if (!py::hasattr(m, "tocsr")) {
+        add_dense(m, what);
+        continue;
+      }
+      const py::object csr = m.attr("tocsr")();
+      const py::tuple shape = csr.attr("shape");
+      const Index indptr = Index::ensure(csr.attr("indptr"));
+      const Index indices = Index::ensure(csr.attr("indices"));
+      const Dense data = Dense::ensure(csr.attr("data"));
+      keep.insert(keep.end(), {indptr, indices, data});
+      sparse.emplace_back(shape[0].cast<int64_t>(), shape[1].cast<int64_t>(), data.size(),
+                          indptr.data(), indices.data(), data.data());
+    }
+  } else {
+    throw InputError(
+        "transitions must be an (actions, states, states) array or a list of states x states "
+        "matrices (numpy or scipy.sparse)");
+  }
+  if (!dense.empty() && !sparse.empty()) {
+    throw InputError("transitions mixes dense and sparse matrices: give all of one kind");
+  }
+  py::gil_scoped_release release;
+  return sparse.empty() ? learning::value_iteration(dense, r_sa, params)
+                        : learning::value_iteration(sparse, r_sa, params);
 }
 
 }  // namespace
@@ -230,10 +300,24 @@ void init_learning(py::module_ m) {
                std::to_string(r.iterations) + " sweeps)";
       });
 
-  m.def("value_iteration", &learning::value_iteration, py::arg("mdp"), py::arg("gamma"),
+  m.def("value_iteration",
+        py::overload_cast<const Mdp&, double, double, int>(&learning::value_iteration),
+        py::arg("mdp"), py::arg("gamma"),
         py::arg("tolerance") = 1e-10, py::arg("max_iterations") = 100000,
         py::call_guard<py::gil_scoped_release>(),
         "Value iteration, paper 000 eqs. (1)-(2); Q is NaN where an action is unavailable.");
+  m.def(
+      "value_iteration",
+      [](const py::object& transitions, const py::object& reward, double gamma,
+         double epsilon, int max_iter) {
+        return span_value_iteration(transitions, reward,
+                                    learning::SpanValueIterationParams{gamma, epsilon, max_iter});
+      },
+      py::arg("transitions"), py::arg("reward"), py::arg("gamma"), py::arg("epsilon") = 0.01,
+      py::arg("max_iter") = 1000,
+      "Value iteration on mdptoolbox's layout: transitions (A, S, S) array or list of A "
+      "scipy.sparse/dense S x S matrices, reward (S, A); stops by mdptoolbox "
+      "ValueIteration's span rule. Returns value, policy, iterations, q, residual (span).");
   m.def("q_from_value", &learning::q_from_value, py::arg("mdp"), py::arg("value"),
         py::arg("gamma"));
   m.def(
@@ -259,6 +343,115 @@ void init_learning(py::module_ m) {
       py::arg("mdp"), py::arg("policy"), py::arg("gamma"), py::arg("tolerance") = 1e-10,
       py::arg("max_iterations") = 100000,
       "V of a deterministic (1-D int) or stochastic (2-D pi(a|s)) policy, paper 000 eq. (1).");
+
+
+  py::class_<learning::StepResult>(m, "StepResult")
+      .def_readonly("next_state", &learning::StepResult::next_state)
+      .def_readonly("reward", &learning::StepResult::reward)
+      .def_readonly("done", &learning::StepResult::done)
+      .def("__repr__", [](const learning::StepResult& r) {
+        return "StepResult(next_state=" + std::to_string(r.next_state) +
+               ", reward=" + std::to_string(r.reward) + ", done=" + (r.done ? "True" : "False") +
+               ")";
+      });
+  py::class_<learning::Environment>(m, "Environment",
+                                    "A finite environment for Q-learning episodes (C++).");
+  py::class_<learning::LatticeEnvironment, learning::Environment>(
+      m, "LatticeEnvironment",
+      "nx x ny x nz lattice, 6 one-cell moves; blocked moves stay; a goal ends the episode.")
+      .def(py::init([](const std::array<int, 3>& shape, const std::vector<bool>& blocked,
+                       const std::vector<bool>& goal, double goal_reward) {
+             return learning::LatticeEnvironment(shape, blocked, goal, goal_reward);
+           }),
+           py::arg("shape"), py::arg("blocked"), py::arg("goal"), py::arg("goal_reward") = 10.0)
+      .def_property_readonly("num_states", &learning::LatticeEnvironment::num_states)
+      .def_property_readonly("num_actions", &learning::LatticeEnvironment::num_actions)
+      .def_property_readonly("shape", &learning::LatticeEnvironment::shape)
+      .def_property_readonly("state", &learning::LatticeEnvironment::state)
+      .def_property_readonly("start_states", [](const learning::LatticeEnvironment& e) {
+        return int_array(e.start_states());
+      })
+      .def("set_state", &learning::LatticeEnvironment::set_state, py::arg("state"))
+      .def("step", &learning::LatticeEnvironment::step, py::arg("action"))
+      .def("neighbour", &learning::LatticeEnvironment::neighbour, py::arg("state"),
+           py::arg("action"))
+      .def("cell", &learning::LatticeEnvironment::cell, py::arg("state"))
+      .def("state_of", &learning::LatticeEnvironment::state_of, py::arg("cell"))
+      .def("blocked", &learning::LatticeEnvironment::blocked, py::arg("state"))
+      .def("goal", &learning::LatticeEnvironment::goal, py::arg("state"))
+      .def("distances_to_goal", [](const learning::LatticeEnvironment& e) {
+        return int_array(e.distances_to_goal());
+      });
+
+  py::class_<learning::EpisodeRunnerParams>(m, "EpisodeRunnerParams",
+                                            "Budgets and convergence test of run_q_learning.")
+      .def(py::init([](int64_t max_episodes, int64_t max_steps_per_episode, int stable_episodes,
+                       double deterministic_epsilon, bool stop_on_convergence) {
+             learning::EpisodeRunnerParams p;
+             p.max_episodes = max_episodes;
+             p.max_steps_per_episode = max_steps_per_episode;
+             p.stable_episodes = stable_episodes;
+             p.deterministic_epsilon = deterministic_epsilon;
+             p.stop_on_convergence = stop_on_convergence;
+             return p;
+           }),
+           py::arg("max_episodes") = 100000, py::arg("max_steps_per_episode") = 1000000,
+           py::arg("stable_episodes") = 20, py::arg("deterministic_epsilon") = 1e-3,
+           py::arg("stop_on_convergence") = true)
+      .def_readwrite("deterministic_epsilon", &learning::EpisodeRunnerParams::deterministic_epsilon)
+      .def_readwrite("max_episodes", &learning::EpisodeRunnerParams::max_episodes)
+      .def_readwrite("max_steps_per_episode",
+                     &learning::EpisodeRunnerParams::max_steps_per_episode)
+      .def_readwrite("stable_episodes", &learning::EpisodeRunnerParams::stable_episodes)
+      .def_readwrite("stop_on_convergence", &learning::EpisodeRunnerParams::stop_on_convergence)
+      .def("validate", &learning::EpisodeRunnerParams::validate)
+      .def("__repr__", &learning::EpisodeRunnerParams::to_string);
+
+  py::class_<learning::LearningRun>(m, "LearningRun", "What a Q-learning run did.")
+      .def_readonly("steps", &learning::LearningRun::steps)
+      .def_readonly("episodes", &learning::LearningRun::episodes)
+      .def_readonly("cut_episodes", &learning::LearningRun::cut_episodes)
+      .def_readonly("seconds", &learning::LearningRun::seconds)
+      .def_readonly("converged", &learning::LearningRun::converged)
+      .def_readonly("goal_from_starts", &learning::LearningRun::goal_from_starts)
+      .def_readonly("num_starts", &learning::LearningRun::num_starts)
+      .def_property_readonly("goal_from_all_starts", &learning::LearningRun::goal_from_all_starts)
+      .def_property_readonly("episode_steps",
+                             [](const learning::LearningRun& r) {
+                               py::array_t<int64_t> out(r.episode_steps.size());
+                               std::copy(r.episode_steps.begin(), r.episode_steps.end(),
+                                         out.mutable_data());
+                               return out;
+                             })
+      .def("__repr__", &learning::LearningRun::to_string);
+
+  m.def(
+      "run_q_learning",
+      [](learning::Environment& env, QLearning& learner,
+         const learning::EpisodeRunnerParams& params, uint64_t seed,
+         const std::optional<std::function<void(const learning::LearningRun&)>>& progress,
+         int progress_every) {
+        learning::ProgressCallback cb;
+        if (progress) {
+          cb = [&progress](const learning::LearningRun& r) {
+            py::gil_scoped_acquire gil;
+            (*progress)(r);
+          };
+        }
+        py::gil_scoped_release release;
+        return learning::run_q_learning(env, learner, params, seed, cb, progress_every);
+      },
+      py::arg("env"), py::arg("learner"), py::arg("params") = learning::EpisodeRunnerParams{},
+      py::arg("seed") = 0, py::arg("progress") = py::none(), py::arg("progress_every") = 100,
+      "Episodes of epsilon-greedy Q-learning (paper 001 §IV.A) until convergence or a budget.");
+  m.def("greedy_reaching_starts", &learning::greedy_reaching_starts, py::arg("env"),
+        py::arg("q"), "Start states from which argmax Q reaches the goal.");
+  m.def(
+      "greedy_path",
+      [](learning::Environment& env, const QTable& q, int start, int max_steps) {
+        return int_array(learning::greedy_path(env, q, start, max_steps));
+      },
+      py::arg("env"), py::arg("q"), py::arg("start"), py::arg("max_steps"));
 
   py::class_<QTableRecord>(m, "QTableRecord")
       .def(py::init([](const QTable& table, int64_t episodes, int64_t updates) {

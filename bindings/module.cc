@@ -13,6 +13,7 @@ void init_selection(py::module_ m);
 void init_robot(py::module_ m);
 void init_sim(py::module_ m);
 void init_runtime(py::module_ m);
+void init_space(py::module_ m);
 }  // namespace hrc::py_bindings
 
 PYBIND11_MODULE(_core, m) {
@@ -41,4 +42,5 @@ PYBIND11_MODULE(_core, m) {
   init_robot(m.def_submodule("robot", "Bullet SCARA arm and controller"));
   init_sim(m.def_submodule("sim", "Simulated worker, cell and learning environments"));
   init_runtime(m.def_submodule("runtime", "Components, LCM bus, clocks"));
+  init_space(m.def_submodule("space", "Re-planning cases of the learning space robot"));
 }

@@ -21,6 +21,7 @@ hrc_area(learning   DEPS Eigen3::Eigen)
 hrc_area(selection  DEPS hrc::estimation hrc::learning)
 hrc_area(robot      DEPS Eigen3::Eigen PkgConfig::BULLET)
 hrc_area(sim        DEPS hrc::skt hrc::learning hrc::robot)
+hrc_area(space      DEPS hrc::learning hrc::robot)
 find_package(nlohmann_json 3 REQUIRED)  # Debian nlohmann-json3-dev: cell_model.json
 hrc_area(runtime    DEPS hrc::skt hrc::estimation hrc::selection hrc::robot hrc::sim
                          hrc::lcmtypes nlohmann_json::nlohmann_json)

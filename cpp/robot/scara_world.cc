@@ -572,3 +572,75 @@ void ScaraWorld::release() {
 int ScaraWorld::held_object() const { return impl_->held; }
 
 }  // namespace hrc::robot
+
+namespace hrc::robot {
+
+std::vector<int> ScaraWorld::walls_touched(const Eigen::Vector3d& q, double margin,
+                                           const std::optional<ToolLoad>& load) const {
+  require_finite(q, "joint angles q [rad]");
+  if (!std::isfinite(margin)) throw InputError("collision margin [m] is not finite");
+  Impl& w = *impl_;
+  btMultiBody& mb = *w.arm;
+  const Eigen::Vector3d q_was = this->q();
+  for (int i = 0; i < kNumJoints; ++i) mb.setJointPos(i, q(i));
+  mb.forwardKinematics(w.scratch_q, w.scratch_m);
+  mb.updateCollisionObjectWorldTransforms(w.scratch_q, w.scratch_m);
+
+  std::vector<std::pair<Eigen::Vector3d, btTransform>> boxes;  // (half extents, pose)
+  const Eigen::Vector3d& l = arm_.link_length;
+  for (int i = 0; i < kNumJoints; ++i) {
+    boxes.emplace_back(Eigen::Vector3d(0.5 * l(i), 0.5 * arm_.link_width, 0.5 * arm_.link_height),
+                       w.link_colliders[i]->getWorldTransform());
+  }
+  if (load) {
+    require_finite(load->half_extents, "tool load half extents [m]");
+    require_finite(load->offset, "tool load offset [m]");
+    const Eigen::Vector3d tool = forward_kinematics(arm_, q);
+    const btTransform tool_frame(btQuaternion(btVector3(0, 0, 1), tool.z()),
+                                 btVector3(tool.x(), tool.y(), arm_.base_position.z()));
+    boxes.emplace_back(load->half_extents,
+                       tool_frame * btTransform(btQuaternion::getIdentity(), bt(load->offset)));
+  }
+  for (int i = 0; i < kNumJoints; ++i) mb.setJointPos(i, q_was(i));
+  mb.forwardKinematics(w.scratch_q, w.scratch_m);
+  mb.updateCollisionObjectWorldTransforms(w.scratch_q, w.scratch_m);
+  w.colliders_stale = false;
+
+  struct Hits : btCollisionWorld::ContactResultCallback {
+    const std::vector<std::unique_ptr<btRigidBody>>* walls = nullptr;
+    std::vector<bool> hit;
+    btScalar addSingleResult(btManifoldPoint&, const btCollisionObjectWrapper* a, int, int,
+                             const btCollisionObjectWrapper* b, int, int) override {
+      for (size_t k = 0; k < walls->size(); ++k) {
+        const btCollisionObject* wall = (*walls)[k].get();
+        if (a->getCollisionObject() == wall || b->getCollisionObject() == wall) hit[k] = true;
+      }
+      return 0;
+    }
+  } hits;
+  hits.walls = &w.walls;
+  hits.hit.assign(w.walls.size(), false);
+  hits.m_collisionFilterGroup = kGroupArm;
+  hits.m_collisionFilterMask = kGroupWall;
+  for (const auto& [half, pose] : boxes) {
+    const Eigen::Vector3d grown = half.array() + margin;
+    if ((grown.array() <= 0.0).any()) {
+      throw InputError("collision margin " + std::to_string(margin) +
+                       " m shrinks a box to nothing; use a margin above minus its smallest "
+                       "half extent");
+    }
+    btBoxShape shape(bt(grown));
+    shape.setMargin(std::min(0.001, grown.minCoeff() * 0.5));
+    btCollisionObject probe;
+    probe.setCollisionShape(&shape);
+    probe.setWorldTransform(pose);
+    w.world->contactTest(&probe, hits);
+  }
+  std::vector<int> out;
+  for (size_t k = 0; k < hits.hit.size(); ++k) {
+    if (hits.hit[k]) out.push_back(static_cast<int>(k));
+  }
+  return out;
+}
+
+}  // namespace hrc::robot

@@ -41,6 +41,12 @@ struct ObjectInfo {
   bool resting = false;                     ///< asleep in Bullet (not moving)
 };
 
+/// A box carried rigidly at the tool (e.g. a held truss component), for collision queries.
+struct ToolLoad {
+  Eigen::Vector3d half_extents{0.01, 0.01, 0.01};      ///< [m]
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero();    ///< centre in the tool frame (x along α) [m]
+};
+
 /// Owns the Bullet world (btMultiBodyDynamicsWorld with btMultiBodyConstraintSolver and
 /// a dbvt broadphase) and everything in it. Non-copyable; parts are destroyed in
 /// reverse creation order. Collision filtering is lean: arm links collide only with
@@ -130,6 +136,14 @@ class ScaraWorld {
   void release();
   /// Id of the held object, or −1.
   int held_object() const;
+
+  /// Indices of the walls that the arm's link boxes posed at joint angles `q` [rad], and
+  /// `load` carried at the tool, touch when every box is grown by `margin` [m] (negative
+  /// shrinks them, to ignore grazing contact): Bullet contact tests of each box against
+  /// the walls. The joint state is left as it was. Throws InputError for a non-finite q
+  /// or margin, or a margin that shrinks a box to nothing.
+  std::vector<int> walls_touched(const Eigen::Vector3d& q, double margin = 0.0,
+                                 const std::optional<ToolLoad>& load = std::nullopt) const;
 
   /// Physics step [s].
   double dt() const { return dt_; }

@@ -360,10 +360,13 @@ void init_learning(py::module_ m) {
       m, "LatticeEnvironment",
       "nx x ny x nz lattice, 6 one-cell moves; blocked moves stay; a goal ends the episode.")
       .def(py::init([](const std::array<int, 3>& shape, const std::vector<bool>& blocked,
-                       const std::vector<bool>& goal, double goal_reward) {
-             return learning::LatticeEnvironment(shape, blocked, goal, goal_reward);
+                       const std::vector<bool>& goal, double goal_reward,
+                       const std::vector<bool>& blocked_moves) {
+             return learning::LatticeEnvironment(shape, blocked, goal, goal_reward,
+                                                 blocked_moves);
            }),
-           py::arg("shape"), py::arg("blocked"), py::arg("goal"), py::arg("goal_reward") = 10.0)
+           py::arg("shape"), py::arg("blocked"), py::arg("goal"), py::arg("goal_reward") = 10.0,
+           py::arg("blocked_moves") = std::vector<bool>{})
       .def_property_readonly("num_states", &learning::LatticeEnvironment::num_states)
       .def_property_readonly("num_actions", &learning::LatticeEnvironment::num_actions)
       .def_property_readonly("shape", &learning::LatticeEnvironment::shape)

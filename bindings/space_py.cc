@@ -78,6 +78,13 @@ void init_space(py::module_ m) {
       .def_property_readonly("unreachable",
                              [](const ReplanTable& t) { return bool_array(t.unreachable); })
       .def_property_readonly("goal", [](const ReplanTable& t) { return bool_array(t.goal); })
+      .def_property_readonly(
+          "blocked_moves",
+          [](const ReplanTable& t) {
+            py::array_t<bool> a = bool_array(t.blocked_moves);
+            return a.reshape({static_cast<py::ssize_t>(t.blocked.size()), py::ssize_t{6}});
+          },
+          "(states, 6): the straight move to that neighbour passes through a body.")
       .def_property_readonly("pose", [](const ReplanTable& t) { return rows3(t.pose); })
       .def_property_readonly("joints", [](const ReplanTable& t) { return rows3(t.joints); })
       .def_readonly("seconds", &ReplanTable::seconds);

@@ -9,9 +9,9 @@ namespace hrc::learning {
 
 LatticeEnvironment::LatticeEnvironment(const std::array<int, 3>& shape,
                                        std::vector<bool> blocked, std::vector<bool> goal,
-                                       double goal_reward)
+                                       double goal_reward, std::vector<bool> blocked_moves)
     : shape_(shape), blocked_(std::move(blocked)), goal_(std::move(goal)),
-      goal_reward_(goal_reward) {
+      blocked_moves_(std::move(blocked_moves)), goal_reward_(goal_reward) {
   if (shape[0] < 1 || shape[1] < 1 || shape[2] < 1) {
     throw InputError("lattice shape must be positive in every axis");
   }
@@ -22,6 +22,10 @@ LatticeEnvironment::LatticeEnvironment(const std::array<int, 3>& shape,
                      " and " + std::to_string(goal_.size()));
   }
   if (!std::isfinite(goal_reward)) throw InputError("goal reward is not finite");
+  if (!blocked_moves_.empty() && blocked_moves_.size() != n * kNumActions) {
+    throw InputError("blocked_moves needs num_states * 6 = " + std::to_string(n * kNumActions) +
+                     " entries (or none); got " + std::to_string(blocked_moves_.size()));
+  }
   bool any_goal = false;
   for (size_t s = 0; s < n; ++s) {
     if (goal_[s] && blocked_[s]) {
@@ -68,6 +72,10 @@ int LatticeEnvironment::state_of(const std::array<int, 3>& c) const {
 int LatticeEnvironment::neighbour(int state, int action) const {
   if (action < 0 || action >= kNumActions) {
     throw InputError("action " + std::to_string(action) + " must be in [0, 6)");
+  }
+  if (!blocked_moves_.empty() &&
+      blocked_moves_[static_cast<size_t>(state) * kNumActions + action]) {
+    return state;
   }
   std::array<int, 3> c = cell(state);
   const int axis = action / 2;

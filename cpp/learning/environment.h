@@ -49,10 +49,14 @@ class LatticeEnvironment : public Environment {
  public:
   static constexpr int kNumActions = 6;
 
-  /// Throws InputError for non-positive sizes, masks of the wrong size, a non-finite
-  /// reward, no goal cell, or no start cell.
+  /// `blocked_moves`, if not empty, has num_states × 6 entries: move a from s is blocked
+  /// (the state stays) where entry s · 6 + a is true, e.g. a move that sweeps the arm
+  /// through a thin body between two free cells; it must be symmetric (blocking s → t
+  /// blocks t → s). Throws InputError for non-positive sizes, masks of the wrong size, a
+  /// non-finite reward, no goal cell, or no start cell.
   LatticeEnvironment(const std::array<int, 3>& shape, std::vector<bool> blocked,
-                     std::vector<bool> goal, double goal_reward = 10.0);
+                     std::vector<bool> goal, double goal_reward = 10.0,
+                     std::vector<bool> blocked_moves = {});
 
   int num_states() const override { return static_cast<int>(blocked_.size()); }
   int num_actions() const override { return kNumActions; }
@@ -81,6 +85,7 @@ class LatticeEnvironment : public Environment {
   std::array<int, 3> shape_;
   std::vector<bool> blocked_;
   std::vector<bool> goal_;
+  std::vector<bool> blocked_moves_;
   std::vector<int> starts_;
   double goal_reward_;
   int state_ = 0;

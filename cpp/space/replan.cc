@@ -17,6 +17,7 @@ namespace {
 constexpr double kDeg = M_PI / 180.0;
 constexpr double kGraze = 0.001;  ///< contact shallower than this is not a collision [m]
 constexpr double kWallHalfHeight = 0.05;  ///< static bodies span the arm plane ±5 cm [m]
+constexpr double kMaxJointStep = 0.5;  ///< largest θ1, θ2 change of one lattice move [rad]
 
 /// The component: a 0.10 m bar, 0.02 m wide, from the tool point along the hand.
 robot::ToolLoad component_bar() {
@@ -160,6 +161,7 @@ ReplanTable build_table(const ReplanScene& scene, const robot::ScaraParams& arm)
         Eigen::Vector3d q;
         try {
           q = robot::inverse_kinematics(arm, t.pose[s], 1);
+          q(2) = t.pose[s].z() - q(0) - q(1);  // θ1 + θ2 + θ3 = θ exactly, not modulo 2π
         } catch (const InputError&) {
           t.unreachable[s] = t.blocked[s] = true;
           continue;
@@ -170,6 +172,38 @@ ReplanTable build_table(const ReplanScene& scene, const robot::ScaraParams& arm)
         t.goal[s] = goal;
         goals += goal ? 1 : 0;
       }
+    }
+  }
+  // Moves between free neighbours, tested once per pair (moves are symmetric).
+  t.blocked_moves.assign(static_cast<size_t>(n) * learning::LatticeEnvironment::kNumActions,
+                         false);
+  const std::array<int, 3> stride{scene.shape[1] * scene.shape[2], scene.shape[2], 1};
+  for (int s = 0; s < n; ++s) {
+    if (t.blocked[s]) continue;
+    const std::array<int, 3> c{s / stride[0], (s / stride[1]) % scene.shape[1],
+                               s % scene.shape[2]};
+    for (int axis = 0; axis < 3; ++axis) {
+      if (c[axis] + 1 >= scene.shape[axis]) continue;
+      const int next = s + stride[axis];
+      if (t.blocked[next]) continue;
+      // Near the folded arm (wrist over the base) one lattice step can swing the elbow
+      // to the other side: a jump the controller cannot follow along a straight line.
+      const Eigen::Vector3d dq = t.joints[next] - t.joints[s];
+      bool hit = std::abs(robot::wrap_angle(dq(0))) > kMaxJointStep ||
+                 std::abs(robot::wrap_angle(dq(1))) > kMaxJointStep;
+      for (const double f : {0.25, 0.5, 0.75}) {
+        if (hit) break;
+        const Eigen::Vector3d p = t.pose[s] + f * (t.pose[next] - t.pose[s]);
+        try {
+          Eigen::Vector3d q = robot::inverse_kinematics(arm, p, 1);
+          q(2) = p.z() - q(0) - q(1);
+          hit = classify(sw, scene, q).first;
+        } catch (const InputError&) {
+          hit = true;
+        }
+      }
+      t.blocked_moves[static_cast<size_t>(s) * 6 + 2 * axis + 1] = hit;
+      t.blocked_moves[static_cast<size_t>(next) * 6 + 2 * axis] = hit;
     }
   }
   if (goals == 0) {
@@ -188,7 +222,7 @@ ReplanResult run_replan(const ReplanScene& scene, const learning::QLearningParam
   r.scene = scene;
   r.table = build_table(scene, arm);
   learning::LatticeEnvironment env(scene.shape, r.table.blocked, r.table.goal,
-                                   scene.goal_reward);
+                                   scene.goal_reward, r.table.blocked_moves);
   learning::QLearning learner(env.num_states(), env.num_actions(), q_params, seed);
   r.run = learning::run_q_learning(env, learner, runner, seed ^ 0x9e3779b97f4a7c15ULL,
                                    progress);

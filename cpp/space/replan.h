@@ -8,8 +8,10 @@
 ///   * blocked — the pose is out of the arm's reach, or the arm's links or the component
 ///     penetrate a body (ScaraWorld::walls_touched, boxes shrunk by 1 mm);
 ///   * goal — the component sits in the node's notch: not blocked and touching the
-///     notch's bottom (boxes grown by half a lattice step + 1 mm), i.e. joint angles of
-///     the inserted pose and a contact force, since a latched component does not move.
+///     notch's bottom (within 1 mm), i.e. joint angles of the inserted pose and a contact
+///     force, since a latched component does not move;
+///   * blocked moves — the straight move between two free neighbours passes through a
+///     body (a thin element can lie between two lattice poses).
 /// Q-learning episodes then run on that table in C++ (learning::LatticeEnvironment).
 
 #include <Eigen/Core>
@@ -64,6 +66,10 @@ struct ReplanTable {
   std::vector<bool> blocked;          ///< unreachable or in collision
   std::vector<bool> unreachable;      ///< no joint angles put the hand there
   std::vector<bool> goal;             ///< component inserted (see the file comment)
+  /// states × 6: the straight move to the neighbour sweeps the arm or the component
+  /// through a body (poses at 1/4, 1/2, 3/4 of the way tested) or swings θ1 or θ2 by
+  /// more than 0.5 rad (the elbow flipping near the folded arm), so it stops
+  std::vector<bool> blocked_moves;
   std::vector<Eigen::Vector3d> pose;  ///< hand pose per state [m, m, rad]
   std::vector<Eigen::Vector3d> joints;///< joint angles per reachable state [rad]
   double seconds = 0.0;               ///< time to build [s]

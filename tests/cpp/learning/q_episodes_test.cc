@@ -32,6 +32,22 @@ TEST(LatticeEnvironment, MovesStopAtWallsAndEdges) {
   EXPECT_EQ(dut.start_states().size(), 35u - 4u - 1u);
 }
 
+TEST(LatticeEnvironment, BlockedMovesStayAndCutOffPockets) {
+  // 3 x 1 x 1, goal at x = 2; the move between x = 0 and x = 1 is blocked both ways.
+  std::vector<bool> moves(18, false);
+  moves[0 * 6 + 1] = moves[1 * 6 + 0] = true;
+  LatticeEnvironment dut({3, 1, 1}, std::vector<bool>(3, false), {false, false, true}, 10.0,
+                         moves);
+  EXPECT_EQ(dut.neighbour(0, 1), 0);
+  EXPECT_EQ(dut.neighbour(1, 0), 1);
+  EXPECT_EQ(dut.neighbour(1, 1), 2);
+  EXPECT_EQ(dut.distances_to_goal(), (std::vector<int>{-1, 1, 0}));
+  EXPECT_EQ(dut.start_states(), (std::vector<int>{1}));  // x = 0 cannot reach the goal
+  EXPECT_THROW(LatticeEnvironment({3, 1, 1}, std::vector<bool>(3, false), {false, false, true},
+                                  10.0, std::vector<bool>(5)),
+               InputError);
+}
+
 TEST(LatticeEnvironment, RejectsBadMasks) {
   EXPECT_THROW(LatticeEnvironment({2, 2, 1}, std::vector<bool>(3), std::vector<bool>(4)),
                InputError);

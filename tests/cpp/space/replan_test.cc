@@ -81,7 +81,8 @@ void expect_learned(int case_number) {
   EXPECT_TRUE(r.table.goal[r.path.back()]);
   for (const int state : r.path) EXPECT_FALSE(r.table.blocked[state]);
   // No shorter than the breadth-first distance; every step moves (no bumping).
-  learning::LatticeEnvironment env(s.shape, r.table.blocked, r.table.goal);
+  learning::LatticeEnvironment env(s.shape, r.table.blocked, r.table.goal, 10.0,
+                                   r.table.blocked_moves);
   const int shortest = env.distances_to_goal()[r.path.front()];
   EXPECT_GE(static_cast<int>(r.path.size()) - 1, shortest);
   for (size_t k = 1; k < r.path.size(); ++k) EXPECT_NE(r.path[k], r.path[k - 1]);
@@ -99,8 +100,8 @@ TEST(Replan, SameSeedSameRun) {
   EXPECT_EQ(a.path, b.path);
 }
 
-TEST(Replan, ArmExecutesTheLearnedInsertion) {
-  const ReplanScene s = make_scene(1, 2);
+void expect_executed(int case_number) {
+  const ReplanScene s = make_scene(case_number, 2);
   const ReplanResult r = run_replan(s, {}, {}, 2);
   const Execution ex = execute_path(s, r.table, r.path);
   EXPECT_LT(ex.final_pose_error, 0.003);
@@ -108,6 +109,11 @@ TEST(Replan, ArmExecutesTheLearnedInsertion) {
   ASSERT_FALSE(ex.samples.empty());
   EXPECT_EQ(ex.samples.back().waypoint, static_cast<int>(r.path.size()) - 1);
 }
+
+// The arm, driven by eq. (2) along the learned path in Bullet, ends with the component in
+// the notch: nothing in the way stopped it.
+TEST(Replan, ArmExecutesTheLearnedInsertion) { expect_executed(1); }
+TEST(Replan, ArmExecutesTheLearnedMotionAroundObstacles) { expect_executed(3); }
 
 TEST(Replan, PaperTable) {
   EXPECT_EQ(paper_table1(1).steps, 33666);

@@ -34,6 +34,10 @@ LatticeEnvironment::LatticeEnvironment(const std::array<int, 3>& shape,
     any_goal |= goal_[s];
   }
   if (!any_goal) throw InputError("the lattice has no goal cell: mark at least one");
+  next_.resize(n * kNumActions);
+  for (size_t s = 0; s < n; ++s) {
+    for (int a = 0; a < kNumActions; ++a) next_[s * kNumActions + a] = move(static_cast<int>(s), a);
+  }
   const std::vector<int> dist = distances_to_goal();
   for (size_t s = 0; s < n; ++s) {
     if (!goal_[s] && !blocked_[s] && dist[s] > 0) starts_.push_back(static_cast<int>(s));
@@ -73,6 +77,14 @@ int LatticeEnvironment::neighbour(int state, int action) const {
   if (action < 0 || action >= kNumActions) {
     throw InputError("action " + std::to_string(action) + " must be in [0, 6)");
   }
+  if (state < 0 || state >= num_states()) {
+    throw InputError("state " + std::to_string(state) + " is outside [0, " +
+                     std::to_string(num_states()) + ")");
+  }
+  return next_[static_cast<size_t>(state) * kNumActions + action];
+}
+
+int LatticeEnvironment::move(int state, int action) const {
   if (!blocked_moves_.empty() &&
       blocked_moves_[static_cast<size_t>(state) * kNumActions + action]) {
     return state;

@@ -86,9 +86,11 @@ class LatticeEnvironment : public Environment {
   std::vector<bool> blocked_;
   std::vector<bool> goal_;
   std::vector<bool> blocked_moves_;
+  std::vector<int> next_;  // neighbour of (s, a) at s · 6 + a, computed once
   std::vector<int> starts_;
   double goal_reward_;
   int state_ = 0;
+  int move(int state, int action) const;
 };
 
 }  // namespace hrc::learning

@@ -98,17 +98,22 @@ LearningRun run_q_learning(Environment& env, QLearning& learner,
   std::mt19937_64 rng(seed);
   LearningRun run;
   run.num_starts = static_cast<int>(env.start_states().size());
+  // Only Q(s, ·) changes in an update, so only policy[s] can: tracked per step.
   std::vector<int> policy = q.greedy_policy();
   int unchanged = 0;
   while (run.episodes < params.max_episodes) {
     int s = env.reset(rng);
     int64_t n = 0;
     bool done = false;
+    bool changed = false;
     // paper 001 §IV.A: ε-greedy action, observe s′ and r, update Q by eq. (1).
     while (!done && n < params.max_steps_per_episode) {
       const int a = learner.select_action(s);
       const StepResult r = env.step(a);
       learner.update(s, a, r.reward, r.next_state, r.done);
+      const int greedy = q.greedy_action(s);
+      changed |= greedy != policy[s];
+      policy[s] = greedy;
       s = r.next_state;
       done = r.done;
       ++n;
@@ -118,9 +123,7 @@ LearningRun run_q_learning(Environment& env, QLearning& learner,
     run.cut_episodes += done ? 0 : 1;
     run.episode_steps.push_back(n);
     ++run.episodes;
-    std::vector<int> now = q.greedy_policy();
-    unchanged = now == policy ? unchanged + 1 : 0;
-    policy.swap(now);
+    unchanged = changed ? 0 : unchanged + 1;
     if (learner.epsilon() <= params.deterministic_epsilon &&
         unchanged >= params.stable_episodes && unchanged % params.stable_episodes == 0 &&
         !run.converged) {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include "common/error.h"
@@ -150,6 +151,8 @@ QLearning::QLearning(int num_states, int num_actions, const QLearningParams& par
                      uint64_t seed, double initial_q)
     : params_(params), q_(num_states, num_actions, initial_q), rng_(seed) {
   params_.validate();
+  epsilon_ = params_.epsilon_at(0);
+  candidates_.reserve(num_actions);
 }
 
 double QLearning::update(int state, int action, double reward, int next_state,
@@ -175,26 +178,36 @@ int QLearning::random_among(const std::vector<int>& candidates) {
 }
 
 int QLearning::select_action(int state) {
-  return select_action(state, std::vector<bool>(q_.num_actions(), true));
+  q_.check_state(state);
+  return choose(state, nullptr);
 }
 
 int QLearning::select_action(int state, const std::vector<bool>& allowed) {
   q_.check_state(state);
-  const int best = q_.greedy_action(state, allowed);  // validates the mask
-  std::vector<int> candidates;
+  q_.greedy_action(state, allowed);  // validates the mask
+  return choose(state, &allowed);
+}
+
+int QLearning::choose(int state, const std::vector<bool>* allowed) {
+  const int n = q_.num_actions();
+  const auto ok = [allowed](int a) { return allowed == nullptr || (*allowed)[a]; };
+  candidates_.clear();
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   // paper 001 §IV.A: a random action with probability ε, otherwise the best one.
-  if (unit(rng_) < epsilon()) {
-    for (int a = 0; a < q_.num_actions(); ++a) {
-      if (allowed[a]) candidates.push_back(a);
+  if (unit(rng_) < epsilon_) {
+    for (int a = 0; a < n; ++a) {
+      if (ok(a)) candidates_.push_back(a);
     }
   } else {
-    const double best_q = q_.values()(state, best);
-    for (int a = 0; a < q_.num_actions(); ++a) {
-      if (allowed[a] && q_.values()(state, a) == best_q) candidates.push_back(a);
+    double best_q = -std::numeric_limits<double>::infinity();
+    for (int a = 0; a < n; ++a) {
+      if (ok(a)) best_q = std::max(best_q, q_.values()(state, a));
+    }
+    for (int a = 0; a < n; ++a) {
+      if (ok(a) && q_.values()(state, a) == best_q) candidates_.push_back(a);
     }
   }
-  return random_among(candidates);
+  return candidates_.size() == 1 ? candidates_.front() : random_among(candidates_);
 }
 
 void QLearning::set_episodes(int64_t episodes) {
@@ -203,6 +216,7 @@ void QLearning::set_episodes(int64_t episodes) {
                      " is negative; pass 0 or more");
   }
   episodes_ = episodes;
+  epsilon_ = params_.epsilon_at(episodes_);
 }
 
 void QLearning::set_num_updates(int64_t updates) {

@@ -94,13 +94,13 @@ class QLearning {
   int greedy_action(int state) const { return q_.greedy_action(state); }
 
   /// Marks the end of an episode: ε decays once (QLearningParams::epsilon_at).
-  void end_episode() { ++episodes_; }
+  void end_episode() { set_episodes(episodes_ + 1); }
   /// Episodes completed so far.
   int64_t episodes() const { return episodes_; }
   /// Sets the number of completed episodes (e.g. after loading a saved table).
   void set_episodes(int64_t episodes);
   /// The current exploration rate [-].
-  double epsilon() const { return params_.epsilon_at(episodes_); }
+  double epsilon() const { return epsilon_; }
   /// Updates done so far.
   int64_t num_updates() const { return updates_; }
   /// Sets the update count (e.g. after loading a saved table).
@@ -113,11 +113,14 @@ class QLearning {
 
  private:
   int random_among(const std::vector<int>& candidates);
+  int choose(int state, const std::vector<bool>* allowed);
 
   QLearningParams params_;
   QTable q_;
   std::mt19937_64 rng_;
   int64_t episodes_ = 0;
+  double epsilon_ = 0.0;            // params_.epsilon_at(episodes_), kept with episodes_
+  std::vector<int> candidates_;     // scratch of select_action, reused between calls
   int64_t updates_ = 0;
 };
 

@@ -39,7 +39,7 @@ void validate_matrix(const DenseTransition& p, int action) {
   for (int64_t s = 0; s < p.rows(); ++s) {
     const auto row = p.row(s);
     const double sum = row.sum();
-    if (!std::isfinite(sum) || std::abs(sum - 1.0) > kRowTolerance || (row.array() < 0).any())
+    if (!std::isfinite(sum) || std::abs(sum - 1.0) > kRowTolerance || row.minCoeff() < 0.0)
       bad_row(action, s, sum);
   }
 }
@@ -59,11 +59,14 @@ void validate_matrix(const SparseTransition& p, int action) {
   }
 }
 
-/// h(j) = min over (s, a) of P(j | s, a): Puterman's Theorem 6.6.6 term.
+/// h(j) = min over (s, a) of P(j | s, a): Puterman's Theorem 6.6.6 term, row by row
+/// (contiguous in a row-major matrix).
 Eigen::VectorXd column_minimum(const std::vector<DenseTransition>& p) {
-  Eigen::VectorXd h = p[0].colwise().minCoeff().transpose();
-  for (size_t a = 1; a < p.size(); ++a) h = h.cwiseMin(p[a].colwise().minCoeff().transpose());
-  return h;
+  Eigen::RowVectorXd h = p[0].row(0);
+  for (const auto& m : p) {
+    for (int64_t s = 0; s < m.rows(); ++s) h = h.cwiseMin(m.row(s));
+  }
+  return h.transpose();
 }
 
 Eigen::VectorXd column_minimum(const std::vector<SparseTransition>& p) {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <sstream>
 
@@ -17,6 +18,8 @@ namespace {
 constexpr double kDeg = M_PI / 180.0;
 constexpr double kGraze = 0.001;  ///< contact shallower than this is not a collision [m]
 constexpr double kWallHalfHeight = 0.05;  ///< static bodies span the arm plane ±5 cm [m]
+constexpr double kNotchDepth = 0.04;  ///< depth of the notch's side walls [m]
+constexpr double kSingularMargin = 0.15;  ///< wrist this far from the folded arm [m]
 constexpr double kMaxJointStep = 0.5;  ///< largest θ1, θ2 change of one lattice move [rad]
 
 /// The component: a 0.10 m bar, 0.02 m wide, from the tool point along the hand.
@@ -36,8 +39,8 @@ void add_notch(ReplanScene* scene, const Eigen::Vector3d& node, double clearance
   scene->boxes.push_back({tip + 0.015 * u, Eigen::Vector2d(0.015, half_gap + 0.03), node.z(),
                           "notch_bottom"});
   for (const double side : {-1.0, 1.0}) {
-    scene->boxes.push_back({tip - 0.02 * u + side * (half_gap + 0.015) * n,
-                            Eigen::Vector2d(0.02, 0.015), node.z(), "notch_side"});
+    scene->boxes.push_back({tip - 0.5 * kNotchDepth * u + side * (half_gap + 0.015) * n,
+                            Eigen::Vector2d(0.5 * kNotchDepth, 0.015), node.z(), "notch_side"});
   }
 }
 
@@ -58,6 +61,28 @@ bool contains(const std::vector<int>& v, int x) {
   return std::find(v.begin(), v.end(), x) != v.end();
 }
 
+/// The component's tip lies between the notch's side walls (where the latch catches it).
+bool tip_in_notch(const SceneWorld& sw, const ReplanScene& scene, const Eigen::Vector3d& q) {
+  const Eigen::Vector3d hand = robot::forward_kinematics(sw.world.params(), q);
+  const double reach = scene.component.offset.x() + scene.component.half_extents.x();
+  const Eigen::Vector2d tip = hand.head<2>() + reach * Eigen::Vector2d(std::cos(hand.z()),
+                                                                       std::sin(hand.z()));
+  const double a = scene.true_node.z();
+  const Eigen::Vector2d u(std::cos(a), std::sin(a)), n(-u.y(), u.x());
+  const Eigen::Vector2d rel = tip - (scene.true_node.head<2>() + reach * u);
+  return std::abs(rel.dot(n)) <= scene.notch_clearance && rel.dot(u) >= -kNotchDepth;
+}
+
+/// The wrist keeps away from the folded (|l1 − l2|) and stretched (l1 + l2) arm, where
+/// the Jacobian of eq. (2) loses rank and the arm cannot follow its reference.
+bool well_conditioned(const robot::ScaraParams& arm, const Eigen::Vector3d& pose) {
+  const Eigen::Vector2d wrist =
+      pose.head<2>() - arm.link_length(2) * Eigen::Vector2d(std::cos(pose.z()), std::sin(pose.z()));
+  const double d = (wrist - arm.base_position.head<2>()).norm();
+  const double l1 = arm.link_length(0), l2 = arm.link_length(1);
+  return d >= std::abs(l1 - l2) + kSingularMargin && d <= l1 + l2 - 0.02;
+}
+
 /// (blocked, goal) of joint angles q, by Bullet contact tests (see replan.h).
 std::pair<bool, bool> classify(const SceneWorld& sw, const ReplanScene& scene,
                                const Eigen::Vector3d& q) {
@@ -73,7 +98,7 @@ std::pair<bool, bool> classify(const SceneWorld& sw, const ReplanScene& scene,
   back.offset.x() -= scene.spacing.head<2>().minCoeff() - 2.0 * kGraze;
   if (contains(sw.world.walls_touched(q, -kGraze, back), sw.bottom)) return {true, false};
   const bool touching = contains(sw.world.walls_touched(q, kGraze, scene.component), sw.bottom);
-  return {false, touching};
+  return {false, touching && tip_in_notch(sw, scene, q)};
 }
 
 }  // namespace
@@ -111,7 +136,7 @@ ReplanScene make_scene(int case_number, uint64_t seed, double measurement_error_
     s.measured_node.x() += e(rng);
     s.measured_node.y() += e(rng);
     s.center = s.measured_node;
-    add_notch(&s, s.true_node, 0.012);
+    add_notch(&s, s.true_node, s.notch_clearance);
     s.start_cell = {1, 0, 7};
   } else if (case_number == 2 || case_number == 3) {
     // paper 001 §IV.B cases 2–3: 15³ states, 0.05 m and 10° per cell.
@@ -119,17 +144,17 @@ ReplanScene make_scene(int case_number, uint64_t seed, double measurement_error_
     s.spacing = Eigen::Vector3d(0.05, 0.05, 10.0 * kDeg);
     s.center = Eigen::Vector3d(0.0, 1.0, 90.0 * kDeg);
     s.true_node = s.measured_node = Eigen::Vector3d(0.15, 1.20, 90.0 * kDeg);
-    add_notch(&s, s.true_node, 0.012);
+    add_notch(&s, s.true_node, s.notch_clearance);
     s.start_cell = {3, 2, 4};
     if (case_number == 2) {
       // The diagonal element attached in step 3 lies across the planned approach.
-      s.boxes.push_back({Eigen::Vector2d(0.02, 1.10), Eigen::Vector2d(0.16, 0.012),
+      s.boxes.push_back({Eigen::Vector2d(-0.06, 1.02), Eigen::Vector2d(0.16, 0.012),
                          -35.0 * kDeg, "diagonal"});
     } else {
       // Unexpected obstacles interfering with the arm's motion.
       s.boxes.push_back({Eigen::Vector2d(-0.05, 1.12), Eigen::Vector2d(0.04, 0.04), 0.0,
                          "obstacle"});
-      s.boxes.push_back({Eigen::Vector2d(0.22, 1.02), Eigen::Vector2d(0.05, 0.03),
+      s.boxes.push_back({Eigen::Vector2d(0.40, 1.05), Eigen::Vector2d(0.05, 0.03),
                          20.0 * kDeg, "obstacle"});
       s.boxes.push_back({Eigen::Vector2d(0.05, 0.90), Eigen::Vector2d(0.10, 0.02),
                          0.0, "obstacle"});
@@ -159,6 +184,10 @@ ReplanTable build_table(const ReplanScene& scene, const robot::ScaraParams& arm)
         const int s = (ix * scene.shape[1] + iy) * scene.shape[2] + it;
         t.pose[s] = scene.pose({ix, iy, it});
         Eigen::Vector3d q;
+        if (!well_conditioned(arm, t.pose[s])) {
+          t.unreachable[s] = t.blocked[s] = true;
+          continue;
+        }
         try {
           q = robot::inverse_kinematics(arm, t.pose[s], 1);
           q(2) = t.pose[s].z() - q(0) - q(1);  // θ1 + θ2 + θ3 = θ exactly, not modulo 2π
@@ -197,7 +226,7 @@ ReplanTable build_table(const ReplanScene& scene, const robot::ScaraParams& arm)
         try {
           Eigen::Vector3d q = robot::inverse_kinematics(arm, p, 1);
           q(2) = p.z() - q(0) - q(1);
-          hit = classify(sw, scene, q).first;
+          hit = !well_conditioned(arm, p) || classify(sw, scene, q).first;
         } catch (const InputError&) {
           hit = true;
         }
@@ -227,8 +256,18 @@ ReplanResult run_replan(const ReplanScene& scene, const learning::QLearningParam
   r.run = learning::run_q_learning(env, learner, runner, seed ^ 0x9e3779b97f4a7c15ULL,
                                    progress);
   r.q = learner.q_table().values();
-  int start = env.state_of(scene.start_cell);
-  if (r.table.blocked[start]) start = env.start_states().front();
+  // The failed pose, or the start state nearest to it if the goal cannot be reached
+  // from there.
+  int start = env.start_states().front(), best = std::numeric_limits<int>::max();
+  for (const int s : env.start_states()) {
+    const std::array<int, 3> c = env.cell(s);
+    int d = 0;
+    for (int k = 0; k < 3; ++k) d += std::abs(c[k] - scene.start_cell[k]);
+    if (d < best) {
+      best = d;
+      start = s;
+    }
+  }
   r.path = learning::greedy_path(env, learner.q_table(), start, env.num_states());
   return r;
 }

@@ -5,9 +5,12 @@
 /// world (hrc::robot::ScaraWorld) with the case's static bodies (a truss node's notch,
 /// the lost diagonal element, unexpected obstacles) and a truss component carried at the
 /// tool. The world is asked once per lattice state (a table built once per scene):
-///   * blocked — the pose is out of the arm's reach, or the arm's links or the component
+///   * blocked — the pose is out of the arm's reach (or so near the folded or stretched
+///     arm that eq. (2) cannot follow it: the wrist within 0.15 m of |l1 − l2| or 0.02 m
+///     of l1 + l2 from the base), or the arm's links or the component
 ///     penetrate a body (ScaraWorld::walls_touched, boxes shrunk by 1 mm);
-///   * goal — the component sits in the node's notch: not blocked and touching the
+///   * goal — the component sits in the node's notch (its tip between the side walls,
+///     where the latch catches it): not blocked and touching the
 ///     notch's bottom (within 1 mm), i.e. joint angles of the inserted pose and a contact
 ///     force, since a latched component does not move;
 ///   * blocked moves — the straight move between two free neighbours passes through a
@@ -44,6 +47,7 @@ struct ReplanScene {
   std::vector<SceneBox> boxes;                       ///< static bodies
   robot::ToolLoad component;                         ///< the truss component at the tool
   Eigen::Vector3d true_node = Eigen::Vector3d::Zero();     ///< insertion pose of the node
+  double notch_clearance = 0.012;  ///< free space either side of the component in the notch [m]
   Eigen::Vector3d measured_node = Eigen::Vector3d::Zero(); ///< what vision reported
   std::array<int, 3> start_cell{0, 0, 4};           ///< where the planned motion failed
   double goal_reward = 10.0;                        ///< r at the goal (paper 001 §IV.B)

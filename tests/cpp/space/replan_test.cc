@@ -58,13 +58,14 @@ TEST(ReplanTable, CaseOneGoalAndNotchWallsByHand) {
   EXPECT_GE(goals, 1);
 }
 
-// Case 2: the hand at (0, 1.10) pointing +y puts link 3 across the diagonal element
-// (centre (0.02, 1.10), 12 mm half width at −35°: the tool point is 11.5 mm off its axis).
+// Case 2: the hand at (−0.05, 1.00) pointing +y puts link 3 across the diagonal element
+// (centre (−0.06, 1.02), 12 mm half width at −35°: the link's axis x = −0.05 crosses the
+// element's axis at y = 1.013, between the wrist (y = 0.90) and the tool).
 TEST(ReplanTable, CaseTwoDiagonalElementBlocks) {
   const ReplanScene s = make_scene(2, 0);
   const ReplanTable t = build_table(s);
-  EXPECT_FALSE(t.unreachable[state_of(s, 7, 9, 7)]);
-  EXPECT_TRUE(t.blocked[state_of(s, 7, 9, 7)]);
+  EXPECT_FALSE(t.unreachable[state_of(s, 6, 7, 7)]);
+  EXPECT_TRUE(t.blocked[state_of(s, 6, 7, 7)]);
   // The node at (0.15, 1.20, 90°) is cell (10, 11, 7).
   EXPECT_TRUE(t.goal[state_of(s, 10, 11, 7)]);
   // Corners beyond the arm's reach are unreachable.

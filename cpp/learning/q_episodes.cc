@@ -110,9 +110,15 @@ LearningRun run_q_learning(Environment& env, QLearning& learner,
     while (!done && n < params.max_steps_per_episode) {
       const int a = learner.select_action(s);
       const StepResult r = env.step(a);
-      learner.update(s, a, r.reward, r.next_state, r.done);
-      const int greedy = q.greedy_action(s);
-      changed |= greedy != policy[s];
+      const double td = learner.update(s, a, r.reward, r.next_state, r.done);
+      // policy[s] was argmax Q(s, ·) (lowest index on ties) before this update of Q(s, a).
+      const int p = policy[s];
+      const int greedy = a == p ? (td >= 0.0 ? p : q.greedy_action(s))
+                                : (q.values()(s, a) > q.values()(s, p) ||
+                                           (q.values()(s, a) == q.values()(s, p) && a < p)
+                                       ? a
+                                       : p);
+      changed |= greedy != p;
       policy[s] = greedy;
       s = r.next_state;
       done = r.done;

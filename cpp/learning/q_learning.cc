@@ -201,10 +201,13 @@ int QLearning::choose(int state, const std::vector<bool>* allowed) {
   } else {
     double best_q = -std::numeric_limits<double>::infinity();
     for (int a = 0; a < n; ++a) {
-      if (ok(a)) best_q = std::max(best_q, q_.values()(state, a));
-    }
-    for (int a = 0; a < n; ++a) {
-      if (ok(a) && q_.values()(state, a) == best_q) candidates_.push_back(a);
+      if (!ok(a)) continue;
+      const double v = q_.values()(state, a);
+      if (v > best_q) {
+        best_q = v;
+        candidates_.clear();
+      }
+      if (v == best_q) candidates_.push_back(a);
     }
   }
   return candidates_.size() == 1 ? candidates_.front() : random_among(candidates_);

@@ -11,6 +11,7 @@ from hrc_cpp import HrcError
 def build_parser() -> argparse.ArgumentParser:
     # Each group of subcommands lives beside the code it drives and registers itself here.
     from hrc_cpp import bridges, cli_cell, cli_model, console
+    from hrc_cpp.space import cli as space_cli
     from hrc_cpp.space import cognitive, truss
     from hrc_cpp.view import cli as view_cli
 
@@ -23,6 +24,7 @@ def build_parser() -> argparse.ArgumentParser:
     bridges.register(sub)  # bridge openpose
     cognitive.register(sub)  # cognitive (paper 001 §V)
     truss.register(sub)  # truss (paper 001 §II–III)
+    space_cli.register(sub)  # replan
     return parser
 
 

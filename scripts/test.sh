@@ -22,4 +22,7 @@ echo "== ruff"
 .venv/bin/ruff format --check python tests bench examples
 
 echo "== pytest"
-.venv/bin/python -m pytest -q
+# CI draws one fixed hypothesis seed, so a failing run can be repeated as it was; the
+# property tests search anew on a developer's machine, and scripts/safety_sweep.py and
+# scripts/fuzz_decoders.sh sweep far more cases than the suite.
+.venv/bin/python -m pytest -q --hypothesis-seed=0

@@ -7,7 +7,8 @@ cd "$(dirname "$0")/.."
 
 DEBS=(g++ make cmake ninja-build pkg-config python3 python3-venv python3-dev git
       libeigen3-dev libbullet-dev liblcm-dev liblcm-bin liblcm-java libglib2.0-dev
-      libgtest-dev default-jdk-headless libjchart2d-java nlohmann-json3-dev)
+      libgtest-dev default-jdk-headless libjchart2d-java nlohmann-json3-dev
+      chromium)
 missing=()
 for p in "${DEBS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

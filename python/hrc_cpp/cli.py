@@ -11,11 +11,13 @@ from hrc_cpp import HrcError
 def build_parser() -> argparse.ArgumentParser:
     # Each group of subcommands lives beside the code it drives and registers itself here.
     from hrc_cpp import cli_cell, cli_model
+    from hrc_cpp.experiment import cli as experiment_cli
 
     parser = argparse.ArgumentParser(prog="hrc", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     cli_model.register(sub)  # fit, show, worklog
     cli_cell.register(sub)  # demo, run, log, spy
+    experiment_cli.register(sub)  # study
     return parser
 
 

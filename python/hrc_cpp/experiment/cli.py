@@ -1,0 +1,78 @@
+"""``hrc study``: the 10-subject study of paper 000 §VI on simulated subjects."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``study`` to the ``hrc`` parser."""
+    p = sub.add_parser(
+        "study",
+        help="run the study of paper 000 §VI on simulated subjects and report it",
+        description="Draw N simulated subjects; per subject: operator tasks, SKTs fitted "
+        "from their logs, tasks before learning, training tasks with feedback, tasks after "
+        "learning; k-means groups, paired Wilcoxon tests, Figs 6-9 and Tables I-III beside "
+        "the paper's. Writes tasks.csv, tests.csv, subjects.csv, report.md, report.html.",
+    )
+    p.add_argument("--subjects", type=int, default=10, metavar="N", help="subjects (default 10)")
+    p.add_argument("--seed", type=int, default=1, help="seed of the population and every task")
+    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
+    p.add_argument("--jobs", type=int, default=1, metavar="J", help="processes (default 1)")
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run subjects on this Dask scheduler (e.g. tcp://127.0.0.1:8786) instead",
+    )
+    p.add_argument("--tasks-per-phase", type=int, default=8, metavar="T", help="default 8")
+    p.add_argument("--duration", type=float, default=300.0, metavar="S", help="task time limit [s]")
+    p.add_argument(
+        "--reteach", action="store_true", help="after learning, keep learning from feedback"
+    )
+    p.add_argument(
+        "--ask-margin",
+        type=float,
+        default=0.0,
+        metavar="M",
+        help="after learning, ask the worker when the best two tasks' values are within M",
+    )
+    p.add_argument("--no-screenshot", action="store_true", help="skip the browser screenshot")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_study)
+
+
+def cmd_study(args: argparse.Namespace) -> int:
+    from hrc_cpp.experiment import report
+    from hrc_cpp.experiment.protocol import Protocol
+    from hrc_cpp.experiment.runner import run_study
+
+    protocol = Protocol(
+        seed=args.seed,
+        tasks_per_phase=args.tasks_per_phase,
+        duration_s=args.duration,
+        reteach=args.reteach,
+        ask_margin=args.ask_margin,
+    )
+    result = run_study(
+        args.subjects,
+        args.out,
+        protocol,
+        jobs=args.jobs,
+        scheduler=args.scheduler,
+        progress=not args.quiet,
+    )
+    md, page = report.write_report(result)
+    if not args.no_screenshot:
+        report.screenshot(page, args.out / "report.png")
+    for t in result.tests:
+        print(
+            f"{t['group']:<5} {t['metric']:<17} n={t['n']:<4} before {t['before_mean']:.3f} "
+            f"after {t['after_mean']:.3f} p={t['p_value']:.3g} {report.stars(t['p_value'])}"
+        )
+    print(
+        f"hrc study: {len(result.rows)} tasks in {result.wall_s:.1f} s; report -> {page}, {md}",
+        file=sys.stderr,
+    )
+    return 0

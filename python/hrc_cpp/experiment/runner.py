@@ -1,0 +1,256 @@
+"""Run a study's subjects: in this process, on a pool of processes, or on a Dask cluster.
+
+Subjects are independent (each has its own seeds, model and learning journal), so they are
+the unit of work; the tasks of one subject run in order. Results are put back in subject
+order, so the tables do not depend on how the subjects were spread.
+"""
+
+from __future__ import annotations
+
+import csv
+import multiprocessing as mp
+import os
+import queue
+import threading
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from hrc_cpp import InputError
+from hrc_cpp.experiment import population, stats
+from hrc_cpp.experiment.protocol import PHASES, TASK_COLUMNS, Protocol, TaskRow, run_subject
+
+
+@dataclass
+class StudyResult:
+    """What a study produced."""
+
+    subjects: list[population.Subject]
+    rows: list[TaskRow]  # subject order, then phase, then task
+    groups: dict[str, str]  # subject -> high / low
+    tests: list[dict[str, Any]]
+    out_dir: Path
+    wall_s: float
+    learning_modes: bool
+    protocol: Protocol
+
+
+def _subject_job(
+    protocol: Protocol, subject: population.Subject, out_dir: str, ticks: Any = None
+) -> list[TaskRow]:
+    on_task = (lambda: ticks.put(1)) if ticks is not None else None
+    return run_subject(protocol, subject, Path(out_dir), on_task)
+
+
+def _run_local(
+    protocol: Protocol,
+    subjects: Sequence[population.Subject],
+    out_dir: Path,
+    jobs: int,
+    bar: tqdm,
+) -> list[list[TaskRow]]:
+    if jobs == 1:
+        return [run_subject(protocol, s, out_dir, lambda: bar.update(1)) for s in subjects]
+    # Fresh interpreters (spawn): no LCM, Bullet or BLAS state inherited through fork.
+    ctx = mp.get_context("spawn")
+    with ctx.Manager() as manager:
+        ticks = manager.Queue()
+        done = threading.Event()
+
+        def drain() -> None:
+            while not done.is_set():
+                try:
+                    bar.update(ticks.get(timeout=0.2))
+                except queue.Empty:
+                    pass
+
+        reader = threading.Thread(target=drain, daemon=True)
+        reader.start()
+        try:
+            with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+                futures = [
+                    pool.submit(_subject_job, protocol, s, str(out_dir), ticks) for s in subjects
+                ]
+                results = [f.result() for f in futures]
+        finally:
+            done.set()
+            reader.join()
+        while not ticks.empty():
+            bar.update(ticks.get())
+    return results
+
+
+def _run_dask(
+    protocol: Protocol,
+    subjects: Sequence[population.Subject],
+    out_dir: Path,
+    scheduler: str,
+    bar: tqdm,
+) -> list[list[TaskRow]]:
+    from dask.distributed import Client, as_completed
+
+    per_subject = protocol.tasks_per_phase * len(PHASES)
+    with Client(scheduler, set_as_default=False) as client:
+        futures = [
+            client.submit(_subject_job, protocol, s, str(out_dir), key=f"hrc-study-{s.name}")
+            for s in subjects
+        ]
+        for _ in as_completed(futures):
+            bar.update(per_subject)
+        return client.gather(futures)
+
+
+def run_study(
+    n_subjects: int,
+    out_dir: str | os.PathLike,
+    protocol: Protocol,
+    *,
+    jobs: int = 1,
+    scheduler: str | None = None,
+    progress: bool = True,
+) -> StudyResult:
+    """Draw ``n_subjects`` subjects, run the protocol for each, group them, test, and
+    write ``OUT/tasks.csv``, ``OUT/tests.csv`` and ``OUT/subjects.csv``.
+
+    ``jobs`` > 1 runs subjects on that many processes; ``scheduler`` (a Dask scheduler
+    address, e.g. ``tcp://127.0.0.1:8786``) runs them on that cluster instead. The output
+    is byte-identical however they were spread.
+    """
+    import time
+
+    from hrc_cpp.experiment.protocol import learning_modes_available
+
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise InputError(f"--jobs must be an integer >= 1, got {jobs!r}")
+    t0 = time.perf_counter()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    subjects = population.draw(n_subjects, protocol.seed)
+    total = len(subjects) * protocol.tasks_per_phase * len(PHASES)
+    where = f"dask {scheduler}" if scheduler else f"{jobs} process{'es' * (jobs > 1)}"
+    with tqdm(total=total, unit="task", desc=f"study ({where})", disable=not progress) as bar:
+        if scheduler:
+            per_subject = _run_dask(protocol, subjects, out, scheduler, bar)
+        else:
+            per_subject = _run_local(protocol, subjects, out, jobs, bar)
+    rows = [r for rs in per_subject for r in rs]
+    groups = assign_groups(subjects, rows, protocol.seed)
+    for r in rows:
+        r.group = groups[r.subject]
+    tests = run_tests(rows)
+    write_tasks(out / "tasks.csv", rows)
+    write_tests(out / "tests.csv", tests)
+    write_subjects(out / "subjects.csv", subjects, groups)
+    return StudyResult(
+        subjects=list(subjects),
+        rows=rows,
+        groups=groups,
+        tests=tests,
+        out_dir=out,
+        wall_s=time.perf_counter() - t0,
+        learning_modes=learning_modes_available(),
+        protocol=protocol,
+    )
+
+
+def phase_values(rows: Sequence[TaskRow], phase: str, attr: str) -> dict[str, list[float]]:
+    """Per subject (in row order), the ``attr`` of its tasks of ``phase`` in task order."""
+    out: dict[str, list[float]] = {}
+    for r in rows:
+        if r.phase == phase:
+            out.setdefault(r.subject, []).append(float(getattr(r, attr)))
+    return out
+
+
+def assign_groups(
+    subjects: Sequence[population.Subject], rows: Sequence[TaskRow], seed: int
+) -> dict[str, str]:
+    """k-means on each subject's mean before-learning achievement rate (§VI.B)."""
+    before = phase_values(rows, "before", "achievement_rate")
+    means = [sum(before[s.name]) / len(before[s.name]) for s in subjects]
+    labels = stats.group_by_achievement(means, seed)
+    return {s.name: g for s, g in zip(subjects, labels, strict=True)}
+
+
+GROUPS = ("all", "high", "low")
+METRICS = ("achievement_rate", "access_accuracy")
+TEST_COLUMNS = ("group", "metric", "n", "before_mean", "after_mean", "test", "statistic", "p_value")
+
+
+def run_tests(rows: Sequence[TaskRow]) -> list[dict[str, Any]]:
+    """Paired before/after tests per group and metric, pairing before task j with after
+    task j of the same subject."""
+    out = []
+    for group in GROUPS:
+        members = [r for r in rows if group == "all" or r.group == group]
+        for metric in METRICS:
+            before = phase_values(members, "before", metric)
+            after = phase_values(members, "after", metric)
+            b = [v for s in before for v in before[s]]
+            a = [v for s in before for v in after[s]]
+            t = stats.paired_test(b, a)
+            out.append({"group": group, "metric": metric, **t.__dict__})
+    return out
+
+
+def training_counts(rows: Sequence[TaskRow]) -> dict[str, dict[str, int]]:
+    """Per subject, feedback_should / feedback_given / revisions summed over the training
+    tasks (the unit of Tables I–III)."""
+    out: dict[str, dict[str, int]] = {}
+    for r in rows:
+        if r.phase == "training":
+            c = out.setdefault(
+                r.subject, {"feedback_should": 0, "feedback_given": 0, "revisions": 0}
+            )
+            for k in c:
+                c[k] += int(getattr(r, k))
+    return out
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, float):
+        return repr(round(v, 12)) if v == v else "nan"
+    return str(v)
+
+
+def _write(path: Path, header: Sequence[str], rows: Sequence[Sequence[Any]]) -> Path:
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    with open(tmp, "w", newline="") as fh:
+        w = csv.writer(fh, lineterminator="\n")
+        w.writerow(header)
+        for row in rows:
+            w.writerow([_fmt(v) for v in row])
+    tmp.replace(path)
+    return path
+
+
+def write_tasks(path: Path, rows: Sequence[TaskRow]) -> Path:
+    return _write(path, TASK_COLUMNS, [[getattr(r, c) for c in TASK_COLUMNS] for r in rows])
+
+
+def write_tests(path: Path, tests: Sequence[dict[str, Any]]) -> Path:
+    return _write(path, TEST_COLUMNS, [[t[c] for c in TEST_COLUMNS] for t in tests])
+
+
+def write_subjects(
+    path: Path, subjects: Sequence[population.Subject], groups: dict[str, str]
+) -> Path:
+    keys = sorted({k for s in subjects for k in s.fields})
+    header = ["subject", "group", "temperament", "causes", *keys]
+    return _write(
+        path,
+        header,
+        [
+            [s.name, groups[s.name], s.temperament, s.cause_text(), *[s.fields[k] for k in keys]]
+            for s in subjects
+        ],
+    )
+
+
+def read_tasks(path: str | os.PathLike) -> list[dict[str, str]]:
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))

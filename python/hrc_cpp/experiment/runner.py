@@ -94,7 +94,7 @@ def _run_dask(
     from dask.distributed import Client, as_completed
 
     per_subject = protocol.tasks_per_phase * len(PHASES)
-    with Client(scheduler, set_as_default=False) as client:
+    with Client(scheduler) as client:
         futures = [
             client.submit(_subject_job, protocol, s, str(out_dir), key=f"hrc-study-{s.name}")
             for s in subjects

@@ -10,8 +10,9 @@
   ratios of small counts: many ties, many zero differences, far from normal, so a paired
   t-test's normality does not hold; the signed-rank test needs only a symmetric
   distribution of differences under H0. Zero differences are dropped (Wilcoxon's own
-  treatment, scipy's default); with ties or zeros scipy uses the normal approximation with
-  the tie correction, else the exact distribution.
+  treatment, scipy's default). scipy then takes the exact null distribution without ties or
+  zeros (n <= 50), the exact sign-flip distribution of the tied ranks for n <= 13, else the
+  normal approximation with the tie correction (no continuity correction).
 - Tables: mean and sample standard deviation (ddof = 1) per subject of the counts summed
   over the training tasks.
 """

@@ -1,0 +1,165 @@
+"""End to end: a tiny ``hrc study`` on the C++ runtime, the same bytes however its subjects
+are spread (one process, a process pool, a Dask cluster on 127.0.0.1), and its report in a
+real headless browser."""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hrc_cpp import InputError, cli
+from hrc_cpp.experiment import Protocol, population, report, run_study
+from hrc_cpp.experiment.protocol import PHASES, TASK_COLUMNS
+from hrc_cpp.experiment.runner import TEST_COLUMNS
+
+SUBJECTS, SEED, TASKS, DURATION = 3, 5, 1, 30.0
+ARGS = ["--subjects", str(SUBJECTS), "--seed", str(SEED), "--tasks-per-phase", str(TASKS)]
+ARGS += ["--duration", str(DURATION), "--quiet"]
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """The same tiny study three ways: the CLI on 1 process, 2 processes, a Dask cluster."""
+    base = tmp_path_factory.mktemp("study")
+    out = {}
+    assert cli.main(["study", *ARGS, "--out", str(base / "jobs1")]) == 0
+    out["jobs1"] = base / "jobs1"
+    protocol = Protocol(seed=SEED, tasks_per_phase=TASKS, duration_s=DURATION)
+    run_study(SUBJECTS, base / "jobs2", protocol, jobs=2, progress=False)
+    out["jobs2"] = base / "jobs2"
+    from dask.distributed import LocalCluster
+
+    with LocalCluster(
+        n_workers=1,
+        threads_per_worker=2,
+        processes=False,
+        host="127.0.0.1",
+        protocol="tcp",
+        dashboard_address=None,
+    ) as cluster:
+        assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
+        run_study(
+            SUBJECTS,
+            base / "dask",
+            protocol,
+            scheduler=cluster.scheduler_address,
+            progress=False,
+        )
+    out["dask"] = base / "dask"
+    return out
+
+
+def _rows(path: Path) -> list[dict[str, str]]:
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+@pytest.mark.slow
+def test_tables_are_byte_identical_however_subjects_are_spread(runs):
+    for name in ("tasks.csv", "tests.csv", "subjects.csv"):
+        ref = (runs["jobs1"] / name).read_bytes()
+        assert (runs["jobs2"] / name).read_bytes() == ref, name
+        assert (runs["dask"] / name).read_bytes() == ref, name
+
+
+@pytest.mark.slow
+def test_tasks_csv_has_every_task_of_every_phase(runs):
+    path = runs["jobs1"] / "tasks.csv"
+    assert path.read_text().splitlines()[0] == ",".join(TASK_COLUMNS)
+    rows = _rows(path)
+    assert len(rows) == SUBJECTS * len(PHASES) * TASKS
+    names = [s.name for s in population.draw(SUBJECTS, SEED)]
+    assert [r["subject"] for r in rows] == [n for n in names for _ in range(len(PHASES) * TASKS)]
+    assert [r["phase"] for r in rows[: len(PHASES)]] == ["operator", "before", "training", "after"]
+    assert {r["group"] for r in rows} <= {"high", "low"}
+    seeds = [int(r["seed"]) for r in rows]
+    assert len(set(seeds)) == len(seeds)  # every task its own draws
+    for r in rows:
+        rate = float(r["achievement_rate"])
+        assert 0.0 <= rate <= 1.0 and (rate * 8).is_integer()  # (made + stored) / (4 + 4)
+        acc = float(r["access_accuracy"])
+        if r["phase"] == "operator":
+            assert math.isnan(acc)  # no cell model yet, no recognizer
+        else:
+            assert math.isnan(acc) or 0.0 <= acc <= 1.0
+        assert min(int(r[k]) for k in ("feedback_should", "feedback_given", "revisions")) >= 0
+
+
+@pytest.mark.slow
+def test_groups_follow_before_learning_achievement(runs):
+    rows = _rows(runs["jobs1"] / "tasks.csv")
+    mean: dict[str, list[float]] = {}
+    group = {}
+    for r in rows:
+        group[r["subject"]] = r["group"]
+        if r["phase"] == "before":
+            mean.setdefault(r["subject"], []).append(float(r["achievement_rate"]))
+    high = [np.mean(v) for s, v in mean.items() if group[s] == "high"]
+    low = [np.mean(v) for s, v in mean.items() if group[s] == "low"]
+    assert high and (not low or min(high) > max(low))
+
+
+@pytest.mark.slow
+def test_tests_csv_pairs_before_and_after(runs):
+    path = runs["jobs1"] / "tests.csv"
+    assert path.read_text().splitlines()[0] == ",".join(TEST_COLUMNS)
+    tests = _rows(path)
+    assert [(t["group"], t["metric"]) for t in tests] == [
+        (g, m) for g in ("all", "high", "low") for m in ("achievement_rate", "access_accuracy")
+    ]
+    rows = _rows(runs["jobs1"] / "tasks.csv")
+    before = [float(r["achievement_rate"]) for r in rows if r["phase"] == "before"]
+    after = [float(r["achievement_rate"]) for r in rows if r["phase"] == "after"]
+    t = tests[0]
+    assert int(t["n"]) == SUBJECTS * TASKS
+    assert float(t["before_mean"]) == pytest.approx(np.mean(before))
+    assert float(t["after_mean"]) == pytest.approx(np.mean(after))
+    assert t["test"] == "wilcoxon_signed_rank"
+    p = float(t["p_value"])
+    assert math.isnan(p) or 0.0 <= p <= 1.0
+
+
+@pytest.mark.slow
+def test_report_opens_in_a_headless_browser(runs):
+    out = runs["jobs1"]
+    for name in ("report.md", "report.html", "fig6.png", "fig7.png", "fig8.png", "fig9.png"):
+        assert (out / name).stat().st_size > 0, name
+    md = (out / "report.md").read_text()
+    assert "5.6 ± 4.84" in md and "9.6 ± 4.8" in md  # the paper's Tables I and III beside ours
+    assert "![Fig. 6: access accuracy, all subjects](fig6.png)" in md
+    shot = out / "report.png"  # written by the CLI through chromium
+    import matplotlib.image
+
+    pixels = matplotlib.image.imread(shot)
+    assert pixels.shape[:2] == (2000, 1200)
+    gray = pixels[..., :3].mean(axis=2)
+    assert gray.std() > 0.05  # not one colour
+    assert (gray < 0.5).mean() > 0.01  # text and bars drawn
+
+
+def test_protocol_rejects_bad_settings():
+    with pytest.raises(InputError, match="tasks per phase"):
+        Protocol(tasks_per_phase=0)
+    with pytest.raises(InputError, match="ask margin"):
+        Protocol(ask_margin=-1.0)
+    with pytest.raises(InputError, match="duration"):
+        Protocol(duration_s=0.0)
+
+
+def test_study_rejects_bad_jobs(tmp_path):
+    with pytest.raises(InputError, match="--jobs"):
+        run_study(1, tmp_path, Protocol(), jobs=0)
+    assert cli.main(["study", "--subjects", "0", "--out", str(tmp_path), "--quiet"]) == 1
+
+
+def test_stars_follow_the_papers_marks():
+    assert [report.stars(p) for p in (0.0005, 0.005, 0.03, 0.2, math.nan)] == [
+        "***",
+        "**",
+        "*",
+        "n.s.",
+        "-",
+    ]

@@ -89,6 +89,14 @@ def test_tasks_csv_has_every_task_of_every_phase(runs):
 
 
 @pytest.mark.slow
+def test_each_subject_has_its_fitted_model_and_no_leftover_logs(runs):
+    for s in population.draw(SUBJECTS, SEED):
+        sdir = runs["jobs1"] / "subjects" / s.name
+        assert (sdir / "model" / "cell_model.json").is_file()
+        assert not (sdir / "operator").exists()  # the logs go after the fit without --keep-logs
+
+
+@pytest.mark.slow
 def test_groups_follow_before_learning_achievement(runs):
     rows = _rows(runs["jobs1"] / "tasks.csv")
     mean: dict[str, list[float]] = {}

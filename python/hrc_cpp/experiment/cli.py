@@ -38,6 +38,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="M",
         help="after learning, ask the worker when the best two tasks' values are within M",
     )
+    p.add_argument(
+        "--keep-logs", action="store_true", help="keep the operator tasks' LCM logs after the fit"
+    )
     p.add_argument("--no-screenshot", action="store_true", help="skip the browser screenshot")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_study)
@@ -54,6 +57,7 @@ def cmd_study(args: argparse.Namespace) -> int:
         duration_s=args.duration,
         reteach=args.reteach,
         ask_margin=args.ask_margin,
+        keep_logs=args.keep_logs,
     )
     result = run_study(
         args.subjects,

@@ -69,6 +69,9 @@ class Protocol:
         tasks is below this [-]; 0 never asks (the paper's system).
     lcm_url : str
         LCM URL of every task's bus.
+    keep_logs : bool
+        Keep the operator tasks' LCM logs (about 8 MB per 5-minute task) after the fit;
+        the same seed writes them again.
     """
 
     seed: int = 1
@@ -77,6 +80,7 @@ class Protocol:
     reteach: bool = False
     ask_margin: float = 0.0
     lcm_url: str = "memq://"
+    keep_logs: bool = False
 
     def __post_init__(self) -> None:
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
@@ -176,8 +180,9 @@ def run_subject(
     out_dir: Path,
     on_task: Callable[[], None] | None = None,
 ) -> list[TaskRow]:
-    """Every phase of one subject, in order; writes ``OUT/subjects/NAME/`` (operator logs,
-    the fitted model, the learning journal). ``on_task`` is called after each task."""
+    """Every phase of one subject, in order; writes ``OUT/subjects/NAME/`` (the fitted
+    model, the learning journal, the operator logs if kept). ``on_task`` is called after
+    each task."""
     from threadpoolctl import threadpool_limits
 
     sdir = Path(out_dir) / "subjects" / subject.name
@@ -200,4 +205,8 @@ def run_subject(
             if phase == "operator":
                 model_dir = sdir / "model"
                 study._fit_from_logs(logs, model_dir, quiet=True)
+                if not protocol.keep_logs:
+                    for log in logs:
+                        log.unlink()
+                    (sdir / "operator").rmdir()
     return rows

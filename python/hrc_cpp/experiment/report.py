@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import html
 import math
+import re
 import shutil
 import subprocess
 from collections.abc import Sequence
@@ -337,9 +338,14 @@ def to_markdown(blocks: Sequence[tuple[str, Any]]) -> str:
 
 _CSS = """body{font-family:sans-serif;max-width:1150px;margin:1em auto;color:#222}
 table{border-collapse:collapse;margin:.5em 0;font-size:13px}
-td,th{border:1px solid #bbb;padding:3px 7px;text-align:right}
-th{background:#eee}td:first-child,th:first-child{text-align:left}
+td,th{border:1px solid #bbb;padding:3px 7px;text-align:left}
+th{background:#eee}td.n{text-align:right}
 img{max-width:100%;border:1px solid #ddd}"""
+
+
+def _td(text: str) -> str:
+    numeric = re.fullmatch(r"-?[\d.]+( ± -?[\d.]+)?|-", text) is not None
+    return f"<td class='n'>{html.escape(text)}</td>" if numeric else f"<td>{html.escape(text)}</td>"
 
 
 def to_html(blocks: Sequence[tuple[str, Any]]) -> str:
@@ -361,7 +367,7 @@ def to_html(blocks: Sequence[tuple[str, Any]]) -> str:
                 "<table><tr>"
                 + "".join(f"<th>{e(h)}</th>" for h in head)
                 + "</tr>"
-                + "".join("<tr>" + "".join(f"<td>{e(x)}</td>" for x in r) + "</tr>" for r in rows)
+                + "".join("<tr>" + "".join(_td(x) for x in r) + "</tr>" for r in rows)
                 + "</table>"
             )
     out.append("</body></html>")

@@ -2,7 +2,8 @@
 distributions around the shipped ones.
 
 A subject is a shipped *temperament* (``skilled``, ``average`` or ``slow``) with its own
-pace, camera noise, reproducibility, error rate and attention drawn around it, and some of
+pace, camera noise, reproducibility, error rate, attention (how often a wrong robot action
+is noticed) and typing (how often the typed task number is wrong) drawn around it, and some of
 the three failure causes the paper found (§VI.B, "three main reasons why the robot failed"):
 
 - ``small_skt`` (cause 1, "confirmed by eight subjects"): reproducible demonstrations give
@@ -40,7 +41,7 @@ PACE_SPREAD = 0.12  # one factor on hand speed and every dwell median
 NOISE_SPREAD = 0.2  # wrist_noise
 REPRODUCIBILITY_SPREAD = 0.25  # station_offset, visit_scatter
 ERROR_SPREAD = 0.3  # error_rate
-NOTICE_LOGIT_SPREAD = 0.5  # notice_prob, on the logit scale
+NOTICE_LOGIT_SPREAD = 0.5  # notice_prob and mistype_prob, on the logit scale
 
 _DWELLS = ("dwell_ws1", "dwell_ws2_small", "dwell_ws2_large", "dwell_place")
 
@@ -97,6 +98,11 @@ def cause_fields(cause: str, shipped: dict[str, dict[str, float]] | None = None)
     return sorted(k for k, v in shipped[cause].items() if v != avg[k])
 
 
+def _shift_logit(p: float, shift: float) -> float:
+    p = min(max(p, 1e-3), 1 - 1e-3)
+    return 1.0 / (1.0 + math.exp(-(math.log(p / (1 - p)) + shift)))
+
+
 def _cause_counts(n: int) -> dict[str, int]:
     # Every cause at least once from three subjects on, else by prevalence.
     return {c: max(1 if n >= 3 else 0, round(p * n)) for c, p in CAUSES.items()}
@@ -130,9 +136,10 @@ def draw(n: int, seed: int) -> list[Subject]:
         f["station_offset"] *= repro
         f["visit_scatter"] *= repro
         f["error_rate"] = min(0.5, f["error_rate"] * math.exp(rng.normal(0.0, ERROR_SPREAD)))
-        p = min(max(f["notice_prob"], 1e-3), 1 - 1e-3)
-        logit = math.log(p / (1 - p)) + rng.normal(0.0, NOTICE_LOGIT_SPREAD)
-        f["notice_prob"] = 1.0 / (1.0 + math.exp(-logit))
+        for key in ("notice_prob", "mistype_prob"):
+            shift = rng.normal(0.0, NOTICE_LOGIT_SPREAD)  # drawn always: stable streams
+            if key in f:  # mistype_prob: the worker's typing, in builds that model it
+                f[key] = _shift_logit(f[key], shift)
         causes = {}
         for cause in CAUSES:
             severity = float(rng.uniform(*SEVERITY))  # drawn for everyone: stable streams

@@ -118,6 +118,8 @@ class TaskRow:
     revisions: int
     wall_s: float
     group: str = ""
+    false_accesses: int = 0  # recognized accesses overlapping no true visit (cause 2)
+    asks: int = 0  # decisions that asked the worker (after learning, --ask-margin)
 
 
 def _summary_count(s: Any, name: str, fallback: str | None) -> int:
@@ -171,6 +173,8 @@ def run_task(
         feedback_given=_summary_count(s, "feedback_given", "feedback"),
         revisions=_summary_count(s, "revisions", None),
         wall_s=float(s.wall_s),
+        false_accesses=int(getattr(s.access, "false_accesses", 0)),
+        asks=_summary_count(s, "asks", None),
     )
 
 

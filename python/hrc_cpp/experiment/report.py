@@ -182,6 +182,8 @@ def _sections(result: StudyResult, figs: dict[str, str]) -> list[tuple[str, Any]
     }
     acc = {ph: phase_values(result.rows, ph, "access_accuracy") for ph in ("before", "after")}
     counts = training_counts(result.rows)
+    fa = {ph: phase_values(result.rows, ph, "false_accesses") for ph in ("before", "after")}
+    asks = phase_values(result.rows, "after", "asks")
     for s in result.subjects:
         rows.append(
             [
@@ -201,6 +203,8 @@ def _sections(result: StudyResult, figs: dict[str, str]) -> list[tuple[str, Any]
                 str(counts[s.name]["feedback_should"]),
                 str(counts[s.name]["feedback_given"]),
                 str(counts[s.name]["revisions"]),
+                *[_num(float(np.mean(fa[ph][s.name])), ".1f") for ph in fa],
+                str(int(sum(asks[s.name]))),
             ]
         )
     blocks.append(
@@ -221,6 +225,9 @@ def _sections(result: StudyResult, figs: dict[str, str]) -> list[tuple[str, Any]
                     "fb should",
                     "fb given",
                     "revisions",
+                    "false acc. / task before",
+                    "false acc. / task after",
+                    "asks after",
                 ],
                 rows,
             ),
@@ -304,7 +311,9 @@ def _sections(result: StudyResult, figs: dict[str, str]) -> list[tuple[str, Any]
                 "Tests pair before-learning task j with after-learning task j of the same "
                 "subject (two-sided Wilcoxon signed-rank, zero differences dropped).",
                 "Feedback should = wrong robot actions the worker should have corrected; "
-                "given = corrections entered; revisions = late corrections of what was taught.",
+                "given = corrections entered; revisions = late corrections of what was taught; "
+                "false accesses = recognized accesses that overlap no true visit there "
+                "(cause 2); asks = after-learning decisions that asked the worker.",
                 "tasks.csv has every task, tests.csv every test, subjects.csv every profile.",
             ],
         )

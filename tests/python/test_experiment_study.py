@@ -94,6 +94,11 @@ def test_each_subject_has_its_fitted_model_and_no_leftover_logs(runs):
         sdir = runs["jobs1"] / "subjects" / s.name
         assert (sdir / "model" / "cell_model.json").is_file()
         assert not (sdir / "operator").exists()  # the logs go after the fit without --keep-logs
+        assert (sdir / "learning.journal").stat().st_size > 0  # the training tasks' journal
+    assert (
+        "runtime modes: operator, rule_based, training, after_learning;"
+        in (runs["jobs1"] / "report.md").read_text()
+    )
 
 
 @pytest.mark.slow

@@ -14,7 +14,6 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from hrc_cpp import InputError, config, study
 from hrc_cpp.experiment.population import Subject
@@ -39,14 +38,6 @@ TASK_COLUMNS = (
     "feedback_given",
     "revisions",
 )
-
-
-def learning_modes_available() -> bool:
-    """True when the runtime has the training and after-learning modes (RunConfig has a
-    ``learning_path``)."""
-    from hrc_cpp._core import runtime
-
-    return hasattr(runtime.RunConfig(), "learning_path")
 
 
 @dataclass(frozen=True)
@@ -118,15 +109,10 @@ class TaskRow:
     revisions: int
     wall_s: float
     group: str = ""
+    mode: str = ""  # the runtime mode it ran in
     false_accesses: int = 0  # recognized accesses overlapping no true visit (cause 2)
     asks: int = 0  # decisions that asked the worker (after learning, --ask-margin)
-
-
-def _summary_count(s: Any, name: str, fallback: str | None) -> int:
-    # New summary fields of the learning modes; before they exist, the nearest old one.
-    if hasattr(s, name):
-        return int(getattr(s, name))
-    return int(getattr(s, fallback)) if fallback else 0
+    journal_steps: int = 0  # steps in the subject's teaching journal after the task
 
 
 def run_task(
@@ -137,30 +123,26 @@ def run_task(
     subject_dir: Path,
     model_dir: Path | None,
     log_path: Path | None,
+    mode: str | None = None,
 ) -> TaskRow:
     """One task of one subject on the embedded C++ runtime (as study.run_task does, plus
-    the learning modes' settings)."""
+    the learning modes' settings); ``mode`` overrides the phase's."""
     from hrc_cpp._core import runtime
 
     phase_index = [p for p, _ in PHASES].index(phase)
-    mode = dict(PHASES)[phase]
-    learning = learning_modes_available()
-    if not learning and mode in ("training", "after_learning"):
-        mode = "rule_based"
     task_index = phase_index * protocol.tasks_per_phase + task
     rc = runtime.RunConfig()
     rc.profile = subject.profile_kv(demo_tasks=protocol.tasks_per_phase)
     rc.seed = protocol.task_seed(subject, task_index)
     rc.task_index = task_index
-    rc.mode = mode
+    rc.mode = mode or dict(PHASES)[phase]
+    rc.learning_path = str(subject_dir / "learning.journal")
+    rc.reteach = protocol.reteach
+    rc.ask_margin = protocol.ask_margin
     rc.lcm_url = protocol.lcm_url
     rc.duration_s = protocol.duration_s
     rc.model_dir = str(model_dir) if model_dir is not None else ""
     rc.log_path = str(log_path) if log_path is not None else ""
-    if learning:
-        rc.learning_path = str(subject_dir / "learning.journal")
-        rc.reteach = protocol.reteach
-        rc.ask_margin = protocol.ask_margin
     s = runtime.EmbeddedRun(rc).run()
     return TaskRow(
         subject=subject.name,
@@ -169,12 +151,14 @@ def run_task(
         seed=int(rc.seed),
         achievement_rate=float(s.achievement_rate),
         access_accuracy=study._rate(s.access),
-        feedback_should=_summary_count(s, "feedback_should", "wrong_decisions"),
-        feedback_given=_summary_count(s, "feedback_given", "feedback"),
-        revisions=_summary_count(s, "revisions", None),
+        feedback_should=int(s.feedback_should),
+        feedback_given=int(s.feedback_given),
+        revisions=int(s.revisions),
         wall_s=float(s.wall_s),
-        false_accesses=int(getattr(s.access, "false_accesses", 0)),
-        asks=_summary_count(s, "asks", None),
+        mode=rc.mode,
+        false_accesses=int(s.access.false_accesses),
+        asks=int(s.asks),
+        journal_steps=int(s.journal_steps),
     )
 
 
@@ -196,14 +180,18 @@ def run_subject(
     model_dir: Path | None = None
     # One BLAS thread: the fit gives the same bits in any process, and J subjects use J cores.
     with threadpool_limits(1):
-        for phase, _ in PHASES:
+        for phase, mode in PHASES:
+            if phase == "after" and rows[-1].journal_steps == 0:
+                # Nothing was taught, so there is no after-learning MDP (the runtime refuses
+                # an empty journal): the robot still has only the rule.
+                mode = "rule_based"
             logs = []
             for j in range(protocol.tasks_per_phase):
                 log = sdir / "operator" / f"task_{j:02d}.lcmlog" if phase == "operator" else None
                 if log is not None:
                     log.parent.mkdir(parents=True, exist_ok=True)
                     logs.append(log)
-                rows.append(run_task(protocol, subject, phase, j, sdir, model_dir, log))
+                rows.append(run_task(protocol, subject, phase, j, sdir, model_dir, log, mode))
                 if on_task is not None:
                     on_task()
             if phase == "operator":

@@ -151,10 +151,13 @@ def _sections(result: StudyResult, figs: dict[str, str]) -> list[tuple[str, Any]
     n_high = sum(g == "high" for g in result.groups.values())
     n_low = len(result.groups) - n_high
     blocks: list[tuple[str, Any]] = [("h1", "Study of paper 000 §VI: learning from the worker")]
-    modes = (
-        "operator, rule_based, training, after_learning"
-        if result.learning_modes
-        else "operator, rule_based for every other phase (this build has no learning modes)"
+    untaught = sorted(
+        {r.subject for r in result.rows if r.phase == "after" and r.mode != "after_learning"}
+    )
+    modes = "operator, rule_based, training, after_learning" + (
+        f" (rule_based after training for {', '.join(untaught)}: nothing was taught)"
+        if untaught
+        else ""
     )
     blocks.append(
         (

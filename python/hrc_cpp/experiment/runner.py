@@ -35,7 +35,6 @@ class StudyResult:
     tests: list[dict[str, Any]]
     out_dir: Path
     wall_s: float
-    learning_modes: bool
     protocol: Protocol
 
 
@@ -122,8 +121,6 @@ def run_study(
     """
     import time
 
-    from hrc_cpp.experiment.protocol import learning_modes_available
-
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise InputError(f"--jobs must be an integer >= 1, got {jobs!r}")
     t0 = time.perf_counter()
@@ -152,7 +149,6 @@ def run_study(
         tests=tests,
         out_dir=out,
         wall_s=time.perf_counter() - t0,
-        learning_modes=learning_modes_available(),
         protocol=protocol,
     )
 

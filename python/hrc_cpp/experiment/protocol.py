@@ -113,6 +113,7 @@ class TaskRow:
     false_accesses: int = 0  # recognized accesses overlapping no true visit (cause 2)
     asks: int = 0  # decisions that asked the worker (after learning, --ask-margin)
     journal_steps: int = 0  # steps in the subject's teaching journal after the task
+    cpu_s: float = 0.0  # CPU time of the task's run [s]
 
 
 def run_task(
@@ -159,6 +160,7 @@ def run_task(
         false_accesses=int(s.access.false_accesses),
         asks=int(s.asks),
         journal_steps=int(s.journal_steps),
+        cpu_s=float(s.cpu_s),
     )
 
 

@@ -166,7 +166,9 @@ def _sections(result: StudyResult, figs: dict[str, str]) -> list[tuple[str, Any]
             f"task{'s' * (p.tasks_per_phase > 1)} per phase of at most {p.duration_s:g} s "
             f"simulated time; runtime modes: {modes}; "
             f"reteach {'on' if p.reteach else 'off'}, ask margin {p.ask_margin:g}. "
-            f"{len(result.rows)} tasks in {result.wall_s:.0f} s wall time.",
+            f"{len(result.rows)} tasks in {result.wall_s:.0f} s wall time; the tasks' runs took "
+            f"{sum(r.cpu_s for r in result.rows):.0f} s CPU time, "
+            f"{sum(r.cpu_s for r in result.rows) / len(result.rows):.2f} s per task.",
         )
     )
     blocks.append(("h2", "Subjects and groups"))

@@ -10,13 +10,17 @@ from hrc_cpp import HrcError
 
 def build_parser() -> argparse.ArgumentParser:
     # Each group of subcommands lives beside the code it drives and registers itself here.
-    from hrc_cpp import cli_cell, cli_model
+    from hrc_cpp import bridges, cli_cell, cli_model, console
     from hrc_cpp.experiment import cli as experiment_cli
+    from hrc_cpp.view import cli as view_cli
 
     parser = argparse.ArgumentParser(prog="hrc", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     cli_model.register(sub)  # fit, show, worklog
     cli_cell.register(sub)  # demo, run, log, spy
+    console.register(sub)  # feedback
+    view_cli.register(sub)  # view
+    bridges.register(sub)  # bridge openpose
     experiment_cli.register(sub)  # study
     return parser
 

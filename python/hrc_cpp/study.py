@@ -338,12 +338,12 @@ def synthetic_demo(
         alog = write_access_log(
             out_dir / "demonstration" / f"task_{i:02d}_access.lcmlog", work_logs[i], logs_[i]
         )
-        png = timeline.plot_task(
+        fig = timeline.task_figure(
             alog,
-            out_dir / f"timeline_task_{i:02d}.png",
             title=f"synthetic demonstration task {i}",
             skt_labels=[f"SKT {k} {s or ''}" for k, s in enumerate(stations)],
         )
+        png = timeline.save(fig, out_dir / f"timeline_task_{i:02d}.png")
         pictures.append(png)
         say(f"timeline -> {png}")
     return SyntheticResult(model, logs_, work_logs, acc, pictures, model_dir)
@@ -430,6 +430,12 @@ def run_task(
     rc.duration_s = cfg.task_time_limit_s
     rc.model_dir = str(model_dir) if model_dir is not None else ""
     rc.log_path = str(log_path)
+    if mode in ("training", "after_learning"):
+        journal = cfg.journal(spec.name, log_path.parents[2])
+        journal.parent.mkdir(parents=True, exist_ok=True)
+        rc.learning_path = str(journal)
+        rc.reteach = cfg.reteach
+        rc.ask_margin = cfg.ask_margin
     s = runtime.EmbeddedRun(rc).run()
     return TaskResult(
         profile=spec.name,
@@ -570,12 +576,10 @@ def run(
                 pdir / "evaluation" / f"task_{j:02d}.lcmlog",
             )
             if pictures:
-                t.picture = timeline.plot_task(
-                    t.log,
-                    t.log.with_suffix(".png"),
-                    title=f"{spec.name}, {cfg.mode} task {j}",
-                    skt_labels=labels,
+                fig = timeline.task_figure(
+                    t.log, profile=spec.name, mode=cfg.mode, task=j, skt_labels=labels
                 )
+                t.picture = timeline.save(fig, t.log.with_suffix(".png"))
             res.tasks.append(t)
             say(
                 f"{spec.name}: {cfg.mode} task {j}: access accuracy {t.access_accuracy:.3f} "
@@ -618,7 +622,7 @@ def demo(
                 "seed": seed,
                 "mode": "rule_based",
                 "out_dir": str(out_dir),
-                "task_time_limit_s": 360.0,
+                "task_time_limit_s": 300.0,
                 "tasks": {"demonstration": tasks or DEMO_TASKS, "evaluation": tasks or DEMO_TASKS},
                 "profiles": list(DEMO_PROFILES),
             },

@@ -153,6 +153,25 @@ def test_report_opens_in_a_headless_browser(runs):
     assert (gray < 0.5).mean() > 0.01  # text and bars drawn
 
 
+@pytest.mark.slow
+def test_reteach_and_ask_margin_reach_the_after_learning_robot(tmp_path):
+    # One subject, one 120 s task per phase: enough training experience for the
+    # after-learning MDP to have near-equal values to ask about.
+    def after_and_training(**kw):
+        protocol = Protocol(seed=5, tasks_per_phase=1, duration_s=120.0, **kw)
+        rows = run_study(1, tmp_path / str(len(kw)), protocol, progress=False).rows
+        by_phase = {r.phase: r for r in rows}
+        assert by_phase["after"].mode == "after_learning"
+        return by_phase["after"], by_phase["training"]
+
+    after, training = after_and_training()
+    assert after.asks == 0  # the paper's system never asks ...
+    assert after.journal_steps == training.journal_steps  # ... nor learns after training
+    after, training = after_and_training(reteach=True, ask_margin=1e6)
+    assert after.asks > 0  # every decision with two known values is a question
+    assert after.journal_steps > training.journal_steps  # re-taught after training
+
+
 def test_protocol_rejects_bad_settings():
     with pytest.raises(InputError, match="tasks per phase"):
         Protocol(tasks_per_phase=0)

@@ -172,6 +172,29 @@ def test_reteach_and_ask_margin_reach_the_after_learning_robot(tmp_path):
     assert after.journal_steps > training.journal_steps  # re-taught after training
 
 
+@pytest.mark.slow
+def test_a_subject_without_a_cell_model_is_excluded_and_named(tmp_path, monkeypatch):
+    from hrc_cpp import ModelError, study
+
+    real_fit = study._fit_from_logs
+
+    def fit(logs, model_dir, quiet):
+        if model_dir.parent.name == "S02":  # as fit_cell_model did for an HMM without exits
+            raise ModelError("work_time.hmm[2].transmat rows must be probabilities summing to 1")
+        return real_fit(logs, model_dir, quiet)
+
+    monkeypatch.setattr(study, "_fit_from_logs", fit)
+    protocol = Protocol(seed=SEED, tasks_per_phase=1, duration_s=20.0)
+    result = run_study(3, tmp_path, protocol, progress=False)
+    assert list(result.excluded) == ["S02"] and "transmat" in result.excluded["S02"]
+    assert {r.subject for r in result.rows} == {"S01", "S03"}
+    assert sorted(result.groups) == ["S01", "S03"]
+    assert [r["group"] for r in _rows(tmp_path / "subjects.csv")][1] == "excluded"
+    assert {r["subject"] for r in _rows(tmp_path / "tasks.csv")} == {"S01", "S03"}
+    md, _ = report.write_report(result)
+    assert "S02 excluded from the analysis: cell model fit failed:" in md.read_text()
+
+
 def test_protocol_rejects_bad_settings():
     with pytest.raises(InputError, match="tasks per phase"):
         Protocol(tasks_per_phase=0)

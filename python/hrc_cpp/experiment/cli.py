@@ -67,6 +67,8 @@ def cmd_study(args: argparse.Namespace) -> int:
         scheduler=args.scheduler,
         progress=not args.quiet,
     )
+    for name, why in result.excluded.items():
+        print(f"hrc study: warning: {name} excluded from the analysis: {why}", file=sys.stderr)
     md, page = report.write_report(result)
     if not args.no_screenshot:
         report.screenshot(page, args.out / "report.png")

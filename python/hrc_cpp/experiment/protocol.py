@@ -15,7 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from hrc_cpp import InputError, config, study
+from hrc_cpp import InputError, ModelError, config, study
 from hrc_cpp.experiment.population import Subject
 
 #: Study phases and the runtime mode each runs in.
@@ -164,15 +164,25 @@ def run_task(
     )
 
 
+@dataclass
+class SubjectResult:
+    """One subject's tasks, or why the subject is out of the study."""
+
+    name: str
+    rows: list[TaskRow]
+    excluded: str = ""  # non-empty: no cell model could be fitted from its demonstrations
+
+
 def run_subject(
     protocol: Protocol,
     subject: Subject,
     out_dir: Path,
     on_task: Callable[[], None] | None = None,
-) -> list[TaskRow]:
+) -> SubjectResult:
     """Every phase of one subject, in order; writes ``OUT/subjects/NAME/`` (the fitted
     model, the learning journal, the operator logs if kept). ``on_task`` is called after
-    each task."""
+    each task. A subject whose demonstrations give no valid cell model (ModelError from
+    the fit) is excluded after its operator tasks, as a real study would re-record it."""
     from threadpoolctl import threadpool_limits
 
     sdir = Path(out_dir) / "subjects" / subject.name
@@ -198,9 +208,13 @@ def run_subject(
                     on_task()
             if phase == "operator":
                 model_dir = sdir / "model"
-                study._fit_from_logs(logs, model_dir, quiet=True)
-                if not protocol.keep_logs:
-                    for log in logs:
-                        log.unlink()
-                    (sdir / "operator").rmdir()
-    return rows
+                try:
+                    study._fit_from_logs(logs, model_dir, quiet=True)
+                except ModelError as e:
+                    return SubjectResult(subject.name, rows, f"cell model fit failed: {e}")
+                finally:
+                    if not protocol.keep_logs:
+                        for log in logs:
+                            log.unlink()
+                        (sdir / "operator").rmdir()
+    return SubjectResult(subject.name, rows)

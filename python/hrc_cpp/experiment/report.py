@@ -70,7 +70,7 @@ def stars(p: float) -> str:
 
 
 def _members(result: StudyResult, group: str) -> list[str]:
-    return [s.name for s in result.subjects if group == "all" or result.groups[s.name] == group]
+    return [s.name for s in result.included if group == "all" or result.groups[s.name] == group]
 
 
 def _test(result: StudyResult, group: str, metric: str) -> dict[str, Any]:
@@ -107,8 +107,8 @@ def _figure(result: StudyResult, key: str, path: Path) -> Path:
 
 def _subjects_figure(result: StudyResult, path: Path) -> Path:
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(max(6.0, 0.6 * len(result.subjects) + 2), 3.6))
-    names = [s.name for s in result.subjects]
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.6 * len(result.included) + 2), 3.6))
+    names = [s.name for s in result.included]
     x = np.arange(len(names))
     for dx, phase, color in (
         (-0.27, "operator", "#bbb"),
@@ -180,6 +180,13 @@ def _sections(result: StudyResult, figs: dict[str, str]) -> list[tuple[str, Any]
             f"{PAPER_GROUP_SIZES['low']} low).",
         )
     )
+    if result.excluded:
+        blocks.append(
+            (
+                "ul",
+                [f"{n} excluded from the analysis: {why}" for n, why in result.excluded.items()],
+            )
+        )
     rows = []
     ach = {
         ph: phase_values(result.rows, ph, "achievement_rate")
@@ -189,7 +196,7 @@ def _sections(result: StudyResult, figs: dict[str, str]) -> list[tuple[str, Any]
     counts = training_counts(result.rows)
     fa = {ph: phase_values(result.rows, ph, "false_accesses") for ph in ("before", "after")}
     asks = phase_values(result.rows, "after", "asks")
-    for s in result.subjects:
+    for s in result.included:
         rows.append(
             [
                 s.name,

@@ -20,9 +20,16 @@ from typing import Any
 
 from tqdm import tqdm
 
-from hrc_cpp import InputError
+from hrc_cpp import HrcError, InputError
 from hrc_cpp.experiment import population, stats
-from hrc_cpp.experiment.protocol import PHASES, TASK_COLUMNS, Protocol, TaskRow, run_subject
+from hrc_cpp.experiment.protocol import (
+    PHASES,
+    TASK_COLUMNS,
+    Protocol,
+    SubjectResult,
+    TaskRow,
+    run_subject,
+)
 
 
 @dataclass
@@ -30,17 +37,22 @@ class StudyResult:
     """What a study produced."""
 
     subjects: list[population.Subject]
-    rows: list[TaskRow]  # subject order, then phase, then task
-    groups: dict[str, str]  # subject -> high / low
+    rows: list[TaskRow]  # subject order, then phase, then task (excluded subjects: none)
+    groups: dict[str, str]  # subject -> high / low (excluded subjects: none)
     tests: list[dict[str, Any]]
     out_dir: Path
     wall_s: float
     protocol: Protocol
+    excluded: dict[str, str]  # subject -> why it is out of the analysis
+
+    @property
+    def included(self) -> list[population.Subject]:
+        return [s for s in self.subjects if s.name not in self.excluded]
 
 
 def _subject_job(
     protocol: Protocol, subject: population.Subject, out_dir: str, ticks: Any = None
-) -> list[TaskRow]:
+) -> SubjectResult:
     on_task = (lambda: ticks.put(1)) if ticks is not None else None
     return run_subject(protocol, subject, Path(out_dir), on_task)
 
@@ -51,7 +63,7 @@ def _run_local(
     out_dir: Path,
     jobs: int,
     bar: tqdm,
-) -> list[list[TaskRow]]:
+) -> list[SubjectResult]:
     if jobs == 1:
         return [run_subject(protocol, s, out_dir, lambda: bar.update(1)) for s in subjects]
     # Fresh interpreters (spawn): no LCM, Bullet or BLAS state inherited through fork.
@@ -89,7 +101,7 @@ def _run_dask(
     out_dir: Path,
     scheduler: str,
     bar: tqdm,
-) -> list[list[TaskRow]]:
+) -> list[SubjectResult]:
     from dask.distributed import Client, as_completed
 
     per_subject = protocol.tasks_per_phase * len(PHASES)
@@ -134,14 +146,18 @@ def run_study(
             per_subject = _run_dask(protocol, subjects, out, scheduler, bar)
         else:
             per_subject = _run_local(protocol, subjects, out, jobs, bar)
-    rows = [r for rs in per_subject for r in rs]
-    groups = assign_groups(subjects, rows, protocol.seed)
+    excluded = {r.name: r.excluded for r in per_subject if r.excluded}
+    if len(excluded) == len(subjects):
+        raise HrcError(f"every subject is excluded: {excluded[subjects[0].name]}")
+    included = [s for s in subjects if s.name not in excluded]
+    rows = [row for r in per_subject if not r.excluded for row in r.rows]
+    groups = assign_groups(included, rows, protocol.seed)
     for r in rows:
         r.group = groups[r.subject]
     tests = run_tests(rows)
     write_tasks(out / "tasks.csv", rows)
     write_tests(out / "tests.csv", tests)
-    write_subjects(out / "subjects.csv", subjects, groups)
+    write_subjects(out / "subjects.csv", subjects, groups, excluded)
     return StudyResult(
         subjects=list(subjects),
         rows=rows,
@@ -150,6 +166,7 @@ def run_study(
         out_dir=out,
         wall_s=time.perf_counter() - t0,
         protocol=protocol,
+        excluded=excluded,
     )
 
 
@@ -233,20 +250,25 @@ def write_tests(path: Path, tests: Sequence[dict[str, Any]]) -> Path:
 
 
 def write_subjects(
-    path: Path, subjects: Sequence[population.Subject], groups: dict[str, str]
+    path: Path,
+    subjects: Sequence[population.Subject],
+    groups: dict[str, str],
+    excluded: dict[str, str],
 ) -> Path:
+    """Every subject's profile; the group of an excluded subject is ``excluded``."""
     keys = sorted({k for s in subjects for k in s.fields})
     header = ["subject", "group", "temperament", "causes", *keys]
     return _write(
         path,
         header,
         [
-            [s.name, groups[s.name], s.temperament, s.cause_text(), *[s.fields[k] for k in keys]]
+            [
+                s.name,
+                "excluded" if s.name in excluded else groups[s.name],
+                s.temperament,
+                s.cause_text(),
+                *[s.fields[k] for k in keys],
+            ]
             for s in subjects
         ],
     )
-
-
-def read_tasks(path: str | os.PathLike) -> list[dict[str, str]]:
-    with open(path, newline="") as fh:
-        return list(csv.DictReader(fh))

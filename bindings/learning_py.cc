@@ -10,6 +10,7 @@
 #include "learning/mdp.h"
 #include "learning/q_learning.h"
 #include "learning/q_table_file.h"
+#include "learning/teaching.h"
 
 namespace py = pybind11;
 
@@ -287,7 +288,43 @@ void init_learning(py::module_ m) {
       [](const std::string& path, QLearning& learner) {
         learning::load_q_table(path, &learner);
       },
-      py::arg("path"), py::arg("learner"));
+            py::arg("path"), py::arg("learner"));
+
+  // paper 000 §V.B: learning from the worker's feedback (learning/teaching.h).
+  using learning::FeedbackLearner;
+  using learning::TaughtStep;
+  using learning::TeachingJournal;
+  py::class_<TaughtStep>(m, "TaughtStep", "One closed step of learning from feedback.")
+      .def(py::init<>())
+      .def_readwrite("utime", &TaughtStep::utime, "[us]")
+      .def_readwrite("decision_id", &TaughtStep::decision_id)
+      .def_readwrite("state", &TaughtStep::state)
+      .def_readwrite("action", &TaughtStep::action)
+      .def_readwrite("next_state", &TaughtStep::next_state)
+      .def_readwrite("taught", &TaughtStep::taught, "task number entered; -1 none")
+      .def_readwrite("revision", &TaughtStep::revision)
+      .def("__repr__", &TaughtStep::to_string);
+  py::class_<TeachingJournal>(m, "TeachingJournal",
+                              "The append-only, checksummed journal of what was taught.")
+      .def(py::init<std::string, int, int, bool>(), py::arg("path"), py::arg("num_states"),
+           py::arg("num_actions"), py::arg("writable") = false)
+      .def_property_readonly("steps", &TeachingJournal::steps)
+      .def_property_readonly("torn_bytes", &TeachingJournal::torn_bytes)
+      .def_property_readonly("num_states", &TeachingJournal::num_states)
+      .def_property_readonly("num_actions", &TeachingJournal::num_actions)
+      .def("append", &TeachingJournal::append, py::arg("step"), py::arg("durable") = true);
+  py::class_<FeedbackLearner>(m, "FeedbackLearner",
+                              "Q-learning from feedback (eq. (3)) with its experience.")
+      .def(py::init<int, int, const QLearningParams&, double>(), py::arg("num_states"),
+           py::arg("num_actions"), py::arg("params"), py::arg("reward") = 1.0)
+      .def("apply", &FeedbackLearner::apply, py::arg("step"))
+      .def("replay", &FeedbackLearner::replay, py::arg("journal"))
+      .def_property_readonly("q", [](const FeedbackLearner& l) { return l.q().values(); })
+      .def("greedy_action", &FeedbackLearner::greedy_action, py::arg("state"))
+      .def("visited", &FeedbackLearner::visited, py::arg("state"))
+      .def_property_readonly("steps", &FeedbackLearner::steps)
+      .def_property_readonly("taught", &FeedbackLearner::taught)
+      .def("mdp", &FeedbackLearner::mdp);
 }
 
 }  // namespace hrc::py_bindings

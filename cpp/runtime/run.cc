@@ -137,7 +137,7 @@ std::string TaskSummary::to_string() const {
      << access.visits << "), decisions=" << decisions << ", feedback=" << feedback
      << ", robot_tasks_done=" << robot_tasks_done
      << ", robot_tasks_failed=" << robot_tasks_failed << ", decode_errors=" << decode_errors
-     << ")";
+     << ", rejected=" << rejected << ")";
   return os.str();
 }
 
@@ -170,7 +170,7 @@ ComponentSet make_components(const RunConfig& config, const std::vector<std::str
   auto need_model = [&](const char* who) -> const CellModel& {
     if (!set.model) {
       throw ModelError(std::string("component ") + who +
-                       " needs model_dir, a fitted cell model (hrc model fit)");
+                       " needs model_dir, a fitted cell model (hrc fit)");
     }
     return *set.model;
   };
@@ -301,11 +301,15 @@ TaskSummary summarize(const RunConfig& config, const ComponentSet& set, const Lc
   if (set.robot) {
     s.robot_tasks_done = set.robot->tasks_done();
     s.robot_tasks_failed = set.robot->tasks_failed();
+    s.max_hand_force_n = set.robot->max_hand_force_n();
     s.physics_steps = set.robot->physics_steps();
     s.control_steps = set.robot->control_steps();
   }
   s.messages = bus.stats();
-  for (const auto& [ch, st] : s.messages) s.decode_errors += st.decode_errors;
+  for (const auto& [ch, st] : s.messages) {
+    s.decode_errors += st.decode_errors;
+    s.rejected += st.rejected;
+  }
   s.logged_events = bus.logged_events();
   return s;
 }

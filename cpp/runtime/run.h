@@ -110,6 +110,7 @@ struct TaskSummary {
   int64_t journal_steps = 0;      ///< steps in the teaching journal after the task
   int64_t robot_tasks_done = 0;   ///< tasks the arm completed
   int64_t robot_tasks_failed = 0; ///< tasks the arm failed (not applied to the cell)
+  double max_hand_force_n = 0.0;  ///< largest arm–hand contact force in Bullet [N]
   int64_t robot_tasks_refused = 0;  ///< finished robot tasks the cell could not apply
   int64_t commands_lost = 0;
   RecognizerCounts recognizer;    ///< frames skipped by reason
@@ -118,6 +119,7 @@ struct TaskSummary {
   int64_t control_steps = 0;      ///< control periods (physics or idle)
   std::map<std::string, ChannelStats> messages;  ///< per channel
   int64_t decode_errors = 0;      ///< over all channels
+  int64_t rejected = 0;           ///< decoded messages refused, over all channels
   int64_t logged_events = 0;
 
   std::string to_string() const;

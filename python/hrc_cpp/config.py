@@ -7,8 +7,8 @@ model the demonstration phase is skipped.
 
 .. code-block:: toml
 
-    mode = "rule_based"         # evaluation phase: operator | rule_based | training | after_learning
-    learning_dir = ""           # teaching journals LEARNING_DIR/PROFILE/teaching.journal; "": out_dir
+    mode = "rule_based"         # operator | rule_based | training | after_learning
+    learning_dir = ""           # LEARNING_DIR/PROFILE/teaching.journal; "": out_dir
     reteach = false             # after_learning keeps learning from feedback
     ask_margin = 0.0            # after_learning asks the worker below this value margin
     seed = 7                    # every task's seed derives from it
@@ -39,6 +39,7 @@ from __future__ import annotations
 import difflib
 import math
 import os
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -53,6 +54,8 @@ JOURNAL_NAME = "teaching.journal"
 URL_SCHEMES = ("memq", "tcpq", "udpm", "file")
 MAX_TASKS_PER_PHASE = 1000
 MAX_TASK_TIME_LIMIT_S = 24 * 3600.0
+#: Largest run configuration read [bytes]; /dev/zero is not one.
+MAX_CONFIG_BYTES = 1 << 20
 
 # The sim's shipped profiles and their keys (cpp/sim/profile.h). Used when the sim binding
 # is not in this build; the bound list wins when it is (tests check the two agree).
@@ -60,6 +63,7 @@ SHIPPED_PROFILES = (
     "average",
     "careless",
     "close_skts",
+    "fast_reach",
     "late_error",
     "skilled",
     "slow",
@@ -106,6 +110,21 @@ PROFILE_KEYS = tuple(
         + [f"{n}.{p}" for n in _LOGNORMALS for p in ("median", "spread")]
     )
 )
+
+
+#: A profile name: one plain file-name component (logs go to OUT/NAME/), 1-64 characters.
+PROFILE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
+
+
+def name_problem(name: str) -> str | None:
+    """Why ``name`` cannot name a profile (its logs go to ``OUT/NAME/``), or None if it can:
+    1-64 letters, digits, ``_``, ``.``, ``-``, starting with a letter or digit."""
+    if PROFILE_NAME.fullmatch(name):
+        return None
+    return (
+        f"{name!r} is not a plain folder name: use 1-64 letters, digits, '_', '.' or '-', "
+        "starting with a letter or digit (no '/', no '..', no absolute path)"
+    )
 
 
 class ConfigError(ModelError):
@@ -316,6 +335,9 @@ def _profile(
     base = _str(source, f"{key}.base", flat.pop("base", name))
     if not name:
         raise _fail(source, key, "needs a name (a shipped profile) or a base")
+    problem = name_problem(name)
+    if problem:
+        raise _fail(source, f"{key}.name", problem)
     if base not in shipped:
         near = difflib.get_close_matches(base, shipped, n=1, cutoff=0.5)
         hint = f"did you mean '{near[0]}'? " if near else ""
@@ -444,7 +466,17 @@ def load(path: str | os.PathLike) -> RunConfig:
     """Read and validate a TOML run configuration file."""
     path = Path(path)
     try:
-        text = path.read_text()
+        with open(path, "rb") as f:
+            raw = f.read(MAX_CONFIG_BYTES + 1)
     except OSError as e:
         raise ConfigError(f"{path}: cannot read the run configuration: {e.strerror}") from e
+    if len(raw) > MAX_CONFIG_BYTES:
+        raise ConfigError(
+            f"{path}: larger than {MAX_CONFIG_BYTES >> 10} kB, not a run configuration; "
+            "give the TOML file"
+        )
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ConfigError(f"{path}: not UTF-8 text ({e}); give the TOML file") from None
     return loads(text, str(path))

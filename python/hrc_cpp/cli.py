@@ -11,6 +11,7 @@ from hrc_cpp import HrcError
 def build_parser() -> argparse.ArgumentParser:
     # Each group of subcommands lives beside the code it drives and registers itself here.
     from hrc_cpp import bridges, cli_cell, cli_model, console
+    from hrc_cpp.experiment import cli as experiment_cli
     from hrc_cpp.space import cli as space_cli
     from hrc_cpp.space import cognitive, truss
     from hrc_cpp.view import cli as view_cli
@@ -25,6 +26,7 @@ def build_parser() -> argparse.ArgumentParser:
     cognitive.register(sub)  # cognitive (paper 001 §V)
     truss.register(sub)  # truss (paper 001 §II–III)
     space_cli.register(sub)  # replan
+    experiment_cli.register(sub)  # study
     return parser
 
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import socket
 import subprocess
 import sys
 import time
@@ -12,6 +11,7 @@ from pathlib import Path
 
 import pytest
 from hrc_cpp import cli, cli_cell
+from lcm_hub import free_port
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 FIXTURE = DATA / "cell_small.lcmlog"
@@ -93,12 +93,6 @@ def test_hrc_types_jar_has_our_classes():
         assert f"hrc/{t}.class" in names
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def _hrc(*args: str, env: dict[str, str], timeout: float) -> subprocess.CompletedProcess:
     code = "import sys; from hrc_cpp.cli import main; sys.exit(main(sys.argv[1:]))"
     return subprocess.run(
@@ -114,7 +108,7 @@ def _hrc(*args: str, env: dict[str, str], timeout: float) -> subprocess.Complete
 def test_spy_headless(tmp_path):
     """Without DISPLAY: a clear error, or under Xvfb lcm-spy starts, finds our types, runs."""
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
-    port = _free_port()
+    port = free_port()
     url = f"tcpq://127.0.0.1:{port}"
     if shutil.which("xvfb-run") is None:
         r = _hrc("spy", "--lcm-url", url, env=env, timeout=60)

@@ -6,7 +6,6 @@ from __future__ import annotations
 import io
 import os
 import re
-import socket
 import subprocess
 import sys
 import time
@@ -19,6 +18,7 @@ from hrc_cpp import InputError
 from hrc_cpp._core import selection
 from hrc_cpp.console import CellView, describe_robot, parse_task, task_label
 from hrc_cpp.msg import feedback_t, robot_state_t, selection_decision_t
+from lcm_hub import free_port, wait_port
 
 LCM_JAR = Path("/usr/share/java/lcm.jar")
 HRC = [sys.executable, "-c", "import sys; from hrc_cpp.cli import main; sys.exit(main())"]
@@ -133,33 +133,16 @@ def test_while_a_task_runs_a_later_wait_decision_is_not_the_action():
 # --- the program -----------------------------------------------------------------------------
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _wait_port(port: int, timeout_s: float = 10.0) -> None:
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        try:
-            with socket.create_connection(("127.0.0.1", port), timeout=0.2):
-                return
-        except OSError:
-            time.sleep(0.05)
-    raise TimeoutError(f"LCM TCP hub did not listen on {port}")
-
-
 def _start_hub() -> tuple[subprocess.Popen, str]:
     """LCM's own TCP hub on a free loopback port, and its URL."""
-    port = _free_port()
+    port = free_port()
     hub = subprocess.Popen(
         ["java", "-cp", str(LCM_JAR), "lcm.lcm.TCPService", str(port)],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
     try:
-        _wait_port(port)
+        wait_port(port)
     except TimeoutError:
         hub.kill()
         raise
@@ -320,7 +303,7 @@ def test_console_in_a_pipe_prints_plain_lines(hub_url):
 
 def test_console_without_a_hub_says_so():
     r = subprocess.run(
-        [*HRC, "feedback", "--lcm-url", f"tcpq://127.0.0.1:{_free_port()}"],
+        [*HRC, "feedback", "--lcm-url", f"tcpq://127.0.0.1:{free_port()}"],
         input="",
         capture_output=True,
         text=True,

@@ -16,11 +16,10 @@ from pathlib import Path
 import lcm
 import pytest
 from hrc_cpp.msg import selection_decision_t, sim_clock_t, skeleton_t
+from lcm_hub import free_port, wait_port
 from test_runtime import (
     LCM_JAR,
-    _free_port,
     _runtime_binary,
-    _wait_port,
     config,
     decisions,
     runtime,
@@ -112,7 +111,7 @@ def test_hostile_messages_into_lockstep_processes_leave_the_clean_decisions(tmp_
     assert len(want) > 5
 
     exe = str(_runtime_binary())
-    port = _free_port()
+    port = free_port()
     url = f"tcpq://127.0.0.1:{port}"
     procs: list[subprocess.Popen] = []
     stop = threading.Event()
@@ -123,7 +122,7 @@ def test_hostile_messages_into_lockstep_processes_leave_the_clean_decisions(tmp_
             stderr=subprocess.DEVNULL,
         )
         procs.append(hub)
-        _wait_port(port)
+        wait_port(port)
         hub_log = tmp_path / "hub.lcmlog"
         logger = subprocess.Popen(
             ["lcm-logger", f"--lcm-url={url}", "-f", str(hub_log)],

@@ -7,7 +7,6 @@ from __future__ import annotations
 import json
 import math
 import shutil
-import socket
 import subprocess
 import threading
 import time
@@ -25,6 +24,7 @@ from hrc_cpp.bridges.openpose import (
 )
 from hrc_cpp.io import COCO18_JOINTS, RIGHT_WRIST
 from hrc_cpp.msg import skeleton_t
+from lcm_hub import free_port, wait_port
 
 LCM_JAR = Path("/usr/share/java/lcm.jar")
 BODY25 = [
@@ -205,23 +205,6 @@ def test_replay_on_memq_keeps_the_frame_rate_and_gaps(tmp_path):
     assert m.position[0] == pytest.approx(np.array(keypoints(18, seed=3)[:3]))
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _wait_port(port: int, timeout_s: float = 10.0) -> None:
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        try:
-            with socket.create_connection(("127.0.0.1", port), timeout=0.2):
-                return
-        except OSError:
-            time.sleep(0.05)
-    raise TimeoutError(f"LCM TCP hub did not listen on {port}")
-
-
 @pytest.mark.slow
 def test_cli_live_folder_over_tcpq(tmp_path):
     """`hrc bridge openpose DIR --live` through LCM's TCP hub while a writer adds frames,
@@ -231,7 +214,7 @@ def test_cli_live_folder_over_tcpq(tmp_path):
     cal.write_text(CAMERA_TOML)
     d = tmp_path / "json"
     d.mkdir()
-    port = _free_port()
+    port = free_port()
     url = f"tcpq://127.0.0.1:{port}"
     hub = subprocess.Popen(
         ["java", "-cp", str(LCM_JAR), "lcm.lcm.TCPService", str(port)],
@@ -241,7 +224,7 @@ def test_cli_live_folder_over_tcpq(tmp_path):
     got: list = []
     stop = threading.Event()
     try:
-        _wait_port(port)
+        wait_port(port)
         sub = threading.Thread(target=collect, args=(lcm.LCM(url), got, stop), daemon=True)
         sub.start()
 

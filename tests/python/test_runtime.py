@@ -8,7 +8,6 @@ import json
 import os
 import shutil
 import signal
-import socket
 import subprocess
 import time
 from pathlib import Path
@@ -16,6 +15,7 @@ from pathlib import Path
 import lcm
 import pytest
 from hrc_cpp import ModelError
+from lcm_hub import free_port, wait_port
 
 runtime = pytest.importorskip("hrc_cpp._core").runtime
 if not hasattr(runtime, "EmbeddedRun"):
@@ -142,23 +142,6 @@ def test_embedded_run_deterministic_and_summarised(tmp_path):
     assert c.seed == 6
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _wait_port(port: int, timeout_s: float = 10.0) -> None:
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        try:
-            with socket.create_connection(("127.0.0.1", port), timeout=0.2):
-                return
-        except OSError:
-            time.sleep(0.05)
-    raise TimeoutError(f"LCM TCP hub did not listen on {port}")
-
-
 def _runtime_binary() -> Path:
     import hrc_cpp
 
@@ -182,7 +165,7 @@ def test_lockstep_processes_through_tcp_hub_match_embedded(tmp_path):
     assert len(want) > 5
 
     exe = str(_runtime_binary())
-    port = _free_port()
+    port = free_port()
     url = f"tcpq://127.0.0.1:{port}"
     procs: list[subprocess.Popen] = []
     try:
@@ -192,7 +175,7 @@ def test_lockstep_processes_through_tcp_hub_match_embedded(tmp_path):
             stderr=subprocess.DEVNULL,
         )
         procs.append(hub)
-        _wait_port(port)
+        wait_port(port)
         hub_log = tmp_path / "hub.lcmlog"
         logger = subprocess.Popen(
             ["lcm-logger", f"--lcm-url={url}", "-f", str(hub_log)],

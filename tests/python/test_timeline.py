@@ -6,7 +6,6 @@ from __future__ import annotations
 import itertools
 import shutil
 import signal
-import socket
 import subprocess
 import time
 from pathlib import Path
@@ -16,6 +15,7 @@ import pytest
 from hrc_cpp import logs, plots, timeline
 from hrc_cpp._core import runtime
 from hrc_cpp.model import CellModel
+from lcm_hub import free_port, wait_port
 from matplotlib.text import Text
 from test_view import station_cell_model
 
@@ -23,23 +23,6 @@ DATA = Path(__file__).resolve().parents[1] / "data"
 FIXTURE = DATA / "cell_small.lcmlog"
 LCM_JAR = Path("/usr/share/java/lcm.jar")
 SIM_S, SPEED = 10.0, 5.0
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _wait_port(port: int, timeout_s: float = 10.0) -> None:
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        try:
-            with socket.create_connection(("127.0.0.1", port), timeout=0.2):
-                return
-        except OSError:
-            time.sleep(0.05)
-    raise TimeoutError(f"LCM TCP hub did not listen on {port}")
 
 
 @pytest.fixture(scope="module")
@@ -56,14 +39,14 @@ def logger_recording(tmp_path_factory):
     cfg.profile = {"base": "average", "name": "average"}
     cfg.log_path = str(d / "sim.lcmlog")
     runtime.EmbeddedRun(cfg).run()
-    port = _free_port()
+    port = free_port()
     url = f"tcpq://127.0.0.1:{port}"
     procs = []
     try:
         procs.append(subprocess.Popen(["java", "-cp", str(LCM_JAR), "lcm.lcm.TCPService",
                                        str(port)], stdout=subprocess.DEVNULL,
                                       stderr=subprocess.DEVNULL))  # fmt: skip
-        _wait_port(port)
+        wait_port(port)
         logger = subprocess.Popen(
             ["lcm-logger", f"--lcm-url={url}", "-f", str(d / "rec.lcmlog")],
             stdout=subprocess.DEVNULL,

@@ -6,7 +6,6 @@ from __future__ import annotations
 import math
 import re
 import shutil
-import socket
 import subprocess
 import threading
 import time
@@ -21,6 +20,7 @@ from hrc_cpp.model import CellModel, SktParams
 from hrc_cpp.view import CellScene, LiveView, Viewer, replay, screenshot
 from hrc_cpp.view import scene as sc
 from hrc_cpp.view.server import page_dom
+from lcm_hub import free_port, wait_port
 from matplotlib.colors import rgb_to_hsv
 from matplotlib.image import imread
 
@@ -204,29 +204,12 @@ def test_chromium_screenshot_of_replay_shows_arm_and_ellipsoids(recorded, tmp_pa
     assert all(n < label[task] / 10 for k, n in label.items() if k != task), label  # edges
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _wait_port(port: int, timeout_s: float = 10.0) -> None:
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        try:
-            with socket.create_connection(("127.0.0.1", port), timeout=0.2):
-                return
-        except OSError:
-            time.sleep(0.05)
-    raise TimeoutError(f"LCM TCP hub did not listen on {port}")
-
-
 @pytest.mark.slow
 def test_live_view_over_tcpq_draws_what_the_bus_says(tmp_path, recorded):
     assert LCM_JAR.exists() and shutil.which("java"), "scripts/setup.sh installs liblcm-java"
     worker = logs.read(recorded[0]).messages(logs.SKELETON)[300]  # the simulated worker
     model = CellModel.load(station_cell_model(tmp_path / "m"))
-    port = _free_port()
+    port = free_port()
     url = f"tcpq://127.0.0.1:{port}"
     hub = subprocess.Popen(
         ["java", "-cp", str(LCM_JAR), "lcm.lcm.TCPService", str(port)],
@@ -234,7 +217,7 @@ def test_live_view_over_tcpq_draws_what_the_bus_says(tmp_path, recorded):
         stderr=subprocess.DEVNULL,
     )
     try:
-        _wait_port(port)
+        wait_port(port)
         with Viewer() as v:
             live = LiveView(v.vis, CellScene(model), url)
             stop = threading.Event()

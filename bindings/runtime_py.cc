@@ -152,6 +152,37 @@ void init_runtime(py::module_ m) {
         "Read DIR/cell_model.json; ModelError names a bad field.");
   m.def("parse_cell_model", &parse_cell_model, py::arg("json_text"));
   m.def("component_names", &component_names, "Components hrc_runtime --component accepts.");
+  m.def(
+      "access_accuracy",
+      [](const std::vector<std::tuple<std::string, double, double>>& truth,
+         const std::vector<std::tuple<int, double, double>>& recognized,
+         const std::vector<std::optional<std::string>>& skt_station) {
+        auto station = [](const std::string& name) {
+          for (int s = 0; s < kNumStations; ++s) {
+            if (name == station_name(static_cast<Station>(s))) return static_cast<Station>(s);
+          }
+          throw InputError("unknown station '" + name + "': use WS1, WS2, WS3, WS4 or Storage");
+        };
+        auto us = [](double t) { return static_cast<int64_t>(std::llround(t * 1e6)); };
+        std::vector<sim::WorkInterval> visits;
+        for (const auto& [name, a, b] : truth) {
+          sim::WorkInterval v;
+          v.station = station(name);
+          v.start_utime = us(a);
+          v.end_utime = us(b);
+          visits.push_back(v);
+        }
+        std::vector<skt::AccessInterval> log;
+        for (const auto& [k, a, b] : recognized) log.push_back({k, us(a), us(b)});
+        std::vector<std::optional<Station>> stations;
+        for (const auto& n : skt_station) {
+          stations.push_back(n ? std::optional<Station>(station(*n)) : std::nullopt);
+        }
+        return access_accuracy(visits, log, stations);
+      },
+      py::arg("truth"), py::arg("recognized"), py::arg("skt_station"),
+      "The one access-accuracy rule (paper 000 §VI): truth (station, start_s, end_s), "
+      "recognized (skt, start_s, end_s), the station of each SKT (None for none).");
 }
 
 }  // namespace hrc::py_bindings

@@ -232,20 +232,12 @@ def access_accuracy(
     work_log: Sequence[tuple[int, float, float]],
     skt_station: Sequence[str | None],
 ) -> float:
-    """Share of true station visits the work log recognises (paper 000 §VI.C "access
-    accuracy"): a visit counts when an access of an SKT at that station overlaps at least
-    half of it; 0 with no visits."""
-    if not visits:
-        return 0.0
-    hits = 0
-    for station, a, b in visits:
-        overlap = sum(
-            max(0.0, min(b, e) - max(a, s))
-            for k, s, e in work_log
-            if 0 <= k < len(skt_station) and skt_station[k] == station
-        )
-        hits += overlap >= 0.5 * (b - a)
-    return hits / len(visits)
+    """Share of true station visits the work log recognises (paper 000 §VI "access
+    accuracy"), by the runtime's one rule (``hrc_cpp._core.runtime.access_accuracy``): a
+    visit counts when an access of an SKT at its station overlaps it; NaN with no visits."""
+    from hrc_cpp._core import runtime
+
+    return float(runtime.access_accuracy(list(visits), list(work_log), list(skt_station)).rate)
 
 
 @dataclass

@@ -2,25 +2,32 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from hrc_cpp import InputError, cli, io, logs, study
+from hrc_cpp._core import runtime
 
 
 def test_access_accuracy_known_answers():
+    """The runtime's rule, by hand: a visit is recognized when an access of an SKT at its
+    station overlaps it at all."""
     visits = [("WS1", 0.0, 4.0), ("WS2", 5.0, 30.0), ("WS3", 31.0, 33.0)]
     stations = ["WS1", "WS2", "WS3"]
     perfect = [(0, 0.0, 4.0), (1, 5.0, 30.0), (2, 31.0, 33.0)]
     assert study.access_accuracy(visits, perfect, stations) == 1.0
     assert study.access_accuracy(visits, [], stations) == 0.0
-    assert study.access_accuracy([], perfect, stations) == 0.0
+    assert math.isnan(study.access_accuracy([], perfect, stations))
     wrong = [(1, 0.0, 4.0), (0, 5.0, 30.0), (2, 31.0, 33.0)]
     assert study.access_accuracy(visits, wrong, stations) == pytest.approx(1 / 3)
-    half = [(0, 2.0, 4.0), (1, 5.0, 17.0), (2, 31.0, 33.0)]  # 50 %, 48 %, 100 %
-    assert study.access_accuracy(visits, half, stations) == pytest.approx(2 / 3)
-    split = [(1, 5.0, 12.0), (1, 13.0, 25.0)]  # two accesses cover 76 % of the WS2 visit
-    assert study.access_accuracy(visits[1:2], split, stations) == 1.0
-    assert study.access_accuracy(visits, perfect, [None, None, None]) == 0.0
+    partly = [(0, 2.0, 4.0), (1, 5.0, 6.0), (2, 33.5, 34.0)]  # overlaps, 4 %, none
+    assert study.access_accuracy(visits, partly, stations) == pytest.approx(2 / 3)
+    assert math.isnan(study.access_accuracy(visits, perfect, [None, None, None]))
+    acc = runtime.access_accuracy(visits, partly + [(1, 40.0, 41.0)], stations)
+    assert (acc.visits, acc.recognized, acc.accesses, acc.false_accesses) == (3, 2, 4, 2)
+    with pytest.raises(InputError, match="unknown station"):
+        runtime.access_accuracy([("WS9", 0.0, 1.0)], [], stations)
 
 
 def test_synthetic_task_follows_the_paper_task():

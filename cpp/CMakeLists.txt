@@ -29,4 +29,5 @@ hrc_area(runtime    DEPS hrc::skt hrc::estimation hrc::selection hrc::robot hrc:
 add_executable(hrc_runtime_app apps/hrc_runtime.cc)
 set_target_properties(hrc_runtime_app PROPERTIES OUTPUT_NAME hrc_runtime)
 target_link_libraries(hrc_runtime_app PRIVATE hrc::runtime)
+target_compile_definitions(hrc_runtime_app PRIVATE HRC_VERSION="${PROJECT_VERSION}")
 install(TARGETS hrc_runtime_app DESTINATION hrc_cpp/bin)

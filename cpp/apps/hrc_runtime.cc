@@ -46,6 +46,7 @@ const char* kUsage =
     "  --expect NAMES      with --clock-owner: comma-separated follower names to wait for\n"
     "  --name NAME         this follower's name in acks (default: its components, joined by +)\n"
     "  --no-early-stop     run the full duration even when the task is finished\n"
+    "  --version           print the version and exit\n"
     "  --run-id N          lockstep run id: the owner announces N (default: a random one);\n"
     "                      a follower given N ignores every other run's clock\n"
     "exit status: 0 done, 3 done but messages were refused (see the summary), 2 bad input,\n"
@@ -179,6 +180,9 @@ int run(int argc, char** argv) {
       if (run_id == 0) throw hrc::InputError("--run-id must not be 0 (0 means: draw one)");
     } else if (a == "--no-early-stop") {
       cfg.stop_when_finished = false;
+    } else if (a == "--version") {
+      std::cout << "hrc_runtime " << HRC_VERSION << "\n";
+      return 0;
     } else if (a == "--help" || a == "-h") {
       std::cout << kUsage;
       return 0;

@@ -16,7 +16,10 @@ def build_parser() -> argparse.ArgumentParser:
     from hrc_cpp.space import cognitive, truss
     from hrc_cpp.view import cli as view_cli
 
+    from hrc_cpp import __version__
+
     parser = argparse.ArgumentParser(prog="hrc", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"hrc {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     cli_model.register(sub)  # fit, show, worklog
     cli_cell.register(sub)  # demo, run, log, spy

@@ -187,3 +187,17 @@ def test_example_analyse_log_runs(tmp_path):
     assert "2 decisions, 1 waited for a human error" in r.stdout
     assert "achievement rate: 0.375 at the end" in r.stdout
     assert (tmp_path / "timeline.png").is_file() and (tmp_path / "csv" / "HRC_CELL.csv").is_file()
+
+
+def test_version_of_hrc_and_hrc_runtime(capsys):
+    import subprocess
+
+    import hrc_cpp
+    from test_runtime import _runtime_binary
+
+    with pytest.raises(SystemExit) as e:
+        cli.main(["--version"])
+    assert e.value.code == 0
+    assert capsys.readouterr().out.strip() == f"hrc {hrc_cpp.__version__}"
+    out = subprocess.run([str(_runtime_binary()), "--version"], capture_output=True, text=True)
+    assert out.returncode == 0 and out.stdout.strip() == f"hrc_runtime {hrc_cpp.__version__}"

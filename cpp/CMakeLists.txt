@@ -15,12 +15,15 @@ function(hrc_area name)
   add_library(hrc::${name} ALIAS hrc_${name})
 endfunction()
 
-hrc_area(skt        DEPS Eigen3::Eigen)
-hrc_area(estimation DEPS Eigen3::Eigen)
-hrc_area(learning   DEPS Eigen3::Eigen)
-hrc_area(selection  DEPS hrc::estimation hrc::learning)
-hrc_area(robot      DEPS Eigen3::Eigen PkgConfig::BULLET)
-hrc_area(sim        DEPS hrc::skt hrc::learning hrc::robot)
+# scripts/check_includes.py (run by scripts/test.sh) fails when an include crosses an edge
+# not written here, or an edge here is never used.
+hrc_area(common     DEPS Eigen3::Eigen)
+hrc_area(skt        DEPS hrc::common)
+hrc_area(estimation DEPS hrc::common)
+hrc_area(learning   DEPS hrc::common)
+hrc_area(selection  DEPS hrc::common hrc::learning)
+hrc_area(robot      DEPS hrc::common PkgConfig::BULLET)
+hrc_area(sim        DEPS hrc::common)
 hrc_area(space      DEPS hrc::learning hrc::robot)
 find_package(nlohmann_json 3 REQUIRED)  # Debian nlohmann-json3-dev: cell_model.json
 hrc_area(runtime    DEPS hrc::skt hrc::estimation hrc::selection hrc::robot hrc::sim

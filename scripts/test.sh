@@ -5,6 +5,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 
+echo "== include graph"
+.venv/bin/python scripts/check_includes.py
+
 echo "== ctest (release)"
 ctest --test-dir build/py --output-on-failure -j2
 

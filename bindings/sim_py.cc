@@ -143,6 +143,7 @@ void init_sim(py::module_ m) {
       .def_readwrite("notice_prob", &WorkerProfile::notice_prob, "[-]")
       .def_readwrite("notice_delay", &WorkerProfile::notice_delay, "[s]")
       .def_readwrite("wait_patience_s", &WorkerProfile::wait_patience_s, "[s]")
+      .def_readwrite("idle_patience_s", &WorkerProfile::idle_patience_s, "[s]")
       .def_readwrite("mistype_prob", &WorkerProfile::mistype_prob, "[-]")
       .def_readwrite("revise_prob", &WorkerProfile::revise_prob, "[-]")
       .def_readwrite("revise_delay", &WorkerProfile::revise_delay, "[s]")

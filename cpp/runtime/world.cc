@@ -175,7 +175,7 @@ void WorkerComponent::on_tick(int64_t utime) {
     judge(d, robot_task, truth);
   }
   // A wait is an action too: while the robot waits, each task the worker needs is judged
-  // once, when it has been needed for the worker's patience.
+  // once, when it has been needed for the worker's patience (short while it holds them up).
   if (waiting_) {
     const Task needed =
         oracle_.acceptable(Task::kWait, cell_, truth) ? Task::kWait : oracle_.decide(cell_, truth);
@@ -184,8 +184,10 @@ void WorkerComponent::on_tick(int64_t utime) {
       wait_start_ = utime;
       wait_judged_ = false;
     }
+    const double patience = truth.phase == sim::Phase::kWaiting ? params_.profile.wait_patience_s
+                                                                 : params_.profile.idle_patience_s;
     if (needed != Task::kWait && !wait_judged_ &&
-        utime - wait_start_ >= static_cast<int64_t>(params_.profile.wait_patience_s * 1e6)) {
+        utime - wait_start_ >= static_cast<int64_t>(patience * 1e6)) {
       wait_judged_ = true;
       ++actions_;
       correct(utime, wait_last_id_, Task::kWait, needed);

@@ -50,6 +50,7 @@ void visit_fields(Profile& p, F&& f) {
   f("notice_delay.median", p.notice_delay.median);
   f("notice_delay.spread", p.notice_delay.spread);
   f("wait_patience_s", p.wait_patience_s);
+  f("idle_patience_s", p.idle_patience_s);
   f("mistype_prob", p.mistype_prob);
   f("revise_prob", p.revise_prob);
   f("revise_delay.median", p.revise_delay.median);
@@ -213,6 +214,7 @@ void WorkerProfile::validate() const {
   check_probability("notice_prob", notice_prob);
   notice_delay.validate("notice_delay");
   check_positive("wait_patience_s", wait_patience_s, "[s]");
+  check_positive("idle_patience_s", idle_patience_s, "[s]");
   check_probability("mistype_prob", mistype_prob);
   check_probability("revise_prob", revise_prob);
   revise_delay.validate("revise_delay");

@@ -70,8 +70,11 @@ struct WorkerProfile {
   // --- feedback (paper 000 §V.B, §VI.A) ---
   double notice_prob = 0.85;      ///< probability a wrong robot action is noticed [-]
   Lognormal notice_delay{2.5, 0.3};  ///< from the robot's decision to the typed number [s]
-  /// A wait is judged once it has lasted this long while a task was needed [s].
+  /// A robot that waits while the worker waits for it is judged after this long [s].
   double wait_patience_s = 3.0;
+  /// A robot that waits while a task is needed but the worker is busy elsewhere is judged
+  /// after this long: a worker notices an idle robot late when it does not hold them up [s].
+  double idle_patience_s = 30.0;
   double mistype_prob = 0.1;      ///< probability the typed number is a wrong task [-]
   double revise_prob = 0.5;       ///< probability a mistyped number is corrected later [-]
   Lognormal revise_delay{30.0, 0.4};  ///< from the mistyped number to its correction [s]

@@ -103,6 +103,7 @@ PROFILE_KEYS = tuple(
             "neighbour_rest_prob",
             "notice_prob",
             "wait_patience_s",
+            "idle_patience_s",
             "mistype_prob",
             "revise_prob",
             "answer_prob",

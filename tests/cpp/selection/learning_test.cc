@@ -56,7 +56,9 @@ TEST(LearningStatesTest, EveryTripleHasItsOwnState) {
 class LearningSelectorTest : public ::testing::Test {
  protected:
   LearningStates states_{2, 2};
-  std::string path_ = temp_path("learning_selector_journal.bin");
+  // One journal per test: ctest runs tests of one executable in parallel.
+  std::string path_ = temp_path(
+      std::string("journal_") + ::testing::UnitTest::GetInstance()->current_test_info()->name());
 };
 
 TEST_F(LearningSelectorTest, TrainingLearnsTheTaughtTaskAndResumes) {

@@ -1,4 +1,5 @@
-"""The ``hrc`` command: fit a cell model, inspect it, run the cell, read its logs."""
+"""The ``hrc`` command: fit a cell model, run and teach the cell, run the study, see and read
+its logs, and run paper 001's learning space robot."""
 
 from __future__ import annotations
 
@@ -10,13 +11,11 @@ from hrc_cpp import HrcError
 
 def build_parser() -> argparse.ArgumentParser:
     # Each group of subcommands lives beside the code it drives and registers itself here.
-    from hrc_cpp import bridges, cli_cell, cli_model, console
+    from hrc_cpp import __version__, bridges, cli_cell, cli_model, console
     from hrc_cpp.experiment import cli as experiment_cli
     from hrc_cpp.space import cli as space_cli
     from hrc_cpp.space import cognitive, truss
     from hrc_cpp.view import cli as view_cli
-
-    from hrc_cpp import __version__
 
     parser = argparse.ArgumentParser(prog="hrc", description=__doc__)
     parser.add_argument("--version", action="version", version=f"hrc {__version__}")

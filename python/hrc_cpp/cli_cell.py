@@ -61,7 +61,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.set_defaults(func=cmd_run)
 
-    p = sub.add_parser("log", help="read LCM logs: summary, export")
+    p = sub.add_parser("log", help="read LCM logs: summary, export, timeline")
     lsub = p.add_subparsers(dest="log_command", required=True, metavar="ACTION")
     q = lsub.add_parser("summary", help="channels, counts, rates, times, decode errors")
     q.add_argument("file", type=Path, help="an .lcmlog file")

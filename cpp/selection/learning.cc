@@ -172,7 +172,7 @@ void Teacher::close_all(int64_t utime, int state_now) {
 
 TrainingSelector::TrainingSelector(const LearningStates& states, const std::string& journal_path,
                                    const LearningParams& params, const RuleBasedParams& rule)
-    : states_(states), rule_(rule), teacher_(states, params, journal_path, true) {}
+    : LearningSelector(states, params, rule, journal_path, true) {}
 
 Decision TrainingSelector::decide(const SelectionInput& input) {
   Decision d = rule_.decide(input);
@@ -199,11 +199,9 @@ AfterLearningSelector::AfterLearningSelector(const LearningStates& states,
                                              const std::string& journal_path,
                                              const LearningParams& params,
                                              const RuleBasedParams& rule)
-    : states_(states),
+    : LearningSelector(states, params, rule, journal_path, params.reteach),
       params_(params),
-      rule_params_(rule),
-      rule_(rule),
-      teacher_(states, params, journal_path, params.reteach) {
+      rule_params_(rule) {
   solve();
 }
 

@@ -117,35 +117,44 @@ class Teacher {
   int64_t taught_ = 0, revisions_ = 0, rewarded_ = 0;
 };
 
+/// What the training and after-learning selectors share: the learning states, the §IV
+/// rule (which executes tasks and keeps their counts) and the Teacher.
+class LearningSelector : public Selector {
+ public:
+  void on_task_started(Task task, int64_t utime) override { rule_.on_task_started(task, utime); }
+  void on_task_done(Task task, int64_t utime, bool completed) override {
+    rule_.on_task_done(task, utime, completed);
+  }
+  const Teacher& teacher() const { return teacher_; }
+  const LearningStates& states() const { return states_; }
+
+ protected:
+  LearningSelector(const LearningStates& states, const LearningParams& params,
+                   const RuleBasedParams& rule, const std::string& journal_path, bool writable)
+      : states_(states), rule_(rule), teacher_(states, params, journal_path, writable) {}
+
+  LearningStates states_;
+  RuleBasedSelector rule_;
+  Teacher teacher_;
+  int state_now_ = 0;  ///< the learning state at the last tick
+};
+
 /// paper 000 §V.B, Fig. 2: the §IV rule acts, the worker's feedback teaches.
-class TrainingSelector final : public Selector {
+class TrainingSelector final : public LearningSelector {
  public:
   /// Opens (or creates) the journal at @p journal_path and resumes from it.
   TrainingSelector(const LearningStates& states, const std::string& journal_path,
                    const LearningParams& params = {}, const RuleBasedParams& rule = {});
 
   Decision decide(const SelectionInput& input) override;
-  void on_task_started(Task task, int64_t utime) override { rule_.on_task_started(task, utime); }
-  void on_task_done(Task task, int64_t utime, bool completed) override {
-    rule_.on_task_done(task, utime, completed);
-  }
   void on_feedback(const Feedback& feedback) override;
   void observe(const SelectionInput& input) override;
   void finish(const SelectionInput& input) override;
   Mode mode() const override { return Mode::kTraining; }
-
-  const Teacher& teacher() const { return teacher_; }
-  const LearningStates& states() const { return states_; }
-
- private:
-  LearningStates states_;
-  RuleBasedSelector rule_;
-  Teacher teacher_;
-  int state_now_ = 0;
 };
 
 /// paper 000 §V.A and §V.C, Fig. 3: the task the MDP of the training experience gives.
-class AfterLearningSelector final : public Selector {
+class AfterLearningSelector final : public LearningSelector {
  public:
   /// Reads the journal at @p journal_path (written by a TrainingSelector of the same
   /// LearningStates); with params.reteach it keeps appending to it.
@@ -153,10 +162,6 @@ class AfterLearningSelector final : public Selector {
                         const LearningParams& params = {}, const RuleBasedParams& rule = {});
 
   Decision decide(const SelectionInput& input) override;
-  void on_task_started(Task task, int64_t utime) override { rule_.on_task_started(task, utime); }
-  void on_task_done(Task task, int64_t utime, bool completed) override {
-    rule_.on_task_done(task, utime, completed);
-  }
   void on_feedback(const Feedback& feedback) override;
   void observe(const SelectionInput& input) override;
   void finish(const SelectionInput& input) override;
@@ -169,18 +174,14 @@ class AfterLearningSelector final : public Selector {
   /// same current SKT, then over all states (as the task-process model backs off to
   /// coarser contexts); NaN if the action was never seen at all. @p backed_off tells which.
   double value(int state, int action, bool* backed_off = nullptr) const;
-  const Teacher& teacher() const { return teacher_; }
   /// Decisions that asked the worker.
   int64_t asks() const { return asks_; }
 
  private:
   void solve();
 
-  LearningStates states_;
   LearningParams params_;
   RuleBasedParams rule_params_;
-  RuleBasedSelector rule_;
-  Teacher teacher_;
   Eigen::MatrixXd q_star_;
   Eigen::MatrixXd q_by_skt_;  ///< (K + 1) × actions: mean finite Q* per current SKT
   Eigen::VectorXd q_all_;     ///< mean finite Q* per action
@@ -190,7 +191,6 @@ class AfterLearningSelector final : public Selector {
   int64_t last_id_ = 0;
   int64_t last_utime_ = INT64_MIN;
   int64_t asks_ = 0;
-  int state_now_ = 0;
 };
 
 }  // namespace hrc::selection

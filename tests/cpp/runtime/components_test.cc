@@ -9,20 +9,11 @@
 #include "runtime/perception.h"
 #include "runtime/run.h"
 #include "selection/rule_based.h"
+#include "skeleton_frames.h"
 #include "station_model.h"
 
 namespace hrc::runtime {
 namespace {
-
-hrc::skeleton_t frame(int64_t utime, const Eigen::Vector3d& wrist) {
-  hrc::skeleton_t s{};
-  s.utime = utime;
-  s.num_joints = 18;
-  s.position.assign(18, std::vector<double>{0.0, -0.5, 1.2});
-  s.position[4] = {wrist.x(), wrist.y(), wrist.z()};
-  s.confidence.assign(18, 1.0f);
-  return s;
-}
 
 class RecognizerTest : public ::testing::Test {
  protected:

@@ -13,6 +13,7 @@
 #include "runtime/clock.h"
 #include "runtime/perception.h"
 #include "runtime/run.h"
+#include "skeleton_frames.h"
 #include "station_model.h"
 
 namespace hrc::runtime {
@@ -67,16 +68,6 @@ TEST(SeenTest, HugeSkeletonCountIsRefusedBeforeAnythingIsAllocated) {
 }
 
 const Eigen::Vector3d kAway(0.0, -0.4, 1.1);  // the wrist near no station
-
-hrc::skeleton_t frame(int64_t utime, const Eigen::Vector3d& wrist) {
-  hrc::skeleton_t s{};
-  s.utime = utime;
-  s.num_joints = 18;
-  s.position.assign(18, std::vector<double>{0.0, -0.5, 1.2});
-  s.position[4] = {wrist.x(), wrist.y(), wrist.z()};
-  s.confidence.assign(18, 1.0f);
-  return s;
-}
 
 // Runs the recognizer on a dwell at WS1, with @p extra published before frame @p at;
 // returns the access events.

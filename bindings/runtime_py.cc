@@ -1,18 +1,22 @@
 // hrc_cpp._core.runtime: the run configuration, EmbeddedRun and its summary, and the
-// cell-model reader (see cpp/runtime/run.h for the API this mirrors).
+// cell-model reader (see cpp/runs/run.h for the API this mirrors).
 #include <pybind11/eigen.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
-#include "runtime/cell_model.h"
-#include "runtime/run.h"
+#include "model/cell_model.h"
+#include "runs/run.h"
 
 namespace py = pybind11;
 
 namespace hrc::py_bindings {
 
 void init_runtime(py::module_ m) {
-  using namespace hrc::runtime;
+  using namespace hrc::bus;
+  using namespace hrc::model;
+  using namespace hrc::cell;
+  using namespace hrc::world;
+  using namespace hrc::runs;
 
   py::class_<ChannelStats>(m, "ChannelStats", "Per-channel traffic counters of one bus.")
       .def(py::init<>())
@@ -28,7 +32,7 @@ void init_runtime(py::module_ m) {
                ", rejected=" + std::to_string(s.rejected) + ")";
       });
 
-  py::class_<RunConfig>(m, "RunConfig", "What one run of the cell does (cpp/runtime/run.h).")
+  py::class_<RunConfig>(m, "RunConfig", "What one run of the cell does (cpp/runs/run.h).")
       .def(py::init<>())
       .def_readwrite("profile", &RunConfig::profile,
                      "sim.parse_profile key/values: base, name, field overrides")

@@ -25,12 +25,15 @@ hrc_area(selection  DEPS hrc::common hrc::learning)
 hrc_area(robot      DEPS hrc::common PkgConfig::BULLET)
 hrc_area(sim        DEPS hrc::common)
 hrc_area(space      DEPS hrc::learning hrc::robot)
+hrc_area(bus        DEPS hrc::common hrc::lcmtypes)
 find_package(nlohmann_json 3 REQUIRED)  # Debian nlohmann-json3-dev: cell_model.json
-hrc_area(runtime    DEPS hrc::skt hrc::estimation hrc::selection hrc::robot hrc::sim
-                         hrc::lcmtypes nlohmann_json::nlohmann_json)
+hrc_area(model      DEPS hrc::common nlohmann_json::nlohmann_json)
+hrc_area(cell       DEPS hrc::bus hrc::model hrc::skt hrc::estimation hrc::selection hrc::robot)
+hrc_area(world      DEPS hrc::bus hrc::cell hrc::sim)
+hrc_area(runs       DEPS hrc::bus hrc::model hrc::cell hrc::world hrc::selection hrc::sim)
 
 add_executable(hrc_runtime_app apps/hrc_runtime.cc)
 set_target_properties(hrc_runtime_app PROPERTIES OUTPUT_NAME hrc_runtime)
-target_link_libraries(hrc_runtime_app PRIVATE hrc::runtime)
+target_link_libraries(hrc_runtime_app PRIVATE hrc::runs)
 target_compile_definitions(hrc_runtime_app PRIVATE HRC_VERSION="${PROJECT_VERSION}")
 install(TARGETS hrc_runtime_app DESTINATION hrc_cpp/bin)

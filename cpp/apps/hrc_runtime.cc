@@ -17,12 +17,12 @@
 #include <string>
 #include <vector>
 
-#include "runtime/clock.h"
-#include "runtime/run.h"
+#include "bus/clock.h"
+#include "runs/run.h"
 
 namespace {
 
-using hrc::runtime::RunConfig;
+using hrc::runs::RunConfig;
 
 const char* kUsage =
     "usage: hrc_runtime [options]\n"
@@ -65,7 +65,7 @@ std::vector<std::string> split(const std::string& s) {
   return out;
 }
 
-nlohmann::json to_json(const hrc::runtime::TaskSummary& s) {
+nlohmann::json to_json(const hrc::runs::TaskSummary& s) {
   nlohmann::json m = nlohmann::json::object();
   for (const auto& [ch, st] : s.messages) {
     m[ch] = {{"published", st.published}, {"received", st.received},
@@ -107,7 +107,7 @@ nlohmann::json to_json(const hrc::runtime::TaskSummary& s) {
           {"messages", m}};
 }
 
-void write_summary(const std::string& path, const hrc::runtime::TaskSummary& s) {
+void write_summary(const std::string& path, const hrc::runs::TaskSummary& s) {
   if (path.empty()) {
     std::cerr << s.to_string() << "\n";
     return;
@@ -200,7 +200,7 @@ int run(int argc, char** argv) {
     if (!(components.size() == 1 && components[0] == "all")) {
       throw hrc::InputError("on memq:// every component runs in this process: use --component all");
     }
-    const hrc::runtime::TaskSummary s = hrc::runtime::EmbeddedRun(cfg).run();
+    const hrc::runs::TaskSummary s = hrc::runs::EmbeddedRun(cfg).run();
     write_summary(summary, s);
     return s.decode_errors + s.rejected > 0 ? kExitRefusedMessages : 0;
   }
@@ -208,20 +208,20 @@ int run(int argc, char** argv) {
   const auto wall0 = std::chrono::steady_clock::now();
   int64_t now = 0;
   auto clock = [&now] { return now; };
-  hrc::runtime::ComponentSet set = hrc::runtime::make_components(cfg, components);
+  hrc::runs::ComponentSet set = hrc::runs::make_components(cfg, components);
   if (name.empty()) {
     for (const auto& c : set.components) name += (name.empty() ? "" : "+") + c->name();
   }
   // This process's components follow the clock on their own connection, so the owner's
   // ticks reach them through the hub in order with everyone else's messages.
-  std::unique_ptr<hrc::runtime::LcmBus> bus;
-  std::unique_ptr<hrc::runtime::DecisionTally> tally;
-  std::unique_ptr<hrc::runtime::LockstepFollower> follower;
+  std::unique_ptr<hrc::bus::LcmBus> bus;
+  std::unique_ptr<hrc::runs::DecisionTally> tally;
+  std::unique_ptr<hrc::bus::LockstepFollower> follower;
   if (!set.components.empty()) {
-    bus = std::make_unique<hrc::runtime::LcmBus>(cfg.lcm_url, cfg.log_path, clock);
-    tally = std::make_unique<hrc::runtime::DecisionTally>(*bus);
+    bus = std::make_unique<hrc::bus::LcmBus>(cfg.lcm_url, cfg.log_path, clock);
+    tally = std::make_unique<hrc::runs::DecisionTally>(*bus);
     for (auto& c : set.components) c->on_start(*bus, 0);
-    follower = std::make_unique<hrc::runtime::LockstepFollower>(
+    follower = std::make_unique<hrc::bus::LockstepFollower>(
         *bus, name,
         [&](int64_t, int64_t utime) {
           now = utime;
@@ -231,10 +231,10 @@ int run(int argc, char** argv) {
   }
   int64_t refused = 0;  // messages refused on this process's buses
   if (owner) {
-    hrc::runtime::LcmBus clock_bus(cfg.lcm_url);
+    hrc::bus::LcmBus clock_bus(cfg.lcm_url);
     std::vector<std::string> followers = expect;
     if (follower) followers.push_back(name);
-    hrc::runtime::LockstepOwner lockstep(clock_bus, followers, 10000, run_id);
+    hrc::bus::LockstepOwner lockstep(clock_bus, followers, 10000, run_id);
     if (bus) lockstep.set_pump([&] { bus->handle_pending(0); });
     lockstep.handshake(0);
     const auto end_us = static_cast<int64_t>(std::llround(cfg.duration_s * 1e6));
@@ -259,8 +259,8 @@ int run(int argc, char** argv) {
     bus->flush_log();
     const double wall =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-    const hrc::runtime::TaskSummary s =
-        hrc::runtime::summarize(cfg, set, *bus, *tally, 1e-6 * static_cast<double>(now), wall);
+    const hrc::runs::TaskSummary s =
+        hrc::runs::summarize(cfg, set, *bus, *tally, 1e-6 * static_cast<double>(now), wall);
     write_summary(summary, s);
     refused += s.decode_errors + s.rejected;
   }

@@ -298,7 +298,7 @@ def test_cpp_objects_from_the_model():
 
 @pytest.mark.parametrize("seed", range(3))
 def test_cpp_runtime_reads_the_saved_bundle_exactly(tmp_path, seed):
-    """The C++ reader (hrc::runtime::load_cell_model) sees the same numbers."""
+    """The C++ reader (hrc::model::load_cell_model) sees the same numbers."""
     from hrc_cpp._core import runtime
 
     m = random_model(seed, k=2 + seed, c=2 + seed % 2)

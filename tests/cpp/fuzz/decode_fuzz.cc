@@ -1,5 +1,5 @@
 // decode_fuzz: hostile variants of every bus message type through the guarded decoders
-// (runtime/guarded_decode.h), for scripts/fuzz_decoders.sh under AddressSanitizer and
+// (bus/guarded_decode.h), for scripts/fuzz_decoders.sh under AddressSanitizer and
 // UndefinedBehaviorSanitizer. Prints one line per type; exits 1 if any check failed.
 //
 //   decode_fuzz [N per type, default 100000] [seed, default 1]
@@ -7,18 +7,18 @@
 #include <cstdlib>
 #include <string>
 
-#include "../runtime/counting_new.h"
-#include "../runtime/hostile_messages.h"
+#include "support/counting_new.h"
+#include "support/hostile_messages.h"
 
 namespace {
 
-using hrc::runtime::testing::FuzzCounts;
-using hrc::runtime::testing::RandomMessages;
+using hrc::testing::FuzzCounts;
+using hrc::testing::RandomMessages;
 
 template <typename Msg>
 bool run(int64_t n, uint64_t seed) {
   RandomMessages gen(seed);
-  const FuzzCounts c = hrc::runtime::testing::fuzz_type<Msg>(gen, n);
+  const FuzzCounts c = hrc::testing::fuzz_type<Msg>(gen, n);
   const int64_t bad = c.bad_valid_refused + c.bad_allocated + c.bad_not_round_trip;
   std::printf("%-22s %9lld hostile: %8lld accepted %8lld foreign %8lld malformed %5lld "
               "decoder-refused | %lld failed checks (valid refused %lld, refused but "

@@ -1,0 +1,45 @@
+#pragma once
+/// @file The component base (paper 000 §II, Figs 2-3: one RT component per box of the
+/// cell's data flow, here talking over LCM).
+///
+/// Contract, so that one process on memq:// and many processes in lockstep give the same
+/// messages: message handlers only record what arrived; a component publishes only from
+/// on_tick(). A message published at tick k is therefore seen by every handler before
+/// any on_tick of tick k + 1, whatever the transport.
+
+#include <cstdint>
+#include <string>
+
+#include "bus/bus.h"
+
+namespace hrc::bus {
+
+/// One box of the data flow: a name, a start hook, a periodic tick and message handlers
+/// (subscribed in on_start).
+class Component {
+ public:
+  /// @p name is the component's name on the bus (lockstep acks, logs).
+  explicit Component(std::string name) : name_(std::move(name)) {}
+  virtual ~Component() = default;
+  Component(const Component&) = delete;
+  Component& operator=(const Component&) = delete;
+
+  /// The component's name.
+  const std::string& name() const { return name_; }
+
+  /// Subscribes the handlers and keeps @p bus for publishing; called once before the
+  /// first tick at @p utime [us].
+  virtual void on_start(Bus& bus, int64_t utime) = 0;
+
+  /// Advances the component to simulated or wall time @p utime [us] and publishes its
+  /// output. Ticks arrive with increasing utime.
+  virtual void on_tick(int64_t utime) = 0;
+
+  /// The run ends at @p utime [us] (after the last tick); nothing is published here.
+  virtual void on_stop(int64_t utime) { (void)utime; }
+
+ private:
+  std::string name_;
+};
+
+}  // namespace hrc::bus

@@ -1,0 +1,128 @@
+// Simulated clock and the lockstep protocol, owner and followers on one memq:// bus.
+#include "bus/clock.h"
+
+#include <gtest/gtest.h>
+
+#include <hrc/sim_clock_t.hpp>
+
+namespace hrc::bus {
+namespace {
+
+TEST(SimClockTest, StepsForwardOnly) {
+  SimClock dut(100);
+  EXPECT_EQ(dut.now_utime(), 100);
+  dut.advance(50);
+  EXPECT_EQ(dut.now_utime(), 150);
+  dut.set(150);
+  dut.set(1000);
+  EXPECT_EQ(dut.now_utime(), 1000);
+  EXPECT_THROW(dut.set(999), InputError);
+  EXPECT_THROW(dut.advance(0), InputError);
+  EXPECT_THROW(dut.advance(-5), InputError);
+}
+
+TEST(WallClockTest, IsUnixMicroseconds) {
+  WallClock dut;
+  EXPECT_GT(dut.now_utime(), int64_t{1700000000} * 1000000);  // after 2023
+}
+
+TEST(LockstepTest, FollowersRunEachTickOnceAndInOrder) {
+  LcmBus bus("memq://");
+  std::vector<std::pair<int64_t, int64_t>> a_ticks, b_ticks;
+  LockstepFollower a(bus, "a", [&](int64_t s, int64_t t) { a_ticks.emplace_back(s, t); });
+  LockstepFollower b(bus, "b", [&](int64_t s, int64_t t) { b_ticks.emplace_back(s, t); });
+  LockstepOwner dut(bus, {"a", "b"}, 1000);
+  dut.handshake(0, 1000);
+  for (int64_t k = 1; k <= 5; ++k) dut.tick(k, k * 10000);
+  dut.finish(60000);
+  bus.handle_pending();
+  const std::vector<std::pair<int64_t, int64_t>> want{
+      {0, 0}, {1, 10000}, {2, 20000}, {3, 30000}, {4, 40000}, {5, 50000}};
+  EXPECT_EQ(a_ticks, want);
+  EXPECT_EQ(b_ticks, want);
+  EXPECT_TRUE(a.finished());
+  EXPECT_TRUE(b.finished());
+}
+
+TEST(LockstepTest, FollowerTakesTheFirstHandshakesRunAndRejectsOthers) {
+  LcmBus bus("memq://");
+  std::vector<int64_t> steps;
+  LockstepFollower f(bus, "f", [&](int64_t s, int64_t) { steps.push_back(s); });
+  hrc::sim_clock_t tick{};
+  tick.step = 3;
+  tick.run_id = 5;
+  bus.publish_msg(kChannelSimClock, tick);  // before any handshake: nothing to follow
+  tick.step = 0;
+  tick.run_id = 0;
+  bus.publish_msg(kChannelSimClock, tick);  // a handshake without a run
+  tick.run_id = 5;
+  bus.publish_msg(kChannelSimClock, tick);  // the handshake: run 5 from now on
+  tick.run_id = 6;
+  tick.step = 0;
+  bus.publish_msg(kChannelSimClock, tick);  // a second owner's handshake
+  tick.step = -1;
+  bus.publish_msg(kChannelSimClock, tick);  // its end of run
+  bus.handle_pending();
+  EXPECT_EQ(f.run_id(), 5);
+  EXPECT_EQ(steps, (std::vector<int64_t>{0}));
+  EXPECT_FALSE(f.finished());
+  EXPECT_EQ(bus.stats()[kChannelSimClock].rejected, 4);
+  EXPECT_EQ(bus.stats()[kChannelSimAck].published, 1);
+}
+
+TEST(LockstepTest, FollowerGivenARunIdIgnoresEveryOtherHandshake) {
+  LcmBus bus("memq://");
+  int runs = 0;
+  LockstepFollower f(bus, "f", [&](int64_t, int64_t) { ++runs; }, 42);
+  LockstepOwner stranger(bus, {"f"}, 200, 41);
+  EXPECT_THROW(stranger.handshake(0, 300), Error);  // f never answers run 41
+  EXPECT_EQ(runs, 0);
+  LockstepOwner owner(bus, {"f"}, 200, 42);
+  owner.handshake(0, 300);
+  owner.tick(1, 10);
+  EXPECT_EQ(runs, 2);
+  EXPECT_GT(bus.stats()[kChannelSimClock].rejected, 0);
+}
+
+TEST(LockstepTest, OwnersDrawDifferentRunIds) {
+  LcmBus bus("memq://");
+  LockstepOwner a(bus, {}), b(bus, {});
+  EXPECT_NE(a.run_id(), 0);
+  EXPECT_NE(a.run_id(), b.run_id());
+}
+
+TEST(LockstepTest, MissingFollowerTimesOutNamingIt) {
+  LcmBus bus("memq://");
+  LockstepFollower a(bus, "a", [](int64_t, int64_t) {}, 7);  // run 7 without a handshake
+  LockstepOwner dut(bus, {"a", "ghost"}, 200, 7);
+  try {
+    dut.tick(1, 10);
+    FAIL() << "expected a timeout";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("ghost"), std::string::npos);
+    EXPECT_EQ(std::string(e.what()).find(" a,"), std::string::npos);
+  }
+}
+
+TEST(LockstepTest, RepeatedHandshakeTickRunsOnceAndStepsMustIncrease) {
+  LcmBus bus("memq://");
+  int runs = 0;
+  LockstepFollower f(bus, "f", [&](int64_t, int64_t) { ++runs; });
+  hrc::sim_clock_t tick{};
+  tick.run_id = 77;
+  for (int i = 0; i < 3; ++i) bus.publish_msg(kChannelSimClock, tick);
+  bus.handle_pending();
+  EXPECT_EQ(runs, 1);
+  EXPECT_EQ(bus.stats()[kChannelSimAck].published, 3);
+  EXPECT_EQ(f.run_id(), 77);
+  LockstepOwner dut(bus, {"f"}, 500, 77);
+  dut.tick(4, 100);
+  EXPECT_THROW(dut.tick(4, 200), InputError);
+  tick.step = 9;
+  tick.utime = 50;  // back in time, in this run: the owner broke the protocol
+  bus.publish_msg(kChannelSimClock, tick);
+  EXPECT_THROW(bus.handle_pending(), InputError);
+}
+
+}  // namespace
+}  // namespace hrc::bus

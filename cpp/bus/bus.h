@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
-#include "common/error.h"
 #include "bus/guarded_decode.h"
+#include "common/error.h"
 
 namespace lcm {
 class LCM;

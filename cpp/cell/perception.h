@@ -12,9 +12,9 @@
 #include <hrc/skeleton_t.hpp>
 #include <hrc/task_estimate_t.hpp>
 
+#include "bus/component.h"
 #include "estimation/task_process.h"
 #include "model/cell_model.h"
-#include "bus/component.h"
 #include "skt/access_tracker.h"
 
 namespace hrc::cell {

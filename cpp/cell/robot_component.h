@@ -36,12 +36,12 @@
 #include <hrc/robot_state_t.hpp>
 #include <hrc/skeleton_t.hpp>
 
+#include "bus/component.h"
 #include "common/cell.h"
 #include "robot/controller.h"
 #include "robot/params.h"
 #include "robot/scara_world.h"
 #include "robot/task_executor.h"
-#include "bus/component.h"
 
 namespace hrc::cell {
 

@@ -15,9 +15,9 @@
 #include <hrc/robot_state_t.hpp>
 #include <hrc/task_estimate_t.hpp>
 
-#include "model/cell_model.h"
 #include "bus/component.h"
 #include "cell/robot_link.h"
+#include "model/cell_model.h"
 #include "selection/selector.h"
 
 namespace hrc::cell {

@@ -19,10 +19,10 @@
 #include <vector>
 
 #include "bus/bus.h"
-#include "model/cell_model.h"
 #include "cell/perception.h"
 #include "cell/robot_component.h"
 #include "cell/selector_component.h"
+#include "model/cell_model.h"
 #include "world/world.h"
 
 namespace hrc::runs {

@@ -8,11 +8,11 @@
 #include <hrc/sim_clock_t.hpp>
 #include <hrc/skeleton_t.hpp>
 
-#include "support/counting_new.h"  // the one definition of the allocation counter in runs_test
-#include "support/hostile_messages.h"
 #include "bus/clock.h"
 #include "cell/perception.h"
 #include "runs/run.h"
+#include "support/counting_new.h"  // the one definition of the allocation counter in runs_test
+#include "support/hostile_messages.h"
 #include "support/skeleton_frames.h"
 #include "support/station_model.h"
 

@@ -12,9 +12,9 @@
 #include <optional>
 #include <random>
 
-#include "common/error.h"
 #include "bus/bus.h"
 #include "cell/robot_component.h"
+#include "common/error.h"
 #include "world/world.h"
 
 namespace hrc::world {

@@ -58,6 +58,7 @@ TEST(QLearningParams, DefaultsArePaper001AndValidate) {
   EXPECT_THROW(bad([](auto& p) { p.epsilon_min = 0.2; }).validate(), ModelError);
   try {
     bad([](auto& p) { p.alpha = 2.0; }).validate();
+    FAIL() << "alpha = 2 accepted";
   } catch (const ModelError& e) {
     EXPECT_NE(std::string(e.what()).find("alpha"), std::string::npos);
   }

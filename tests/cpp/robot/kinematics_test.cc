@@ -143,6 +143,7 @@ TEST(Kinematics, BadInputThrows) {
   EXPECT_THROW(inverse_kinematics(arm, Eigen::Vector3d(0.0, 0.9, 0.0), 0), InputError);
   try {
     inverse_kinematics(arm, Eigen::Vector3d(5.0, 0.6, 0.0));
+    FAIL() << "a target 5 m away was reached";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("out of reach"), std::string::npos);
   }

@@ -32,23 +32,6 @@ TEST(Profiles, ShippedSetIsCompleteAndValid) {
   EXPECT_THROW(profile("nobody"), InputError);
 }
 
-TEST(Profiles, FailureCausesAreExpressed) {
-  const WorkerProfile avg = profile("average");
-  // Cause 1: tight demonstrations, drift and wider scatter afterwards.
-  const WorkerProfile s = profile("small_skt");
-  EXPECT_LT(s.visit_scatter, avg.visit_scatter);
-  EXPECT_GT(s.drift_max, 0.05);
-  EXPECT_GT(s.scatter_after_demo, 1.0);
-  // Cause 2: passing over / resting near a neighbouring station.
-  EXPECT_GT(profile("close_skts").pass_over_prob, 0.0);
-  EXPECT_GT(profile("close_skts").neighbour_rest_prob, 0.0);
-  // Cause 3: errors that last about as long as real work.
-  EXPECT_GT(profile("late_error").error_dwell_fraction.median, 0.5);
-  EXPECT_LT(avg.error_dwell_fraction.median, 0.3);
-  EXPECT_LT(profile("careless").notice_prob, 0.5);
-  EXPECT_LT(profile("skilled").dwell_ws2_large.median, profile("slow").dwell_ws2_large.median);
-}
-
 TEST(WorkerProfile, ValidateNamesTheBadField) {
   WorkerProfile p = profile("average");
   p.hand_speed = -0.1;

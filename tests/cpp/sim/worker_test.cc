@@ -213,6 +213,7 @@ TEST(SimulatedWorker, HumanErrorRateMatchesTheProfile) {
 
 TEST(SimulatedWorker, ErrorVisitsAreShortUnlessTheyAreLateErrors) {
   // Cause 3 (paper 000 §VI.B): late errors last about as long as real work.
+  std::vector<double> medians;
   for (const char* name : {"average", "late_error"}) {
     WorkerProfile p = profile(name);
     p.error_rate = 0.5;
@@ -231,7 +232,12 @@ TEST(SimulatedWorker, ErrorVisitsAreShortUnlessTheyAreLateErrors) {
     }
     ASSERT_GT(ratio.size(), 50u);
     EXPECT_NEAR(median(ratio), p.error_dwell_fraction.median, 0.12) << name;
+    medians.push_back(median(ratio));
   }
+  // A late error's aborted visit lasts over half the redone one; an average worker's, a
+  // fraction of it: the cause shows in the visits, not only in the profile's numbers.
+  EXPECT_LT(medians[0], 0.3);
+  EXPECT_GT(medians[1], 0.5);
 }
 
 TEST(SimulatedWorker, WorkLogIsOrderedAndMatchesTheWrist) {
@@ -400,6 +406,7 @@ TEST(SimulatedWorker, CloseSktWorkerPassesOverNeighbouringStations) {
 }
 
 TEST(SimulatedWorker, NoticeFollowsTheProfile) {
+  std::vector<double> rates;
   for (const char* name : {"skilled", "careless"}) {
     const WorkerProfile p = profile(name);
     SimulatedWorker dut(p, 8);
@@ -418,7 +425,11 @@ TEST(SimulatedWorker, NoticeFollowsTheProfile) {
     }
     EXPECT_NEAR(static_cast<double>(noticed) / n, p.notice_prob, 0.03) << name;
     EXPECT_NEAR(median(delays) / p.notice_delay.median, 1.0, 0.1) << name;
+    rates.push_back(static_cast<double>(noticed) / n);
   }
+  // A careless worker lets most wrong choices pass; a skilled one reports nearly all.
+  EXPECT_GT(rates[0], 0.9);
+  EXPECT_LT(rates[1], 0.5);
 }
 
 TEST(SimulatedWorker, NoticeDoesNotChangeTheMotion) {

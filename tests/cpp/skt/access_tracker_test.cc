@@ -56,6 +56,7 @@ TEST(TrackerParamsTest, ValidateAndToString) {
                ModelError);
   try {
     params(0.1, 0.2, -1).validate();
+    FAIL() << "max_gap_s = -1 accepted";
   } catch (const ModelError& e) {
     EXPECT_NE(std::string(e.what()).find("max_gap_s"), std::string::npos) << e.what();
   }

@@ -141,13 +141,28 @@ def test_seeded_sweep_never_picks_the_workers_station() -> None:
         inp.estimated_next_skt = int(rng.integers(-1, n))
         inp.task_executed_count = rng.integers(0, 3, 4)
         d = dut.decide(inp)
+        # Paper 000 §IV, recomputed from the input: a task's priority is the accesses of
+        # the SKTs at its station minus the times it ran; tasks at the worker's current or
+        # next SKT's station are excluded; the most needed (> 0) runs, ties to task 1 first.
+        stations = np.array([-1 if s is None else s for s in inp.skt_station])
+        accesses, ran = np.asarray(inp.skt_access_count), np.asarray(inp.task_executed_count)
+        need = np.array(
+            [accesses[stations == task_station[t]].sum() - ran[t - 1] for t in (1, 2, 3, 4)]
+        )
+        busy = {stations[k] for k in (inp.current_skt, inp.estimated_next_skt) if k >= 0}
+        may_run = np.array([task_station[t] not in busy for t in (1, 2, 3, 4)])
+        np.testing.assert_array_equal(d.priority, need)
+        np.testing.assert_array_equal(d.executable, may_run)
+        candidates = np.where(may_run & (need > 0), need, 0)
+        human_error = inp.current_skt >= 0 and inp.current_skt == inp.estimated_next_skt
+        expected = 0 if human_error or candidates.max() == 0 else int(np.argmax(candidates)) + 1
+        assert d.task == expected, (t, d.reason)
         if d.task == 0:
             continue
         chosen += 1
         for skt in (inp.current_skt, inp.estimated_next_skt):
             if skt >= 0 and inp.skt_station[skt] is not None:
                 assert inp.skt_station[skt] != task_station[d.task]
-        assert d.priority[d.task - 1] == d.priority[d.executable].max()
     assert chosen > 50
 
 

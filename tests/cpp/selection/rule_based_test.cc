@@ -2,8 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstdlib>
+#include <optional>
 #include <random>
 
 #include "common/error.h"
@@ -247,6 +249,10 @@ TEST(RuleBasedSweep, NeverChoosesATaskWhereTheWorkerIsOrGoesNext) {
   const int n = env ? std::atoi(env) : 5000;
   std::mt19937_64 rng(0x5e1ec7);
   RuleBasedSelector dut, twin;
+  // The study's tasks and their stations (paper 000 §VI.A): refill and supply at WS1.
+  const std::optional<Station> kTaskStation[kNumTasks] = {Station::kWs1, Station::kWs1,
+                                                          Station::kWs3, Station::kWs4};
+  std::array<int64_t, kNumTasks> served{};  // tasks the test ran to completion
   int chosen = 0, waited_error = 0;
   for (int trial = 0; trial < n; ++trial) {
     SelectionInput in;
@@ -275,6 +281,33 @@ TEST(RuleBasedSweep, NeverChoosesATaskWhereTheWorkerIsOrGoesNext) {
     EXPECT_EQ(d.task, e.task);
     EXPECT_EQ(d.reason, e.reason);
 
+    // Paper 000 §IV, recomputed here from the input: a task may run unless its station is
+    // the worker's current or next SKT's (or the robot cannot run it); its priority is the
+    // accesses of the SKTs at its station minus the times it ran; the robot waits on a
+    // human error, else runs the most needed task (> 0), ties to the lower task number.
+    std::array<double, kNumTasks> need{};
+    std::array<bool, kNumTasks> may_run{};
+    int expected = 0;  // task number, 0 = wait
+    for (int j = 0; j < kNumTasks; ++j) {
+      const int64_t ran = in.task_executed_count.empty() ? served[j] : in.task_executed_count[j];
+      need[j] = -static_cast<double>(ran);
+      for (size_t k = 0; k < in.skt_station.size(); ++k) {
+        if (in.skt_station[k] == kTaskStation[j]) need[j] += in.skt_access_count[k];
+      }
+      may_run[j] = in.robot_can_run.empty() || in.robot_can_run[j];
+      for (int skt : {in.current_skt, in.estimated_next_skt}) {
+        if (skt >= 0 && in.skt_station[skt] == kTaskStation[j]) may_run[j] = false;
+      }
+      if (may_run[j] && need[j] > 0 && (expected == 0 || need[j] > need[expected - 1])) {
+        expected = j + 1;
+      }
+      EXPECT_EQ(d.priority[j], need[j]) << "trial " << trial << " task " << j + 1;
+      EXPECT_EQ(d.executable[j], may_run[j]) << "trial " << trial << " task " << j + 1;
+    }
+    const bool same_skt = in.current_skt >= 0 && in.current_skt == in.estimated_next_skt;
+    if (same_skt || in.human_error) expected = 0;
+    ASSERT_EQ(static_cast<int>(d.task), expected) << "trial " << trial << ": " << d.to_string();
+
     const bool same = in.current_skt >= 0 && in.current_skt == in.estimated_next_skt;
     if (same || in.human_error) {
       EXPECT_EQ(d.task, Task::kWait);
@@ -290,19 +323,11 @@ TEST(RuleBasedSweep, NeverChoosesATaskWhereTheWorkerIsOrGoesNext) {
       }
     }
     const int i = static_cast<int>(d.task) - 1;
-    EXPECT_TRUE(d.executable[i]);
-    EXPECT_GT(d.priority[i], 0.0);
     if (!in.robot_can_run.empty()) {
       EXPECT_TRUE(in.robot_can_run[i]);
     }
-    for (int j = 0; j < kNumTasks; ++j) {
-      if (!d.executable[j]) continue;
-      EXPECT_LE(d.priority[j], d.priority[i]) << d.to_string();
-      if (d.priority[j] == d.priority[i]) {
-        EXPECT_GE(j, i) << d.to_string();  // ties to the lower task number
-      }
-    }
     // Serve the chosen task so later counts move, exercising the kept counts too.
+    ++served[i];
     dut.on_task_started(d.task, in.utime);
     dut.on_task_done(d.task, in.utime, true);
     twin.on_task_started(d.task, in.utime);

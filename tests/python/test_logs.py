@@ -175,26 +175,58 @@ def test_fixture_is_reproducible(tmp_path):
 
 
 def test_random_payload_corruption_never_raises(tmp_path):
-    """Seeded sweep: flip bytes in payloads; read() counts errors, never crashes."""
+    """Seeded sweep: flip bytes in payloads and cut some short. read() never crashes, reports
+    every event it was sure to find damaged, never an untouched one, and decodes each
+    untouched event to the very message make_fixtures.py wrote."""
     import lcm
 
     rng = np.random.default_rng(7)
     src = list(lcm.EventLog(str(FIXTURE), "r"))
+    # The fixture's own two bad events (make_fixtures.py): a foreign fingerprint and a
+    # cell_state_t cut short.
+    bad_in_fixture = {("FOREIGN_PING", 1_234_567 + 1_000_000), ("HRC_CELL", 6_000_000)}
+    assert {(ev.channel, ev.timestamp) for ev in src} >= bad_in_fixture
+    types = {t.__name__: t for t in vars(msg).values() if isinstance(t, type)}
     for trial in range(20):
         p = tmp_path / f"c{trial}.lcmlog"
         out = lcm.EventLog(str(p), "w")
+        sure, touched = set(bad_in_fixture), set(bad_in_fixture)
         for ev in src:
+            key = (ev.channel, ev.timestamp)
             data = bytearray(ev.data)
+            flipped = cut = False
             if rng.random() < 0.3:
                 i = int(rng.integers(0, len(data)))
                 data[i] ^= int(rng.integers(1, 256))
+                flipped = True
+                if i < 8:  # the fingerprint: no type matches any more
+                    sure.add(key)
             if rng.random() < 0.1:
                 data = data[: int(rng.integers(0, len(data) + 1))]
+                cut = len(data) < len(ev.data)
+                if cut and not flipped:  # every byte of a message is needed
+                    sure.add(key)
+            if flipped or cut:
+                touched.add(key)
             out.write_event(ev.timestamp, ev.channel, bytes(data))
         out.close()
         log = logs.read(p)
         assert log.events == 69
         assert sum(c.count for c in log.channels.values()) == 69
-        decoded = sum(len(c.messages) for c in log.channels.values())
-        assert decoded + log.decode_errors == 69
+        decoded = {
+            (c.name, ts): m
+            for c in log.channels.values()
+            for ts, m in zip(c.log_utime, c.messages, strict=True)
+        }
+        reported = {(ev.channel, ev.timestamp) for ev in src} - decoded.keys()
+        assert log.decode_errors == len(reported) == 69 - len(decoded)
+        assert sure <= reported, (trial, sure - reported)
+        assert reported <= touched, (trial, reported - touched)
+        for ev in src:
+            key = (ev.channel, ev.timestamp)
+            if key not in touched:
+                m = decoded[key]
+                assert type(m) is types[EXPECTED[ev.channel][0]], key
+                assert m.encode() == ev.data, key
+        assert len(sure) > 2 and len(touched) < 69  # the sweep damages some, spares most
     shutil.rmtree(tmp_path)

@@ -168,13 +168,16 @@ def test_every_task_completes_and_reports_deliveries():
 
 def test_safety_property_random_wrist_paths():
     """While the arm moves it is at least S_p from the wrist, or it approaches the wrist no
-    faster than the power-and-force-limiting speed (docs/safety.md)."""
-    from safety_check import Limits, geometry
+    faster than the power-and-force-limiting speed (docs/safety.md). Separations and speeds
+    come from safety_check's own forward kinematics and dense sampling, and the monitor's
+    closed-form separation must agree with them."""
+    from safety_check import ARM_SAMPLES, Limits, geometry
 
     arm = robot.ScaraParams()
     params = robot.ExecutorParams()
     vmax = params.safety.human_speed_mps
     lim = Limits.for_run(10000, 30.0, 1000.0)
+    sampling = 0.5 * max(arm.link_length) / ARM_SAMPLES  # how far samples can overestimate
     world = robot.ScaraWorld(arm)
     ctrl = robot.TaskSpaceController(arm, robot.ControllerParams())
     ex = robot.RobotTaskExecutor(world, ctrl, params)
@@ -182,7 +185,7 @@ def test_safety_property_random_wrist_paths():
     wrist = np.array([0.0, -0.1, 0.9])
     goal = wrist.copy()
     ex.start(1)
-    min_moving = np.inf
+    inside_sp = compared = 0
     for k in range(12000):
         if np.linalg.norm(goal - wrist) < 1e-3:
             goal = np.array(
@@ -192,13 +195,21 @@ def test_safety_property_random_wrist_paths():
         d = goal - wrist
         step = min(np.linalg.norm(d), speed * 1e-3)
         wrist = wrist + d / max(np.linalg.norm(d), 1e-12) * step
+        # The monitor sees the arm as it is before the step.
+        q, qd, holding = np.array(world.q), np.array(world.qd), world.held_object >= 0
         ex.step(wrist)
         if not ex.busy:
             ex.start(int(rng.integers(1, 3)))
         if k % 5 == 0:
-            q, qd = np.asarray(world.q), np.asarray(world.qd)
-            g = geometry(lim, q, qd, ex.state().holding, wrist, wrist)
+            g = geometry(lim, q, qd, holding, wrist, wrist)
+            assert g.separation - 1e-9 <= ex.separation_m <= g.separation + sampling + 1e-9, (
+                k,
+                g,
+                ex.separation_m,
+            )
+            compared += 1
             if g.v_r > 0.02:
-                min_moving = min(min_moving, ex.separation_m)
+                inside_sp += g.separation < lim.s_p(g.v_r)
                 assert g.separation >= lim.s_p(g.v_r) or g.toward <= lim.v_pfl, (k, g)
-    assert min_moving < 1.0
+    assert compared == 2400
+    assert inside_sp > 50  # the arm does move within S_p of the wrist: the PFL limit is tested

@@ -3,8 +3,11 @@
 // are believed, and the hand's contact measured in Bullet.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <random>
+#include <vector>
 
 #include "common/cell.h"
 #include "common/error.h"
@@ -19,7 +22,81 @@ namespace {
 
 constexpr double kDt = 0.001;
 
-// Hand computations with the defaults (docs/safety.md).
+// The reference the monitor is checked against, independent of its closed-form segment
+// distances: the arm's joints from its own planar forward kinematics, each link's centre
+// line and the forearm sampled densely, every pair of samples compared, point speeds by
+// finite differences of the joints. The geometry is docs/safety.md's: links are capsules
+// of link_radius_m (the tool grows by held_object_radius_m while holding), the forearm a
+// capsule of forearm_radius_m from elbow to wrist, the hand a sphere of hand_radius_m.
+struct Sampled {
+  double distance_m;     // a lower bound on the surface-to-surface distance [m]
+  double toward_mps;     // fastest approach of a link point toward the forearm [m/s]
+  double max_speed_mps;  // fastest point of the arm [m/s]
+};
+
+constexpr int kLinkSamples = 64, kForearmSamples = 41;
+
+using Joints = std::array<Eigen::Vector3d, 4>;  // base, elbow, wrist, tool [m]
+
+Joints planar_joints(const ScaraParams& arm, const Eigen::Vector3d& q) {
+  Joints j{arm.base_position};
+  double angle = 0.0;
+  for (int i = 0; i < 3; ++i) {
+    angle += q(i);
+    const Eigen::Vector3d along(std::cos(angle), std::sin(angle), 0.0);
+    j[i + 1] = j[i] + arm.link_length(i) * along;
+  }
+  return j;
+}
+
+std::vector<Eigen::Vector3d> link_samples(const ScaraParams& arm,
+                                          const Eigen::Vector3d& q) {
+  const Joints j = planar_joints(arm, q);
+  std::vector<Eigen::Vector3d> pts;
+  for (int i = 0; i < 3; ++i) {
+    for (int k = 0; k < kLinkSamples; ++k) {
+      pts.push_back(j[i] + (k / double(kLinkSamples)) * (j[i + 1] - j[i]));
+    }
+  }
+  pts.push_back(j[3]);
+  return pts;
+}
+
+Sampled sampled(const ScaraParams& arm, const SafetyParams& p, const Eigen::Vector3d& q,
+                const Eigen::Vector3d& qd, const HumanPose& h, bool holding) {
+  const auto a = link_samples(arm, q);
+  const double dt = 1e-7;
+  const auto ahead = link_samples(arm, q + dt * qd);
+  const Eigen::Vector3d e = h.wrist - h.elbow;
+  std::vector<Eigen::Vector3d> body;
+  for (int k = 0; k < kForearmSamples; ++k) {
+    body.push_back(h.elbow + (k / double(kForearmSamples - 1)) * e);
+  }
+  Sampled out{INFINITY, -INFINITY, 0.0};
+  for (size_t i = 0; i < a.size(); ++i) {
+    const bool tool = i + 1 == a.size();
+    const double r = p.link_radius_m + (tool && holding ? p.held_object_radius_m : 0.0);
+    const Eigen::Vector3d v = (ahead[i] - a[i]) / dt;
+    out.max_speed_mps = std::max(out.max_speed_mps, v.norm());
+    for (const Eigen::Vector3d& b : body) {
+      const double d = (b - a[i]).norm() - r - p.forearm_radius_m;
+      out.distance_m = std::min(out.distance_m, d);
+    }
+    const double to_hand = (h.wrist - a[i]).norm() - r - p.hand_radius_m;
+    out.distance_m = std::min(out.distance_m, to_hand);
+    // The forearm's nearest point: the sample's projection onto the elbow-wrist line.
+    const double e2 = e.squaredNorm();
+    const double u = e2 > 0.0 ? std::clamp((a[i] - h.elbow).dot(e) / e2, 0.0, 1.0) : 1.0;
+    const Eigen::Vector3d gap = h.elbow + u * e - a[i];
+    const double toward = gap.norm() > 1e-9 ? v.dot(gap.normalized()) : v.norm();
+    out.toward_mps = std::max(out.toward_mps, toward);
+  }
+  // The true closest points are within half a sample spacing of a sample on each side.
+  const double link_step = arm.link_length.maxCoeff() / kLinkSamples;
+  out.distance_m -= 0.5 * (link_step + e.norm() / (kForearmSamples - 1));
+  return out;
+}
+
 TEST(SafetyParams, ProtectiveDistanceIsIso15066WithAnHonestHandSpeedAndReactionTime) {
   const SafetyParams p;
   EXPECT_GE(p.human_speed_mps, 1.6);  // ISO/TS 15066 §5.5.4: at least 1.6 m/s
@@ -136,6 +213,52 @@ TEST(ArmProximity, DistanceToTheForearmIsSurfaceToSurface) {
   EXPECT_NEAR(arm_proximity(arm, p, q, Eigen::Vector3d(0, 0, 1), h, false).max_speed_mps, 0.1, 1e-9);
 }
 
+// The monitor's closed-form closest points against the dense sampling, over seeded random
+// arm states and forearms (some touching the arm, some far).
+TEST(ArmProximity, AgreesWithDenseSamplingOverSeededRandomStates) {
+  const ScaraParams arm;
+  const SafetyParams p;
+  std::mt19937_64 rng(4242);
+  std::uniform_real_distribution<double> angle(-M_PI, M_PI), rate(-1.5, 1.5),
+      unit(-1.0, 1.0);
+  double worst_toward = 0.0;
+  int clear = 0;
+  for (int trial = 0; trial < 2000; ++trial) {
+    const Eigen::Vector3d q(angle(rng), angle(rng), angle(rng));
+    const Eigen::Vector3d qd(rate(rng), rate(rng), rate(rng));
+    // A wrist near a random point of the arm, the elbow 0.27 m away, any direction.
+    const auto j = planar_joints(arm, q);
+    const int link = trial % 3;
+    const double t = 0.5 * (1.0 + unit(rng));
+    const Eigen::Vector3d on_arm = j[link] + t * (j[link + 1] - j[link]);
+    const Eigen::Vector3d wrist =
+        on_arm + 0.3 * Eigen::Vector3d(unit(rng), unit(rng), unit(rng));
+    const Eigen::Vector3d elbow =
+        wrist + 0.27 * Eigen::Vector3d(unit(rng), unit(rng), unit(rng)).normalized();
+    const HumanPose h{wrist, elbow};
+    const bool holding = trial % 4 == 0;
+    const ArmProximity x = arm_proximity(arm, p, q, qd, h, holding);
+    const Sampled ref = sampled(arm, p, q, qd, h, holding);
+    const double spacing =
+        0.5 * (arm.link_length.maxCoeff() / kLinkSamples + 0.27 / (kForearmSamples - 1));
+    ASSERT_GE(x.distance_m, ref.distance_m - 1e-9) << "trial " << trial;
+    ASSERT_LE(x.distance_m, ref.distance_m + 2.0 * spacing + 1e-9) << "trial " << trial;
+    ASSERT_NEAR(x.max_speed_mps, ref.max_speed_mps, 1e-5) << "trial " << trial;
+    // The monitor takes 9 points a link (the reference 65): they agree on the approach
+    // speed while the arm is clear of the forearm. Within a few cm (or overlapping) the
+    // direction to the forearm turns fast along a link and 9 points see less of it.
+    if (x.distance_m > 0.02) {
+      const double diff = std::abs(x.toward_speed_mps - ref.toward_mps);
+      worst_toward = std::max(worst_toward, diff);
+      ASSERT_NEAR(x.toward_speed_mps, ref.toward_mps, 0.02 * ref.max_speed_mps + 1e-6)
+          << "trial " << trial;
+      ++clear;
+    }
+  }
+  EXPECT_GT(clear, 1000);
+  RecordProperty("worst_toward_difference_mps", std::to_string(worst_toward));
+}
+
 // The arm with its executor and a hand the monitor sees.
 struct Arm {
   explicit Arm(double cruise_mps) {
@@ -165,11 +288,12 @@ RefillRun refill(double cruise_mps, const HumanPose& h, bool seen) {
   RefillRun r;
   for (int k = 0; k < 40000 && a.dut->busy(); ++k) {
     a.dut->step(seen ? &h : nullptr, seen);
-    const ArmProximity x = arm_proximity(a.arm, sp, a.world.q(), a.world.qd(), h,
-                                         a.world.held_object() >= 0);
+    if (k % 4 != 0) continue;
+    const bool holding = a.world.held_object() >= 0;
+    const Sampled x = sampled(a.arm, sp, a.world.q(), a.world.qd(), h, holding);
     r.max_speed = std::max(r.max_speed, x.max_speed_mps);
     if (x.distance_m < sp.protective_distance_m(x.max_speed_mps, kDt)) {
-      r.max_toward_inside = std::max(r.max_toward_inside, x.toward_speed_mps);
+      r.max_toward_inside = std::max(r.max_toward_inside, x.toward_mps);
     }
   }
   r.status = a.dut->progress().status;
@@ -199,22 +323,26 @@ TEST(SpeedSeparationMonitor, AProtectiveStopStopsTheArmWithinTsAndSs) {
     Arm a(cruise);
     const SafetyParams& sp = a.dut->params().safety;
     a.dut->start(Task::kRefillBlocks);
-    const Eigen::Vector3d far(0.0, -1.4, 1.0);
+    const HumanPose far{{0.0, -1.4, 1.0}, {0.0, -1.4, 1.0}};
     double v0 = 0.0;
     for (int k = 0; k < 20000 && a.dut->busy(); ++k) {  // until the tool is at its fastest
       a.dut->step(nullptr, false);
-      const double v = arm_proximity(a.arm, sp, a.world.q(), a.world.qd(), far, false).max_speed_mps;
+      const double v =
+          sampled(a.arm, sp, a.world.q(), a.world.qd(), far, false).max_speed_mps;
       if (v < v0 && v0 > 0.5 * cruise) break;
       v0 = std::max(v0, v);
     }
-    const auto start = joint_points(a.arm, a.world.q());
+    const auto start = planar_joints(a.arm, a.world.q());
     int steps = 0;
     double travelled = 0.0;
     for (; steps < 2000; ++steps) {
       a.dut->step(nullptr, true);  // worker present but unseen
-      const auto now = joint_points(a.arm, a.world.q());
-      for (int i = 1; i <= kNumJoints; ++i) travelled = std::max(travelled, (now[i] - start[i]).norm());
-      if (arm_proximity(a.arm, sp, a.world.q(), a.world.qd(), far, false).max_speed_mps < 0.01) break;
+      const auto now = planar_joints(a.arm, a.world.q());
+      for (int i = 1; i <= 3; ++i) {
+        travelled = std::max(travelled, (now[i] - start[i]).norm());
+      }
+      const Sampled now_s = sampled(a.arm, sp, a.world.q(), a.world.qd(), far, false);
+      if (now_s.max_speed_mps < 0.01) break;
     }
     EXPECT_LE(steps * kDt, sp.stopping_time_s) << "cruise " << cruise;
     EXPECT_LE(travelled, v0 * sp.stopping_time_s) << "cruise " << cruise << " v0 " << v0;
@@ -305,16 +433,17 @@ TEST(SpeedSeparationMonitor, SeparationOrPflHoldsOverSeededRandomHandPaths) {
       }
       const HumanPose h = forearm_at(wrist);
       a.dut->step(&h, true);
-      const ArmProximity x = arm_proximity(a.arm, sp, a.world.q(), a.world.qd(), h,
-                                           a.world.held_object() >= 0);
+      if (k % 5 != 0) continue;
+      const bool holding = a.world.held_object() >= 0;
+      const Sampled x = sampled(a.arm, sp, a.world.q(), a.world.qd(), h, holding);
       if (x.max_speed_mps < 0.01) continue;
       if (x.distance_m >= sp.protective_distance_m(x.max_speed_mps, kDt)) continue;
       ++inside;
-      ASSERT_LE(x.toward_speed_mps, v_pfl)
+      ASSERT_LE(x.toward_mps, v_pfl)
           << "trial " << trial << " step " << k << " separation " << x.distance_m;
     }
   }
-  EXPECT_GT(inside, 1000);  // the arm does move inside S_p, near the hand
+  EXPECT_GT(inside, 200);  // the arm does move inside S_p, near the hand
 }
 
 }  // namespace

@@ -28,4 +28,5 @@ echo "== pytest"
 # CI draws one fixed hypothesis seed, so a failing run can be repeated as it was; the
 # property tests search anew on a developer's machine, and scripts/safety_sweep.py and
 # scripts/fuzz_decoders.sh sweep far more cases than the suite.
-.venv/bin/python -m pytest -q --hypothesis-seed=0
+# HRC_CI=1: a test that skips fails (tests/python/conftest.py): the set-up installs all it needs.
+HRC_CI=1 .venv/bin/python -m pytest -q --hypothesis-seed=0

@@ -1,8 +1,10 @@
-"""Shared fixtures: seeded synthetic wrist trajectories with known work areas, data paths."""
+"""Shared fixtures: seeded synthetic wrist trajectories with known work areas, data paths,
+and the rule that a test never skips for something the set-up provides."""
 
 from __future__ import annotations
 
 import os
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +12,93 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[2]
 TEST_DATA = REPO / "tests" / "data"
+LCM_JAR = Path("/usr/share/java/lcm.jar")
+#: scripts/test.sh sets HRC_CI=1: there every skip is a failure, the recorded data included.
+CI = os.environ.get("HRC_CI") == "1"
+
+
+def require(ok: bool, missing: str, fix: str) -> None:
+    """Fails the calling test (or module) when something scripts/setup.sh provides is
+    missing, naming it and the set-up step: such a test never skips."""
+    if not ok:
+        pytest.fail(f"missing {missing}: {fix}", pytrace=False)
+
+
+def require_runtime() -> None:
+    """The C++ runtime, simulated worker and fitting layer bound in hrc_cpp._core."""
+    from hrc_cpp._core import estimation, runtime, sim, skt
+
+    bound = all(
+        hasattr(m, name)
+        for m, name in [
+            (runtime, "EmbeddedRun"),
+            (sim, "profiles"),
+            (skt, "track"),
+            (estimation, "ConditionalMarkov"),
+        ]
+    )
+    require(
+        bound,
+        "a binding of hrc_cpp._core (runtime, sim, skt or estimation)",
+        "scripts/setup.sh builds and installs the whole package into .venv",
+    )
+
+
+def require_lcm_tools() -> None:
+    """Java with LCM's jar (the TCP hub) and Debian's lcm-logger."""
+    gone = [
+        name
+        for name, ok in [
+            ("java", shutil.which("java") is not None),
+            (str(LCM_JAR), LCM_JAR.exists()),
+            ("lcm-logger", shutil.which("lcm-logger") is not None),
+        ]
+        if not ok
+    ]
+    require(
+        not gone,
+        ", ".join(gone),
+        "scripts/setup.sh installs default-jdk-headless, liblcm-java and liblcm-bin",
+    )
+
+
+def require_shared_data() -> Path:
+    """The recorded human-assembly data; missing, it fails under CI and skips elsewhere."""
+    d = shared_data_dir()
+    if d is None:
+        message = (
+            "the recorded human-assembly data (human_assembly/**/trial*.txt) is missing: set "
+            f"HRC_SHARED_DATA or place it at {REPO.parent / 'shared' / 'data'}"
+        )
+        if CI:
+            pytest.fail(message, pytrace=False)
+        pytest.skip(message, allow_module_level=True)
+    return d
+
+
+@pytest.fixture
+def runtime_bound() -> None:
+    """Use as ``@pytest.mark.usefixtures("runtime_bound")``: see require_runtime."""
+    require_runtime()
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    """Under CI a skipped test fails: everything the suite needs is set up there."""
+    report = (yield).get_result()
+    if CI and report.skipped and not hasattr(report, "wasxfail"):
+        reason = report.longrepr[2] if isinstance(report.longrepr, tuple) else report.longrepr
+        report.outcome = "failed"
+        report.longrepr = f"skipped under HRC_CI=1, where nothing may be missing: {reason}"
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_make_collect_report(collector):
+    """Under CI a module that skips itself fails too."""
+    report = (yield).get_result()
+    if CI and report.skipped:
+        report.outcome = "failed"
+
 
 #: Work areas of the synthetic cell [m]: four table spots 12-25 cm apart.
 CENTRES = np.array(

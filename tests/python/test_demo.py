@@ -77,17 +77,7 @@ def test_synthetic_demo_rejects_zero_tasks(tmp_path):
         study.synthetic_demo(tmp_path, tasks=0, quiet=True)
 
 
-def _fit_ready() -> bool:
-    try:
-        import hrc_cpp.fit  # noqa: F401
-        import hrc_cpp.model  # noqa: F401
-        from hrc_cpp._core import estimation, skt
-    except ImportError:
-        return False
-    return hasattr(skt, "track") and hasattr(estimation, "ConditionalMarkov")
-
-
-needs_fit = pytest.mark.skipif(not _fit_ready(), reason="fitting layer not in this build")
+needs_fit = pytest.mark.usefixtures("runtime_bound")  # the fitting layer is bound with it
 
 
 @needs_fit
@@ -122,9 +112,7 @@ def test_hrc_demo_synthetic_cli(tmp_path, capsys):
     assert (tmp_path / "timeline_task_00.png").is_file()
 
 
-needs_runtime = pytest.mark.skipif(
-    not study.runtime_available(), reason="C++ runtime not bound in this build"
-)
+needs_runtime = pytest.mark.usefixtures("runtime_bound")
 
 
 @needs_runtime

@@ -540,9 +540,7 @@ def test_no_message_names_a_command_that_does_not_exist():
 
 # -- hrc run: a new folder moved into place; partial runs marked -----------------------
 
-needs_runtime = pytest.mark.skipif(
-    not study.runtime_available(), reason="C++ runtime not bound in this build"
-)
+needs_runtime = pytest.mark.usefixtures("runtime_bound")
 RUN_TOML = textwrap.dedent(
     """\
     mode = "operator"

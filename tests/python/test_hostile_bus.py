@@ -5,7 +5,6 @@ clean embedded run, every process counts what it refused and exits with status 3
 from __future__ import annotations
 
 import json
-import shutil
 import signal
 import struct
 import subprocess
@@ -15,6 +14,7 @@ from pathlib import Path
 
 import lcm
 import pytest
+from conftest import require_lcm_tools
 from hrc_cpp.msg import selection_decision_t, sim_clock_t, skeleton_t
 from lcm_hub import free_port, wait_port
 from test_runtime import (
@@ -97,11 +97,8 @@ def _without(log: Path, drop: set[bytes]) -> Path:
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(
-    not LCM_JAR.exists() or shutil.which("java") is None or shutil.which("lcm-logger") is None,
-    reason="needs java, lcm.jar and lcm-logger (scripts/setup.sh)",
-)
 def test_hostile_messages_into_lockstep_processes_leave_the_clean_decisions(tmp_path):
+    require_lcm_tools()
     model = station_model(tmp_path / "m")
     seed, duration = 9, 20.0
     embedded_log = tmp_path / "embedded.lcmlog"

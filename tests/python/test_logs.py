@@ -150,7 +150,8 @@ def test_export_csv(tmp_path):
 
 
 def test_export_parquet(tmp_path):
-    pq = pytest.importorskip("pyarrow.parquet")
+    import pyarrow.parquet as pq  # scripts/requirements.txt
+
     files = logs.export(FIXTURE, tmp_path, "parquet")
     assert len(files) == 8
     t = pq.read_table(tmp_path / "HRC_DECISION.parquet")

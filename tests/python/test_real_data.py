@@ -1,30 +1,31 @@
 """Fit quality on the recorded human-assembly wrist data (paper 000 §III.B).
 
 Targets (averaged over trials fitted and evaluated on themselves): at least 80 % of dwell
-frames and at most 40 % of transit frames inside access intervals. Skipped when the data
-directory is absent (set HRC_SHARED_DATA to point at it).
+frames and at most 40 % of transit frames inside access intervals. Found at
+$HRC_SHARED_DATA or ../shared/data beside the repository; missing, these tests fail under CI
+(HRC_CI=1) and skip elsewhere.
 """
 
 from __future__ import annotations
 
 import pytest
-from conftest import shared_data_dir
+from conftest import require_shared_data
 from hrc_cpp import evaluate
 from hrc_cpp.io import read_human_assembly
 
-DATA = shared_data_dir()
-pytestmark = pytest.mark.skipif(
-    DATA is None, reason="recorded data not found: set HRC_SHARED_DATA or place ../shared/data"
-)
+
+@pytest.fixture(scope="module")
+def data():
+    return require_shared_data()
 
 
 @pytest.fixture(scope="module")
-def rows():
-    return evaluate.fit_quality(DATA)
+def rows(data):
+    return evaluate.fit_quality(data)
 
 
-def test_reading_real_trials_skips_few_frames():
-    for f in sorted(DATA.rglob("trial*.txt")):
+def test_reading_real_trials_skips_few_frames(data):
+    for f in sorted(data.rglob("trial*.txt")):
         tr = read_human_assembly(f)
         r = tr.report
         assert r.frames_used >= 0.95 * r.frames_read, r.summary()

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import signal
 import subprocess
 import time
@@ -14,16 +13,13 @@ from pathlib import Path
 
 import lcm
 import pytest
+from conftest import LCM_JAR, require, require_lcm_tools, require_runtime
 from hrc_cpp import ModelError
+from hrc_cpp._core import runtime
+from hrc_cpp.msg import selection_decision_t
 from lcm_hub import free_port, wait_port
 
-runtime = pytest.importorskip("hrc_cpp._core").runtime
-if not hasattr(runtime, "EmbeddedRun"):
-    pytest.skip("runtime binding not in this build", allow_module_level=True)
-
-from hrc_cpp.msg import selection_decision_t  # noqa: E402
-
-LCM_JAR = Path("/usr/share/java/lcm.jar")
+require_runtime()
 STATIONS = {  # default hrc::CellLayout work positions [m]
     "WS1": (-0.40, 0.20, 0.80),
     "WS2": (0.00, -0.10, 0.80),
@@ -146,17 +142,13 @@ def _runtime_binary() -> Path:
     import hrc_cpp
 
     p = Path(hrc_cpp.__file__).parent / "bin" / "hrc_runtime"
-    if not p.exists():
-        pytest.skip("hrc_runtime is not installed next to hrc_cpp")
+    require(p.exists(), f"hrc_runtime ({p})", "scripts/setup.sh installs it next to hrc_cpp")
     return p
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(
-    not LCM_JAR.exists() or shutil.which("java") is None or shutil.which("lcm-logger") is None,
-    reason="needs java, lcm.jar and lcm-logger (scripts/setup.sh)",
-)
 def test_lockstep_processes_through_tcp_hub_match_embedded(tmp_path):
+    require_lcm_tools()
     model = station_model(tmp_path / "m")
     seed, duration = 9, 20.0
     embedded_log = tmp_path / "embedded.lcmlog"

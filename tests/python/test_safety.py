@@ -8,18 +8,15 @@ geometry; scripts/safety_sweep.py runs the same property over thousands of runs.
 
 from __future__ import annotations
 
-import pytest
+from conftest import require_runtime
+from hrc_cpp import profiles
+from hrc_cpp._core import robot, runtime
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from safety_check import Limits, check_log, peak_wrist_speed
+from test_runtime import station_model
 
-core = pytest.importorskip("hrc_cpp._core")
-runtime, sim, robot = core.runtime, core.sim, core.robot
-if not hasattr(runtime, "EmbeddedRun"):
-    pytest.skip("runtime binding not in this build", allow_module_level=True)
-
-from hrc_cpp import profiles  # noqa: E402
-from safety_check import Limits, check_log, peak_wrist_speed  # noqa: E402
-from test_runtime import station_model  # noqa: E402
+require_runtime()
 
 
 def test_fast_reach_peaks_over_2_mps_and_v_h_bounds_every_profile():

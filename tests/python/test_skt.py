@@ -1,10 +1,10 @@
 """hrc_cpp._core.skt: SKT access against a numpy reference, shapes, copies, tracking."""
 
-import tracemalloc
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import require_shared_data
 from hrc_cpp import _core
 
 skt = _core.skt
@@ -98,20 +98,37 @@ def test_bad_models_and_shapes():
     assert [s.access_radius for s in dut] == [1.0]
 
 
+def _peak_rss_growth(f) -> int:
+    """By how many bytes the process's peak resident memory rose while f() ran: Linux's
+    VmHWM, reset to the current size first (clear_refs 5). Sees every copy, numpy's or the
+    C++ heap's, once its pages are touched."""
+
+    def status(key: str) -> int:
+        line = next(
+            x for x in Path("/proc/self/status").read_text().splitlines() if x.startswith(key)
+        )
+        return int(line.split()[1]) * 1024
+
+    Path("/proc/self/clear_refs").write_text("5")
+    before = status("VmRSS:")
+    f()
+    return status("VmHWM:") - before
+
+
 def test_zero_copy_for_contiguous_and_copy_otherwise():
     rng = np.random.default_rng(3)
     skts = random_skts(rng, 4)
     dut = skt.SktSet(skts)
-    points = random_points(rng, skts, 1_000_000)  # 24 MB
+    points = random_points(rng, skts, 2_000_000)  # 48 MB
     dut.access(points[:10])  # warm up
-    tracemalloc.start()
-    try:
-        got = dut.access(points)
-        _, peak = tracemalloc.get_traced_memory()
-    finally:
-        tracemalloc.stop()
-    # The int32 result is 4 MB; a copy of the input would add 24 MB.
-    assert peak < 8_000_000, peak
+    result: list[np.ndarray] = []
+    grew = _peak_rss_growth(lambda: result.append(dut.access(points)))
+    got = result[0]
+    # The int32 result is 8 MB; a copy of the input would add 48 MB.
+    assert grew < 16_000_000, grew
+    # The copy a Fortran-ordered input needs is seen, so the measurement can see one.
+    fortran = np.asfortranarray(points)
+    assert _peak_rss_growth(lambda: dut.access(fortran)) > 40_000_000
 
     # Non-contiguous and non-float64 inputs are copied, not refused.
     wide = np.zeros((len(points), 6))
@@ -119,7 +136,6 @@ def test_zero_copy_for_contiguous_and_copy_otherwise():
     strided = wide[:, ::2]
     assert not strided.flags.c_contiguous
     np.testing.assert_array_equal(dut.access(strided), got)
-    fortran = np.asfortranarray(points)
     np.testing.assert_array_equal(dut.access(fortran), got)
     np.testing.assert_array_equal(
         dut.mahalanobis(points[::7]), dut.mahalanobis(np.ascontiguousarray(points[::7]))
@@ -194,17 +210,13 @@ def test_track_equals_tracker_loop():
         skt.track(skt.SktSet(skts), params, np.array([5, 5]), np.zeros((2, 3)))
 
 
-SHARED_DATA = Path("/work/shared/data/human_assembly/Task1")
-
-
 @pytest.mark.parametrize("trial", ["Human1/trial1", "Human2/trial2"])
 def test_real_wrist_recording(trial):
     """SKTs fitted by a GaussianMixture to a recorded right wrist (paper 000 §III.B), then
     the work log of the same recording. The frame rate is not stated by the source; 30 Hz
     is assumed."""
-    path = SHARED_DATA / f"{trial}.txt"
-    if not path.exists():
-        pytest.skip(f"{path} not available")
+    path = require_shared_data() / "Task1" / f"{trial}.txt"
+    assert path.is_file(), f"{path}: the recorded data is incomplete"
     from sklearn.mixture import GaussianMixture
 
     wrist = np.ascontiguousarray(np.loadtxt(path)[:, 3:6])  # right wrist XYZ [m]

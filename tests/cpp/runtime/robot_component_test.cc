@@ -13,6 +13,8 @@
 #include <random>
 
 #include "common/error.h"
+#include "robot/params.h"
+#include "robot/safety.h"
 #include "runtime/bus.h"
 #include "runtime/robot_component.h"
 #include "runtime/world.h"
@@ -194,7 +196,15 @@ TEST_F(RobotComponentTest, StopsForAWristWithinTheSeparationDistanceAndResumes) 
   EXPECT_EQ(dut_.task(), Task::kRetrieveWs3);
   ASSERT_FALSE(states_.empty());
   EXPECT_LT(states_.back().speed_scale, 1e-6);  // stopped (the monitor ramps down)
-  EXPECT_LT(states_.back().separation_m, 0.3);
+  // The tool stopped at the hand, by its reported pose; the reported separation is no more
+  // than the tool's own surface distance to the hand.
+  const robot::SafetyParams sp;
+  const Eigen::Vector3d hand(ws3.x(), ws3.y(), 0.95);
+  const Eigen::Vector3d tool(states_.back().y[0], states_.back().y[1],
+                             robot::ScaraParams{}.base_position.z());
+  EXPECT_LT((tool - hand).norm(), 0.3);
+  EXPECT_LE(states_.back().separation_m,
+            (tool - hand).norm() - sp.link_radius_m - sp.hand_radius_m + 1e-9);
   EXPECT_LT(Eigen::Vector3d(states_.back().qd[0], states_.back().qd[1], states_.back().qd[2]).norm(),
             0.05);
   bool slowed = false;

@@ -1,4 +1,4 @@
-"""Read one task's LCM log: the lcm-spy view, per-channel columns, CSV export, a timeline.
+"""Read one task's LCM log: the lcm-spy view, per-channel DataFrames, CSV export, a timeline.
 
 python examples/analyse_log.py out/tiny/skilled/evaluation/task_00.lcmlog out/analysis
 python examples/analyse_log.py tests/data/cell_small.lcmlog /tmp/analysis
@@ -9,20 +9,16 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import numpy as np
 from hrc_cpp import logs, timeline
 
 
 def main(log_path: str, out_dir: str) -> int:
     print(logs.format_summary(logs.summary(log_path)))
     log = logs.read(log_path)
-    cell = log.channels.get(logs.CELL)
-    if cell and cell.messages:
-        c = cell.columns()
-        print(
-            f"achievement rate: {c['achievement_rate'][-1]:.3f} at the end "
-            f"(max {np.max(c['achievement_rate']):.3f})"
-        )
+    frames = log.frames()
+    if logs.CELL in frames:
+        rate = frames[logs.CELL]["achievement_rate"]
+        print(f"achievement rate: {rate.iloc[-1]:.3f} at the end (max {rate.max():.3f})")
     decisions = log.messages(logs.DECISION)
     waits = sum(d.human_error for d in decisions)
     print(f"{len(decisions)} decisions, {waits} waited for a human error")

@@ -4,9 +4,65 @@ its logs, and run paper 001's learning space robot."""
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
+from collections.abc import Iterator
 
 from hrc_cpp import HrcError
+
+
+class HelpFormatter(argparse.HelpFormatter):
+    """Every option's default in its help, unless the help already says it or there is
+    none to say (a flag, no default)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help or ""
+        d = action.default
+        said = {f"({d})"} | ({f"({d:g})"} if isinstance(d, float) else set())
+        if (
+            "default" in text
+            or any(x in text for x in said)
+            or d is None
+            or d is argparse.SUPPRESS
+            or isinstance(d, bool)
+            or d == ""
+            or action.nargs == 0
+            or not (action.option_strings or action.nargs in ("?", "*"))
+        ):
+            return action.help
+        return f"{text} (default: %(default)s)" if text else "default: %(default)s"
+
+
+def subparsers(
+    parser: argparse.ArgumentParser, name: str = "hrc"
+) -> Iterator[tuple[str, argparse.ArgumentParser]]:
+    """(command line, parser) of ``parser`` and of every subcommand under it, depth first."""
+    yield name, parser
+    for a in parser._actions:
+        if isinstance(a, argparse._SubParsersAction):
+            for n, p in a.choices.items():
+                yield from subparsers(p, f"{name} {n}")
+
+
+# One name per kind of value, for the options that do not name theirs.
+_METAVARS = {"out": "DIR", "model": "DIR", "config": "FILE", "lcm_url": "URL", "seed": "N"}
+
+
+def _is_group(p: argparse.ArgumentParser) -> bool:
+    return any(isinstance(a, argparse._SubParsersAction) for a in p._actions)
+
+
+def _add_verbosity(p: argparse.ArgumentParser, default: object) -> None:
+    p.add_argument(
+        "-v", "--verbose", action="count", default=default, help="more messages (-vv: debug)"
+    )
+    p.add_argument(
+        "-q",
+        "--quiet",
+        action="count",
+        default=default,
+        help="only warnings and errors, no progress bar",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -19,6 +75,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser = argparse.ArgumentParser(prog="hrc", description=__doc__)
     parser.add_argument("--version", action="version", version=f"hrc {__version__}")
+    _add_verbosity(parser, 0)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     cli_model.register(sub)  # fit, show, worklog
     cli_cell.register(sub)  # demo, run, log, spy
@@ -29,13 +86,66 @@ def build_parser() -> argparse.ArgumentParser:
     truss.register(sub)  # truss (paper 001 §II–III)
     space_cli.register(sub)  # replan
     experiment_cli.register(sub)  # study
+    # One style for every subcommand: defaults shown, positionals in capitals like the
+    # options' metavars, -v / -q accepted after the subcommand too (hrc run -q ...).
+    for _, p in subparsers(parser):
+        p.formatter_class = HelpFormatter
+        for a in p._actions:
+            if a.metavar is not None or a.dest == argparse.SUPPRESS or a.choices:
+                continue
+            if not a.option_strings:
+                a.metavar = a.dest.upper()
+            elif a.nargs != 0:
+                a.metavar = _METAVARS.get(a.dest)
+        if p is not parser and not _is_group(p):
+            _add_verbosity(p, argparse.SUPPRESS)
     return parser
+
+
+class _Formatter(logging.Formatter):
+    """Progress as it is; warnings and errors, and debug lines, named as such."""
+
+    def format(self, record: logging.LogRecord) -> str:
+        text = super().format(record)
+        if record.levelno == logging.INFO:
+            return text
+        if record.levelno == logging.DEBUG:
+            return f"debug: {record.name}: {text}"
+        return f"{record.levelname.lower()}: {text}"
+
+
+class _StderrHandler(logging.StreamHandler):
+    """A handler on whatever ``sys.stderr`` is when a record comes (it may be replaced)."""
+
+    @property
+    def stream(self):  # type: ignore[override]
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, value: object) -> None:
+        pass
+
+
+def setup_logging(verbose: int = 0, quiet: int = 0) -> int:
+    """Send the hrc_cpp loggers to stderr at INFO, one step down per ``-v`` and up per
+    ``-q``; returns the level. Replaces the handler an earlier call installed."""
+    level = min(max(logging.INFO + 10 * (quiet - verbose), logging.DEBUG), logging.CRITICAL)
+    log = logging.getLogger("hrc_cpp")
+    for h in [h for h in log.handlers if getattr(h, "hrc_cli", False)]:
+        log.removeHandler(h)
+    handler = _StderrHandler()
+    handler.hrc_cli = True  # type: ignore[attr-defined]
+    handler.setFormatter(_Formatter())
+    log.addHandler(handler)
+    log.setLevel(level)
+    return level
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run one ``hrc`` command. A failure is one line on stderr, ``hrc COMMAND: error:
     what (file, field) and what to do``, and exit status 1 (130 when interrupted)."""
     args = build_parser().parse_args(argv)
+    setup_logging(args.verbose, args.quiet)
     command = " ".join(
         str(c) for c in (args.command, getattr(args, "log_command", None)) if c is not None
     )

@@ -9,15 +9,17 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import shlex
 import shutil
 import signal
 import subprocess
-import sys
 from pathlib import Path
 
 from hrc_cpp import HrcError, InputError
+
+logger = logging.getLogger(__name__)
 
 JAVA_DIRS = (Path("/usr/share/java"), Path("/usr/local/share/java"))
 
@@ -31,12 +33,17 @@ def register(sub: argparse._SubParsersAction) -> None:
         "cell model, then tasks before learning, with logs and timeline "
         "pictures in --out.",
     )
-    p.add_argument("--out", type=Path, default=Path("out/demo"), help="output directory")
-    p.add_argument("--seed", type=int, default=1, help="base seed of every random draw")
+    p.add_argument(
+        "--out", type=Path, default=Path("out/demo"), metavar="DIR", help="output directory"
+    )
+    p.add_argument(
+        "--seed", type=int, default=1, metavar="N", help="base seed of every random draw"
+    )
     p.add_argument(
         "--tasks",
         type=int,
         default=None,
+        metavar="N",
         help="tasks per profile and phase (default: the demo's own)",
     )
     p.add_argument(
@@ -49,11 +56,22 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "run",
         help="run the cell as a TOML configuration says",
-        description="Run the demonstration and evaluation phases a run "
-        "configuration describes (see hrc_cpp.config).",
+        description="Run the demonstration and evaluation phases a run configuration "
+        "describes (see hrc_cpp.config), with a progress bar on a terminal. The run is "
+        "written beside --out and moved into place when every task is done; Ctrl-C (or "
+        "SIGTERM) stops it after the task that is running and leaves the finished tasks "
+        "in OUT.partial, marked PARTIAL.",
     )
-    p.add_argument("--config", type=Path, required=True, help="TOML run configuration")
-    p.add_argument("--out", type=Path, default=None, help="output directory (overrides out_dir)")
+    p.add_argument(
+        "--config", type=Path, required=True, metavar="FILE", help="TOML run configuration"
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="output directory (default: the configuration's out_dir)",
+    )
     p.add_argument(
         "--force",
         action="store_true",
@@ -61,21 +79,44 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.set_defaults(func=cmd_run)
 
-    p = sub.add_parser("log", help="read LCM logs: summary, export, timeline")
+    p = sub.add_parser(
+        "log",
+        help="read LCM logs: summary, export, timeline",
+        description="Read the cell's LCM logs. Actions: summary (channels, counts, rates, "
+        "times, decode errors), export (one CSV or Parquet table per channel, from "
+        "hrc_cpp.logs.frames), timeline (a PNG of the task). hrc log ACTION -h for each.",
+    )
     lsub = p.add_subparsers(dest="log_command", required=True, metavar="ACTION")
-    q = lsub.add_parser("summary", help="channels, counts, rates, times, decode errors")
-    q.add_argument("file", type=Path, help="an .lcmlog file")
+    q = lsub.add_parser(
+        "summary",
+        help="channels, counts, rates, times, decode errors",
+        description="Print the lcm-spy view of a log: per channel its type, count, rate, "
+        "first and last time (receive time and message time) and decode errors.",
+    )
+    q.add_argument("file", type=Path, metavar="LOG", help="an .lcmlog file")
     q.set_defaults(func=cmd_log_summary)
-    q = lsub.add_parser("export", help="one table per channel, flattened fields")
-    q.add_argument("file", type=Path, help="an .lcmlog file")
-    q.add_argument("--out", type=Path, required=True, help="output directory")
-    q.add_argument("--format", choices=("csv", "parquet"), default="csv")
+    q = lsub.add_parser(
+        "export",
+        help="one CSV or Parquet table per channel",
+        description="Write one table per channel: t [s] from the log's first message, "
+        "named columns (r_wrist_x, y_alpha, executable_refill_blocks), task numbers and "
+        "modes as their names. Parquet keeps dtypes, categories and units; CSV writes the "
+        "units to units.json.",
+    )
+    q.add_argument("file", type=Path, metavar="LOG", help="an .lcmlog file")
+    q.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
+    q.add_argument("--format", choices=("csv", "parquet"), default="csv", help="table format")
     q.set_defaults(func=cmd_log_export)
-    q = lsub.add_parser("timeline", help="a PNG timeline of the task in a log")
-    q.add_argument("file", type=Path, help="an .lcmlog file")
-    q.add_argument("--out", type=Path, required=True, help="output .png")
-    q.add_argument("--profile", default="", help="worker profile, for the title")
-    q.add_argument("--task", default="", help="task name or number, for the title")
+    q = lsub.add_parser(
+        "timeline",
+        help="a PNG timeline of the task in a log",
+        description="Draw the worker's SKT accesses, the robot's tasks and the cell's "
+        "inventory over the task's time, with the robot's decisions (paper 000 §VI).",
+    )
+    q.add_argument("file", type=Path, metavar="LOG", help="an .lcmlog file")
+    q.add_argument("--out", type=Path, required=True, metavar="FILE.png", help="output picture")
+    q.add_argument("--profile", default="", metavar="NAME", help="worker profile, for the title")
+    q.add_argument("--task", default="", metavar="TASK", help="task name or number, for the title")
     q.set_defaults(func=cmd_log_timeline)
 
     p = sub.add_parser(
@@ -87,6 +128,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--lcm-url",
         default=os.environ.get("LCM_DEFAULT_URL", ""),
+        metavar="URL",
         help="LCM URL to listen on (tcpq://HOST:PORT or udpm://...); "
         "default $LCM_DEFAULT_URL or LCM's own default",
     )
@@ -95,6 +137,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--duration",
         type=float,
         default=0.0,
+        metavar="S",
         help="stop lcm-spy after this many seconds [s]; 0 runs until it is closed",
     )
     p.set_defaults(func=cmd_spy)
@@ -116,7 +159,7 @@ def cmd_log_export(args: argparse.Namespace) -> int:
     files = logs.export(args.file, args.out, args.format)
     for f in files:
         print(f)
-    print(f"hrc log export: {len(files)} files in {args.out}", file=sys.stderr)
+    logger.info("hrc log export: %d files in %s", len(files), args.out)
     return 0
 
 
@@ -202,7 +245,7 @@ def cmd_spy(args: argparse.Namespace) -> int:
                 "run it on a desktop, over ssh -X, or install xvfb to run it "
                 "headless (hrc spy --print-command shows the command)"
             )
-        print("hrc spy: no DISPLAY, running lcm-spy under xvfb-run", file=sys.stderr)
+        logger.info("hrc spy: no DISPLAY, running lcm-spy under xvfb-run")
         cmd = [xvfb, "-a", *cmd]
     proc = subprocess.Popen(cmd, start_new_session=True)
     try:
@@ -235,8 +278,25 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+    from tqdm.contrib.logging import logging_redirect_tqdm
+
     from hrc_cpp import config, study
 
     cfg = config.load(args.config)
-    study.run(cfg, out_dir=args.out, force=args.force)
+    hrc_log = logging.getLogger("hrc_cpp")
+    # On a terminal only (tqdm's disable=None), and not with -q; log lines go above it.
+    with (
+        tqdm(
+            total=study.task_count(cfg),
+            unit="task",
+            desc="hrc run",
+            disable=True if args.quiet else None,
+        ) as bar,
+        logging_redirect_tqdm([hrc_log]),
+    ):
+        results = study.run(
+            cfg, out_dir=args.out, force=args.force, on_task=lambda t: bar.update(1)
+        )
+    print(study.format_results(results, args.out if args.out is not None else cfg.out_dir))
     return 0

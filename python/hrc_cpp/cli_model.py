@@ -34,7 +34,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     _add_units(p)
     p.add_argument("--seed", type=int, default=0, help="seed of the mixture and HMM fits")
-    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=cmd_fit)
 
     p = sub.add_parser(

@@ -14,8 +14,8 @@ conditional Markov model over the resulting (SKT, work-time class) sequences.
 
 from __future__ import annotations
 
+import logging
 import math
-import sys
 import time
 from collections.abc import Mapping, Sequence
 
@@ -34,8 +34,11 @@ __all__ = [
 ]
 
 
+logger = logging.getLogger(__name__)
+
+
 class Progress:
-    """A one-line progress report per stage on stderr (``hrc fit: [2/4] SKTs ... 0.3 s``)."""
+    """A one-line progress report per stage, logged at INFO (``hrc fit: [2/4] SKTs ...``)."""
 
     def __init__(self, total: int, enabled: bool = True, prefix: str = "hrc fit") -> None:
         self.total = total
@@ -49,7 +52,7 @@ class Progress:
         self._n += 1
         if self.enabled:
             dt = time.perf_counter() - self._t0
-            print(f"{self.prefix}: [{self._n}/{self.total}] {what} ({dt:.1f} s)", file=sys.stderr)
+            logger.info("%s: [%d/%d] %s (%.1f s)", self.prefix, self._n, self.total, what, dt)
 
 
 def wrist_speed(traj: Trajectory, smooth_s: float = 0.2) -> np.ndarray:
@@ -558,7 +561,7 @@ def fit_cell_model(
     fps : float, optional
         Recorded in the bundle's source metadata.
     progress : bool
-        Print a progress line per stage on stderr.
+        Log a progress line per stage (logger ``hrc_cpp.fit``, INFO).
 
     Returns
     -------

@@ -1,31 +1,42 @@
-"""Reading the cell's LCM logs: per-channel tables, a terminal summary, CSV / Parquet export.
+"""Reading the cell's LCM logs: pandas DataFrames per channel, a terminal summary, CSV /
+Parquet export.
 
 Every message in a log is decoded by its 8-byte fingerprint against the ``hrc_cpp.msg``
 types, whatever channel it came on (as lcm-spy does). A message whose fingerprint is
 unknown, whose payload is shorter or longer than its type says, or whose tail of the file
 is cut off is counted as a decode error, never raised.
 
+:func:`frames` gives one DataFrame per channel: ``t`` in seconds from the log's first
+message, array fields as named columns (``r_wrist_x``, ``executable_refill_blocks``), enum
+fields as pandas Categoricals labelled by the lcmtypes constants, and the unit of each
+column in ``df.attrs["units"]``.
+
 >>> from hrc_cpp import logs
 >>> s = logs.summary("tests/data/cell_small.lcmlog")  # doctest: +SKIP
 >>> print(logs.format_summary(s))  # doctest: +SKIP
+>>> sk = logs.frames("tests/data/cell_small.lcmlog")["HRC_SKELETON"]  # doctest: +SKIP
+>>> sk[["t", "r_wrist_x", "r_wrist_y", "r_wrist_z"]].describe()  # doctest: +SKIP
 """
 
 from __future__ import annotations
 
-import csv
 import io
-import math
+import json
 import os
 import struct
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from functools import cache
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from hrc_cpp import InputError, lcmlog
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 # Channel names the runtime publishes on (DESIGN.md, data flow).
 SKELETON = "HRC_SKELETON"
@@ -150,17 +161,33 @@ class ChannelData:
         span = (self.last_utime - self.first_utime) * 1e-6
         return (self.count - 1) / span if self.count > 1 and span > 0 else 0.0
 
-    def columns(self) -> dict[str, np.ndarray]:
-        """The decoded messages as flat columns, plus ``log_utime`` [us]; see flatten()."""
-        rows = [flatten(m) for m in self.messages]
-        names: dict[str, None] = {"log_utime": None}
-        for r in rows:
-            names.update(dict.fromkeys(r))
-        cols: dict[str, np.ndarray] = {"log_utime": np.asarray(self.log_utime, dtype=np.int64)}
-        for n in list(names)[1:]:
-            vals = [r.get(n) for r in rows]
-            cols[n] = _column_array(vals)
-        return cols
+    def message_utime(self) -> np.ndarray:
+        """Message time of each decoded message [us]: its ``utime`` field, or the logger's
+        receive time for a message type without one."""
+        return np.asarray(
+            [getattr(m, "utime", t) for m, t in zip(self.messages, self.log_utime, strict=True)],
+            dtype=np.int64,
+        )
+
+    def frame(self, t0_utime: int = 0) -> pd.DataFrame:
+        """The decoded messages as a DataFrame (see :func:`frames`); ``t`` is counted from
+        ``t0_utime`` [us]."""
+        import pandas as pd
+
+        type_name = type(self.messages[0]).__name__ if self.messages else ""
+        units = {"t": "s", "log_utime": "us"}
+        rows = [_named_fields(m, units) for m in self.messages]
+        df = pd.DataFrame.from_records(rows) if rows else pd.DataFrame()
+        for col, labels in _enum_labels(type_name).items():
+            if col in df:
+                df[col] = _categorical(df[col], labels)
+        t = (self.message_utime() - t0_utime) * 1e-6
+        df.insert(0, "t", t)
+        df["log_utime"] = np.asarray(self.log_utime, dtype=np.int64)
+        df.attrs["units"] = {c: units[c] for c in df.columns if c in units}
+        df.attrs["channel"] = self.name
+        df.attrs["type"] = type_name
+        return df
 
 
 @dataclass
@@ -181,6 +208,20 @@ class Log:
         """Decoded messages on ``channel``; empty if the channel is not in the log."""
         c = self.channels.get(channel)
         return c.messages if c else []
+
+    def time_span(self) -> tuple[int, int]:
+        """(first, last) message time over every decoded message of the log [us]; (0, 0)
+        if nothing decoded."""
+        spans = [(t.min(), t.max()) for c in self.channels.values() if len(t := c.message_utime())]
+        if not spans:
+            return 0, 0
+        return int(min(a for a, _ in spans)), int(max(b for _, b in spans))
+
+    def frames(self) -> dict[str, pd.DataFrame]:
+        """One DataFrame per channel with decoded messages, in first-seen order; see
+        :func:`frames`."""
+        t0 = self.time_span()[0]
+        return {n: c.frame(t0) for n, c in self.channels.items() if c.messages}
 
 
 def _events(path: Path) -> Iterator[tuple[int, str, bytes] | lcmlog.Damage]:
@@ -245,7 +286,46 @@ def read(path: str | os.PathLike, channels: set[str] | None = None) -> Log:
     return Log(path, out, n, damage is not None, damage)
 
 
-# -- flattening ------------------------------------------------------------------------
+# -- DataFrames ------------------------------------------------------------------------
+
+
+def frames(path: str | os.PathLike, channels: set[str] | None = None) -> dict[str, pd.DataFrame]:
+    """The messages of an LCM log as one pandas DataFrame per channel.
+
+    Parameters
+    ----------
+    path : path-like
+        An lcm-logger format file.
+    channels : set of str, optional
+        Only these channels.
+
+    Returns
+    -------
+    dict of str to DataFrame
+        Channel name to its decoded messages in log order (channels with none are left
+        out), columns:
+
+        - ``t`` [s]: message time (the ``utime`` field, the cell's clock; the logger's
+          receive time for a type without one) from the first message time of the log;
+        - every field of the message type; arrays as one column per element, named by
+          what the element is: ``r_wrist_x`` (skeleton joints by the C++ skeleton's
+          ``hrc_cpp._core.sim.JOINT_NAMES``), ``y_alpha``, ``executable_refill_blocks``,
+          ``next_skt_prob_2``;
+        - task numbers, the decision mode and the access kind as pandas Categoricals
+          labelled by the lcmtypes constants (``refill_blocks``, ``rule_based``,
+          ``enter``; a failed task ``-T`` of robot_state_t as ``failed_<task>``);
+        - ``log_utime`` [us]: the logger's receive time.
+
+        ``df.attrs`` holds ``units`` (column to unit, as in the lcmtypes comments:
+        ``"m"``, ``"s"``, ``"rad"``, ``"N m"``), ``channel`` and ``type``.
+
+    Raises
+    ------
+    InputError
+        The file does not exist or is not an LCM log.
+    """
+    out = read(path, channels).frames()
+    return out if channels is None else {n: df for n, df in out.items() if n in channels}
 
 
 def _plain(v: Any) -> Any:
@@ -254,39 +334,149 @@ def _plain(v: Any) -> Any:
     return v
 
 
-def flatten(m: Any) -> dict[str, Any]:
-    """One message as a flat dict: arrays become ``name_i`` (and ``name_i_j``) fields.
+XYZ = ("x", "y", "z")
+POSE = ("x", "y", "alpha")  # robot_state_t y, y_ref
+WRENCH = ("fx", "fy", "nz")
 
-    >>> from hrc_cpp.msg import access_event_t
-    >>> e = access_event_t(); e.position = (1.0, 2.0, 3.0)
-    >>> sorted(flatten(e))[:4]
-    ['duration_s', 'kind', 'mahalanobis', 'position_0']
-    """
-    out: dict[str, Any] = {}
 
-    def put(prefix: str, v: Any) -> None:
-        if isinstance(v, list):
-            for i, x in enumerate(v):
-                put(f"{prefix}_{i}", x)
-        else:
-            out[prefix] = v
+@cache
+def joint_names() -> tuple[str, ...]:
+    """COCO-18 joint names in skeleton_t order, from the C++ skeleton (cpp/sim/skeleton.h)."""
+    from hrc_cpp._core import sim
 
-    for name in type(m).__slots__:
-        put(name, _plain(getattr(m, name)))
+    return tuple(sim.JOINT_NAMES)
+
+
+@cache
+def constants(type_name: str) -> dict[int, str]:
+    """The integer constants of an lcmtypes type, value to lowercase name
+    (``robot_cmd_t``: ``{0: "wait", 1: "refill_blocks", ...}``)."""
+    from hrc_cpp import msg
+
+    t = getattr(msg, type_name)
+    return {
+        getattr(t, k): k.lower() for k in vars(t) if k.isupper() and isinstance(getattr(t, k), int)
+    }
+
+
+def task_labels() -> dict[int, str]:
+    """Task number to name, from the robot_cmd_t constants."""
+    return constants("robot_cmd_t")
+
+
+def _task_element(field: str) -> Callable[[int], str]:
+    """Elements of a per-task array (numbered 1..num_tasks) named by their task."""
+
+    def name(i: int) -> str:
+        return f"{field}_{task_labels()[i + 1]}"
+
+    return name
+
+
+# Column names of array elements by (type, field): called with the element's indices.
+_ELEMENT_NAMES: dict[tuple[str, str], Callable[..., str]] = {
+    ("skeleton_t", "position"): lambda j, a: f"{joint_names()[j]}_{XYZ[a]}",
+    ("skeleton_t", "confidence"): lambda j: f"{joint_names()[j]}_confidence",
+    ("access_event_t", "position"): lambda a: f"position_{XYZ[a]}",
+    ("robot_state_t", "y"): lambda a: f"y_{POSE[a]}",
+    ("robot_state_t", "y_ref"): lambda a: f"y_ref_{POSE[a]}",
+    ("robot_state_t", "wrench"): lambda a: f"wrench_{WRENCH[a]}",
+    ("selection_decision_t", "executable"): _task_element("executable"),
+    ("selection_decision_t", "priority"): _task_element("priority"),
+}
+
+# Units of the fields, as the lcmtypes comments give them (lcmtypes/hrc/*.lcm); a tuple
+# gives one unit per element. tests/python/test_frames.py checks them against the comments.
+UNITS: dict[str, dict[str, str | tuple[str, ...]]] = {
+    "skeleton_t": {"utime": "us", "position": "m"},
+    "access_event_t": {"utime": "us", "duration_s": "s", "position": "m", "mahalanobis": "-"},
+    "task_estimate_t": {"utime": "us", "elapsed_s": "s", "expected_work_time_s": "s"},
+    "selection_decision_t": {"utime": "us"},
+    "robot_cmd_t": {"utime": "us"},
+    "robot_state_t": {
+        "utime": "us",
+        "q": "rad",
+        "qd": "rad/s",
+        "tau": "N m",
+        "y": ("m", "m", "rad"),
+        "y_ref": ("m", "m", "rad"),
+        "wrench": ("N", "N", "N m"),
+        "separation_m": "m",
+    },
+    "sim_clock_t": {"utime": "us"},
+    "feedback_t": {"utime": "us"},
+    "cell_state_t": {"utime": "us"},
+}
+
+# (type, field) -> name of the lcmtypes type whose constants label the field's values.
+_ENUMS = {
+    ("access_event_t", "kind"): "access_event_t",
+    ("selection_decision_t", "mode"): "selection_decision_t",
+    ("selection_decision_t", "task"): "robot_cmd_t",
+    ("robot_cmd_t", "task"): "robot_cmd_t",
+    ("robot_state_t", "task"): "robot_cmd_t",
+    ("feedback_t", "robot_task"): "robot_cmd_t",
+    ("feedback_t", "correct_task"): "robot_cmd_t",
+}
+
+
+def _enum_labels(type_name: str) -> dict[str, dict[int, str]]:
+    out = {}
+    for (t, f), source in _ENUMS.items():
+        if t == type_name:
+            labels = dict(constants(source))
+            if (t, f) == ("robot_state_t", "task"):  # -T once when task T failed
+                labels.update({-k: f"failed_{n}" for k, n in constants(source).items() if k})
+            out[f] = labels
     return out
 
 
-def _column_array(vals: list[Any]) -> np.ndarray:
-    present = [v for v in vals if v is not None]
-    if present and all(isinstance(v, bool) for v in present) and len(present) == len(vals):
-        return np.asarray(vals, dtype=bool)
-    if present and all(isinstance(v, int) and not isinstance(v, bool) for v in present):
-        if len(present) == len(vals):
-            return np.asarray(vals, dtype=np.int64)
-        return np.asarray([math.nan if v is None else v for v in vals], dtype=float)
-    if present and all(isinstance(v, (int, float)) for v in present):
-        return np.asarray([math.nan if v is None else v for v in vals], dtype=float)
-    return np.asarray(["" if v is None else str(v) for v in vals], dtype=object)
+def _categorical(values: Any, labels: dict[int, str]) -> Any:
+    """Integer codes as a Categorical of their labels, categories in code order; a code
+    without a constant keeps its number as its label."""
+    import pandas as pd
+
+    extra = sorted(set(values) - set(labels))
+    names = {**labels, **{v: str(v) for v in extra}}
+    return pd.Categorical([names[v] for v in values], categories=[names[k] for k in sorted(names)])
+
+
+def _element_name(type_name: str, field: str, index: tuple[int, ...]) -> str:
+    name = _ELEMENT_NAMES.get((type_name, field))
+    if name is not None:
+        try:
+            return name(*index)
+        except (IndexError, KeyError):  # more elements than the names: numbered
+            pass
+    return "_".join([field, *map(str, index)])
+
+
+def _unit(type_name: str, field: str, index: tuple[int, ...]) -> str:
+    u = UNITS.get(type_name, {}).get(field, "")
+    if isinstance(u, tuple):
+        return u[index[-1]] if index and index[-1] < len(u) else ""
+    return u
+
+
+def _named_fields(m: Any, units: dict[str, str]) -> dict[str, Any]:
+    """One message as a flat dict: array elements as named columns (see frames()); the
+    unit of each column is added to ``units``."""
+    type_name = type(m).__name__
+    out: dict[str, Any] = {}
+
+    def put(field: str, index: tuple[int, ...], v: Any) -> None:
+        if isinstance(v, list):
+            for i, x in enumerate(v):
+                put(field, (*index, i), x)
+            return
+        name = _element_name(type_name, field, index) if index else field
+        if name not in units and (u := _unit(type_name, field, index)):
+            units[name] = u
+        out[name] = v
+
+    for f in type(m).__slots__:
+        put(f, (), _plain(getattr(m, f)))
+    return out
 
 
 # -- summary ---------------------------------------------------------------------------
@@ -406,7 +596,7 @@ def format_summary(s: LogSummary) -> str:
 
 
 def export(path: str | os.PathLike, out_dir: str | os.PathLike, format: str = "csv") -> list[Path]:
-    """Write one table per decoded channel, flattened fields as columns.
+    """Write the :func:`frames` of a log, one file per channel.
 
     Parameters
     ----------
@@ -415,13 +605,17 @@ def export(path: str | os.PathLike, out_dir: str | os.PathLike, format: str = "c
     out_dir : path-like
         Created if missing; files are ``<CHANNEL>.csv`` or ``<CHANNEL>.parquet``.
     format : {"csv", "parquet"}
-        Parquet needs pyarrow (``pip install hrc[parquet]``).
+        Parquet (needs pyarrow, ``pip install hrc[parquet]``) keeps the dtypes, the
+        categories and ``df.attrs`` (units, channel, type): ``pandas.read_parquet`` gives
+        the frame back equal; each field's unit is also in its pyarrow field metadata
+        (``unit``). CSV holds the category labels as text and its units go to
+        ``units.json`` beside the tables (channel to column to unit).
 
     Returns
     -------
     list of Path
-        The files written, sorted by channel. Channels with no decodable message get
-        no file.
+        The files written: the tables sorted by channel, then ``units.json`` for CSV.
+        Channels with no decodable message get no file.
     """
     if format not in EXPORT_FORMATS:
         raise InputError(
@@ -429,43 +623,61 @@ def export(path: str | os.PathLike, out_dir: str | os.PathLike, format: str = "c
         )
     if format == "parquet":
         try:
-            import pyarrow as pa
-            import pyarrow.parquet as pq
+            import pyarrow  # noqa: F401
         except ImportError as e:
             raise InputError(
                 "parquet export needs pyarrow: pip install pyarrow, or use --format csv"
             ) from e
-    from hrc_cpp.model import made_public
-
-    log = read(path)
+    tables = frames(path)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
-    for c in sorted(log.channels.values(), key=lambda c: c.name):
-        if not c.messages:
-            continue
-        cols = c.columns()
-        f = out_dir / f"{c.name}.{format}"
-        # Each table is written beside its final name and renamed into place when whole.
-        fd, tmp = tempfile.mkstemp(prefix=f".{f.name}.tmp-", dir=out_dir)
-        made_public(tmp)
-        try:
-            text = {"mode": "w", "newline": ""} if format == "csv" else {"mode": "wb"}
-            with os.fdopen(fd, **text) as fh:
-                if format == "csv":
-                    w = csv.writer(fh)
-                    w.writerow(cols)
-                    w.writerows(zip(*(cols[k].tolist() for k in cols), strict=False))
-                else:
-                    table = pa.table(
-                        {k: (v.tolist() if v.dtype == object else v) for k, v in cols.items()}
-                    )
-                    pq.write_table(table, fh)
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, f)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        written.append(f)
+    for name in sorted(tables):
+        df = tables[name]
+        if format == "csv":
+            written.append(_write_atomic(out_dir / f"{name}.csv", lambda fh, df=df: _csv(df, fh)))
+        else:
+            written.append(
+                _write_atomic(out_dir / f"{name}.parquet", lambda fh, df=df: _parquet(df, fh))
+            )
+    if format == "csv":
+        units = {name: tables[name].attrs["units"] for name in sorted(tables)}
+        text = json.dumps(units, indent=1) + "\n"
+        written.append(_write_atomic(out_dir / "units.json", lambda fh: fh.write(text.encode())))
     return written
+
+
+def _csv(df: pd.DataFrame, fh: Any) -> None:
+    text = io.TextIOWrapper(fh, encoding="utf-8", newline="")
+    df.to_csv(text, index=False, lineterminator="\n", na_rep="NaN")
+    text.detach()  # flushed; ``fh`` stays open for the fsync
+
+
+def _parquet(df: pd.DataFrame, fh: Any) -> None:
+    import pyarrow as pa
+
+    schema = pa.Schema.from_pandas(df, preserve_index=False)
+    units = df.attrs.get("units", {})
+    schema = pa.schema(
+        [f.with_metadata({"unit": units[f.name]}) if f.name in units else f for f in schema],
+        metadata=schema.metadata,
+    )
+    df.to_parquet(fh, schema=schema, index=False)
+
+
+def _write_atomic(f: Path, write: Callable[[Any], Any]) -> Path:
+    """``write(binary file)`` into a file beside ``f``, renamed to ``f`` when whole."""
+    from hrc_cpp.model import made_public
+
+    fd, tmp = tempfile.mkstemp(prefix=f".{f.name}.tmp-", dir=f.parent)
+    made_public(tmp)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            write(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, f)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return f

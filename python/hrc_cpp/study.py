@@ -15,13 +15,15 @@ Two paths:
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import math
 import os
 import shutil
-import sys
+import signal
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -65,8 +67,11 @@ def sim_skt_fitter() -> Any:
     return fit.SktFitter(**SIM_SKT_FITTER)
 
 
+logger = logging.getLogger(__name__)
+
+
 def _say(msg: str) -> None:
-    print(msg, flush=True)
+    logger.info("%s", msg)
 
 
 # -- synthetic demonstration -----------------------------------------------------------
@@ -362,7 +367,8 @@ class TaskResult:
     profile: str
     phase: str  # "demonstration" or "evaluation"
     mode: str
-    task_index: int
+    task_index: int  # within the phase: the NN of PHASE/task_NN.lcmlog
+    sim_task_index: int  # the sim's (demonstrations first, then evaluation tasks)
     seed: int
     log: Path
     achievement_rate: float
@@ -406,19 +412,22 @@ def run_task(
     mode: str,
     model_dir: Path | None,
     log_path: Path,
+    sim_task_index: int | None = None,
 ) -> TaskResult:
     """One task on the C++ runtime (EmbeddedRun: every component on the run's LCM URL,
-    simulated clock) writing its LCM log."""
+    simulated clock) writing its LCM log. ``task_index`` counts within the phase;
+    ``sim_task_index`` (default ``task_index``) is the sim's, which seeds the task."""
     from hrc_cpp._core import runtime
 
     kv = spec.as_kv()
     # The sim treats task indices >= demo_tasks as after the demonstrations (§VI.B).
     kv.setdefault("demo_tasks", str(cfg.demonstration_tasks))
     log_path.parent.mkdir(parents=True, exist_ok=True)
+    sim_index = task_index if sim_task_index is None else sim_task_index
     rc = runtime.RunConfig()
     rc.profile = kv
-    rc.seed = cfg.task_seed(profile_index, task_index)
-    rc.task_index = task_index
+    rc.seed = cfg.task_seed(profile_index, sim_index)
+    rc.task_index = sim_index
     rc.mode = mode
     rc.lcm_url = cfg.lcm_url
     rc.duration_s = cfg.task_time_limit_s
@@ -436,6 +445,7 @@ def run_task(
         phase=phase,
         mode=mode,
         task_index=task_index,
+        sim_task_index=sim_index,
         seed=rc.seed,
         log=log_path,
         achievement_rate=float(s.achievement_rate),
@@ -464,8 +474,9 @@ def _fit_from_logs(log_paths: Sequence[Path], model_dir: Path, quiet: bool) -> A
 
 
 def _write_results(path: Path, results: Sequence[ProfileResult], status: str = "complete") -> Path:
-    """results.csv: one row per finished task; ``status`` says whether the run finished
-    (``complete``) or stopped before its last task (``partial``)."""
+    """results.csv: one row per finished task (``task_index`` is the NN of its log's
+    ``task_NN.lcmlog``); ``status`` says whether the run finished (``complete``) or
+    stopped before its last task (``partial``)."""
     import csv
 
     cols = [
@@ -473,6 +484,7 @@ def _write_results(path: Path, results: Sequence[ProfileResult], status: str = "
         "phase",
         "mode",
         "task_index",
+        "sim_task_index",
         "seed",
         "achievement_rate",
         "access_accuracy",
@@ -504,13 +516,16 @@ def run(
     pictures: bool = True,
     quiet: bool = False,
     force: bool = False,
+    on_task: Callable[[TaskResult], None] | None = None,
 ) -> list[ProfileResult]:
     """``hrc run``: the phases a RunConfig describes (hrc_cpp.config), per profile.
 
     Per profile: the demonstration phase (mode operator) unless ``model_dir`` is set,
     a cell model fitted from its skeleton logs into ``OUT/PROFILE/model``, then the
     evaluation phase in ``cfg.mode``. Writes ``OUT/PROFILE/PHASE/task_NN.lcmlog``,
-    a timeline picture per evaluation task and ``OUT/results.csv``; prints access
+    a timeline picture per evaluation task and ``OUT/results.csv``; logs (logger
+    ``hrc_cpp.study``, INFO, unless ``quiet``) a line per task; calls ``on_task`` with
+    each finished task (of :func:`task_count`). :func:`format_results` gives the access
     accuracy and task achievement rate per profile (paper 000 §VI.C).
 
     The run writes into a new folder beside OUT (``.OUT.tmp-*``, holding a ``PARTIAL``
@@ -518,9 +533,10 @@ def run(
     run. A non-empty OUT is refused unless ``force`` (then it is replaced at the end).
     A run stopped by an error, Ctrl-C or SIGTERM leaves its finished tasks in
     ``OUT.partial`` (marked PARTIAL, results.csv status ``partial``); a killed one leaves
-    its ``.OUT.tmp-*``, removed by the next run to OUT.
+    its ``.OUT.tmp-*``, removed by the next run to OUT. A signal that comes while a task
+    runs on the C++ runtime (which cannot be stopped midway) takes effect when that task
+    is done, so the task is kept.
     """
-    import signal
     import tempfile
 
     from hrc_cpp import HrcError
@@ -568,12 +584,12 @@ def run(
                     t.log = moved(t.log, dst) or t.log
                     t.picture = moved(t.picture, dst)
 
-        def stop(signum: int, frame: Any) -> None:
-            raise KeyboardInterrupt(f"signal {signum}")
+        def finished(t: TaskResult) -> None:
+            if on_task is not None:
+                on_task(t)
 
-        on_term = None
-        if threading.current_thread() is threading.main_thread():
-            on_term = signal.signal(signal.SIGTERM, stop)
+        stack = contextlib.ExitStack()
+        hold = stack.enter_context(_stop_signals())
         try:
             for pi, spec in enumerate(cfg.profiles):
                 pdir = out / spec.name
@@ -584,23 +600,25 @@ def run(
                 demo_logs = []
                 n_demo = cfg.demonstration_tasks if cfg.model_dir is None else 0
                 for j in range(n_demo):
-                    t = run_task(
-                        cfg,
-                        spec,
-                        pi,
-                        "demonstration",
-                        j,
-                        "operator",
-                        None,
-                        pdir / "demonstration" / f"task_{j:02d}.lcmlog",
-                    )
-                    res.tasks.append(t)
+                    with hold():
+                        t = run_task(
+                            cfg,
+                            spec,
+                            pi,
+                            "demonstration",
+                            j,
+                            "operator",
+                            None,
+                            pdir / "demonstration" / f"task_{j:02d}.lcmlog",
+                        )
+                        res.tasks.append(t)
                     demo_logs.append(t.log)
                     say(
                         f"{spec.name}: demonstration task {j} (operator): achievement "
                         f"{t.achievement_rate:.3f}, {t.sim_duration_s:.0f} s simulated in "
                         f"{t.wall_s:.1f} s"
                     )
+                    finished(t)
                 if cfg.model_dir is None and demo_logs:
                     res.model_dir = pdir / "model"
                     model = _fit_from_logs(demo_logs, res.model_dir, quiet)
@@ -615,18 +633,19 @@ def run(
                     skts = CellModel.load(res.model_dir).skts
                     labels = [f"SKT {k} {s.station or ''}" for k, s in enumerate(skts)]
                 for j in range(cfg.evaluation_tasks):
-                    md = res.model_dir
-                    t = run_task(
-                        cfg,
-                        spec,
-                        pi,
-                        "evaluation",
-                        n_demo + j,
-                        cfg.mode,
-                        md,
-                        pdir / "evaluation" / f"task_{j:02d}.lcmlog",
-                    )
-                    res.tasks.append(t)  # its log is whole: listed even if the picture is not
+                    with hold():
+                        t = run_task(
+                            cfg,
+                            spec,
+                            pi,
+                            "evaluation",
+                            j,
+                            cfg.mode,
+                            res.model_dir,
+                            pdir / "evaluation" / f"task_{j:02d}.lcmlog",
+                            sim_task_index=n_demo + j,
+                        )
+                        res.tasks.append(t)  # its log is whole: listed even if its picture is not
                     if pictures:
                         fig = timeline.task_figure(
                             t.log, profile=spec.name, mode=cfg.mode, task=j, skt_labels=labels
@@ -638,38 +657,97 @@ def run(
                         f"{t.achievement_rate:.3f}, {t.decisions} decisions "
                         f"({t.wrong_decisions} wrong), {t.wall_s:.1f} s wall"
                     )
+                    finished(t)
             relocate(final)
             _write_results(out / "results.csv", results)
             marker.unlink()
         except BaseException as e:
             partial = final.with_name(final.name + ".partial")
-            relocate(partial)
-            marker.write_text(unfinished)
-            _write_results(out / "results.csv", results, status="partial")
-            if partial.exists():
-                shutil.rmtree(partial)
-            os.replace(out, partial)
+            with hold():  # a second Ctrl-C does not cut the partial run short
+                relocate(partial)
+                marker.write_text(unfinished)
+                _write_results(out / "results.csv", results, status="partial")
+                if partial.exists():
+                    shutil.rmtree(partial)
+                os.replace(out, partial)
             done = sum(len(r.tasks) for r in results)
-            print(
-                f"hrc run: stopped ({type(e).__name__}: {e}); {final} is unchanged, the "
-                f"{done} finished task(s) are in {partial} (marked PARTIAL)",
-                file=sys.stderr,
-            )
+            why = "interrupted" if isinstance(e, KeyboardInterrupt) else type(e).__name__
+            logger.warning(
+                "hrc run: stopped (%s: %s); %s is unchanged, the %d finished task(s) are in "
+                "%s (marked PARTIAL)",
+                why, e, final, done, partial,
+            )  # fmt: skip
             raise
         finally:
-            if on_term is not None:
-                signal.signal(signal.SIGTERM, on_term)
+            stack.close()
         move_into_place(out, final)  # crash-safe on its own: the old run or the new one
-    path = final / "results.csv"
-    phase = "evaluation" if cfg.evaluation_tasks else "demonstration"
-    say(f"\n{'profile':<16} {'tasks':>5} {'access accuracy':>16} {'achievement rate':>17}")
+    return results
+
+
+def task_count(cfg: Any) -> int:
+    """Tasks :func:`run` runs for ``cfg``: per profile, the demonstrations (none with a
+    given model) and the evaluation tasks."""
+    n_demo = cfg.demonstration_tasks if cfg.model_dir is None else 0
+    return len(cfg.profiles) * (n_demo + cfg.evaluation_tasks)
+
+
+def format_results(results: Sequence[ProfileResult], out_dir: str | os.PathLike) -> str:
+    """Access accuracy and task achievement rate per profile of a run (paper 000 §VI.C),
+    over its evaluation tasks (its demonstrations when it has none)."""
+    final = Path(out_dir)
+    evaluated = any(t.phase == "evaluation" for r in results for t in r.tasks)
+    phase = "evaluation" if evaluated else "demonstration"
+    lines = [f"{'profile':<16} {'tasks':>5} {'access accuracy':>16} {'achievement rate':>17}"]
     for r in results:
         n = sum(t.phase == phase for t in r.tasks)
         acc = r.mean(phase, "access_accuracy")
         acc_text = "- (no model)" if math.isnan(acc) else f"{acc:.3f}"
-        say(f"{r.name:<16} {n:>5} {acc_text:>16} {r.mean(phase, 'achievement_rate'):>17.3f}")
-    say(f"logs, models and pictures -> {final}/PROFILE/; results -> {path}")
-    return results
+        lines.append(
+            f"{r.name:<16} {n:>5} {acc_text:>16} {r.mean(phase, 'achievement_rate'):>17.3f}"
+        )
+    lines.append(
+        f"logs, models and pictures -> {final}/PROFILE/; results -> {final / 'results.csv'}"
+    )
+    return "\n".join(lines)
+
+
+@contextlib.contextmanager
+def _stop_signals() -> Iterator[Callable[[], contextlib.AbstractContextManager[None]]]:
+    """SIGINT and SIGTERM end the run as KeyboardInterrupt (in the main thread). Yields
+    ``hold``: within ``with hold():`` (a task on the C++ runtime, which cannot be stopped
+    midway) a signal is kept and raised as the block ends, so the finished task is
+    recorded first."""
+    held: list[int] = []
+    holding = False
+
+    def on_signal(signum: int, frame: Any) -> None:
+        if holding:
+            held.append(signum)
+        else:
+            raise KeyboardInterrupt(f"signal {signum}")
+
+    @contextlib.contextmanager
+    def hold() -> Iterator[None]:
+        nonlocal holding
+        holding = True
+        try:
+            yield
+        finally:
+            holding = False
+        if held:
+            signum = held[0]
+            held.clear()
+            raise KeyboardInterrupt(f"signal {signum}")
+
+    if threading.current_thread() is not threading.main_thread():
+        yield contextlib.nullcontext
+        return
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield hold
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
 
 
 def demo(
@@ -701,9 +779,8 @@ def demo(
             "hrc demo",
         )
         result = run(cfg)
-    print(
-        f"hrc demo: done in {time.perf_counter() - t0:.1f} s, output in {out_dir}", file=sys.stderr
-    )
+        _say(format_results(result, cfg.out_dir))
+    logger.info("hrc demo: done in %.1f s, output in %s", time.perf_counter() - t0, out_dir)
     return result
 
 

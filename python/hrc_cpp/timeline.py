@@ -26,8 +26,11 @@ from matplotlib.lines import Line2D
 
 from hrc_cpp import InputError, logs
 
-TASK_NAMES = ("wait", "refill blocks", "supply container", "retrieve WS3", "retrieve WS4")
-MODE_NAMES = {1: "rule_based", 2: "training", 3: "after_learning", 4: "operator"}
+# Labels of the lcmtypes constants: task numbers (robot_cmd_t) and decision modes.
+TASK_NAMES = tuple(
+    n.replace("_", " ").replace("ws", "WS") for _, n in sorted(logs.task_labels().items())
+)
+MODE_NAMES = logs.constants("selection_decision_t")
 _INVENTORY = (
     ("blocks_ws1", "blocks at WS1"),
     ("containers_ws1", "containers at WS1"),
@@ -42,21 +45,13 @@ _HUMAN_ERROR_COLOR = "#d62728"
 
 
 def message_utime(c: logs.ChannelData) -> np.ndarray:
-    """Message time of each decoded message on a channel [us]: its ``utime`` field, or the
-    logger's receive time for a message type without one."""
-    return np.asarray(
-        [getattr(m, "utime", t) for m, t in zip(c.messages, c.log_utime, strict=True)],
-        dtype=np.int64,
-    )
+    """Message time of each decoded message on a channel [us] (ChannelData.message_utime)."""
+    return c.message_utime()
 
 
 def time_span(log: logs.Log) -> tuple[int, int]:
-    """(first, last) message time over every decoded message of the log [us]; (0, 0) if
-    nothing decoded."""
-    spans = [(t.min(), t.max()) for c in log.channels.values() if len(t := message_utime(c))]
-    if not spans:
-        return 0, 0
-    return int(min(a for a, _ in spans)), int(max(b for _, b in spans))
+    """(first, last) message time of the log [us] (Log.time_span)."""
+    return log.time_span()
 
 
 def access_intervals(log: logs.Log) -> list[tuple[int, int, int]]:
@@ -154,10 +149,9 @@ def task_figure(
 
     rs = log.channels.get(logs.ROBOT_STATE)
     if rs and rs.messages:
-        cols = rs.columns()
-        t = sec(cols["utime"])
-        task_now = np.maximum(cols["task"], 0)  # -T marks a failed task T once
-        hold = cols["holding"].astype(bool)
+        t = sec(rs.message_utime())
+        task_now = np.maximum([m.task for m in rs.messages], 0)  # -T: task T failed, once
+        hold = np.array([m.holding for m in rs.messages], dtype=bool)
         if hold.any():
             ax_r.fill_between(
                 t, 0, task_now, where=hold, step="post", color="0.85", label="holding an object"
@@ -195,8 +189,8 @@ def task_figure(
 
     cell = log.channels.get(logs.CELL)
     if cell and cell.messages:
-        cols = cell.columns()
-        t = sec(cols["utime"])
+        cols = cell.frame(t0)
+        t = cols["t"].to_numpy()
         for i, (k, label) in enumerate(_INVENTORY):
             ax_c.step(t, cols[k], where="post", color=f"C{i}", label=label)
         ax_a = ax_c.twinx()

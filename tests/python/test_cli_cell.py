@@ -34,7 +34,7 @@ def test_log_summary_missing_file_is_clean_error(capsys, tmp_path):
 def test_log_export_csv(tmp_path, capsys):
     assert cli.main(["log", "export", str(FIXTURE), "--out", str(tmp_path), "--format", "csv"]) == 0
     out = capsys.readouterr().out.split()
-    assert len(out) == 8
+    assert len(out) == 9 and out[-1].endswith("units.json")  # 8 channels and their units
     assert (tmp_path / "HRC_ACCESS.csv").read_text().count("\n") == 5  # header + 4
 
 

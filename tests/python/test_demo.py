@@ -114,7 +114,7 @@ def test_synthetic_demo_fits_the_stations(tmp_path, seed):
 @needs_fit
 def test_hrc_demo_synthetic_cli(tmp_path, capsys):
     assert cli.main(["demo", "--synthetic", "--out", str(tmp_path), "--tasks", "1"]) == 0
-    out = capsys.readouterr().out
+    out = capsys.readouterr().err  # the demo's report is logged
     assert "cell model: 4 SKTs" in out
     assert "work log of demonstration task 0" in out
     assert "access accuracy" in out
@@ -140,9 +140,10 @@ def test_hrc_run_tiny_config(tmp_path, capsys):
     )
     out = tmp_path / "out"
     assert cli.main(["run", "--config", str(cfg), "--out", str(out)]) == 0
-    text = capsys.readouterr().out
-    assert "skilled: demonstration task 0 (operator)" in text
-    assert "skilled: rule_based task 0: access accuracy" in text
+    captured = capsys.readouterr()
+    assert "skilled: demonstration task 0 (operator)" in captured.err  # progress: logged
+    assert "skilled: rule_based task 0: access accuracy" in captured.err
+    assert captured.out.split("\n")[1].split()[:2] == ["skilled", "1"]  # the results table
     demo_log = out / "skilled" / "demonstration" / "task_00.lcmlog"
     eval_log = out / "skilled" / "evaluation" / "task_00.lcmlog"
     assert (out / "skilled" / "model" / "cell_model.json").is_file()

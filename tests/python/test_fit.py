@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import math
 
 import hrc_cpp
@@ -169,10 +170,10 @@ def test_fit_cell_model_end_to_end(demo_trajectories):
     m.validate()
 
 
-def test_fit_cell_model_prints_progress(demo_trajectories, capsys):
-    fit_cell_model(demo_trajectories[:1], progress=True)
-    err = capsys.readouterr().err
-    assert "[1/4]" in err and "[4/4]" in err
+def test_fit_cell_model_logs_progress(demo_trajectories, caplog):
+    with caplog.at_level(logging.INFO, logger="hrc_cpp.fit"):
+        fit_cell_model(demo_trajectories[:1], progress=True)
+    assert "[1/4]" in caplog.text and "[4/4]" in caplog.text
 
 
 def test_one_area_is_not_enough():

@@ -66,21 +66,21 @@ def test_types_resolved_by_fingerprint_and_channel():
     assert all(type(m).__name__ == "robot_cmd_t" for m in log.messages("HRC_ROBOT_CMD"))
 
 
-def test_read_values_and_columns():
-    log = logs.read(FIXTURE)
-    sk = log.channels["HRC_SKELETON"].columns()
+def test_read_values_and_frames():
+    f = logs.read(FIXTURE).frames()
+    sk = f["HRC_SKELETON"]
     assert sk["utime"].tolist() == [1_000_000 + 40_000 * i for i in range(30)]
     assert sk["log_utime"].dtype == np.int64
-    assert np.all(np.isnan(sk["position_17_2"]))
-    assert sk["confidence_17"].tolist() == [0.0] * 30
-    assert sk["position_4_0"][0] == pytest.approx(0.0, abs=0.03)
-    assert sk["position_4_0"][-1] == pytest.approx(-0.40, abs=0.03)
-    d = log.channels["HRC_DECISION"].columns()
-    assert d["executable_2"].tolist() == [False, True]
+    assert np.all(np.isnan(sk["l_ear_z"]))
+    assert sk["l_ear_confidence"].tolist() == [0.0] * 30
+    assert sk["r_wrist_x"].iloc[0] == pytest.approx(0.0, abs=0.03)
+    assert sk["r_wrist_x"].iloc[-1] == pytest.approx(-0.40, abs=0.03)
+    d = f["HRC_DECISION"]
+    assert d["executable_retrieve_ws3"].tolist() == [False, True]
     assert d["human_error"].dtype == bool
     assert d["reason"].tolist() == ["fixture decision 1", "fixture decision 2"]
     # the map objects lcm-gen returns for boolean arrays are materialised: read twice
-    assert log.channels["HRC_DECISION"].columns()["executable_0"].tolist() == [True, True]
+    assert logs.read(FIXTURE).frames()["HRC_DECISION"]["executable_refill_blocks"].all()
 
 
 def test_read_only_some_channels_keeps_counts():
@@ -133,7 +133,7 @@ def test_empty_log_is_empty(tmp_path):
 def test_export_csv(tmp_path):
     files = logs.export(FIXTURE, tmp_path / "csv", "csv")
     names = [f.name for f in files]
-    assert names == sorted(f"{c}.csv" for c in EXPECTED if c != "FOREIGN_PING")
+    assert names == sorted(f"{c}.csv" for c in EXPECTED if c != "FOREIGN_PING") + ["units.json"]
     with open(tmp_path / "csv" / "HRC_CELL.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert len(rows) == 5  # the truncated sixth did not decode
@@ -142,11 +142,12 @@ def test_export_csv(tmp_path):
     with open(tmp_path / "csv" / "HRC_SKELETON.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert len(rows) == 30
-    assert len(rows[0]) == 1 + 4 + 18 * 3 + 18  # log_utime, scalars, position, confidence
-    assert math.isnan(float(rows[0]["position_17_1"]))
+    assert len(rows[0]) == 2 + 4 + 18 * 3 + 18  # t, log_utime, scalars, position, confidence
+    assert math.isnan(float(rows[0]["l_ear_y"]))
     with open(tmp_path / "csv" / "HRC_ROBOT_STATE.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert float(rows[19]["q_0"]) == pytest.approx(1.9)
+    assert rows[19]["task"] == "refill_blocks"
 
 
 def test_export_parquet(tmp_path):
@@ -156,7 +157,7 @@ def test_export_parquet(tmp_path):
     t = pq.read_table(tmp_path / "HRC_DECISION.parquet")
     assert t.num_rows == 2
     assert t.column("reason").to_pylist() == ["fixture decision 1", "fixture decision 2"]
-    assert t.column("executable_2").to_pylist() == [False, True]
+    assert t.column("executable_retrieve_ws3").to_pylist() == [False, True]
 
 
 def test_export_bad_format(tmp_path):

@@ -11,7 +11,12 @@ from pathlib import Path
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("bridge", help="sensor input onto the bus: openpose")
+    p = sub.add_parser(
+        "bridge",
+        help="sensor input onto the bus: openpose",
+        description="Publish a sensor's output on the cell's LCM bus. Sources: openpose "
+        "(OpenPose JSON keypoints as HRC_SKELETON). hrc bridge SOURCE -h for each.",
+    )
     bsub = p.add_subparsers(dest="bridge", required=True, metavar="SOURCE")
     q = bsub.add_parser(
         "openpose",

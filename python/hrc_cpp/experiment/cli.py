@@ -42,7 +42,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--keep-logs", action="store_true", help="keep the operator tasks' LCM logs after the fit"
     )
     p.add_argument("--no-screenshot", action="store_true", help="skip the browser screenshot")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_study)
 
 

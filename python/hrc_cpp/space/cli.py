@@ -51,7 +51,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         help=f"case 1 vision error, mean [mm] ({d['measurement_error_mm']})",
     )
     p.add_argument("--no-motion", action="store_true", help="skip the LCM log and picture")
-    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(func=cmd_replan)
 
 

@@ -9,9 +9,9 @@ run on it until the convergence test of learning.EpisodeRunnerParams passes.
 from __future__ import annotations
 
 import csv
+import logging
 import math
 import os
-import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,6 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from hrc_cpp._core import learning, space
+
+logger = logging.getLogger(__name__)
 
 CASES = (1, 2, 3)
 
@@ -238,8 +240,10 @@ def write_outputs(out: str | os.PathLike, case_result: CaseResult, stem: str) ->
 
 
 def stderr_progress(case: int, seed: int) -> Callable[[object], None]:
+    """A progress callback for run_replan logging each report at INFO."""
+
     def report(run) -> None:
-        print(f"case {case} seed {seed}: {run.episodes} episodes, {run.steps} steps, "
-              f"{run.seconds:.2f} s", file=sys.stderr, flush=True)  # fmt: skip
+        logger.info("case %d seed %d: %d episodes, %d steps, %.2f s",
+                 case, seed, run.episodes, run.steps, run.seconds)  # fmt: skip
 
     return report

@@ -278,23 +278,11 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-    from tqdm.contrib.logging import logging_redirect_tqdm
-
     from hrc_cpp import config, study
+    from hrc_cpp.cli import progress_bar
 
     cfg = config.load(args.config)
-    hrc_log = logging.getLogger("hrc_cpp")
-    # On a terminal only (tqdm's disable=None), and not with -q; log lines go above it.
-    with (
-        tqdm(
-            total=study.task_count(cfg),
-            unit="task",
-            desc="hrc run",
-            disable=True if args.quiet else None,
-        ) as bar,
-        logging_redirect_tqdm([hrc_log]),
-    ):
+    with progress_bar(args.quiet, total=study.task_count(cfg), unit="task", desc="hrc run") as bar:
         results = study.run(
             cfg, out_dir=args.out, force=args.force, on_task=lambda t: bar.update(1)
         )

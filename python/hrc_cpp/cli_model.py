@@ -82,6 +82,7 @@ def _thinned(tr):
 
 
 def cmd_fit(args: argparse.Namespace) -> int:
+    from hrc_cpp.cli import progress_bar
     from hrc_cpp.fit import SktFitter, WorkTimeFitter, fit_cell_model
     from hrc_cpp.io import read_any
     from hrc_cpp.model import add_file, check_replaceable, output_lock
@@ -92,13 +93,14 @@ def cmd_fit(args: argparse.Namespace) -> int:
     with output_lock(args.out):
         check_replaceable(args.out)
         trajs = [read_any(p, fps=args.fps, units=args.units) for p in args.inputs]
-        model = fit_cell_model(
-            trajs,
-            skt_fitter=SktFitter(random_state=args.seed),
-            work_time_fitter=WorkTimeFitter(random_state=args.seed),
-            fps=args.fps,
-            progress=not args.quiet,
-        )
+        with progress_bar(args.quiet, total=4, unit="stage", desc="hrc fit"):
+            model = fit_cell_model(
+                trajs,
+                skt_fitter=SktFitter(random_state=args.seed),
+                work_time_fitter=WorkTimeFitter(random_state=args.seed),
+                fps=args.fps,
+                progress=not args.quiet,
+            )
         model.save(args.out)  # the bundle first: a picture that fails loses no fit
         add_file(args.out, "trajectory.png", trajectory_png(model, [_thinned(t) for t in trajs]))
     for tr in trajs:

@@ -52,7 +52,10 @@ class Progress:
         self._n += 1
         if self.enabled:
             dt = time.perf_counter() - self._t0
-            logger.info("%s: [%d/%d] %s (%.1f s)", self.prefix, self._n, self.total, what, dt)
+            logger.info(
+                "%s: [%d/%d] %s (%.1f s)", self.prefix, self._n, self.total, what, dt,
+                extra={"progress": (self._n - 1, self.total)},  # stages done: hrc's bar
+            )  # fmt: skip
 
 
 def wrist_speed(traj: Trajectory, smooth_s: float = 0.2) -> np.ndarray:

@@ -176,8 +176,11 @@ class ChannelData:
 
         type_name = type(self.messages[0]).__name__ if self.messages else ""
         units = {"t": "s", "log_utime": "us"}
-        rows = [_named_fields(m, units) for m in self.messages]
-        df = pd.DataFrame.from_records(rows) if rows else pd.DataFrame()
+        cols = _columns(self.messages, units) if self.messages else {}
+        if cols is None:  # several types, or arrays of varying length: row by row
+            df = pd.DataFrame.from_records([_named_fields(m, units) for m in self.messages])
+        else:
+            df = pd.DataFrame(cols)
         for col, labels in _enum_labels(type_name).items():
             if col in df:
                 df[col] = _categorical(df[col], labels)
@@ -456,6 +459,35 @@ def _unit(type_name: str, field: str, index: tuple[int, ...]) -> str:
     if isinstance(u, tuple):
         return u[index[-1]] if index and index[-1] < len(u) else ""
     return u
+
+
+def _columns(messages: list[Any], units: dict[str, str]) -> dict[str, Any] | None:
+    """Messages of one type as columns, an array field's elements named as in frames();
+    None if the messages are of several types or an array's length varies."""
+    t = type(messages[0])
+    if any(type(m) is not t for m in messages):
+        return None
+    type_name = t.__name__
+    cols: dict[str, Any] = {}
+    for f in t.__slots__:
+        values = [getattr(m, f) for m in messages]
+        if not isinstance(values[0], list):
+            cols[f] = values
+            if u := _unit(type_name, f, ()):
+                units[f] = u
+            continue
+        try:
+            a = np.asarray(values)
+        except ValueError:  # ragged
+            return None
+        if a.dtype == object or a.ndim < 2:
+            return None
+        for index in np.ndindex(a.shape[1:]):
+            name = _element_name(type_name, f, index)
+            cols[name] = a[(slice(None), *index)]
+            if u := _unit(type_name, f, index):
+                units[name] = u
+    return cols
 
 
 def _named_fields(m: Any, units: dict[str, str]) -> dict[str, Any]:

@@ -242,6 +242,7 @@ def test_ctrl_c_stops_after_the_running_task(tmp_path):
     stdout, err = child.communicate(timeout=60)
     assert child.returncode == 130, err
     assert "Traceback" not in err and "hrc run: interrupted" in err
+    assert "%|" not in err  # no progress bar in a pipe
     assert "the 1 finished task(s) are in" in err
     assert not out.exists() and not list(tmp_path.glob(".out.tmp-*"))
     partial = tmp_path / "out.partial"
@@ -276,3 +277,22 @@ def test_task_index_is_the_log_file_number(tmp_path):
         assert Path(r["log"]).name == f"task_{int(r['task_index']):02d}.lcmlog"
         assert Path(r["log"]).parent.name == r["phase"]
     assert rows[1]["seed"] == str(cfg.task_seed(0, 1))  # seeded by the sim's index
+
+
+@needs_runtime
+def test_run_shows_a_progress_bar_on_a_terminal(tmp_path):
+    import pexpect
+
+    cfg = tmp_path / "run.toml"
+    cfg.write_text(
+        'mode = "operator"\nseed = 6\ntask_time_limit_s = 20.0\nprofiles = ["average"]\n'
+        "[tasks]\ndemonstration = 0\nevaluation = 2\n"
+    )
+    argv = ["-m", "hrc_cpp.cli", "run", "--config", str(cfg), "--out", str(tmp_path / "out")]
+    child = pexpect.spawn(sys.executable, argv, env=ENV, encoding="utf-8", timeout=60)
+    child.expect(pexpect.EOF)
+    child.close()
+    assert child.exitstatus == 0, child.before
+    text = child.before
+    assert re.search(r"hrc run: 100%\|.*\| 2/2 \[\d\d:\d\d<\d\d:\d\d", text), text  # ETA
+    assert "average: operator task 1: access accuracy" in text  # log lines above the bar

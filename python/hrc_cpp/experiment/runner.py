@@ -141,7 +141,11 @@ def run_study(
     subjects = population.draw(n_subjects, protocol.seed)
     total = len(subjects) * protocol.tasks_per_phase * len(PHASES)
     where = f"dask {scheduler}" if scheduler else f"{jobs} process{'es' * (jobs > 1)}"
-    with tqdm(total=total, unit="task", desc=f"study ({where})", disable=not progress) as bar:
+    # On a terminal only (disable=None), so that a log file gets no bar.
+    bar = tqdm(
+        total=total, unit="task", desc=f"study ({where})", disable=None if progress else True
+    )
+    with bar:
         if scheduler:
             per_subject = _run_dask(protocol, subjects, out, scheduler, bar)
         else:

@@ -55,15 +55,13 @@ def _is_group(p: argparse.ArgumentParser) -> bool:
 
 
 def _add_verbosity(p: argparse.ArgumentParser, default: object) -> None:
-    p.add_argument(
-        "-v", "--verbose", action="count", default=default, help="more messages (-vv: debug)"
-    )
+    p.add_argument("-v", "--verbose", action="count", default=default, help="debug messages too")
     p.add_argument(
         "-q",
         "--quiet",
         action="count",
         default=default,
-        help="only warnings and errors, no progress bar",
+        help="no progress bar, warnings and errors only (-qq: errors only)",
     )
 
 

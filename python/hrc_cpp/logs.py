@@ -202,6 +202,8 @@ class Log:
     events: int
     truncated: bool  # the file ended inside an event; the partial event is a decode error
     damage: lcmlog.Damage | None = None  # where and why reading stopped early
+    #: Earliest message time of every decoded message, kept or not [us] (None: unknown).
+    first_message_utime: int | None = None
 
     @property
     def decode_errors(self) -> int:
@@ -223,7 +225,9 @@ class Log:
     def frames(self) -> dict[str, pd.DataFrame]:
         """One DataFrame per channel with decoded messages, in first-seen order; see
         :func:`frames`."""
-        t0 = self.time_span()[0]
+        t0 = self.first_message_utime
+        if t0 is None:
+            t0 = self.time_span()[0]
         return {n: c.frame(t0) for n, c in self.channels.items() if c.messages}
 
 
@@ -260,6 +264,7 @@ def read(path: str | os.PathLike, channels: set[str] | None = None) -> Log:
     out: dict[str, ChannelData] = {}
     n = 0
     damage = None
+    first: int | None = None
     for ev in _events(path):
         if isinstance(ev, lcmlog.Damage):
             damage = ev
@@ -278,6 +283,8 @@ def read(path: str | os.PathLike, channels: set[str] | None = None) -> Log:
             continue
         if not c.type_name:
             c.type_name = type(m).__name__
+        mt = getattr(m, "utime", ts)
+        first = mt if first is None else min(first, mt)
         if channels is None or name in channels:
             c.messages.append(m)
             c.log_utime.append(ts)
@@ -286,7 +293,7 @@ def read(path: str | os.PathLike, channels: set[str] | None = None) -> Log:
             f"{path} is not an LCM log: no whole event in {path.stat().st_size} bytes "
             f"({damage}); give a file written by lcm-logger or hrc run"
         )
-    return Log(path, out, n, damage is not None, damage)
+    return Log(path, out, n, damage is not None, damage, first)
 
 
 # -- DataFrames ------------------------------------------------------------------------
@@ -300,7 +307,7 @@ def frames(path: str | os.PathLike, channels: set[str] | None = None) -> dict[st
     path : path-like
         An lcm-logger format file.
     channels : set of str, optional
-        Only these channels.
+        Only these channels (``t`` still counts from the first message of the log).
 
     Returns
     -------
@@ -327,8 +334,7 @@ def frames(path: str | os.PathLike, channels: set[str] | None = None) -> dict[st
     InputError
         The file does not exist or is not an LCM log.
     """
-    out = read(path, channels).frames()
-    return out if channels is None else {n: df for n, df in out.items() if n in channels}
+    return read(path, channels).frames()
 
 
 def _plain(v: Any) -> Any:

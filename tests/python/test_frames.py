@@ -114,7 +114,8 @@ def test_frames_known_values(written):
 def test_joint_columns_are_the_cpp_skeletons(written):
     from hrc_cpp._core import sim
 
-    sk = logs.frames(written, channels={"HRC_SKELETON"})["HRC_SKELETON"]
+    (sk,) = logs.frames(written, channels={"HRC_SKELETON"}).values()
+    assert sk["t"][0] == pytest.approx(0.5)  # still from the log's first message
     names = [f"{j}_{a}" for j in sim.JOINT_NAMES for a in "xyz"]
     assert [c for c in sk.columns if c[-2:] in ("_x", "_y", "_z")] == names
 

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import sys
+import logging
 from pathlib import Path
+
+logger = logging.getLogger(__name__)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -67,7 +69,7 @@ def cmd_study(args: argparse.Namespace) -> int:
         progress=not args.quiet,
     )
     for name, why in result.excluded.items():
-        print(f"hrc study: warning: {name} excluded from the analysis: {why}", file=sys.stderr)
+        logger.warning("hrc study: %s excluded from the analysis: %s", name, why)
     md, page = report.write_report(result)
     if not args.no_screenshot:
         report.screenshot(page, args.out / "report.png")
@@ -76,8 +78,7 @@ def cmd_study(args: argparse.Namespace) -> int:
             f"{t['group']:<5} {t['metric']:<17} n={t['n']:<4} before {t['before_mean']:.3f} "
             f"after {t['after_mean']:.3f} p={t['p_value']:.3g} {report.stars(t['p_value'])}"
         )
-    print(
-        f"hrc study: {len(result.rows)} tasks in {result.wall_s:.1f} s; report -> {page}, {md}",
-        file=sys.stderr,
+    logger.info(
+        "hrc study: %d tasks in %.1f s; report -> %s, %s", len(result.rows), result.wall_s, page, md
     )
     return 0

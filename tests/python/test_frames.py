@@ -20,6 +20,8 @@ import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 from hrc_cpp import cli, logs, msg, study
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 REPO = Path(__file__).resolve().parents[2]
 ENV = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
@@ -118,6 +120,44 @@ def test_joint_columns_are_the_cpp_skeletons(written):
     assert sk["t"][0] == pytest.approx(0.5)  # still from the log's first message
     names = [f"{j}_{a}" for j in sim.JOINT_NAMES for a in "xyz"]
     assert [c for c in sk.columns if c[-2:] in ("_x", "_y", "_z")] == names
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    positions=st.lists(
+        st.lists(st.floats(-5, 5), min_size=54, max_size=54), min_size=1, max_size=5
+    ),
+    tasks=st.lists(st.integers(-6, 8), min_size=1, max_size=8),
+    gap_us=st.integers(0, 10**9),
+)
+def test_frames_give_back_every_value_by_name(tmp_path_factory, positions, tasks, gap_us):
+    """Random skeletons and task numbers: each value is found under its joint / label."""
+    path = tmp_path_factory.mktemp("prop") / "r.lcmlog"
+    log = lcm.EventLog(str(path), "w", overwrite=True)
+    for i, flat in enumerate(positions):
+        s = msg.skeleton_t()
+        s.utime, s.num_joints = gap_us + 1000 * i, 18
+        s.position = [flat[3 * j : 3 * j + 3] for j in range(18)]
+        s.confidence = [1.0] * 18
+        log.write_event(0, "HRC_SKELETON", s.encode())
+    for k, task in enumerate(tasks):
+        c = msg.robot_cmd_t()
+        c.utime, c.decision_id, c.task = 1000 * k, k, task
+        log.write_event(0, "HRC_ROBOT_CMD", c.encode())
+    log.close()
+    f = logs.frames(path)
+    sk, cmd = f["HRC_SKELETON"], f["HRC_ROBOT_CMD"]
+    t0 = min(gap_us, 0)
+    assert sk["t"].tolist() == pytest.approx(
+        [(gap_us + 1000 * i - t0) * 1e-6 for i in range(len(positions))]
+    )
+    for j, joint in enumerate(logs.joint_names()):
+        for a, axis in enumerate("xyz"):
+            assert sk[f"{joint}_{axis}"].tolist() == [p[3 * j + a] for p in positions]
+    names = logs.task_labels()
+    assert cmd["task"].tolist() == [names.get(t, str(t)) for t in tasks]
+    codes = sorted(set(names) | set(tasks))  # every constant, and the numbers without one
+    assert list(cmd["task"].cat.categories) == [names.get(k, str(k)) for k in codes]
 
 
 def test_parquet_round_trip(written, tmp_path):

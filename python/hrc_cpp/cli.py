@@ -11,7 +11,7 @@ from hrc_cpp import HrcError
 
 def build_parser() -> argparse.ArgumentParser:
     # Each group of subcommands lives beside the code it drives and registers itself here.
-    from hrc_cpp import __version__, bridges, cli_cell, cli_model, console
+    from hrc_cpp import __version__, bridges, cli_cell, cli_model, console, hub
     from hrc_cpp.experiment import cli as experiment_cli
     from hrc_cpp.space import cli as space_cli
     from hrc_cpp.space import cognitive, truss
@@ -23,6 +23,7 @@ def build_parser() -> argparse.ArgumentParser:
     cli_model.register(sub)  # fit, show, worklog
     cli_cell.register(sub)  # demo, run, log, spy
     console.register(sub)  # feedback
+    hub.register(sub)  # hub
     view_cli.register(sub)  # view
     bridges.register(sub)  # bridge openpose
     cognitive.register(sub)  # cognitive (paper 001 §V)

@@ -1,6 +1,6 @@
 """The runtime through Python: the bound EmbeddedRun and load_cell_model, and the cell run
-as separate hrc_runtime processes in lockstep through LCM's Java TCP hub, recorded by
-Debian's lcm-logger, giving the same decisions as the embedded run."""
+as separate hrc_runtime processes in lockstep through a TCP hub (LCM's Java TCPService and
+``hrc hub``), recorded by Debian's lcm-logger, giving the same decisions as the embedded run."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from pathlib import Path
 import lcm
 import pytest
 from hrc_cpp import ModelError
-from lcm_hub import free_port, wait_port
+from lcm_hub import HUBS, free_port, start_hub
 
 runtime = pytest.importorskip("hrc_cpp._core").runtime
 if not hasattr(runtime, "EmbeddedRun"):
@@ -156,7 +156,8 @@ def _runtime_binary() -> Path:
     not LCM_JAR.exists() or shutil.which("java") is None or shutil.which("lcm-logger") is None,
     reason="needs java, lcm.jar and lcm-logger (scripts/setup.sh)",
 )
-def test_lockstep_processes_through_tcp_hub_match_embedded(tmp_path):
+@pytest.mark.parametrize("hub_kind", HUBS)  # LCM's Java TCPService, and hrc hub
+def test_lockstep_processes_through_tcp_hub_match_embedded(tmp_path, hub_kind):
     model = station_model(tmp_path / "m")
     seed, duration = 9, 20.0
     embedded_log = tmp_path / "embedded.lcmlog"
@@ -169,13 +170,7 @@ def test_lockstep_processes_through_tcp_hub_match_embedded(tmp_path):
     url = f"tcpq://127.0.0.1:{port}"
     procs: list[subprocess.Popen] = []
     try:
-        hub = subprocess.Popen(
-            ["java", "-cp", str(LCM_JAR), "lcm.lcm.TCPService", str(port)],
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
-        )
-        procs.append(hub)
-        wait_port(port)
+        procs.append(start_hub(hub_kind, port))
         hub_log = tmp_path / "hub.lcmlog"
         logger = subprocess.Popen(
             ["lcm-logger", f"--lcm-url={url}", "-f", str(hub_log)],
@@ -237,7 +232,7 @@ def test_lockstep_processes_through_tcp_hub_match_embedded(tmp_path):
     assert worker["decode_errors"] == 0
     ticks = duration / 0.01
     print(
-        f"lockstep through the hub: {ticks:.0f} ticks in {wall:.2f} s "
+        f"lockstep through the {hub_kind} hub: {ticks:.0f} ticks in {wall:.2f} s "
         f"({1e3 * wall / ticks:.2f} ms per tick)"
     )
     assert os.path.getsize(hub_log) > 0

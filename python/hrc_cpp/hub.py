@@ -30,6 +30,8 @@ GREETING = struct.pack(">II", MAGIC_SERVER, PROTOCOL_VERSION)
 
 MAX_MESSAGE_BYTES = 1 << 28  # LCM_MAX_MESSAGE_SIZE, lcm/lcm.h
 MAX_NAME_BYTES = 4096  # a channel or a subscription regex; LCM's channel limit is 63 bytes
+READ_BYTES = 256 << 10  # the read buffer; a frame of more than half of it gets its own
+FIRST_FRAME_BYTES = 16 << 20  # a big frame's buffer at first, grown as its bytes arrive
 MAX_QUEUED_BYTES = 64 << 20  # a client this far behind loses messages instead of stalling all
 MAX_CHANNELS_COUNTED = 1000  # distinct channel names tallied for the exit line
 
@@ -60,13 +62,21 @@ class HubStats:
         )
 
 
-class ClientConnection(asyncio.Protocol):
-    """One client: reads its frames, relays its publishes, sends it what it subscribed to."""
+class ClientConnection(asyncio.BufferedProtocol):
+    """One client: reads its frames, relays its publishes, sends it what it subscribed to.
+
+    Frames are read into a fixed buffer; a PUBLISH frame too big for it is read straight
+    into a buffer of its own, which is what the subscribers are sent (no copy per client).
+    """
 
     def __init__(self, hub: Hub) -> None:
         self._hub = hub
-        self._buf = bytearray()
-        self._need = 8  # bytes the frame at the start of _buf needs before it can be parsed
+        self._buf = bytearray(READ_BYTES)
+        self._len = 0  # bytes of _buf received and not yet parsed
+        self._frame: bytearray | None = None  # a big PUBLISH frame being received
+        self._frame_got = 0
+        self._frame_size = 0
+        self._channel = ""  # of that frame
         self._greeted = False
         self._patterns: list[tuple[str, re.Pattern[str]]] = []
         self._wants: dict[str, bool] = {}  # channel -> matches a subscription, until they change
@@ -74,10 +84,11 @@ class ClientConnection(asyncio.Protocol):
         self.transport: asyncio.Transport | None = None
         self.peer = "?"
 
-    # asyncio.Protocol
+    # asyncio.BufferedProtocol
     def connection_made(self, transport: asyncio.BaseTransport) -> None:
         assert isinstance(transport, asyncio.Transport)
         self.transport = transport
+        self._sock = transport.get_extra_info("socket")
         peer = transport.get_extra_info("peername")
         self.peer = f"{peer[0]}:{peer[1]}" if peer else "?"
         transport.write(GREETING)  # TCPService greets at once, before the client's greeting
@@ -86,19 +97,33 @@ class ClientConnection(asyncio.Protocol):
     def connection_lost(self, exc: Exception | None) -> None:
         self._hub.left(self)  # a half-received frame is simply forgotten
 
-    def data_received(self, data: bytes) -> None:
-        self._buf += data
-        if len(self._buf) >= self._need:
+    def get_buffer(self, sizehint: int) -> memoryview:
+        if self._frame is None:
+            return memoryview(self._buf)[self._len :]
+        if self._frame_got == len(self._frame):  # grown as it arrives, not as announced
+            self._frame.extend(bytes(min(len(self._frame), self._frame_size - self._frame_got)))
+        return memoryview(self._frame)[self._frame_got :]
+
+    def buffer_updated(self, nbytes: int) -> None:
+        # LCM's clients do not set TCP_NODELAY: an ACK held back 40 ms by delayed ACK would
+        # stall their next small write behind Nagle's algorithm (README, lockstep tick).
+        self._sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_QUICKACK, 1)
+        if self._frame is None:
+            self._len += nbytes
             self._parse()
+            return
+        self._frame_got += nbytes
+        if self._frame_got == self._frame_size:
+            frame, self._frame = self._frame, None
+            self._hub.relay(self._channel, frame)
 
     # frames
     def _parse(self) -> None:
-        buf, pos = self._buf, 0
+        buf, pos, end_of_data = self._buf, 0, self._len
         while self.transport is not None and not self.transport.is_closing():
-            left = len(buf) - pos
+            left = end_of_data - pos
             if not self._greeted:
                 if left < 8:
-                    self._need = 8
                     break
                 magic, _version = struct.unpack_from(">II", buf, pos)
                 if magic != MAGIC_CLIENT:
@@ -106,7 +131,6 @@ class ClientConnection(asyncio.Protocol):
                 self._greeted, pos = True, pos + 8
                 continue
             if left < 8:
-                self._need = 8
                 break
             kind, name_len = struct.unpack_from(">II", buf, pos)
             if kind not in (PUBLISH, SUBSCRIBE, UNSUBSCRIBE):
@@ -115,26 +139,32 @@ class ClientConnection(asyncio.Protocol):
                 return self._refuse(f"a channel of {name_len} bytes (at most {MAX_NAME_BYTES})")
             name_end = pos + 8 + name_len
             if kind != PUBLISH:
-                if len(buf) < name_end:
-                    self._need = name_end - pos
+                if end_of_data < name_end:
                     break
                 self._subscription(kind, _text(bytes(buf[pos + 8 : name_end])))
                 pos = name_end
                 continue
-            if len(buf) < name_end + 4:
-                self._need = name_end + 4 - pos
+            if end_of_data < name_end + 4:
                 break
             (size,) = struct.unpack_from(">I", buf, name_end)
             if size > MAX_MESSAGE_BYTES:
                 return self._refuse(f"a message of {size} bytes (at most {MAX_MESSAGE_BYTES})")
             end = name_end + 4 + size
-            if len(buf) < end:
-                self._need = end - pos
-                break
-            # A client's PUBLISH frame is byte for byte the frame the hub sends on.
-            self._hub.relay(_text(bytes(buf[pos + 8 : name_end])), bytes(buf[pos:end]))
-            pos = end
-        del buf[:pos]  # what is left is the start of the frame that needs self._need bytes
+            channel = _text(bytes(buf[pos + 8 : name_end]))
+            if end <= end_of_data:  # a client's PUBLISH frame is the frame the hub sends on
+                self._hub.relay(channel, bytes(buf[pos:end]))
+                pos = end
+                continue
+            if end - pos > len(buf) // 2:  # read the rest of it into a buffer of its own
+                self._frame_size, self._channel = end - pos, channel
+                self._frame = bytearray(min(self._frame_size, FIRST_FRAME_BYTES))
+                self._frame_got = end_of_data - pos
+                self._frame[: self._frame_got] = buf[pos:end_of_data]
+                pos = end_of_data
+            break
+        if pos:  # keep the start of the next frame, which fits in _buf
+            buf[: end_of_data - pos] = buf[pos:end_of_data]
+            self._len = end_of_data - pos
 
     def _subscription(self, kind: int, regex: str) -> None:
         if kind == SUBSCRIBE:

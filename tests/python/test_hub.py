@@ -10,6 +10,7 @@ import socket
 import struct
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -28,7 +29,7 @@ class RawClient:
     """A tcpq client written from lcm_tcpq.c, on a plain socket."""
 
     def __init__(self, port: int, greet: bool = True) -> None:
-        self.sock = socket.create_connection(("127.0.0.1", port), timeout=5)
+        self.sock = socket.create_connection(("127.0.0.1", port), timeout=20)
         self.greeting = self.recv_exactly(8)
         if greet:
             self.sock.sendall(CLIENT_GREETING)
@@ -160,6 +161,40 @@ def test_scripted_session_gets_what_lcm_java_hub_gives(any_hub):
     got = [c.receive() for _ in range(4)]
     assert got == [("A1", b"1"), ("B", b"2"), ("A1", b"6"), ("END", b"")]
     c.close()
+
+
+def test_frames_of_every_size_split_anywhere_arrive_whole(any_hub):
+    # Sizes around the hub's read buffer (256 KiB; frames over half of it are read into
+    # their own buffer) and past its first big-frame buffer (16 MiB), the stream cut at
+    # seeded random points.
+    rng = np.random.default_rng(2026)
+    sizes = [0, 1, 100, 131_000, 131_060, 131_072, 200_000, 262_144, 300_000, 20 << 20]
+    sizes += rng.integers(0, 400_000, 20).tolist()
+    sent = [(f"CH{i}_{int(rng.integers(1000))}", rng.bytes(n)) for i, n in enumerate(sizes)]
+    sub = RawClient(any_hub)
+    sub.subscribe("CH.*|SYNC")
+    sub.publish("SYNC", b"")
+    assert sub.receive() == ("SYNC", b"")  # the hub has the subscription
+    stream = bytearray()
+    for channel, data in sent:
+        name = channel.encode()
+        stream += struct.pack(">II", 1, len(name)) + name + struct.pack(">I", len(data)) + data
+    got: list[tuple[str, bytes]] = []
+    reader = threading.Thread(target=lambda: got.extend(sub.receive() for _ in sent))
+    reader.start()
+    pub = RawClient(any_hub)
+    pub.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+    pos = 0
+    while pos < len(stream):
+        step = int(rng.integers(1, 300_000))
+        pub.sock.sendall(stream[pos : pos + step])
+        pos += step
+    reader.join(timeout=60)
+    assert not reader.is_alive()
+    assert [c for c, _ in got] == [c for c, _ in sent]
+    assert all(g == s for (_, g), (_, s) in zip(got, sent, strict=True))
+    pub.close()
+    sub.close()
 
 
 def _wait_subscribed(lc: lcm.LCM, name: str) -> None:

@@ -292,6 +292,7 @@ async def serve(bind: str, port: int, ready=None, stop: asyncio.Event | None = N
         for c in tuple(hub.clients):
             if c.transport:
                 c.transport.abort()
+        await asyncio.sleep(0)  # their connection_lost runs
         await server.wait_closed()
     return hub
 

@@ -373,6 +373,32 @@ def test_a_client_that_stops_reading_loses_messages_not_the_others(hub):
     assert 0 < dropped < n  # 64 MiB queued for it first
 
 
+def test_many_clients_each_get_one_copy_and_leave(hub):
+    clients = [RawClient(hub.port) for _ in range(60)]
+    for i, c in enumerate(clients):
+        c.subscribe("HRC_ROBOT_CMD|ALL" if i % 2 else f"C{i}|ALL|C{i}")
+        c.subscribe(f"SYNC{i}")
+    for i, c in enumerate(clients):
+        c.publish(f"SYNC{i}", b"")  # one stream is handled in order: subscribed before this
+        assert c.receive() == (f"SYNC{i}", b"")
+    clients[0].publish("ALL", b"a")
+    clients[1].publish("HRC_ROBOT_CMD", b"b")
+    clients[2].publish("C4", b"c")
+    clients[2].publish("ALL", b"end")
+    for i, c in enumerate(clients):
+        want = [("ALL", b"a")] + [("HRC_ROBOT_CMD", b"b")] * (i % 2) + [("C4", b"c")] * (i == 4)
+        assert [c.receive() for _ in range(len(want) + 1)] == [*want, ("ALL", b"end")], i
+    for c in clients[::2]:
+        c.close()
+    clients[1].publish("ALL", b"after")
+    for c in clients[1::2]:
+        assert c.receive() == ("ALL", b"after")
+        c.close()
+    err = hub.stop()
+    assert "(0 clients)" in err.splitlines()[-2]  # the last one's disconnect
+    assert "hrc hub: stopped; 60 clients, " in err
+
+
 def test_ctrl_c_stops_cleanly_and_counts(hub):
     url = f"tcpq://127.0.0.1:{hub.port}"
     a, b = lcm.LCM(url), lcm.LCM(url)

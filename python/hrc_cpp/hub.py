@@ -105,17 +105,21 @@ class ClientConnection(asyncio.BufferedProtocol):
         return memoryview(self._frame)[self._frame_got :]
 
     def buffer_updated(self, nbytes: int) -> None:
-        # LCM's clients do not set TCP_NODELAY: an ACK held back 40 ms by delayed ACK would
-        # stall their next small write behind Nagle's algorithm (README, lockstep tick).
-        self._sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_QUICKACK, 1)
         if self._frame is None:
+            self._quick_ack()
             self._len += nbytes
             self._parse()
             return
-        self._frame_got += nbytes
+        self._frame_got += nbytes  # within a big frame, the ACKs of a full stream are prompt
         if self._frame_got == self._frame_size:
+            self._quick_ack()
             frame, self._frame = self._frame, None
             self._hub.relay(self._channel, frame)
+
+    def _quick_ack(self) -> None:
+        # LCM's clients do not set TCP_NODELAY: an ACK held back 40 ms by delayed ACK would
+        # stall their next small write behind Nagle's algorithm (README, lockstep tick).
+        self._sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_QUICKACK, 1)
 
     # frames
     def _parse(self) -> None:

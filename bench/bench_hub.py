@@ -170,11 +170,21 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=10.0, help="of 30 Hz skeletons per hub")
     ap.add_argument("--fast", type=int, default=5000, help="skeletons sent flat out")
     ap.add_argument("--big", type=int, default=50, help="1 MiB messages sent flat out")
+    ap.add_argument("--rounds", type=int, default=3, help="of both hubs, order alternating")
     args = ap.parse_args()
     size = len(skeleton(np.random.default_rng(0), 0).encode())
-    print(f"skeleton_t message: {size} bytes; {SUBSCRIBERS} subscriber processes")
-    res = {k: run(k, args.seconds, args.fast, args.big) for k in ("java", "hrc")}
-    j, h = res["java"], res["hrc"]
+    print(
+        f"skeleton_t message: {size} bytes; {SUBSCRIBERS} subscriber processes; medians of "
+        f"{args.rounds} rounds, the hubs' order alternating (a shared machine is noisy)"
+    )
+    runs: dict[str, list[dict]] = {"java": [], "hrc": []}
+    for r in range(args.rounds):
+        for kind in ("java", "hrc") if r % 2 == 0 else ("hrc", "java"):
+            runs[kind].append(run(kind, args.seconds, args.fast, args.big))
+    j, h = (
+        {k: float(np.median([x[k] for x in runs[kind]])) for k in runs[kind][0]}
+        for kind in ("java", "hrc")
+    )
     rows = [
         ("30 Hz skeleton latency, median [ms]", "median", j["median"] / h["median"]),
         ("30 Hz skeleton latency, p99 [ms]", "p99", j["p99"] / h["p99"]),
@@ -184,7 +194,7 @@ def main() -> None:
     print(f"{'':40s} {'Java TCPService':>16s} {'hrc hub':>12s} {'ratio':>8s}")
     for name, key, ratio in rows:
         print(f"{name:40s} {j[key]:16.2f} {h[key]:12.2f} {ratio:7.2f}x")
-    print(f"latency over {h['n']} deliveries per hub; ratio above 1: ours faster")
+    print(f"latency over {h['n']:.0f} deliveries per hub and round; ratio above 1: ours faster")
     if not all(math.isfinite(r) for _, _, r in rows):
         sys.exit(1)
 

@@ -19,6 +19,7 @@ import socket
 import struct
 import sys
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 # The protocol, all words unsigned 32-bit big-endian (htonl in lcm_tcpq.c, writeInt in Java).
@@ -200,7 +201,7 @@ class ClientConnection(asyncio.BufferedProtocol):
             self._wants[channel] = hit
         return hit
 
-    def send(self, frame: bytes) -> bool:
+    def send(self, frame: bytes | bytearray) -> bool:
         """Queue ``frame``; False (and the frame dropped) while the client is too far behind."""
         t = self.transport
         if t is None or t.is_closing():
@@ -219,7 +220,7 @@ class Hub:
     """The relay: every PUBLISH goes, once, to every client with a matching subscription,
     the publisher included (as TCPService does)."""
 
-    def __init__(self, log=None) -> None:
+    def __init__(self, log: Callable[[str], None] | None = None) -> None:
         self.clients: set[ClientConnection] = set()
         self.stats = HubStats()
         self._log = log or (lambda line: print(f"hrc hub: {line}", file=sys.stderr, flush=True))
@@ -236,7 +237,7 @@ class Hub:
         self.clients.discard(c)
         self.log(f"{c.peer} disconnected ({len(self.clients)} clients)")
 
-    def relay(self, channel: str, frame: bytes) -> None:
+    def relay(self, channel: str, frame: bytes | bytearray) -> None:
         s = self.stats
         s.messages += 1
         s.bytes_in += len(frame)
@@ -251,16 +252,16 @@ class Hub:
                     s.dropped += 1
 
 
-def check_bind(address: str, allow_remote: bool) -> list[str]:
-    """The addresses ``address`` resolves to; an InputError if one is not loopback and
-    ``allow_remote`` is false."""
+def remote_addresses(address: str, allow_remote: bool) -> list[str]:
+    """The addresses ``address`` resolves to that are not loopback; an InputError if there
+    are any and ``allow_remote`` is false."""
     from hrc_cpp import InputError
 
     try:
         infos = socket.getaddrinfo(address, None, type=socket.SOCK_STREAM)
     except socket.gaierror as e:
         raise InputError(f"--bind {address}: {e.strerror}; give an IP address") from e
-    ips = sorted({i[4][0] for i in infos})
+    ips = sorted({str(i[4][0]) for i in infos})
     remote = [ip for ip in ips if not ipaddress.ip_address(ip.split("%")[0]).is_loopback]
     if remote and not allow_remote:
         raise InputError(
@@ -268,7 +269,7 @@ def check_bind(address: str, allow_remote: bool) -> list[str]:
             "can reach it could publish HRC_ROBOT_CMD (LCM has no authentication); bind "
             "127.0.0.1, or give --allow-remote on an isolated robot network"
         )
-    return ips
+    return remote
 
 
 def _where(sock: socket.socket) -> str:
@@ -276,7 +277,12 @@ def _where(sock: socket.socket) -> str:
     return f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
 
 
-async def serve(bind: str, port: int, ready=None, stop: asyncio.Event | None = None) -> Hub:
+async def serve(
+    bind: str,
+    port: int,
+    ready: Callable[[list[str]], None] | None = None,
+    stop: asyncio.Event | None = None,
+) -> Hub:
     """Run a hub on ``bind``:``port`` until ``stop`` is set (or SIGINT/SIGTERM arrive);
     ``ready(addresses)`` is called once it listens. Returns the hub, for its stats."""
     loop = asyncio.get_running_loop()
@@ -327,8 +333,7 @@ def cmd_hub(args: argparse.Namespace) -> int:
 
     if not 0 <= args.port <= 65535:
         raise InputError(f"--port {args.port}: give 0 (any free port) to 65535")
-    ips = check_bind(args.bind, args.allow_remote)
-    remote = [ip for ip in ips if not ipaddress.ip_address(ip.split("%")[0]).is_loopback]
+    remote = remote_addresses(args.bind, args.allow_remote)
 
     def ready(addresses: list[str]) -> None:
         for a in addresses:

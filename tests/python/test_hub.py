@@ -202,7 +202,7 @@ def _wait_subscribed(lc: lcm.LCM, name: str) -> None:
     connection is handled in order)."""
     back = []
     sub = lc.subscribe(f"PING_{name}", lambda c, d: back.append(d))
-    deadline = time.monotonic() + 5
+    deadline = time.monotonic() + 20
     lc.publish(f"PING_{name}", b"")
     while not back:
         assert time.monotonic() < deadline, "the hub never echoed our own message"
@@ -324,6 +324,8 @@ def test_clients_killed_mid_message_and_garbage_leave_the_hub_serving(hub):
     killed.kill()
     killed.wait()
     killed.stdout.close()
+    while watch.handle_timeout(300) > 0:  # what the hub had queued for us
+        pass
     # Protocol breakers: an HTTP request, a message over LCM's size limit, an unknown type.
     http = RawClient(hub.port, greet=False)
     http.sock.sendall(b"GET / HTTP/1.1\r\nHost: x\r\n\r\n")

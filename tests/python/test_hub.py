@@ -17,6 +17,8 @@ from pathlib import Path
 import lcm
 import numpy as np
 import pytest
+from hrc_cpp import InputError
+from hrc_cpp.hub import remote_addresses
 from lcm_hub import HUBS, free_port, hub_command, read_ready_line, start_hub
 
 # lcm/lcm_tcpq.c: MAGIC_SERVER 0x287617fa, MAGIC_CLIENT 0x287617fb, PROTOCOL_VERSION 0x0100,
@@ -274,6 +276,15 @@ def test_non_loopback_bind_refused_without_allow_remote(address):
     assert "--allow-remote" in r.stderr and "Traceback" not in r.stderr
 
 
+def test_remote_addresses_known_answers():
+    for loopback in ("127.0.0.1", "127.255.0.9", "::1", "localhost"):
+        assert remote_addresses(loopback, allow_remote=False) == []
+    assert remote_addresses("0.0.0.0", allow_remote=True) == ["0.0.0.0"]
+    assert remote_addresses("10.0.0.1", allow_remote=True) == ["10.0.0.1"]
+    with pytest.raises(InputError, match="192.0.2.1"):
+        remote_addresses("192.0.2.1", allow_remote=False)
+
+
 def test_allow_remote_binds_with_a_warning_in_a_private_network_namespace(tmp_path):
     # unshare -n: a network namespace of its own with only a loopback that is down, so the
     # wildcard bind reaches nothing beyond this test.
@@ -399,6 +410,18 @@ def test_many_clients_each_get_one_copy_and_leave(hub):
     err = hub.stop()
     assert "(0 clients)" in err.splitlines()[-2]  # the last one's disconnect
     assert "hrc hub: stopped; 60 clients, " in err
+
+
+def test_bad_regex_is_ignored_and_the_client_served(hub):
+    c = RawClient(hub.port)
+    c.subscribe("(")
+    c.subscribe("OK")
+    c.publish("(", b"no")
+    c.publish("OK", b"yes")
+    assert c.receive() == ("OK", b"yes")
+    c.close()
+    err = hub.stop()
+    assert "subscription '(' ignored" in err and "0 connections refused" in err
 
 
 def test_ctrl_c_stops_cleanly_and_counts(hub):

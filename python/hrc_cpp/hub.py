@@ -125,7 +125,7 @@ class ClientConnection(asyncio.BufferedProtocol):
     # frames
     def _parse(self) -> None:
         buf, pos, end_of_data = self._buf, 0, self._len
-        while self.transport is not None and not self.transport.is_closing():
+        while self.open:
             left = end_of_data - pos
             if not self._greeted:
                 if left < 8:
@@ -201,11 +201,14 @@ class ClientConnection(asyncio.BufferedProtocol):
             self._wants[channel] = hit
         return hit
 
+    @property
+    def open(self) -> bool:
+        return self.transport is not None and not self.transport.is_closing()
+
     def send(self, frame: bytes | bytearray) -> bool:
         """Queue ``frame``; False (and the frame dropped) while the client is too far behind."""
         t = self.transport
-        if t is None or t.is_closing():
-            return False
+        assert t is not None
         if t.get_write_buffer_size() + len(frame) > MAX_QUEUED_BYTES:
             if not self._dropping:
                 self._hub.log(f"{self.peer}: not reading; dropping messages to it")
@@ -244,7 +247,7 @@ class Hub:
         if channel in s.channels or len(s.channels) < MAX_CHANNELS_COUNTED:
             s.channels[channel] += 1
         for c in tuple(self.clients):
-            if c.wants(channel):
+            if c.open and c.wants(channel):
                 if c.send(frame):
                     s.deliveries += 1
                     s.bytes_out += len(frame)

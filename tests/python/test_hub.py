@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 from hrc_cpp import InputError
 from hrc_cpp.hub import remote_addresses
-from lcm_hub import HUBS, free_port, hub_command, read_ready_line, start_hub
+from lcm_hub import HUBS, LCM_JAR, free_port, hub_command, read_ready_line, start_hub
 
 # lcm/lcm_tcpq.c: MAGIC_SERVER 0x287617fa, MAGIC_CLIENT 0x287617fb, PROTOCOL_VERSION 0x0100,
 # every word big-endian; message types PUBLISH 1, SUBSCRIBE 2, UNSUBSCRIBE 3.
@@ -245,6 +245,43 @@ def test_lcm_clients_through_hub_regex_large_message_two_subscribers(any_hub):
     watch.handle_timeout(100)
     assert got_cell == [sent[0], sent[1], sent[3], sent[5]]
     assert got_watch == [sent[1], sent[2], sent[4]]
+
+
+JAVA_CLIENT = """
+import lcm.lcm.*;
+import java.util.*;
+public class HubClient {
+  public static void main(String[] args) throws Exception {
+    LCM lc = new LCM(args[0]);
+    List<String> got = Collections.synchronizedList(new ArrayList<>());
+    lc.subscribe("J.*", (l, ch, ins) -> got.add(ch));
+    long end = System.currentTimeMillis() + 20000;
+    while (got.isEmpty() && System.currentTimeMillis() < end) {  // until subscribed
+      lc.publish("JSYNC", new byte[0], 0, 0);
+      Thread.sleep(50);
+    }
+    got.clear();
+    lc.publish("NOT_J", new byte[] {1}, 0, 1);
+    lc.publish("JX", new byte[] {1, 2, 3}, 0, 3);
+    while (got.isEmpty() && System.currentTimeMillis() < end) Thread.sleep(10);
+    Thread.sleep(200);
+    System.out.println(got);
+    System.exit(0);
+  }
+}
+"""
+
+
+def test_java_lcm_client_through_hub(hub, tmp_path):
+    # lcm-java's TCPProvider (the client lcm-spy uses): its greeting, its subscriptions.
+    src = tmp_path / "HubClient.java"
+    src.write_text(JAVA_CLIENT)
+    url = f"tcpq://127.0.0.1:{hub.port}"
+    r = subprocess.run(
+        ["java", "-cp", str(LCM_JAR), str(src), url], capture_output=True, text=True, timeout=120
+    )
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip().splitlines()[-1] == "[JX]"
 
 
 def test_hub_listens_on_loopback_only_and_picks_a_free_port(hub, tmp_path):

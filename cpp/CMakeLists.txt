@@ -30,7 +30,8 @@ find_package(nlohmann_json 3 REQUIRED)  # Debian nlohmann-json3-dev: cell_model.
 hrc_area(model      DEPS hrc::common nlohmann_json::nlohmann_json)
 hrc_area(cell       DEPS hrc::bus hrc::model hrc::skt hrc::estimation hrc::selection hrc::robot)
 hrc_area(world      DEPS hrc::bus hrc::cell hrc::sim)
-hrc_area(runs       DEPS hrc::bus hrc::model hrc::cell hrc::world hrc::selection hrc::sim)
+hrc_area(runs       DEPS hrc::bus hrc::model hrc::cell hrc::world hrc::selection hrc::sim
+                         nlohmann_json::nlohmann_json)
 
 add_executable(hrc_runtime_app apps/hrc_runtime.cc)
 set_target_properties(hrc_runtime_app PROPERTIES OUTPUT_NAME hrc_runtime)

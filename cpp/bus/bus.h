@@ -43,6 +43,8 @@ struct ChannelStats {
   int64_t decode_errors = 0;
   /// Decoded messages a component refused: stamped beyond the clock, another run's tick.
   int64_t rejected = 0;
+  /// Messages this bus could not publish because the hub was unreachable (tcpq://).
+  int64_t lost = 0;
 };
 
 /// Publish bytes, subscribe handlers to channel regexes, handle what has arrived.
@@ -119,8 +121,14 @@ class LcmBus final : public Bus {
   /// Opens LCM on @p url ("memq://", "tcpq://127.0.0.1:PORT", "file://PATH?mode=r",
   /// "udpm://..."). Empty @p log_path: no log. Throws InputError on an unusable URL and
   /// Error if the log cannot be opened.
+  ///
+  /// On tcpq:// the bus waits up to @p hub_wait_ms [ms] for the hub to accept (a
+  /// component may start before its hub), and when the hub goes away later it keeps
+  /// reconnecting for as long again: liblcm then re-sends the subscriptions. A message
+  /// published while the hub is away is counted as lost; after @p hub_wait_ms without a
+  /// hub, handle_pending and publish throw Error naming the hub.
   explicit LcmBus(const std::string& url, const std::string& log_path = "",
-                  TimeSource log_time = nullptr);
+                  TimeSource log_time = nullptr, int hub_wait_ms = 30000);
   ~LcmBus() override;
   LcmBus(const LcmBus&) = delete;
   LcmBus& operator=(const LcmBus&) = delete;
@@ -141,10 +149,18 @@ class LcmBus final : public Bus {
   /// On tcpq://: whether to ACK at once before each read (default on; off measures the
   /// hub's plain latency).
   void set_quickack(bool on) { quickack_ = on; }
+  /// Times the connection to the tcpq hub was lost and made again.
+  int64_t reconnects() const { return reconnects_; }
 
  private:
   struct Sub;
   void on_any(const std::string& channel, const void* data, int size);
+  bool connected();
+  /// Tries (at most every 100 ms) to reach the hub again; throws Error once it has been
+  /// away for longer than hub_wait_ms_.
+  bool reconnect();
+  void lost_hub();
+  void tune_socket();
 
   std::string url_;
   TimeSource log_time_;
@@ -159,6 +175,13 @@ class LcmBus final : public Bus {
   int64_t log_events_ = 0;
   int tcp_fd_ = -1;
   bool quickack_ = true;
+  bool tcpq_ = false;
+  int hub_wait_ms_ = 30000;
+  int64_t reconnects_ = 0;
+  /// Since when the hub has been unreachable (steady clock [ms]); -1 while connected.
+  int64_t lost_since_ms_ = -1;
+  int64_t last_attempt_ms_ = -1000;
+  bool ever_connected_ = false;
 };
 
 }  // namespace hrc::bus

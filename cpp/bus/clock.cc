@@ -1,6 +1,7 @@
 #include "bus/clock.h"
 
 #include <hrc/sim_clock_t.hpp>
+#include <algorithm>
 #include <random>
 
 namespace hrc::bus {
@@ -49,18 +50,41 @@ LockstepOwner::LockstepOwner(Bus& bus, std::vector<std::string> followers, int a
           return;
         }
         if (ack.step == waiting_step_) acked_.insert(ack.component);
+        last_ack_[ack.component] = std::chrono::steady_clock::now();
       });
 }
 
-void LockstepOwner::publish_tick(int64_t step, int64_t utime) {
+void LockstepOwner::publish_tick(int64_t step, int64_t utime, const std::string& component) {
   hrc::sim_clock_t tick;
   tick.utime = utime;
   tick.step = step;
   tick.run_id = run_id_;
+  tick.component = component;
   bus_.publish_msg(kChannelSimClock, tick);
 }
 
-void LockstepOwner::wait_acks(int64_t step, int timeout_ms, bool republish, int64_t utime) {
+void LockstepOwner::pump_once(int timeout_ms) {
+  if (pump_) {
+    pump_();
+    bus_.handle_pending(std::min(timeout_ms, 1));
+  } else {
+    bus_.handle_pending(timeout_ms);
+  }
+}
+
+void LockstepOwner::abort(int64_t utime, const std::string& who) {
+  const std::string why = who + " stopped answering";
+  // Repeated, as a tick: one copy may be lost while the hub restarts.
+  for (int i = 0; i < 3; ++i) {
+    publish_tick(-2, utime, who);
+    pump_once(20);
+  }
+  throw RunAborted(who, "lockstep: " + why + " (no ack for " + std::to_string(ack_timeout_ms_) +
+                            " ms); the run was ended for everyone: check that process and "
+                            "the hub");
+}
+
+void LockstepOwner::wait_acks(int64_t step, int timeout_ms, int64_t utime) {
   using Steady = std::chrono::steady_clock;
   const auto start = Steady::now();
   const auto deadline = start + std::chrono::milliseconds(timeout_ms);
@@ -78,20 +102,19 @@ void LockstepOwner::wait_acks(int64_t step, int timeout_ms, bool republish, int6
       for (const auto& f : followers_) {
         if (!acked_.count(f)) missing += (missing.empty() ? "" : ", ") + f;
       }
-      throw Error("lockstep: no ack for step " + std::to_string(step) + " from " + missing +
-                  " within " + std::to_string(timeout_ms) +
-                  " ms: check those components run on the same LCM URL");
+      if (step == 0) {
+        throw Error("lockstep: no ack for the handshake from " + missing + " within " +
+                    std::to_string(timeout_ms) +
+                    " ms: check those components run on the same LCM URL");
+      }
+      abort(utime, missing);
     }
-    if (republish && now > next_repeat) {
+    // Repeated: a tick lost while the hub restarted, or a follower that was restarted.
+    if (now > next_repeat) {
       publish_tick(step, utime);
       next_repeat = now + std::chrono::milliseconds(100);
     }
-    if (pump_) {
-      pump_();
-      bus_.handle_pending(1);
-    } else {
-      bus_.handle_pending(10);
-    }
+    pump_once(10);
   }
   wait_s_ += std::chrono::duration<double>(Steady::now() - start).count();
 }
@@ -100,7 +123,9 @@ void LockstepOwner::handshake(int64_t utime, int timeout_ms) {
   waiting_step_ = 0;
   acked_.clear();
   publish_tick(0, utime);
-  wait_acks(0, timeout_ms, true, utime);
+  wait_acks(0, timeout_ms, utime);
+  const auto now = std::chrono::steady_clock::now();
+  for (const auto& f : followers_) last_ack_[f] = now;
 }
 
 void LockstepOwner::tick(int64_t step, int64_t utime) {
@@ -111,7 +136,30 @@ void LockstepOwner::tick(int64_t step, int64_t utime) {
   waiting_step_ = step;
   acked_.clear();
   publish_tick(step, utime);
-  wait_acks(step, ack_timeout_ms_, false, utime);
+  wait_acks(step, ack_timeout_ms_, utime);
+}
+
+void LockstepOwner::tick_paced(int64_t step, int64_t utime,
+                               std::chrono::steady_clock::time_point until) {
+  if (step <= waiting_step_) {
+    throw InputError("lockstep steps must increase: " + std::to_string(step) + " after " +
+                     std::to_string(waiting_step_));
+  }
+  waiting_step_ = step;
+  publish_tick(step, utime);
+  for (;;) {
+    const auto now = std::chrono::steady_clock::now();
+    std::string missing;
+    for (const auto& f : followers_) {
+      if (now - last_ack_[f] > std::chrono::milliseconds(ack_timeout_ms_)) {
+        missing += (missing.empty() ? "" : ", ") + f;
+      }
+    }
+    if (!missing.empty()) abort(utime, missing);
+    if (now >= until) break;
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(until - now).count();
+    pump_once(static_cast<int>(std::clamp<int64_t>(left, 0, 10)));
+  }
 }
 
 void LockstepOwner::finish(int64_t utime) {
@@ -128,6 +176,11 @@ LockstepFollower::LockstepFollower(Bus& bus, std::string name, TickFn on_tick, i
 }
 
 void LockstepFollower::on_clock(const hrc::sim_clock_t& tick) {
+  if (tick.step == -2 && run_id_ != 0 && tick.run_id == run_id_) {
+    aborted_by_ = tick.component.empty() ? "the clock owner" : tick.component;
+    finished_ = true;
+    return;
+  }
   if (!tick.component.empty()) return;  // an ack on the wrong channel: not a tick
   if (run_id_ == 0 && tick.step == 0 && tick.run_id != 0) run_id_ = tick.run_id;
   if (tick.run_id != run_id_ || run_id_ == 0) {
@@ -135,6 +188,7 @@ void LockstepFollower::on_clock(const hrc::sim_clock_t& tick) {
                                                        : "a tick of another run");
     return;
   }
+  last_tick_ = std::chrono::steady_clock::now();
   if (tick.step < 0) {
     finished_ = true;
     return;
@@ -158,14 +212,21 @@ void LockstepFollower::on_clock(const hrc::sim_clock_t& tick) {
 
 void LockstepFollower::run(int idle_timeout_ms) {
   using Steady = std::chrono::steady_clock;
-  auto last = Steady::now();
+  last_tick_ = Steady::now();
   while (!finished_) {
-    if (bus_.handle_pending(100) > 0) {
-      last = Steady::now();
-    } else if (Steady::now() - last > std::chrono::milliseconds(idle_timeout_ms)) {
-      throw Error("lockstep follower " + name_ + ": no message for " +
-                  std::to_string(idle_timeout_ms) + " ms: is the clock owner running?");
+    bus_.handle_pending(100);
+    if (!finished_ && Steady::now() - last_tick_ > std::chrono::milliseconds(idle_timeout_ms)) {
+      throw RunAborted("the clock owner",
+                       "lockstep follower " + name_ + ": no tick for " +
+                           std::to_string(idle_timeout_ms) +
+                           " ms: the clock owner stopped answering (is it running, on the "
+                           "same LCM URL?)");
     }
+  }
+  if (!aborted_by_.empty()) {
+    throw RunAborted(aborted_by_, "lockstep follower " + name_ +
+                                      ": the clock owner ended the run: " + aborted_by_ +
+                                      " stopped answering");
   }
 }
 

@@ -15,10 +15,23 @@
 /// (or is given one), and from then on both sides reject and count (Bus::count_rejected)
 /// ticks and acks of any other run: a stray or spoofed end-of-run tick does not end the
 /// run, a forged ack does not stand in for a missing follower.
+///
+/// Faults: while it waits, the owner repeats the tick every 100 ms, so a tick lost while
+/// the hub restarted arrives again, and a follower killed and started again (with the
+/// run's id, which the owner prints) joins at the tick being waited for. A follower
+/// silent for the ack timeout ends the run for everyone: the owner publishes an abort
+/// tick (step -2, `component` naming who stopped answering) and throws RunAborted; the
+/// followers end on it with RunAborted too, and a follower that hears no tick for its
+/// idle timeout throws RunAborted naming the owner.
+///
+/// Paced (wall-clock) mode: the owner publishes tick k at wall time start + k·tick and
+/// does not wait for acks, which then serve as heartbeats: a follower whose last ack is
+/// older than the ack timeout ends the run as above. Such a run is not reproducible.
 
 #include <chrono>
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <set>
 #include <string>
 #include <vector>
@@ -28,6 +41,16 @@
 #include "bus/bus.h"
 
 namespace hrc::bus {
+
+/// A run ended early because a participant stopped answering; who() names it.
+class RunAborted : public Error {
+ public:
+  RunAborted(std::string who, const std::string& what) : Error(what), who_(std::move(who)) {}
+  const std::string& who() const { return who_; }
+
+ private:
+  std::string who_;
+};
 
 /// A source of time [us].
 class Clock {
@@ -76,8 +99,15 @@ class LockstepOwner {
   /// Publishes tick @p step at @p utime [us] and waits for every ack. Messages that
   /// arrive meanwhile are dispatched to this bus's other handlers.
   void tick(int64_t step, int64_t utime);
+  /// Paced mode: publishes tick @p step at @p utime [us], then handles messages until
+  /// the wall time @p until; throws RunAborted when a follower has not acked any tick for
+  /// the ack timeout.
+  void tick_paced(int64_t step, int64_t utime, std::chrono::steady_clock::time_point until);
   /// Publishes the end-of-run tick (step -1).
   void finish(int64_t utime);
+  /// Publishes the abort tick (step -2) naming @p who stopped answering, and throws
+  /// RunAborted.
+  [[noreturn]] void abort(int64_t utime, const std::string& who);
 
   /// The id of this run, announced in the handshake and carried by every tick.
   int64_t run_id() const { return run_id_; }
@@ -88,8 +118,9 @@ class LockstepOwner {
   void set_pump(std::function<void()> pump) { pump_ = std::move(pump); }
 
  private:
-  void wait_acks(int64_t step, int timeout_ms, bool republish, int64_t utime);
-  void publish_tick(int64_t step, int64_t utime);
+  void wait_acks(int64_t step, int timeout_ms, int64_t utime);
+  void publish_tick(int64_t step, int64_t utime, const std::string& component = "");
+  void pump_once(int timeout_ms);
 
   Bus& bus_;
   std::vector<std::string> followers_;
@@ -97,6 +128,7 @@ class LockstepOwner {
   int64_t run_id_ = 0;
   int64_t waiting_step_ = -2;
   std::set<std::string> acked_;
+  std::map<std::string, std::chrono::steady_clock::time_point> last_ack_;  // paced mode
   double wait_s_ = 0.0;
   std::function<void()> pump_;
 };
@@ -109,9 +141,10 @@ class LockstepFollower {
   using TickFn = std::function<void(int64_t step, int64_t utime)>;
   LockstepFollower(Bus& bus, std::string name, TickFn on_tick, int64_t run_id = 0);
 
-  /// Handles messages until the end-of-run tick; throws Error if nothing at all arrives
-  /// for @p idle_timeout_ms [ms] (the owner died).
-  void run(int idle_timeout_ms = 60000);
+  /// Handles messages until the end-of-run tick. Throws RunAborted on the owner's abort
+  /// tick, or when no tick arrives for @p idle_timeout_ms [ms] (the owner died; it
+  /// repeats a tick every 100 ms while it waits).
+  void run(int idle_timeout_ms = 15000);
   /// True once the end-of-run tick arrived.
   bool finished() const { return finished_; }
   /// Last simulated time seen [us].
@@ -123,6 +156,8 @@ class LockstepFollower {
   void on_clock(const hrc::sim_clock_t& tick);
 
   Bus& bus_;
+  std::chrono::steady_clock::time_point last_tick_ = std::chrono::steady_clock::now();
+  std::string aborted_by_;  // who the owner's abort tick named
   std::string name_;
   TickFn on_tick_;
   int64_t run_id_;

@@ -35,6 +35,11 @@ class Component {
   /// output. Ticks arrive with increasing utime.
   virtual void on_tick(int64_t utime) = 0;
 
+  /// This process was started again mid-run (killed and restarted) and joins at the tick
+  /// of @p utime [us], after on_start: the component moves its clock there, as if it had
+  /// started then. Default: nothing to move.
+  virtual void on_join(int64_t utime) { (void)utime; }
+
   /// The run ends at @p utime [us] (after the last tick); nothing is published here.
   virtual void on_stop(int64_t utime) { (void)utime; }
 

@@ -72,6 +72,7 @@ class TaskEstimatorComponent final : public bus::Component {
                          std::string name = "estimator");
   void on_start(bus::Bus& bus, int64_t utime) override;
   void on_tick(int64_t utime) override;
+  void on_join(int64_t utime) override { next_periodic_ = utime; }
 
   /// Access events the estimator rejected.
   int64_t rejected() const { return rejected_; }

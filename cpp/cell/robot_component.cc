@@ -20,6 +20,10 @@ void RobotParams::validate() const {
   if (!(state_rate_hz > 0.0 && std::isfinite(state_rate_hz))) {
     throw ModelError("robot state_rate_hz must be a positive finite number [Hz]");
   }
+  if (!(task_timeout_s > 0.0) || !(silent_hold_s > 0.0) || !(silent_stop_s >= silent_hold_s)) {
+    throw ModelError("robot task_timeout_s and silent_hold_s must be positive and silent_stop_s "
+                     "at least silent_hold_s [s]");
+  }
   if (state_rate_hz > controller.control_rate_hz) {
     throw ModelError("robot state_rate_hz must not exceed the control rate: lower it to at most " +
                      std::to_string(controller.control_rate_hz) + " Hz");
@@ -63,14 +67,47 @@ void RobotComponent::on_start(bus::Bus& bus, int64_t utime) {
   now_ = utime;
   next_state_ = utime;
   bus.subscribe_msg<hrc::robot_cmd_t>(
-      bus::kChannelRobotCmd,
-      [this](const std::string&, const hrc::robot_cmd_t& c) { inbox_.push_back(c); });
+      bus::kChannelRobotCmd, [this](const std::string&, const hrc::robot_cmd_t& c) {
+        const auto now = std::chrono::steady_clock::now();
+        for (auto it = frame_arrivals_.rbegin(); it != frame_arrivals_.rend(); ++it) {
+          if (it->first <= c.utime) {
+            latencies_ms_.push_back(
+                std::chrono::duration<double, std::milli>(now - it->second).count());
+            break;
+          }
+        }
+        inbox_.push_back(c);
+      });
+  // Heartbeats: the lockstep acks of the processes that host the selector or the
+  // recognizer (their names join their components with '+').
+  bus.subscribe_msg<hrc::sim_clock_t>(
+      bus::kChannelSimAck, [this](const std::string&, const hrc::sim_clock_t& ack) {
+        const std::string& who = ack.component;
+        if (who.find("selector") == std::string::npos &&
+            who.find("recognizer") == std::string::npos) {
+          return;
+        }
+        int64_t& last = heartbeats_[who];
+        last = std::max(last, ack.utime);
+      });
   bus.subscribe_msg<hrc::cell_state_t>(
       bus::kChannelCell,
       [this](const std::string&, const hrc::cell_state_t& c) { cell_inbox_.push_back(c); });
   bus.subscribe_msg<hrc::skeleton_t>(
       bus::kChannelSkeleton,
-      [this](const std::string&, const hrc::skeleton_t& s) { skeleton_inbox_.push_back(s); });
+      [this](const std::string&, const hrc::skeleton_t& s) {
+        frame_arrivals_.emplace_back(s.utime, std::chrono::steady_clock::now());
+        if (frame_arrivals_.size() > 256) frame_arrivals_.pop_front();
+        skeleton_inbox_.push_back(s);
+      });
+}
+
+std::optional<std::pair<std::string, int64_t>> RobotComponent::silent_since() const {
+  std::optional<std::pair<std::string, int64_t>> oldest;
+  for (const auto& [who, last] : heartbeats_) {
+    if (!oldest || last < oldest->second) oldest = std::make_pair(who, last);
+  }
+  return oldest;
 }
 
 void RobotComponent::on_skeleton(const hrc::skeleton_t& s) {
@@ -227,9 +264,28 @@ void RobotComponent::on_tick(int64_t utime) {
       world_->move_human(body->elbow, body->wrist, !body_placed_);  // first: placed at rest
       body_placed_ = true;
     }
-    // Unseen (never, or not for T_r) while the cell runs: a protective stop.
+    // Unseen (never, or not for T_r) while the cell runs: a protective stop; so is a
+    // selector or recognizer gone silent, and after silent_stop_s the task ends.
     const std::optional<robot::HumanPose> seen = gate_.current(t, t_r);
-    executor_->step(seen ? &*seen : nullptr, true);
+    const auto silent = silent_since();
+    const double silent_s = silent ? 1e-6 * static_cast<double>(t - silent->second) : 0.0;
+    if (silent_s > params_.silent_hold_s) {
+      ++silent_hold_steps_;
+      if (silent_s > params_.silent_stop_s && executor_->busy() && !silent_stopped_) {
+        ++silent_stops_;
+        silent_stopped_ = true;
+        executor_->abort("stopped: " + silent->first + " went silent for " +
+                         std::to_string(silent_s) + " s");
+      }
+      executor_->step(nullptr, true);
+    } else {
+      silent_stopped_ = false;
+      executor_->step(seen ? &*seen : nullptr, true);
+    }
+    if (executor_->busy() && executor_->progress().elapsed_s > params_.task_timeout_s) {
+      ++tasks_timed_out_;
+      executor_->abort("timed out after " + std::to_string(params_.task_timeout_s) + " s");
+    }
     max_hand_force_n_ = std::max(max_hand_force_n_, world_->human_contact_force());
     after_executor();
     ++control_steps_;

@@ -19,12 +19,21 @@
 /// arm's Bullet world, moved toward each new pose over one camera period, so a contact
 /// with them is measured from Bullet's manifolds (max_hand_force_n).
 ///
+/// Faults: a task running longer than task_timeout_s is ended as failed. Across processes
+/// the robot watches the lockstep acks of the processes hosting the selector and the
+/// recognizer as heartbeats (once it has heard one): with none for silent_hold_s the
+/// arm holds still (the monitor's protective stop: reference frozen), and after
+/// silent_stop_s the running task is ended (a controlled stop, the arm powered and
+/// held). In lockstep a silent process stops the clock, so this acts in wall-clock runs.
+///
 /// Task reporting on HRC_ROBOT_STATE: `task` is T while task T runs and 0 when idle; a
 /// task that failed (executor status kFailed: nothing to retrieve, no free place, arm
 /// blocked) is reported by one state with task = −T before the idle states, so the cell
 /// (runtime::RobotTaskWatcher) does not apply it.
 
+#include <chrono>
 #include <cstdint>
+#include <map>
 #include <deque>
 #include <memory>
 #include <optional>
@@ -34,6 +43,7 @@
 #include <hrc/cell_state_t.hpp>
 #include <hrc/robot_cmd_t.hpp>
 #include <hrc/robot_state_t.hpp>
+#include <hrc/sim_clock_t.hpp>
 #include <hrc/skeleton_t.hpp>
 
 #include "bus/component.h"
@@ -52,6 +62,9 @@ struct RobotParams {
   robot::ExecutorParams executor;      ///< task motions and speed-and-separation monitoring
   CellLayout layout;                   ///< where the stations are
   double state_rate_hz = 50.0;         ///< HRC_ROBOT_STATE publish rate [Hz]
+  double task_timeout_s = 120.0;       ///< a robot task running longer fails [s]
+  double silent_hold_s = 0.3;          ///< selector/recognizer silent: hold still [s]
+  double silent_stop_s = 2.0;          ///< ... and end the running task [s]
 
   /// Throws ModelError naming the bad field.
   void validate() const;
@@ -67,6 +80,7 @@ class RobotComponent final : public bus::Component {
   ~RobotComponent() override;
   void on_start(bus::Bus& bus, int64_t utime) override;
   void on_tick(int64_t utime) override;
+  void on_join(int64_t utime) override { now_ = next_state_ = utime; }
 
   /// Tasks the executor finished (kDone), and those it failed (kFailed).
   int64_t tasks_done() const { return tasks_done_; }
@@ -85,6 +99,15 @@ class RobotComponent final : public bus::Component {
   double max_hand_force_n() const { return max_hand_force_n_; }
   /// Control periods spent in a protective stop (worker unseen).
   int64_t protective_stop_steps() const { return executor_->monitor().protective_stop_steps(); }
+  /// Tasks ended by task_timeout_s; tasks ended because the selector or recognizer went
+  /// silent; control periods held still for that silence.
+  int64_t tasks_timed_out() const { return tasks_timed_out_; }
+  int64_t silent_stops() const { return silent_stops_; }
+  int64_t silent_hold_steps() const { return silent_hold_steps_; }
+  /// Wall time from the arrival of the newest skeleton frame a command's decision could
+  /// have seen (stamped at or before the command) to the command's arrival [ms], one per
+  /// command; meaningful when the clock is paced by wall time.
+  const std::vector<double>& command_latencies_ms() const { return latencies_ms_; }
   /// Skeleton frames believed and refused, by reason.
   const robot::HumanGateCounts& gate_counts() const { return gate_.counts(); }
   /// The task running, kWait when idle.
@@ -104,6 +127,9 @@ class RobotComponent final : public bus::Component {
   void publish_state(int64_t utime);
   void on_skeleton(const hrc::skeleton_t& s);
   std::optional<robot::HumanPose> human_at(int64_t utime);
+  /// The heartbeat that has been silent longest, and since when [us]; nullopt while
+  /// every watched process answers.
+  std::optional<std::pair<std::string, int64_t>> silent_since() const;
 
   RobotParams params_;
   bus::Bus* bus_ = nullptr;
@@ -127,6 +153,13 @@ class RobotComponent final : public bus::Component {
   std::optional<hrc::cell_state_t> last_cell_;
   bool was_busy_ = false;
   Task failed_report_ = Task::kWait;  // a failed task to report once as −T
+  std::map<std::string, int64_t> heartbeats_;  // watched process name -> last ack utime
+  std::deque<std::pair<int64_t, std::chrono::steady_clock::time_point>> frame_arrivals_;
+  std::vector<double> latencies_ms_;
+  int64_t tasks_timed_out_ = 0;
+  int64_t silent_stops_ = 0;
+  int64_t silent_hold_steps_ = 0;
+  bool silent_stopped_ = false;
   int64_t tasks_done_ = 0;
   int64_t tasks_failed_ = 0;
   int64_t ignored_ = 0;

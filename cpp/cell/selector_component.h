@@ -33,6 +33,7 @@ class SelectorComponent final : public bus::Component {
                     std::string name = "selector");
   void on_start(bus::Bus& bus, int64_t utime) override;
   void on_tick(int64_t utime) override;
+  void on_join(int64_t utime) override { next_decision_ = utime; }
   /// Ends the task for the selector (a learning selector closes its open steps).
   void on_stop(int64_t utime) override;
 

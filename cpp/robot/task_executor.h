@@ -108,6 +108,11 @@ class RobotTaskExecutor {
 
   /// True while a task runs.
   bool busy() const { return progress_.status == ExecStatus::kRunning; }
+  /// Ends the running task as failed with @p why (what is held is put down, the arm
+  /// goes home as far as the monitor lets it); nothing when idle.
+  void abort(const std::string& why) {
+    if (busy()) finish(ExecStatus::kFailed, why);
+  }
   const TaskProgress& progress() const { return progress_; }
   /// Events since the last call, oldest first.
   std::vector<Delivery> take_events();

@@ -304,13 +304,17 @@ TaskSummary summarize(const RunConfig& config, const ComponentSet& set, const bu
     s.max_hand_force_n = set.robot->max_hand_force_n();
     s.physics_steps = set.robot->physics_steps();
     s.control_steps = set.robot->control_steps();
+    s.robot_tasks_timed_out = set.robot->tasks_timed_out();
+    s.robot_silent_stops = set.robot->silent_stops();
   }
   s.messages = bus.stats();
   for (const auto& [ch, st] : s.messages) {
     s.decode_errors += st.decode_errors;
     s.rejected += st.rejected;
+    s.messages_lost += st.lost;
   }
   s.logged_events = bus.logged_events();
+  s.hub_reconnects = bus.reconnects();
   return s;
 }
 

@@ -121,6 +121,19 @@ struct TaskSummary {
   int64_t decode_errors = 0;      ///< over all channels
   int64_t rejected = 0;           ///< decoded messages refused, over all channels
   int64_t logged_events = 0;
+  /// Faults (multi-process runs): robot tasks ended by the task timeout, or because the
+  /// selector or recognizer went silent; messages this process could not publish while
+  /// the hub was away, and how often it reconnected.
+  int64_t robot_tasks_timed_out = 0;
+  int64_t robot_silent_stops = 0;
+  int64_t messages_lost = 0;
+  int64_t hub_reconnects = 0;
+  /// How the run ended: "completed", or "aborted: WHO stopped answering" — then the
+  /// summary is partial (the tasks and messages up to the end).
+  std::string ended = "completed";
+  bool partial = false;
+  /// Skeleton-to-command latency at the robot [ms] (wall-clock runs; empty otherwise).
+  std::vector<double> command_latency_ms;
 
   std::string to_string() const;
 };

@@ -43,13 +43,17 @@ WorkerComponent::WorkerComponent(const WorkerParams& params, std::string name)
       worker_(params.profile, params.seed),
       frame_period_us_(static_cast<int64_t>(std::llround(1e6 / params.skeleton_rate_hz))) {}
 
-void WorkerComponent::on_start(bus::Bus& bus, int64_t utime) {
-  bus_ = &bus;
+void WorkerComponent::begin(int64_t utime) {
   cell_ = sim::Cell(params_.cell, utime);
   worker_.begin_task(params_.task_index, cell_, utime);
   now_ = utime;
   next_frame_ = utime;
   last_cell_publish_ = utime - static_cast<int64_t>(params_.cell_period_s * 1e6);
+}
+
+void WorkerComponent::on_start(bus::Bus& bus, int64_t utime) {
+  bus_ = &bus;
+  begin(utime);
   bus.subscribe_msg<hrc::robot_state_t>(
       bus::kChannelRobotState,
       [this](const std::string&, const hrc::robot_state_t& s) { robot_inbox_.push_back(s); });

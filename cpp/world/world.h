@@ -60,6 +60,8 @@ class WorkerComponent final : public bus::Component {
   explicit WorkerComponent(const WorkerParams& params, std::string name = "worker");
   void on_start(bus::Bus& bus, int64_t utime) override;
   void on_tick(int64_t utime) override;
+  /// A worker restarted mid-run begins the task again at @p utime, with a fresh cell.
+  void on_join(int64_t utime) override { begin(utime); }
 
   /// The cell inventory.
   const sim::Cell& cell() const { return cell_; }
@@ -86,6 +88,7 @@ class WorkerComponent final : public bus::Component {
   int64_t decisions_wrong() const { return wrong_; }
 
  private:
+  void begin(int64_t utime);
   struct PendingFeedback {
     int64_t due = 0;  ///< when it is typed [us]
     int64_t decision_id = 0;
@@ -141,6 +144,7 @@ class OperatorComponent final : public bus::Component {
                              std::string name = "operator");
   void on_start(bus::Bus& bus, int64_t utime) override;
   void on_tick(int64_t utime) override;
+  void on_join(int64_t utime) override { next_decision_ = utime; }
   /// Decisions made.
   int64_t decisions() const { return next_id_ - 1; }
 

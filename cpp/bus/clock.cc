@@ -43,6 +43,7 @@ LockstepOwner::LockstepOwner(Bus& bus, std::vector<std::string> followers, int a
   if (ack_timeout_ms_ <= 0) {
     throw InputError("the lockstep ack timeout must be positive [ms]");
   }
+  for (const auto& f : followers_) last_ack_[f] = std::chrono::steady_clock::now();
   bus_.subscribe_msg<hrc::sim_clock_t>(
       kChannelSimAck, [this](const std::string& channel, const hrc::sim_clock_t& ack) {
         if (ack.run_id != run_id_) {

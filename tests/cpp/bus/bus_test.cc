@@ -1,6 +1,13 @@
 // Bus round trips on memq:// for every message type, decode-error counting, the LCM log.
 #include "bus/bus.h"
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <chrono>
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -200,6 +207,34 @@ TEST(LcmBusTest, RandomBytesNeverCrashAndAreCounted) {
 TEST(LcmBusTest, BadUrlIsAnInputError) {
   EXPECT_THROW(LcmBus("nonsense"), InputError);
   EXPECT_THROW(LcmBus("bogus://"), InputError);
+}
+
+// Followers started before their hub used to abort inside select() on liblcm's closed
+// socket (glibc: "bit out of range 0 - FD_SETSIZE"); now they wait, and give up naming it.
+TEST(LcmBusTest, TcpqWithoutAHubWaitsThenGivesUpNamingIt) {
+  int port = 0;
+  {
+    const int fd = socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    ASSERT_EQ(bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)), 0);
+    socklen_t len = sizeof(a);
+    getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+    port = ntohs(a.sin_port);
+    close(fd);  // nothing listens there now
+  }
+  const std::string url = "tcpq://127.0.0.1:" + std::to_string(port);
+  const auto t0 = std::chrono::steady_clock::now();
+  try {
+    LcmBus bus(url, "", nullptr, 400);
+    FAIL() << "expected an Error without a hub";
+  } catch (const InputError&) {
+    FAIL() << "no hub is not bad input";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("no LCM hub at " + url), std::string::npos) << e.what();
+  }
+  EXPECT_GE(std::chrono::steady_clock::now() - t0, std::chrono::milliseconds(400));
 }
 
 TEST(LcmBusTest, LogHoldsEveryMessageStampedByTheTimeSource) {

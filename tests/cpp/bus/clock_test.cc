@@ -3,7 +3,10 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <hrc/sim_clock_t.hpp>
+#include <memory>
+#include <vector>
 
 namespace hrc::bus {
 namespace {
@@ -122,6 +125,93 @@ TEST(LockstepTest, RepeatedHandshakeTickRunsOnceAndStepsMustIncrease) {
   tick.utime = 50;  // back in time, in this run: the owner broke the protocol
   bus.publish_msg(kChannelSimClock, tick);
   EXPECT_THROW(bus.handle_pending(), InputError);
+}
+
+}  // namespace
+}  // namespace hrc::bus
+
+namespace hrc::bus {
+namespace {
+
+TEST(LockstepFaultTest, ASilentFollowerEndsTheRunForEveryoneNamingIt) {
+  LcmBus bus("memq://");
+  LockstepFollower a(bus, "a", [](int64_t, int64_t) {}, 7);
+  LockstepOwner dut(bus, {"a", "ghost"}, 200, 7);
+  try {
+    dut.tick(1, 10);
+    FAIL() << "expected the run to be aborted";
+  } catch (const RunAborted& e) {
+    EXPECT_EQ(e.who(), "ghost");
+  }
+  EXPECT_TRUE(a.finished());  // the abort tick reached the follower that answered
+  try {
+    a.run(100);
+    FAIL() << "expected the follower to end with RunAborted";
+  } catch (const RunAborted& e) {
+    EXPECT_EQ(e.who(), "ghost");
+    EXPECT_NE(std::string(e.what()).find("ghost stopped answering"), std::string::npos);
+  }
+}
+
+TEST(LockstepFaultTest, AnAbortTickOfAnotherRunIsRefused) {
+  LcmBus bus("memq://");
+  LockstepFollower a(bus, "a", [](int64_t, int64_t) {}, 7);
+  hrc::sim_clock_t abort_tick{};
+  abort_tick.step = -2;
+  abort_tick.run_id = 8;
+  abort_tick.component = "a";
+  bus.publish_msg(kChannelSimClock, abort_tick);
+  bus.handle_pending();
+  EXPECT_FALSE(a.finished());
+}
+
+TEST(LockstepFaultTest, AFollowerWithoutTicksBlamesTheOwner) {
+  LcmBus bus("memq://");
+  LockstepFollower a(bus, "a", [](int64_t, int64_t) {}, 7);
+  try {
+    a.run(150);
+    FAIL() << "expected RunAborted";
+  } catch (const RunAborted& e) {
+    EXPECT_EQ(e.who(), "the clock owner");
+  }
+}
+
+TEST(LockstepFaultTest, AFollowerStartedAgainJoinsAtTheTickTheOwnerRepeats) {
+  LcmBus bus("memq://");
+  LockstepFollower a(bus, "a", [](int64_t, int64_t) {}, 7);
+  std::unique_ptr<LockstepFollower> b;
+  std::vector<int64_t> b_steps;
+  LockstepOwner dut(bus, {"a", "b"}, 2000, 7);
+  int passes = 0;
+  // "b" comes up only while the owner already waits for tick 5.
+  dut.set_pump([&] {
+    if (++passes == 5) {
+      b = std::make_unique<LockstepFollower>(
+          bus, "b", [&](int64_t step, int64_t) { b_steps.push_back(step); }, 7);
+    }
+  });
+  dut.tick(5, 50);
+  dut.tick(6, 60);
+  EXPECT_EQ(b_steps, (std::vector<int64_t>{5, 6}));
+}
+
+TEST(LockstepFaultTest, PacedTicksKeepWallTimeAndAbortOnASilentFollower) {
+  LcmBus bus("memq://");
+  int runs = 0;
+  LockstepFollower a(bus, "a", [&](int64_t, int64_t) { ++runs; }, 7);
+  LockstepOwner dut(bus, {"a"}, 150, 7);
+  dut.handshake(0);
+  const auto start = std::chrono::steady_clock::now();
+  for (int k = 1; k <= 5; ++k) dut.tick_paced(k, 10000 * k, start + std::chrono::milliseconds(10 * k));
+  EXPECT_GE(std::chrono::steady_clock::now() - start, std::chrono::milliseconds(50));
+  EXPECT_EQ(runs, 6);  // the handshake and five ticks
+  LockstepOwner lonely(bus, {"a", "gone"}, 100, 7);
+  const auto t0 = std::chrono::steady_clock::now();
+  try {
+    for (int k = 10;; ++k) lonely.tick_paced(k, 10000 * k, t0 + std::chrono::milliseconds(10 * (k - 9)));
+  } catch (const RunAborted& e) {
+    EXPECT_EQ(e.who(), "gone");
+  }
 }
 
 }  // namespace

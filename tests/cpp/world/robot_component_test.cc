@@ -8,6 +8,7 @@
 #include <hrc/cell_state_t.hpp>
 #include <hrc/robot_cmd_t.hpp>
 #include <hrc/robot_state_t.hpp>
+#include <hrc/sim_clock_t.hpp>
 #include <hrc/skeleton_t.hpp>
 #include <optional>
 #include <random>
@@ -251,6 +252,74 @@ TEST_F(RobotComponentTest, AWorkerNoLongerSeenIsAProtectiveStop) {
   next_frame_ = now_;
   run_until_idle();
   EXPECT_EQ(dut_.tasks_done(), 1);
+}
+
+// Across processes the selector's lockstep acks are the robot's heartbeat: silent for
+// silent_hold_s the arm holds still (reference frozen), after silent_stop_s its task ends;
+// with the heartbeat back the arm goes home and takes commands again.
+TEST_F(RobotComponentTest, ASilentSelectorHoldsTheArmStillThenEndsItsTask) {
+  bool beating = true;
+  auto beat_tick = [&](int n) {
+    for (int i = 0; i < n; ++i) {
+      if (beating) {
+        hrc::sim_clock_t ack{};
+        ack.utime = now_;
+        ack.step = now_ / kTickUs;
+        ack.component = "estimator+selector";
+        bus_.publish_msg(bus::kChannelSimAck, ack);
+      }
+      tick();
+    }
+  };
+  beat_tick(5);
+  command(Task::kRefillBlocks);
+  beat_tick(100);
+  ASSERT_TRUE(moving(states_.back()));
+  beating = false;
+  const cell::RobotParams p;
+  beat_tick(static_cast<int>(1e6 * p.silent_hold_s / kTickUs) + 2);
+  EXPECT_EQ(states_.back().speed_scale, 0.0);  // held: the reference is frozen
+  beat_tick(static_cast<int>(1e6 * p.executor.safety.stopping_time_s / kTickUs) + 1);
+  EXPECT_FALSE(moving(states_.back()));
+  EXPECT_EQ(dut_.task(), Task::kRefillBlocks);  // held, not yet given up
+  beat_tick(static_cast<int>(1e6 * (p.silent_stop_s - p.silent_hold_s) / kTickUs));
+  EXPECT_EQ(dut_.task(), Task::kWait);
+  EXPECT_EQ(dut_.tasks_failed(), 1);
+  EXPECT_EQ(dut_.silent_stops(), 1);
+  EXPECT_NE(dut_.progress().message.find("estimator+selector went silent"), std::string::npos)
+      << dut_.progress().message;
+  for (int i = 0; i < 50; ++i) {
+    beat_tick(1);
+    EXPECT_FALSE(moving(states_.back())) << "moved while the selector was silent";
+  }
+  beating = true;
+  beat_tick(300);  // home again
+  command(Task::kRefillBlocks);
+  beat_tick(1);
+  EXPECT_EQ(dut_.task(), Task::kRefillBlocks);
+}
+
+TEST(RobotComponentFaultTest, ATaskRunningPastItsTimeoutFails) {
+  bus::LcmBus bus("memq://");
+  cell::RobotParams params;
+  params.task_timeout_s = 0.5;
+  cell::RobotComponent dut(params);
+  dut.on_start(bus, 0);
+  hrc::robot_cmd_t c{};
+  c.decision_id = 1;
+  c.task = static_cast<int32_t>(Task::kRefillBlocks);
+  bus.publish_msg(bus::kChannelRobotCmd, c);
+  int64_t now = 0;
+  // No view of the worker: a protective stop, so the task cannot finish in time.
+  for (int i = 0; i < 80; ++i) {
+    bus.handle_pending();
+    now += kTickUs;
+    dut.on_tick(now);
+  }
+  EXPECT_EQ(dut.tasks_timed_out(), 1);
+  EXPECT_EQ(dut.tasks_failed(), 1);
+  EXPECT_EQ(dut.task(), Task::kWait);
+  EXPECT_NE(dut.progress().message.find("timed out"), std::string::npos);
 }
 
 // Joint confidence was ignored: a frame the camera is unsure of counts as unseen.

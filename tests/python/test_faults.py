@@ -23,9 +23,9 @@ from pathlib import Path
 import lcm
 from hrc_cpp._core import learning, selection
 from hrc_cpp.msg import sim_clock_t
-from lcm_hub import free_port, wait_port
+from lcm_hub import LCM_JAR, free_port, wait_port
 from test_hostile_bus import _hostile_messages
-from test_runtime import LCM_JAR, _runtime_binary, station_model
+from test_runtime import _runtime_binary, station_model
 
 EXIT_REFUSED = 3  # completed, but messages were refused
 EXIT_ABORTED = 4  # ended early: a participant stopped answering

@@ -16,9 +16,8 @@ import lcm
 import pytest
 from conftest import require_lcm_tools
 from hrc_cpp.msg import selection_decision_t, sim_clock_t, skeleton_t
-from lcm_hub import free_port, wait_port
+from lcm_hub import LCM_JAR, free_port, wait_port
 from test_runtime import (
-    LCM_JAR,
     _runtime_binary,
     config,
     decisions,

@@ -122,7 +122,7 @@ def test_fault_script_run_ends_by_itself_and_loses_nothing(tmp_path):
         cell.procs["selector"].send_signal(signal.SIGKILL)
         cell.procs["selector"].wait(timeout=10)
         taught_before = journal_steps(journal)
-        assert taught_before, "nothing taught before the kill: kill later" 
+        assert taught_before, "nothing taught before the kill: kill later"
         time.sleep(0.5)
         cell.start("selector", tag="_restarted")  # joins at the tick the owner repeats
 

@@ -9,7 +9,7 @@ leaves the transit frames out. Targets, averaged over trials fitted and evaluate
 dwell ≥ 80 %, transit ≤ 40 %. The same is reported for a model fitted on one trial of a
 person and applied to that person's other trials (no target: the camera may have moved).
 
-Run ``python -m hrc_cpp.evaluate /work/shared/data/human_assembly`` for the markdown table.
+Run ``python -m hrc_cpp.evaluate data/human_assembly`` for the markdown table.
 """
 
 from __future__ import annotations

@@ -67,8 +67,8 @@ def require_shared_data() -> Path:
     d = shared_data_dir()
     if d is None:
         message = (
-            "the recorded human-assembly data (human_assembly/**/trial*.txt) is missing: set "
-            f"HRC_SHARED_DATA or place it at {REPO.parent / 'shared' / 'data'}"
+            "the recorded human-assembly data (human_assembly/**/trial*.txt) is missing: it "
+            f"ships in {REPO / 'data'}; or set HRC_SHARED_DATA"
         )
         if CI:
             pytest.fail(message, pytrace=False)
@@ -179,10 +179,11 @@ def demo_trajectories():
 
 
 def shared_data_dir() -> Path | None:
-    """The recorded human-assembly data: $HRC_SHARED_DATA or ../shared/data beside the repo."""
+    """The recorded human-assembly data: $HRC_SHARED_DATA, or the copy in the repository's
+    data/ (MIT licence, data/human_assembly/LICENSE)."""
     env = os.environ.get("HRC_SHARED_DATA")
     candidates = [Path(env)] if env else []
-    candidates.append(REPO.parent / "shared" / "data")
+    candidates.append(REPO / "data")
     for c in candidates:
         d = c / "human_assembly" if (c / "human_assembly").is_dir() else c
         if any(d.rglob("trial*.txt")):

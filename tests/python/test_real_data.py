@@ -2,7 +2,7 @@
 
 Targets (averaged over trials fitted and evaluated on themselves): at least 80 % of dwell
 frames and at most 40 % of transit frames inside access intervals. Found at
-$HRC_SHARED_DATA or ../shared/data beside the repository; missing, these tests fail under CI
+$HRC_SHARED_DATA or data/ in the repository; missing, these tests fail under CI
 (HRC_CI=1) and skip elsewhere.
 """
 

@@ -27,6 +27,12 @@ class Component {
   /// The component's name.
   const std::string& name() const { return name_; }
 
+  /// The run this component belongs to (the lockstep run id; 0 in a one-process run).
+  /// Set by the process before the first tick; what it sends is stamped with it and
+  /// what it takes orders from must carry it.
+  int64_t run_id() const { return run_id_; }
+  void set_run_id(int64_t id) { run_id_ = id; }
+
   /// Subscribes the handlers and keeps @p bus for publishing; called once before the
   /// first tick at @p utime [us].
   virtual void on_start(Bus& bus, int64_t utime) = 0;
@@ -45,6 +51,7 @@ class Component {
 
  private:
   std::string name_;
+  int64_t run_id_ = 0;
 };
 
 }  // namespace hrc::bus

@@ -122,8 +122,8 @@ struct WireLayout<hrc::feedback_t> {
 
 template <>
 struct WireLayout<hrc::robot_cmd_t> {
-  // utime, decision_id, task
-  static void walk(WireWalk& w) { w.fixed(8 + 8 + 4); }
+  // utime, decision_id, task, run_id
+  static void walk(WireWalk& w) { w.fixed(8 + 8 + 4 + 8); }
 };
 
 template <>

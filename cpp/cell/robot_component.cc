@@ -68,6 +68,11 @@ void RobotComponent::on_start(bus::Bus& bus, int64_t utime) {
   next_state_ = utime;
   bus.subscribe_msg<hrc::robot_cmd_t>(
       bus::kChannelRobotCmd, [this](const std::string&, const hrc::robot_cmd_t& c) {
+        if (c.run_id != run_id()) {
+          // Only the selector of this run commands the arm (an LCM bus trusts everyone).
+          bus_->count_rejected(bus::kChannelRobotCmd, "a command of another run");
+          return;
+        }
         const auto now = std::chrono::steady_clock::now();
         for (auto it = frame_arrivals_.rbegin(); it != frame_arrivals_.rend(); ++it) {
           if (it->first <= c.utime) {

@@ -72,7 +72,8 @@ struct RobotParams {
 
 /// HRC_ROBOT_CMD + HRC_SKELETON + HRC_CELL → RobotTaskExecutor on the Bullet arm →
 /// HRC_ROBOT_STATE. A command while a task runs (or with an invalid task number) is
-/// counted and ignored.
+/// counted and ignored; a command of another run (robot_cmd_t::run_id not this
+/// component's run_id()) is refused and counted as rejected on HRC_ROBOT_CMD.
 class RobotComponent final : public bus::Component {
  public:
   /// Throws ModelError for invalid parameters or a cell the arm cannot reach.

@@ -123,6 +123,7 @@ void SelectorComponent::on_tick(int64_t utime) {
     cmd.utime = utime;
     cmd.decision_id = d.decision_id;
     cmd.task = static_cast<int32_t>(d.task);
+    cmd.run_id = run_id();
     bus_->publish_msg(bus::kChannelRobotCmd, cmd);
     selector_->on_task_started(d.task, utime);
     gate_.commanded(d.task, utime);

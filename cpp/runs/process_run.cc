@@ -153,6 +153,9 @@ int run_process(const ProcessOptions& o) {
         *bus, name,
         [&, first = true](int64_t step, int64_t utime) mutable {
           now = utime;
+          if (first) {
+            for (auto& c : set.components) c->set_run_id(follower->run_id());
+          }
           if (first && step > 0) {
             // Started again mid-run: join at this tick.
             std::cerr << "hrc_runtime: " << name << " joins the run at step " << step << " ("

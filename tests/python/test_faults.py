@@ -22,7 +22,7 @@ from pathlib import Path
 
 import lcm
 from hrc_cpp._core import learning, selection
-from hrc_cpp.msg import sim_clock_t
+from hrc_cpp.msg import robot_cmd_t, sim_clock_t
 from lcm_hub import LCM_JAR, free_port, wait_port
 from test_hostile_bus import _hostile_messages
 from test_runtime import _runtime_binary, station_model
@@ -135,6 +135,9 @@ def test_fault_script_run_ends_by_itself_and_loses_nothing(tmp_path):
         lc = lcm.LCM(cell.url)
         for channel, data in _hostile_messages():
             lc.publish(channel, data)
+        outsider = robot_cmd_t()  # a command not from this run's selector
+        outsider.task, outsider.decision_id = 1, 999
+        lc.publish("HRC_ROBOT_CMD", outsider.encode())
 
         assert owner.wait(timeout=240) in (0, EXIT_REFUSED), cell.stderr("owner")
         for key, p in cell.procs.items():
@@ -157,6 +160,7 @@ def test_fault_script_run_ends_by_itself_and_loses_nothing(tmp_path):
     assert recognizer["decode_errors"] + recognizer["rejected"] >= 2
     assert recognizer["future_frames"] >= 1
     assert cell.summary("worker")["rejected"] >= 1  # the spoofed end-of-run tick
+    assert robot["messages"]["HRC_ROBOT_CMD"]["rejected"] == 1  # the outsider's command
     # Nothing taught is lost: the killed selector's steps are all still in the journal,
     # first and in order, and the restarted selector appended to it.
     after = journal_steps(journal)

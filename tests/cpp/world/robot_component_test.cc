@@ -309,6 +309,25 @@ TEST_F(RobotComponentTest, ASilentSelectorHoldsTheArmStillThenEndsItsTask) {
   EXPECT_EQ(dut_.task(), Task::kRefillBlocks);
 }
 
+// LCM trusts everyone on the bus: across processes only the selector of this run, whose
+// commands carry the run id, moves the arm.
+TEST_F(RobotComponentTest, CommandsOfAnotherRunAreRefused) {
+  dut_.set_run_id(42);
+  tick(5);
+  command(Task::kRefillBlocks);  // run id 0: an outsider
+  tick(20);
+  EXPECT_EQ(dut_.task(), Task::kWait);
+  EXPECT_EQ(bus_.stats()[bus::kChannelRobotCmd].rejected, 1);
+  hrc::robot_cmd_t c{};
+  c.utime = now_;
+  c.decision_id = ++id_;
+  c.task = static_cast<int32_t>(Task::kRefillBlocks);
+  c.run_id = 42;
+  bus_.publish_msg(bus::kChannelRobotCmd, c);
+  tick(2);
+  EXPECT_EQ(dut_.task(), Task::kRefillBlocks);
+}
+
 TEST(RobotComponentFaultTest, ATaskRunningPastItsTimeoutFails) {
   bus::LcmBus bus("memq://");
   cell::RobotParams params;

@@ -31,6 +31,7 @@ __all__ = [
     "FitQualityRow",
     "access_mask",
     "coverage",
+    "dwell_transit_shares",
     "fit_quality",
     "to_markdown",
 ]
@@ -69,19 +70,27 @@ def access_mask(t: np.ndarray, log: list[tuple[int, float, float]]) -> np.ndarra
     return inside
 
 
-def coverage(model, traj: Trajectory, smooth_s: float = 0.0) -> tuple[float, float, int]:
-    """(dwell share, transit share, accesses) of ``traj`` under ``model``'s SKTs.
+def dwell_transit_shares(
+    traj: Trajectory, log: list[tuple[int, float, float]], smooth_s: float = 0.0
+) -> tuple[float, float]:
+    """(dwell share, transit share) of ``traj``'s frames inside the access intervals of
+    ``log``. The speed is by central differences on the frame times; ``smooth_s`` > 0
+    averages it over a centred window of that length [s] first (as the fitter does)."""
+    from hrc_cpp.fit import wrist_speed
 
-    The speed is by central differences on the frame times; ``smooth_s`` > 0 averages it
-    over a centred window of that length [s] first (as the fitter does).
-    """
-    from hrc_cpp.fit import track_trajectory, wrist_speed
-
-    log = track_trajectory(model.skt_set(), model.tracker_params(), traj)
     speed = wrist_speed(traj, smooth_s)
     lo, hi = np.quantile(speed, [DWELL_QUANTILE, TRANSIT_QUANTILE])
     inside = access_mask(traj.t, log)
-    return float(inside[speed <= lo].mean()), float(inside[speed >= hi].mean()), len(log)
+    return float(inside[speed <= lo].mean()), float(inside[speed >= hi].mean())
+
+
+def coverage(model, traj: Trajectory, smooth_s: float = 0.0) -> tuple[float, float, int]:
+    """(dwell share, transit share, accesses) of ``traj`` under ``model``'s SKTs
+    (:func:`dwell_transit_shares` of its work log)."""
+    from hrc_cpp.fit import track_trajectory
+
+    log = track_trajectory(model.skt_set(), model.tracker_params(), traj)
+    return (*dwell_transit_shares(traj, log, smooth_s), len(log))
 
 
 def _trials(data_dir: Path) -> dict[str, list[Path]]:

@@ -20,6 +20,8 @@ import time
 from collections.abc import Mapping, Sequence
 
 import numpy as np
+from sklearn.base import BaseEstimator
+from sklearn.utils.validation import check_is_fitted
 
 from hrc_cpp import InputError, ModelError
 from hrc_cpp.io import Trajectory
@@ -31,7 +33,23 @@ __all__ = [
     "track_trajectory",
     "wrist_speed",
     "Progress",
+    "noise_std",
+    "as_trajectories",
+    "access_score",
+    "DEFAULT_FPS",
 ]
+
+DEFAULT_FPS = 30.0  #: frame rate assumed for an array of positions without times [Hz]
+#: "auto" mean-shift bandwidth in noise sds: a work place is resolved when it is this many
+#: noise sds from the next (paper 000 §III.B clusters the work points).
+BANDWIDTH_PER_NOISE = 10.0
+#: "auto" floor of an SKT's sd in noise sds: no SKT thinner than twice the jitter of a
+#: still wrist (one sd leaves a later visit's stay half outside: the visits scatter too).
+FLOOR_PER_NOISE = 2.0
+#: work points within this many bandwidths of a kept area's centre feed its mixture component
+AREA_REACH = 2.0
+#: smallest noise sd used for the "auto" lengths [m] (noise-free synthetic input).
+MIN_NOISE_M = 0.0005
 
 
 class Progress:
@@ -97,9 +115,59 @@ def _frame_dt(traj: Trajectory) -> np.ndarray:
     return w
 
 
-class SktFitter:
+def noise_std(
+    trajectories: Sequence[Trajectory], masks: Sequence[np.ndarray] | None = None
+) -> float:
+    """Robust sd of the position noise of a wrist, per axis, RMS over axes [m].
+
+    The residual of each frame from the line through its two neighbours,
+    ``r = x_i - (b x_{i-1} + a x_{i+1})`` with ``a + b = 1`` set by the frame times, removes
+    the motion up to constant velocity; for white noise of sd σ it has variance
+    ``σ² (1 + a² + b²)`` (1.5 σ² at an even frame rate). σ per axis is the MAD of the
+    scaled residuals × 1.4826, so reaches and turns (the outliers) do not inflate it.
+
+    Parameters
+    ----------
+    trajectories : sequence of Trajectory
+        At least 3 frames in all.
+    masks : sequence of boolean ndarray, optional
+        Per trajectory, the frames to use as the middle frame (e.g. the work points);
+        all frames otherwise.
+
+    Returns
+    -------
+    float
+    """
+    res = []
+    for i, traj in enumerate(trajectories):
+        if len(traj) < 3:
+            continue
+        t, x = traj.t, traj.wrist
+        a = (t[1:-1] - t[:-2]) / (t[2:] - t[:-2])  # weight of the next frame
+        b = 1.0 - a
+        r = x[1:-1] - (b[:, None] * x[:-2] + a[:, None] * x[2:])
+        r /= np.sqrt(1.0 + a**2 + b**2)[:, None]
+        if masks is not None:
+            r = r[np.asarray(masks[i], dtype=bool)[1:-1]]
+        res.append(r)
+    r = np.concatenate(res) if res else np.zeros((0, 3))
+    if r.shape[0] < 3:
+        raise InputError("need at least 3 frames to estimate the wrist's noise")
+    mad = np.median(np.abs(r - np.median(r, axis=0)), axis=0)
+    return float(np.sqrt(np.mean((1.4826 * mad) ** 2)))
+
+
+class SktFitter(BaseEstimator):
     """Fit Spatial-Knowledge-Tags to wrist trajectories (paper 000 §III.B).
 
+    A scikit-learn estimator: the settings below are stored unchanged by ``__init__``
+    (``get_params`` / ``set_params`` / ``sklearn.base.clone`` work), ``fit`` sets the
+    attributes ending in ``_``, and :meth:`score` (the work-log score of
+    :func:`access_score`) lets ``GridSearchCV`` choose settings on held-out demonstrations.
+
+    0. *Noise*: the wrist's position noise σ while working (:func:`noise_std` over the work
+       points). ``"auto"`` lengths are multiples of it, so one set of defaults serves a
+       camera with 1.5 mm jitter and a simulated one with 8 mm.
     1. *Work points*: frames whose smoothed wrist speed is at or below the
        ``work_speed_quantile`` of that trajectory's speeds. A quantile rather than a speed in
        m/s because the frame rate and scale of a camera recording are often unknown; it
@@ -114,13 +182,15 @@ class SktFitter:
        ``min_dwell_fraction`` of all work time and it was visited at least ``min_visits``
        times (separate stays, split by ``visit_gap_s``).
     4. *SKTs*: a 3D Gaussian mixture (``sklearn.mixture.GaussianMixture``, full
-       covariances) initialised at the kept areas' centres is fitted to their points. Each
-       component is one SKT; its covariance's eigenvalues are floored at ``min_std_m``²
-       so no SKT is too thin to be accessed (paper 000 §VI.C, failure cause 1), and its
-       access radius is the Mahalanobis distance enclosing ``access_probability`` of a 3D
-       Gaussian: ``sqrt(chi2.ppf(access_probability, 3))``. Two components whose centres
-       lie inside each other's access region would be falsely accessed for one another
-       (paper 000 §VI.C): they are merged and the mixture refitted.
+       covariances) initialised at the kept areas' centres is fitted to the work points
+       within ``AREA_REACH`` bandwidths of a kept centre (not only the bandwidth ball, so
+       the area's spread, not the bandwidth, sets the SKT's size). Each component is one
+       SKT; its covariance's eigenvalues are floored at ``min_std_m``² so no SKT is thinner
+       than the noise (paper 000 §VI.C, failure cause 1), and its access radius is the
+       Mahalanobis distance enclosing ``access_probability`` of a 3D Gaussian:
+       ``sqrt(chi2.ppf(access_probability, 3))``. Two components whose centres lie inside
+       each other's access region would be falsely accessed for one another (paper 000
+       §VI.C): they are merged and the mixture refitted.
 
     Parameters
     ----------
@@ -128,16 +198,17 @@ class SktFitter:
         Frames at or below this quantile of a trajectory's smoothed speed are work points.
     smooth_s : float, default 0.2
         Moving-average window of the speed [s].
-    bandwidth_m : float, default 0.01
-        Mean-shift kernel bandwidth [m].
-    min_dwell_fraction : float, default 0.04
+    bandwidth_m : float or "auto", default "auto"
+        Mean-shift kernel bandwidth [m]; ``"auto"``: ``BANDWIDTH_PER_NOISE`` σ.
+    min_dwell_fraction : float, default 0.01
         Smallest share of the total work time an area must have.
     min_visits : int, default 1
         Fewest separate stays an area must have.
     visit_gap_s : float, default 0.5
         Stays in one area separated by more than this are separate visits [s].
-    min_std_m : float, default 0.006
-        Floor of each SKT's standard deviation along every axis of its ellipsoid [m].
+    min_std_m : float or "auto", default "auto"
+        Floor of each SKT's standard deviation along every axis of its ellipsoid [m];
+        ``"auto"``: ``FLOOR_PER_NOISE`` σ.
     access_probability : float, default 0.9
         Probability mass of the SKT's Gaussian inside its access radius.
     random_state : int, default 0
@@ -153,6 +224,13 @@ class SktFitter:
         Mixture weights.
     access_radius_ : float
         Access radius of every SKT, a Mahalanobis distance [-].
+    noise_std_m_ : float
+        The estimated noise σ of the work points [m].
+    bandwidth_m_, min_std_m_ : float
+        The bandwidth and floor used [m] (``"auto"`` resolved).
+    at_floor_ : ndarray (K,) of bool
+        SKTs whose fitted covariance was below the floor on every axis (the floor, not the
+        data, set their size).
     area_centers_ : ndarray (A, 3)
         Centres of all potential work areas found by mean shift [m].
     area_dwell_s_ : ndarray (A,)
@@ -162,7 +240,7 @@ class SktFitter:
     kept_areas_ : ndarray (K,)
         Indices of the potential areas kept as SKTs.
     points_ : ndarray (M, 3)
-        The work points of the kept areas (what the mixture was fitted to) [m].
+        The work points the mixture was fitted to [m].
     n_work_points_ : int
         Work points before the importance filter.
     n_merged_ : int
@@ -178,8 +256,7 @@ class SktFitter:
     >>> stays = [c + 0.005 * rng.standard_normal((60, 3)) for c in centres for _ in range(3)]
     >>> moves = [np.linspace(centres[0], centres[1], 10)] * 6
     >>> xyz = np.concatenate([p for pair in zip(stays, moves) for p in pair])
-    >>> traj = Trajectory(t=np.arange(len(xyz)) / 30.0, wrist=xyz)
-    >>> SktFitter().fit([traj]).means_.shape
+    >>> SktFitter().fit(xyz, t=np.arange(len(xyz)) / 30.0).means_.shape
     (2, 3)
     """
 
@@ -187,11 +264,11 @@ class SktFitter:
         self,
         work_speed_quantile: float = 0.5,
         smooth_s: float = 0.2,
-        bandwidth_m: float = 0.01,
-        min_dwell_fraction: float = 0.04,
+        bandwidth_m: float | str = "auto",
+        min_dwell_fraction: float = 0.01,
         min_visits: int = 1,
         visit_gap_s: float = 0.5,
-        min_std_m: float = 0.006,
+        min_std_m: float | str = "auto",
         access_probability: float = 0.9,
         random_state: int = 0,
     ) -> None:
@@ -209,7 +286,8 @@ class SktFitter:
         def positive(name: str, lo: float = 0.0, hi: float = math.inf, closed: bool = False):
             v = getattr(self, name)
             ok = (
-                isinstance(v, (int, float))
+                isinstance(v, (int, float, np.integer, np.floating))
+                and not isinstance(v, bool)
                 and math.isfinite(v)
                 and (lo <= v <= hi if closed else lo < v < hi)
             )
@@ -219,11 +297,13 @@ class SktFitter:
 
         positive("work_speed_quantile", 0.0, 1.0)
         positive("smooth_s", 0.0, math.inf, closed=True)
-        positive("bandwidth_m")
+        if self.bandwidth_m != "auto":
+            positive("bandwidth_m")
         positive("min_dwell_fraction", 0.0, 1.0, closed=True)
         positive("min_visits", 1, math.inf, closed=True)
         positive("visit_gap_s")
-        positive("min_std_m")
+        if self.min_std_m != "auto":
+            positive("min_std_m")
         positive("access_probability", 0.0, 1.0)
 
     def work_mask(self, traj: Trajectory) -> np.ndarray:
@@ -231,13 +311,17 @@ class SktFitter:
         speed = wrist_speed(traj, self.smooth_s)
         return speed <= np.quantile(speed, self.work_speed_quantile)
 
-    def fit(self, trajectories: Sequence[Trajectory]) -> SktFitter:
+    def fit(self, X, y=None, t=None) -> SktFitter:
         """Fit the SKTs.
 
         Parameters
         ----------
-        trajectories : sequence of Trajectory
-            The demonstrations, in one frame of reference.
+        X : Trajectory, sequence of Trajectory, or array-like (N, 3)
+            The demonstrations, in one frame of reference; an array is one trajectory of
+            wrist positions [m].
+        y : ignored
+        t : array-like (N,), optional
+            Frame times [s] of an array ``X`` (default: ``DEFAULT_FPS`` frames a second).
 
         Returns
         -------
@@ -248,10 +332,8 @@ class SktFitter:
         from sklearn.mixture import GaussianMixture
 
         self._validate()
-        trajectories = list(trajectories)
-        if not trajectories:
-            raise InputError("SktFitter.fit needs at least one trajectory")
-        pts, dts, ts, traj_id = [], [], [], []
+        trajectories = as_trajectories(X, t)
+        pts, dts, ts, traj_id, masks = [], [], [], [], []
         for i, traj in enumerate(trajectories):
             if len(traj) < 10:
                 raise InputError(
@@ -259,6 +341,7 @@ class SktFitter:
                     "find work areas; record at least a few seconds"
                 )
             mask = self.work_mask(traj)
+            masks.append(mask)
             pts.append(traj.wrist[mask])
             dts.append(_frame_dt(traj)[mask])
             ts.append(traj.t[mask])
@@ -268,10 +351,20 @@ class SktFitter:
         tt = np.concatenate(ts)
         tid = np.concatenate(traj_id)
         self.n_work_points_ = int(points.shape[0])
+        self.n_features_in_ = 3
+
+        self.noise_std_m_ = noise_std(trajectories, masks)
+        sigma = max(self.noise_std_m_, MIN_NOISE_M)
+        self.bandwidth_m_ = float(
+            BANDWIDTH_PER_NOISE * sigma if self.bandwidth_m == "auto" else self.bandwidth_m
+        )
+        self.min_std_m_ = float(
+            FLOOR_PER_NOISE * sigma if self.min_std_m == "auto" else self.min_std_m
+        )
 
         # paper 000 §III.B: potential work areas by clustering the worker's moving points.
         ms = MeanShift(
-            bandwidth=self.bandwidth_m, bin_seeding=True, min_bin_freq=3, cluster_all=False
+            bandwidth=self.bandwidth_m_, bin_seeding=True, min_bin_freq=3, cluster_all=False
         )
         labels = ms.fit_predict(points)
         centres = ms.cluster_centers_
@@ -299,8 +392,11 @@ class SktFitter:
                 f"than min_visits={self.min_visits} visits; lower them or record longer stays"
             )
         self.kept_areas_ = keep
-        in_kept = np.isin(labels, keep)
-        self.points_ = points[in_kept]
+        # The mixture sees the work points near a kept area, not only those inside the
+        # bandwidth ball, so the area's spread and not the bandwidth sets the SKT's size.
+        d = np.linalg.norm(points[:, None, :] - centres[keep][None, :, :], axis=2)
+        near = np.isin(labels, keep) | (d.min(axis=1) <= AREA_REACH * self.bandwidth_m_)
+        self.points_ = points[near]
         if self.points_.shape[0] < 2 * keep.size:
             raise ModelError("too few work points in the kept areas to fit a Gaussian mixture")
 
@@ -333,11 +429,54 @@ class SktFitter:
         self.means_ = np.array(gmm.means_)
         self.covariances_ = covs
         self.weights_ = np.array(gmm.weights_)
+        self.at_floor_ = np.array(
+            [np.linalg.eigvalsh(c).max() <= self.min_std_m_**2 for c in gmm.covariances_]
+        )
         return self
 
+    def skt_set(self):
+        """The fitted SKTs as a C++ ``hrc_cpp._core.skt.SktSet``."""
+        from hrc_cpp._core import skt as _skt
+
+        check_is_fitted(self)
+        return _skt.SktSet(
+            [
+                _skt.Skt(np.array(m), np.array(c), self.access_radius_)
+                for m, c in zip(self.means_, self.covariances_, strict=True)
+            ]
+        )
+
+    def work_logs(self, X, t=None, tracker: Mapping[str, float] | None = None):
+        """Work logs of ``X`` (as in :meth:`fit`) under the fitted SKTs: one list of
+        (skt, start_s, end_s) per trajectory (the C++ access tracker, ``DEFAULT_TRACKER``
+        parameters unless ``tracker`` is given)."""
+        from hrc_cpp._core import skt as _skt
+        from hrc_cpp.model import DEFAULT_TRACKER
+
+        cfg = {**DEFAULT_TRACKER, **(tracker or {})}
+        params = _skt.TrackerParams(**{k: float(v) for k, v in cfg.items()})
+        skts = self.skt_set()
+        return [track_trajectory(skts, params, tr) for tr in as_trajectories(X, t)]
+
+    def predict(self, X, t=None) -> np.ndarray:
+        """Per frame of ``X`` (one trajectory or several, concatenated): the SKT the work
+        log says is accessed, -1 outside every access interval."""
+        out = []
+        trajs = as_trajectories(X, t)
+        for traj, log in zip(trajs, self.work_logs(trajs), strict=True):
+            lab = np.full(len(traj), -1, dtype=int)
+            for k, s, e in log:
+                lab[(traj.t >= s) & (traj.t < e)] = k
+            out.append(lab)
+        return np.concatenate(out)
+
+    def score(self, X, y=None, t=None) -> float:
+        """:func:`access_score` of the fitted SKTs on ``X`` (higher is better)."""
+        return access_score(self, as_trajectories(X, t))
+
     def _floored(self, covariances: np.ndarray) -> np.ndarray:
-        """Covariances with eigenvalues floored at min_std_m² (no SKT too thin)."""
-        floor = self.min_std_m**2
+        """Covariances with eigenvalues floored at min_std_m_² (no SKT too thin)."""
+        floor = self.min_std_m_**2
         out = []
         for c in covariances:
             w, v = np.linalg.eigh(0.5 * (c + c.T))
@@ -360,6 +499,51 @@ class SktFitter:
         return pair
 
 
+def as_trajectories(X, t=None) -> list[Trajectory]:
+    """Demonstrations as a list of Trajectory: ``X`` a Trajectory, a sequence of them, or
+    an array (N, 3) of wrist positions [m] with frame times ``t`` [s] (default
+    ``DEFAULT_FPS`` frames a second)."""
+    if isinstance(X, Trajectory):
+        return [X]
+    if isinstance(X, (list, tuple)) or (isinstance(X, np.ndarray) and X.dtype == object):
+        items = list(X)
+        if items and all(isinstance(x, Trajectory) for x in items):
+            return items
+    if isinstance(X, (list, tuple)) and not X:
+        raise InputError("need at least one demonstration: a Trajectory, a list of them, or (N, 3)")
+    try:
+        xyz = np.asarray(X, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise InputError(
+            f"X must be a Trajectory, a list of them, or an (N, 3) array of wrist positions "
+            f"[m]; got {type(X).__name__} ({e})"
+        ) from None
+    if xyz.ndim != 2 or xyz.shape[1] != 3:
+        raise InputError(
+            f"X must be an (N, 3) array of wrist positions [m] (or Trajectory objects), got "
+            f"shape {xyz.shape}"
+        )
+    times = np.arange(xyz.shape[0]) / DEFAULT_FPS if t is None else np.asarray(t, dtype=float)
+    return [Trajectory(t=times, wrist=xyz)]
+
+
+def access_score(estimator, X, y=None) -> float:
+    """Work-log score of fitted SKTs on held-out demonstrations ``X`` (a scorer for
+    ``GridSearchCV(scoring=access_score)``): the balanced accuracy of "in an access
+    interval" as a classifier of dwell frames against transit frames,
+    ``(dwell_in + 1 - transit_in) / 2`` averaged over the trajectories, with dwell and
+    transit by the wrist-speed quantiles of :mod:`hrc_cpp.evaluate`."""
+    from hrc_cpp.evaluate import dwell_transit_shares
+
+    fitter = estimator[0] if hasattr(estimator, "steps") else estimator
+    trajs = as_trajectories(X)
+    scores = []
+    for traj, log in zip(trajs, fitter.work_logs(trajs), strict=True):
+        dwell_in, transit_in = dwell_transit_shares(traj, log)
+        scores.append(0.5 * (dwell_in + 1.0 - transit_in))
+    return float(np.mean(scores))
+
+
 def _strictly_ascending(values: Sequence[float]) -> list[float]:
     out: list[float] = []
     for v in values:
@@ -370,7 +554,7 @@ def _strictly_ascending(values: Sequence[float]) -> list[float]:
     return out
 
 
-class WorkTimeFitter:
+class WorkTimeFitter(BaseEstimator):
     """Fit per-SKT work-time classes and HMMs of log work time (paper 000 §III.C).
 
     The demonstrations are done without human errors (by a skilled operator's cell, paper
@@ -425,16 +609,21 @@ class WorkTimeFitter:
         self.random_state = random_state
 
     def fit(
-        self, work_logs: Sequence[Sequence[tuple[int, float]]], num_skts: int
+        self,
+        X: Sequence[Sequence[tuple[int, float]]],
+        y=None,
+        num_skts: int | None = None,
     ) -> WorkTimeFitter:
         """Fit from work logs.
 
         Parameters
         ----------
-        work_logs : sequence of sequences of (skt, duration_s)
-            One work log per demonstration, accesses in time order.
-        num_skts : int
-            K, the number of SKTs.
+        X : sequence of sequences of (skt, duration_s)
+            One work log per demonstration, accesses in time order; an array (N, 2) of
+            (skt, duration_s) rows is one work log.
+        y : ignored
+        num_skts : int, optional
+            K, the number of SKTs (default: one more than the largest SKT in ``X``).
 
         Returns
         -------
@@ -442,6 +631,9 @@ class WorkTimeFitter:
         """
         from hmmlearn.hmm import GaussianHMM
 
+        work_logs = _as_work_logs(X)
+        if num_skts is None:
+            num_skts = 1 + max((int(k) for log in work_logs for k, _ in log), default=-1)
         if not (isinstance(self.num_classes, int) and self.num_classes >= 2):
             raise ModelError(
                 f"WorkTimeFitter.num_classes must be an int >= 2, got {self.num_classes!r}"
@@ -454,10 +646,12 @@ class WorkTimeFitter:
             raise ModelError(f"WorkTimeFitter.n_states must be an int >= 1, got {self.n_states!r}")
         if num_skts < 1:
             raise ModelError(f"num_skts must be >= 1, got {num_skts}")
+        self.n_skts_ = int(num_skts)
         per_skt: list[list[list[float]]] = [[] for _ in range(num_skts)]
         for log in work_logs:
             seqs: list[list[float]] = [[] for _ in range(num_skts)]
             for skt, d in log:
+                skt, d = int(skt), float(d)
                 if not (0 <= skt < num_skts):
                     raise InputError(f"work log names SKT {skt}, the model has {num_skts}")
                 if not (math.isfinite(d) and d > 0):
@@ -511,6 +705,25 @@ class WorkTimeFitter:
             )
         self.thresholds_ = np.array([e[0] for e in self.edges_])
         return self
+
+
+def _as_work_logs(X) -> list[list[tuple[int, float]]]:
+    """Work logs as lists of (skt, duration_s): ``X`` a sequence of them, or one array
+    (N, 2) of rows (skt, duration_s)."""
+    if isinstance(X, np.ndarray) and X.dtype != object:
+        if X.ndim != 2 or X.shape[1] != 2:
+            raise InputError(
+                f"a work log array must have shape (N, 2) of (skt, duration_s), got {X.shape}"
+            )
+        if not np.all(np.isfinite(X)) or np.any(X[:, 0] != np.round(X[:, 0])):
+            raise InputError("a work log array needs whole SKT indices and finite durations")
+        return [[(int(k), float(d)) for k, d in X]]
+    try:
+        return [[(int(k), float(d)) for k, d in log] for log in X]
+    except (TypeError, ValueError) as e:
+        raise InputError(
+            f"work logs must be sequences of (skt, duration_s) pairs, got {type(X).__name__} ({e})"
+        ) from None
 
 
 def track_trajectory(skt_set, tracker_params, traj: Trajectory) -> list[tuple[int, float, float]]:
@@ -615,7 +828,7 @@ def fit_cell_model(
 
     prog.stage("work-time thresholds and HMMs")
     wf = (work_time_fitter if work_time_fitter is not None else WorkTimeFitter()).fit(
-        [[(k, e - s) for k, s, e in log] for log in logs], k_skts
+        [[(k, e - s) for k, s, e in log] for log in logs], num_skts=k_skts
     )
     num_classes = len(wf.edges_[0]) + 1
 

@@ -43,27 +43,6 @@ WORK_HEIGHT = 0.06  # [m]
 NUM_JOINTS = 18  # COCO-18
 RIGHT_WRIST, RIGHT_ELBOW, RIGHT_SHOULDER = 4, 3, 2
 
-# SKT fitter settings for the simulated cell (paper 000 §III.B). The fitter's defaults suit
-# the real camera recordings (1 cm areas); the simulated worker scatters a station's visits
-# by 1-2 cm with 1 cm camera noise, and places products at WS3 / WS4 for only ~2 s of a
-# ~160 s task. So: a mean-shift bandwidth of 4 cm (stations are >= 30 cm apart), a 1.2 cm
-# floor on every SKT axis, keep areas with >= 1 % of the work time, and an access radius
-# enclosing 99 % of an SKT's Gaussian (a 90 % one splits one long WS2 dwell into dozens
-# of accesses on noise).
-SIM_SKT_FITTER = {
-    "bandwidth_m": 0.04,
-    "min_std_m": 0.012,
-    "min_dwell_fraction": 0.01,
-    "access_probability": 0.99,
-}
-
-
-def sim_skt_fitter() -> Any:
-    """An hrc_cpp.fit.SktFitter configured by SIM_SKT_FITTER."""
-    from hrc_cpp import fit
-
-    return fit.SktFitter(**SIM_SKT_FITTER)
-
 
 def _say(msg: str) -> None:
     print(msg, flush=True)
@@ -297,7 +276,6 @@ def synthetic_demo(
         )
     model = fit.fit_cell_model(
         trajs,
-        skt_fitter=sim_skt_fitter(),
         station_layout=STATIONS,
         fps=worker.fps,
         progress=not quiet,
@@ -456,9 +434,7 @@ def _fit_from_logs(log_paths: Sequence[Path], model_dir: Path, quiet: bool) -> A
     from hrc_cpp import fit, io
 
     trajs = [io.read_lcm_log(p) for p in log_paths]
-    model = fit.fit_cell_model(
-        trajs, skt_fitter=sim_skt_fitter(), station_layout=STATIONS, fps=30.0, progress=not quiet
-    )
+    model = fit.fit_cell_model(trajs, station_layout=STATIONS, fps=30.0, progress=not quiet)
     model.save(model_dir)
     return model
 

@@ -66,7 +66,7 @@ def test_an_area_of_low_importance_is_dropped():
     stop = np.array([0.4, -0.2, 0.9]) + 0.002 * rng.standard_normal((12, 3))
     xyz = np.concatenate([xyz, np.linspace(xyz[-1], stop[0], 20), stop])
     t = np.arange(xyz.shape[0]) / 30.0
-    f = SktFitter().fit([traj(t, xyz)])
+    f = SktFitter(min_dwell_fraction=0.04).fit([traj(t, xyz)])
     assert f.means_.shape[0] == 4
     assert np.min(np.linalg.norm(f.means_ - [0.4, -0.2, 0.9], axis=1)) > 0.1
     assert f.area_centers_.shape[0] > 4  # it was found, then judged unimportant
@@ -105,7 +105,7 @@ def test_too_short_or_no_input():
 
 def test_work_time_known_answer():
     logs = [[(0, 2.0), (1, 1.0), (0, 2.0), (1, 1.2)], [(0, 4.0), (1, 1.1), (0, 4.0), (0, 2.0)]]
-    f = WorkTimeFitter(num_classes=3, error_fraction=0.5, min_accesses=5).fit(logs, 2)
+    f = WorkTimeFitter(num_classes=3, error_fraction=0.5, min_accesses=5).fit(logs, num_skts=2)
     # SKT 0: times 2, 2, 4, 4, 2 -> median 2 -> threshold 1; median of normal times 2
     assert f.edges_[0][0] == pytest.approx(1.0)
     assert f.edges_[0][1] > f.edges_[0][0]
@@ -124,7 +124,7 @@ def test_work_time_hmm_separates_two_regimes():
     for _ in range(40):
         seq.append((0, float(np.exp(rng.normal(np.log(6.0), 0.05)))))
     seq += [(1, 1.0), (1, 1.5)]
-    f = WorkTimeFitter(n_states=2, random_state=0).fit([seq], 2)
+    f = WorkTimeFitter(n_states=2, random_state=0).fit([seq], num_skts=2)
     h = f.hmms_[0]
     np.testing.assert_allclose(np.exp(h["means"]), [2.0, 6.0], rtol=0.05)
     np.testing.assert_allclose(np.sum(h["transmat"], axis=1), 1.0)
@@ -133,13 +133,13 @@ def test_work_time_hmm_separates_two_regimes():
 
 def test_work_time_errors():
     with pytest.raises(hrc_cpp.ModelError, match="no SKT was accessed"):
-        WorkTimeFitter().fit([[], []], 3)
+        WorkTimeFitter().fit([[], []], num_skts=3)
     with pytest.raises(hrc_cpp.InputError, match="names SKT 5"):
-        WorkTimeFitter().fit([[(5, 1.0)]], 3)
+        WorkTimeFitter().fit([[(5, 1.0)]], num_skts=3)
     with pytest.raises(hrc_cpp.InputError, match="positive"):
-        WorkTimeFitter().fit([[(0, -1.0)]], 3)
+        WorkTimeFitter().fit([[(0, -1.0)]], num_skts=3)
     with pytest.raises(hrc_cpp.ModelError, match="num_classes"):
-        WorkTimeFitter(num_classes=1).fit([[(0, 1.0)]], 1)
+        WorkTimeFitter(num_classes=1).fit([[(0, 1.0)]], num_skts=1)
 
 
 def test_fit_cell_model_end_to_end(demo_trajectories):
@@ -208,12 +208,12 @@ def test_coverage_on_synthetic_demonstrations(demo_trajectories):
 
 
 def test_confusable_skts_are_merged():
-    """Two stay spots 1.2 cm apart: mean shift (1 cm bandwidth) splits them, but each
-    centre lies inside the other's access region, so they become one SKT."""
+    """Two stay spots 1.2 cm apart: mean shift (5 mm bandwidth) splits them, but with a
+    6 mm floor each centre lies inside the other's access region, so they become one SKT."""
     centres = np.vstack([CENTRES[:3], CENTRES[1] + [0.012, 0.0, 0.0]])
     order = [0, 1, 2, 3, 0, 1, 2, 3, 0, 3, 2, 1]
     t, xyz, _ = synth_wrist(centres, order, seed=11, noise_m=0.001)
-    f = SktFitter(bandwidth_m=0.005).fit([traj(t, xyz)])
+    f = SktFitter(bandwidth_m=0.005, min_std_m=0.006).fit([traj(t, xyz)])
     assert f.area_centers_.shape[0] >= 4
     assert f.n_merged_ >= 1
     assert f.means_.shape[0] == 3

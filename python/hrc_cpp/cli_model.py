@@ -6,6 +6,7 @@ import argparse
 import csv
 import io as _io
 import os
+import sys
 import tempfile
 from pathlib import Path
 
@@ -35,6 +36,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     _add_units(p)
     p.add_argument("--seed", type=int, default=0, help="seed of the mixture and HMM fits")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    _add_fitter_options(p)
     p.set_defaults(func=cmd_fit)
 
     p = sub.add_parser(
@@ -56,7 +58,66 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", required=True, type=Path, metavar="FILE.csv")
     p.add_argument("--fps", type=float, default=30.0, help="frame rate [Hz] (default 30)")
     _add_units(p)
+    p.add_argument(
+        "--register",
+        action="store_true",
+        help="the camera may have moved since the model's demonstrations: find the "
+        "recording's work areas, fit the rigid transform (rotation + translation) onto the "
+        "model's SKT means over every correspondence, report its RMS residual and apply it",
+    )
+    p.add_argument(
+        "--max-residual",
+        type=float,
+        default=None,
+        metavar="M",
+        help="largest RMS residual of an accepted --register transform [m] (default "
+        "0.03); above it the work log is refused: the work areas are laid out differently",
+    )
     p.set_defaults(func=cmd_worklog)
+
+
+def _add_fitter_options(p: argparse.ArgumentParser) -> None:
+    """One option per SktFitter / WorkTimeFitter setting, its default shown."""
+    from hrc_cpp.fit import BANDWIDTH_PER_NOISE, FLOOR_PER_NOISE, SktFitter, WorkTimeFitter
+
+    g = p.add_argument_group("fitter settings (hrc_cpp.fit; 'auto' lengths scale the noise)")
+    helps = {
+        "work_speed_quantile": "frames at or below this speed quantile are work points",
+        "smooth_s": "moving-average window of the wrist speed [s]",
+        "bandwidth_m": f"mean-shift bandwidth [m] or auto ({BANDWIDTH_PER_NOISE:g} x noise sd)",
+        "min_dwell_fraction": "least share of the work time of a kept work area",
+        "min_visits": "fewest separate stays of a kept work area",
+        "visit_gap_s": "stays further apart are separate visits [s]",
+        "min_std_m": f"floor of every SKT axis' sd [m] or auto ({FLOOR_PER_NOISE:g} x noise sd)",
+        "access_probability": "Gaussian mass inside an SKT's access radius",
+        "num_classes": "work-time classes per SKT",
+        "error_fraction": "human-error threshold as a share of an SKT's median work time",
+        "n_states": "hidden states of each SKT's work-time HMM",
+        "min_accesses": "fewest accesses of an SKT to fit its HMM",
+    }
+    for est in (SktFitter(), WorkTimeFitter()):
+        for name, default in est.get_params().items():
+            if name not in helps:
+                continue
+            kind = type(default)
+            g.add_argument(
+                "--" + name.replace("_", "-"),
+                dest=name,
+                type=_auto_or_float if isinstance(default, str) else kind,
+                default=default,
+                help=f"{helps[name]} (default {default})",
+            )
+
+
+def _auto_or_float(text: str) -> float | str:
+    if text == "auto":
+        return text
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected a length in m or 'auto', got {text!r}"
+        ) from None
 
 
 def _add_units(p: argparse.ArgumentParser) -> None:
@@ -93,12 +154,14 @@ def cmd_fit(args: argparse.Namespace) -> int:
     with output_lock(args.out):
         check_replaceable(args.out)
         trajs = [read_any(p, fps=args.fps, units=args.units) for p in args.inputs]
+
+        def settings(est):
+            return {k: getattr(args, k) for k in est.get_params() if hasattr(args, k)}
+
+        sf = SktFitter(**settings(SktFitter())).set_params(random_state=args.seed)
+        wf = WorkTimeFitter(**settings(WorkTimeFitter())).set_params(random_state=args.seed)
         model = fit_cell_model(
-            trajs,
-            skt_fitter=SktFitter(random_state=args.seed),
-            work_time_fitter=WorkTimeFitter(random_state=args.seed),
-            fps=args.fps,
-            progress=not args.quiet,
+            trajs, skt_fitter=sf, work_time_fitter=wf, fps=args.fps, progress=not args.quiet
         )
         model.save(args.out)  # the bundle first: a picture that fails loses no fit
         add_file(args.out, "trajectory.png", trajectory_png(model, [_thinned(t) for t in trajs]))
@@ -111,7 +174,29 @@ def cmd_fit(args: argparse.Namespace) -> int:
         f"{model.num_classes} work-time classes -> {args.out}"
     )
     print(_skt_table(model))
+    print(
+        f"noise sd {sf.noise_std_m_ * 1e3:.1f} mm: bandwidth {sf.bandwidth_m_ * 1e3:.1f} mm, "
+        f"floor {sf.min_std_m_ * 1e3:.1f} mm per axis"
+    )
+    for w in fit_warnings(sf, model):
+        print(f"hrc fit: warning: {w}", file=sys.stderr)
     return 0
+
+
+def fit_warnings(sf, model) -> list[str]:
+    """What makes a fit degenerate: every SKT at the covariance floor, no HMM fitted."""
+    out = []
+    if sf.at_floor_.all():
+        out.append(
+            f"every SKT is at the {sf.min_std_m_ * 1e3:.1f} mm covariance floor: the floor, "
+            "not the data, sets their size (lower --min-std-m, or record more visits)"
+        )
+    if all(h is None for h in model.work_time_hmm):
+        out.append(
+            "no work-time HMM fitted: every SKT has fewer accesses than --min-accesses "
+            "(record more demonstrations)"
+        )
+    return out
 
 
 def _skt_table(model, accesses: list[int] | None = None) -> str:
@@ -153,13 +238,27 @@ def cmd_show(args: argparse.Namespace) -> int:
 
 
 def cmd_worklog(args: argparse.Namespace) -> int:
+    from hrc_cpp import InputError
     from hrc_cpp.fit import track_trajectory
     from hrc_cpp.io import read_any
     from hrc_cpp.model import CellModel
     from hrc_cpp.plots import png_bytes, worklog_figure
+    from hrc_cpp.register import MAX_RESIDUAL_M, register_trajectory
 
     model = CellModel.load(args.model)
     traj = read_any(args.input, fps=args.fps, units=args.units)
+    if args.max_residual is not None and not args.register:
+        raise InputError("--max-residual applies to --register only")
+    if args.register:
+        limit = MAX_RESIDUAL_M if args.max_residual is None else args.max_residual
+        reg = register_trajectory(traj, model, max_residual_m=limit)
+        tx, ty, tz = reg.translation
+        print(
+            f"registered {len(reg.pairs)} work areas onto SKTs {[k for _, k in reg.pairs]}: "
+            f"rotation {reg.angle_deg:.1f} deg, translation ({tx:+.3f}, {ty:+.3f}, {tz:+.3f}) "
+            f"m, RMS residual {reg.residual_m * 1e3:.1f} mm (limit {limit * 1e3:.1f} mm)"
+        )
+        traj = reg.apply_trajectory(traj)
     log = track_trajectory(model.skt_set(), model.tracker_params(), traj)
     buf = _io.StringIO()
     w = csv.writer(buf, lineterminator="\n")

@@ -209,7 +209,7 @@ class SktFitter(BaseEstimator):
     min_std_m : float or "auto", default "auto"
         Floor of each SKT's standard deviation along every axis of its ellipsoid [m];
         ``"auto"``: ``FLOOR_PER_NOISE`` σ.
-    access_probability : float, default 0.9
+    access_probability : float, default 0.85
         Probability mass of the SKT's Gaussian inside its access radius.
     random_state : int, default 0
         Seed of the mixture fit.
@@ -269,7 +269,7 @@ class SktFitter(BaseEstimator):
         min_visits: int = 1,
         visit_gap_s: float = 0.5,
         min_std_m: float | str = "auto",
-        access_probability: float = 0.9,
+        access_probability: float = 0.85,
         random_state: int = 0,
     ) -> None:
         self.work_speed_quantile = work_speed_quantile
@@ -332,7 +332,7 @@ class SktFitter(BaseEstimator):
         from sklearn.mixture import GaussianMixture
 
         self._validate()
-        trajectories = as_trajectories(X, t)
+        trajectories = as_trajectories(X, t, estimator=self)
         pts, dts, ts, traj_id, masks = [], [], [], [], []
         for i, traj in enumerate(trajectories):
             if len(traj) < 10:
@@ -461,8 +461,9 @@ class SktFitter(BaseEstimator):
     def predict(self, X, t=None) -> np.ndarray:
         """Per frame of ``X`` (one trajectory or several, concatenated): the SKT the work
         log says is accessed, -1 outside every access interval."""
+        check_is_fitted(self)
         out = []
-        trajs = as_trajectories(X, t)
+        trajs = as_trajectories(X, t, estimator=self, reset=False)
         for traj, log in zip(trajs, self.work_logs(trajs), strict=True):
             lab = np.full(len(traj), -1, dtype=int)
             for k, s, e in log:
@@ -472,7 +473,8 @@ class SktFitter(BaseEstimator):
 
     def score(self, X, y=None, t=None) -> float:
         """:func:`access_score` of the fitted SKTs on ``X`` (higher is better)."""
-        return access_score(self, as_trajectories(X, t))
+        check_is_fitted(self)
+        return access_score(self, as_trajectories(X, t, estimator=self, reset=False))
 
     def _floored(self, covariances: np.ndarray) -> np.ndarray:
         """Covariances with eigenvalues floored at min_std_m_² (no SKT too thin)."""
@@ -499,29 +501,45 @@ class SktFitter(BaseEstimator):
         return pair
 
 
-def as_trajectories(X, t=None) -> list[Trajectory]:
+def _is_trajectories(X) -> bool:
+    if isinstance(X, Trajectory):
+        return True
+    if isinstance(X, (list, tuple)) or (isinstance(X, np.ndarray) and X.dtype == object):
+        return len(X) > 0 and all(isinstance(x, Trajectory) for x in X)
+    return False
+
+
+def as_trajectories(X, t=None, estimator=None, reset: bool = True) -> list[Trajectory]:
     """Demonstrations as a list of Trajectory: ``X`` a Trajectory, a sequence of them, or
     an array (N, 3) of wrist positions [m] with frame times ``t`` [s] (default
-    ``DEFAULT_FPS`` frames a second)."""
+    ``DEFAULT_FPS`` frames a second). An array is checked by scikit-learn's
+    ``validate_data`` against ``estimator`` (``reset``: set its ``n_features_in_``)."""
+    from sklearn.utils.validation import validate_data
+
     if isinstance(X, Trajectory):
         return [X]
-    if isinstance(X, (list, tuple)) or (isinstance(X, np.ndarray) and X.dtype == object):
-        items = list(X)
-        if items and all(isinstance(x, Trajectory) for x in items):
-            return items
+    if _is_trajectories(X):
+        return list(X)
     if isinstance(X, (list, tuple)) and not X:
         raise InputError("need at least one demonstration: a Trajectory, a list of them, or (N, 3)")
-    try:
-        xyz = np.asarray(X, dtype=np.float64)
-    except (TypeError, ValueError) as e:
-        raise InputError(
-            f"X must be a Trajectory, a list of them, or an (N, 3) array of wrist positions "
-            f"[m]; got {type(X).__name__} ({e})"
-        ) from None
+    if estimator is not None:
+        # A fit needs a few seconds of frames; 10 is the fewest the fitter works with.
+        xyz = validate_data(
+            estimator, X, reset=reset, dtype=np.float64, ensure_min_samples=10 if reset else 1
+        )
+    else:
+        try:
+            xyz = np.asarray(X, dtype=np.float64)
+        except (TypeError, ValueError) as e:
+            raise InputError(
+                f"X must be a Trajectory, a list of them, or an (N, 3) array of wrist "
+                f"positions [m]; got {type(X).__name__} ({e})"
+            ) from None
     if xyz.ndim != 2 or xyz.shape[1] != 3:
+        n = xyz.shape[1] if xyz.ndim == 2 else "?"
         raise InputError(
-            f"X must be an (N, 3) array of wrist positions [m] (or Trajectory objects), got "
-            f"shape {xyz.shape}"
+            f"X must be an (N, 3) array of wrist positions (x, y, z) [m] or Trajectory "
+            f"objects, got shape {xyz.shape}: {n} feature(s)"
         )
     times = np.arange(xyz.shape[0]) / DEFAULT_FPS if t is None else np.asarray(t, dtype=float)
     return [Trajectory(t=times, wrist=xyz)]
@@ -631,7 +649,8 @@ class WorkTimeFitter(BaseEstimator):
         """
         from hmmlearn.hmm import GaussianHMM
 
-        work_logs = _as_work_logs(X)
+        work_logs = _as_work_logs(X, self)
+        self.n_features_in_ = 2
         if num_skts is None:
             num_skts = 1 + max((int(k) for log in work_logs for k, _ in log), default=-1)
         if not (isinstance(self.num_classes, int) and self.num_classes >= 2):
@@ -707,13 +726,20 @@ class WorkTimeFitter(BaseEstimator):
         return self
 
 
-def _as_work_logs(X) -> list[list[tuple[int, float]]]:
+def _as_work_logs(X, estimator=None) -> list[list[tuple[int, float]]]:
     """Work logs as lists of (skt, duration_s): ``X`` a sequence of them, or one array
-    (N, 2) of rows (skt, duration_s)."""
-    if isinstance(X, np.ndarray) and X.dtype != object:
+    (N, 2) of rows (skt, duration_s) (checked by scikit-learn's ``validate_data`` against
+    ``estimator``)."""
+    from sklearn.utils.validation import validate_data
+
+    if isinstance(X, np.ndarray) and X.dtype != object or hasattr(X, "tocsr"):
+        if estimator is not None:
+            X = validate_data(estimator, X, dtype=np.float64)
         if X.ndim != 2 or X.shape[1] != 2:
+            n = X.shape[1] if X.ndim == 2 else "?"
             raise InputError(
-                f"a work log array must have shape (N, 2) of (skt, duration_s), got {X.shape}"
+                f"a work log array must have shape (N, 2) of (skt, duration_s), got "
+                f"{X.shape}: {n} feature(s)"
             )
         if not np.all(np.isfinite(X)) or np.any(X[:, 0] != np.round(X[:, 0])):
             raise InputError("a work log array needs whole SKT indices and finite durations")

@@ -50,7 +50,7 @@ def test_skt_centres_are_recovered(seed):
 def test_skt_covariances_are_floored_and_radius_is_chi2():
     rng = np.random.default_rng(3)
     t, xyz, _ = synth_wrist(CENTRES, task_order(rng, 3), seed=3, noise_m=0.0005)
-    f = SktFitter(min_std_m=0.01).fit([traj(t, xyz)])
+    f = SktFitter(min_std_m=0.01, access_probability=0.9).fit([traj(t, xyz)])
     for c in f.covariances_:
         np.testing.assert_allclose(c, c.T)
         assert np.linalg.eigvalsh(c).min() >= 0.01**2 * (1 - 1e-9)

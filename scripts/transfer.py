@@ -86,9 +86,16 @@ def to_markdown(rows: list[TransferRow]) -> str:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("data", type=Path, help="directory of <person>/trialN.txt")
-    p.add_argument("--fps", type=float, default=30.0)
+    p.add_argument("--fps", type=float, default=30.0, help="frame rate [Hz] (default 30)")
+    p.add_argument(
+        "--access-probability",
+        type=float,
+        default=None,
+        help="SktFitter.access_probability (default: the fitter's)",
+    )
     args = p.parse_args(argv)
-    rows = transfer_rows(args.data, fps=args.fps)
+    kw = {} if args.access_probability is None else {"access_probability": args.access_probability}
+    rows = transfer_rows(args.data, fps=args.fps, **kw)
     print(to_markdown(rows))
     d = np.mean([r.dwell_in for r in rows])
     t = np.mean([r.transit_in for r in rows])

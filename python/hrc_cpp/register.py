@@ -32,8 +32,9 @@ __all__ = [
 
 #: Areas of each side taken into the exhaustive correspondence search (6! = 720 assignments).
 MAX_AREAS = 6
-#: Least dwell share of an area taken into the correspondence search.
-MIN_AREA_WEIGHT = 0.05
+#: Least dwell share of an area taken into the correspondence search: the brief stops a
+#: wrist makes on the way are not the layout (Human2's 4-6 % areas misled the rotation).
+MIN_AREA_WEIGHT = 0.1
 #: Default largest RMS residual of an accepted registration [m].
 MAX_RESIDUAL_M = 0.03
 #: Weight of "no rotation" in the fit [m²]: (1 cm)², so a rotation must be borne out by
@@ -185,11 +186,12 @@ def match_areas(
         cands = ((tuple(ia), p) for p in itertools.permutations(ik, n))
     else:
         cands = ((p, tuple(ik)) for p in itertools.permutations(ia, n))
-    for a_idx, k_idx in cands:
-        a_idx, k_idx = list(a_idx), list(k_idx)
+    for a_tuple, k_tuple in cands:
+        a_idx, k_idx = list(a_tuple), list(k_tuple)
         w = np.minimum(wa[a_idx], wk[k_idx])
         r, t, rms = kabsch(areas[a_idx], skt_means[k_idx], w, prior_m2)
-        cost = rms**2 + prior_m2 * float(np.sum((r - np.eye(3)) ** 2)) / w.sum()
+        # The objective kabsch minimised (its weights normalised to sum 1).
+        cost = rms**2 + prior_m2 * float(np.sum((r - np.eye(3)) ** 2))
         if cost < best_cost - 1e-15:
             best_cost = cost
             best = Registration(

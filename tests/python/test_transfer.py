@@ -191,7 +191,7 @@ def test_transfer_between_trials_of_one_person():
     transit = np.mean([r.transit_in for r in rows])
     raw = np.mean([r.dwell_raw for r in rows])
     # Measured level (the goal, 70 % / 40 %, is not reached: docs/cell_model.md).
-    assert dwell >= 0.45 and transit <= 0.25, (dwell, transit)
+    assert dwell >= 0.48 and transit <= 0.25, (dwell, transit)
     assert dwell > raw + 0.15  # registration moves Human2's trials onto each other
     assert all(r.residual_mm < 30.0 for r in rows)
 

@@ -9,9 +9,20 @@ bundle with :class:`CellModel`.
 """
 
 from hrc_cpp._core import HrcError, InputError, ModelError, __version__
-from hrc_cpp.fit import SktFitter, WorkTimeFitter, fit_cell_model
 from hrc_cpp.io import Trajectory, read_any
 from hrc_cpp.model import CellModel
+
+#: Imported on first use: hrc_cpp.fit needs scikit-learn, seconds to import.
+_FROM_FIT = ("SktFitter", "WorkTimeFitter", "fit_cell_model")
+
+
+def __getattr__(name: str):
+    if name in _FROM_FIT:
+        from hrc_cpp import fit
+
+        return getattr(fit, name)
+    raise AttributeError(f"module 'hrc_cpp' has no attribute {name!r}")
+
 
 __all__ = [
     "CellModel",

@@ -76,37 +76,76 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_worklog)
 
 
+#: The fitter settings ``hrc fit`` exposes: name -> (estimator, option type, help).
+FITTER_OPTIONS = {
+    "work_speed_quantile": (
+        "SktFitter",
+        float,
+        "frames at or below this speed quantile are work points",
+    ),
+    "smooth_s": ("SktFitter", float, "moving-average window of the wrist speed [s]"),
+    "bandwidth_m": (
+        "SktFitter",
+        "length",
+        "mean-shift bandwidth [m], or auto: a multiple of the noise sd",
+    ),
+    "min_dwell_fraction": ("SktFitter", float, "least share of the work time of a kept work area"),
+    "min_visits": ("SktFitter", int, "fewest separate stays of a kept work area"),
+    "visit_gap_s": ("SktFitter", float, "stays further apart are separate visits [s]"),
+    "min_std_m": (
+        "SktFitter",
+        "length",
+        "floor of every SKT axis' sd [m], or auto: a multiple of the noise sd",
+    ),
+    "access_probability": ("SktFitter", float, "Gaussian mass inside an SKT's access radius"),
+    "num_classes": ("WorkTimeFitter", int, "work-time classes per SKT"),
+    "error_fraction": (
+        "WorkTimeFitter",
+        float,
+        "human-error threshold as a share of an SKT's median work time",
+    ),
+    "n_states": ("WorkTimeFitter", int, "hidden states of each SKT's work-time HMM"),
+    "min_accesses": ("WorkTimeFitter", int, "fewest accesses of an SKT to fit its HMM"),
+}
+
+
+class _FitterDefault:
+    """A fitter setting's default, looked up only when shown: hrc_cpp.fit imports
+    scikit-learn, which would slow every ``hrc`` command down by seconds."""
+
+    def __init__(self, estimator: str, name: str) -> None:
+        self.estimator, self.name = estimator, name
+
+    def __str__(self) -> str:
+        from hrc_cpp import fit
+
+        value = getattr(fit, self.estimator)().get_params()[self.name]
+        if self.name in ("bandwidth_m", "min_std_m") and value == "auto":
+            factor = fit.BANDWIDTH_PER_NOISE if self.name == "bandwidth_m" else fit.FLOOR_PER_NOISE
+            return f"auto = {factor:g} x noise sd"
+        return str(value)
+
+
 def _add_fitter_options(p: argparse.ArgumentParser) -> None:
     """One option per SktFitter / WorkTimeFitter setting, its default shown."""
-    from hrc_cpp.fit import BANDWIDTH_PER_NOISE, FLOOR_PER_NOISE, SktFitter, WorkTimeFitter
+    g = p.add_argument_group("fitter settings (hrc_cpp.fit.SktFitter / WorkTimeFitter)")
+    for name, (estimator, kind, text) in FITTER_OPTIONS.items():
+        g.add_argument(
+            "--" + name.replace("_", "-"),
+            dest=name,
+            type=_auto_or_float if kind == "length" else kind,
+            default=_FitterDefault(estimator, name),
+            help=f"{text} (default %(default)s)",
+        )
 
-    g = p.add_argument_group("fitter settings (hrc_cpp.fit; 'auto' lengths scale the noise)")
-    helps = {
-        "work_speed_quantile": "frames at or below this speed quantile are work points",
-        "smooth_s": "moving-average window of the wrist speed [s]",
-        "bandwidth_m": f"mean-shift bandwidth [m] or auto ({BANDWIDTH_PER_NOISE:g} x noise sd)",
-        "min_dwell_fraction": "least share of the work time of a kept work area",
-        "min_visits": "fewest separate stays of a kept work area",
-        "visit_gap_s": "stays further apart are separate visits [s]",
-        "min_std_m": f"floor of every SKT axis' sd [m] or auto ({FLOOR_PER_NOISE:g} x noise sd)",
-        "access_probability": "Gaussian mass inside an SKT's access radius",
-        "num_classes": "work-time classes per SKT",
-        "error_fraction": "human-error threshold as a share of an SKT's median work time",
-        "n_states": "hidden states of each SKT's work-time HMM",
-        "min_accesses": "fewest accesses of an SKT to fit its HMM",
+
+def _fitter_settings(args: argparse.Namespace, estimator) -> dict:
+    """The settings of ``estimator`` given on the command line."""
+    return {
+        k: getattr(args, k)
+        for k in estimator.get_params()
+        if k in FITTER_OPTIONS and not isinstance(getattr(args, k), _FitterDefault)
     }
-    for est in (SktFitter(), WorkTimeFitter()):
-        for name, default in est.get_params().items():
-            if name not in helps:
-                continue
-            kind = type(default)
-            g.add_argument(
-                "--" + name.replace("_", "-"),
-                dest=name,
-                type=_auto_or_float if isinstance(default, str) else kind,
-                default=default,
-                help=f"{helps[name]} (default {default})",
-            )
 
 
 def _auto_or_float(text: str) -> float | str:
@@ -154,12 +193,8 @@ def cmd_fit(args: argparse.Namespace) -> int:
     with output_lock(args.out):
         check_replaceable(args.out)
         trajs = [read_any(p, fps=args.fps, units=args.units) for p in args.inputs]
-
-        def settings(est):
-            return {k: getattr(args, k) for k in est.get_params() if hasattr(args, k)}
-
-        sf = SktFitter(**settings(SktFitter())).set_params(random_state=args.seed)
-        wf = WorkTimeFitter(**settings(WorkTimeFitter())).set_params(random_state=args.seed)
+        sf = SktFitter(**_fitter_settings(args, SktFitter()), random_state=args.seed)
+        wf = WorkTimeFitter(**_fitter_settings(args, WorkTimeFitter()), random_state=args.seed)
         model = fit_cell_model(
             trajs, skt_fitter=sf, work_time_fitter=wf, fps=args.fps, progress=not args.quiet
         )

@@ -334,3 +334,24 @@ def test_hrc_fit_on_simulated_demonstration_logs_finds_every_station(tmp_path):
         work = np.asarray(pos) + [0, 0, study.WORK_HEIGHT]
         d = min(np.linalg.norm(np.asarray(s.mean) - work) for s in m.skts)
         assert d < 0.03, (name, d)
+
+
+def test_fitter_options_name_every_setting_and_hrc_starts_without_sklearn():
+    import subprocess
+
+    from hrc_cpp.cli_model import FITTER_OPTIONS
+
+    seeds_and_loops = {"random_state", "n_iter"}
+    names = set(SktFitter().get_params()) | set(WorkTimeFitter().get_params())
+    assert set(FITTER_OPTIONS) == names - seeds_and_loops
+    for name, (estimator, _, _) in FITTER_OPTIONS.items():
+        assert (
+            name
+            in {"SktFitter": SktFitter, "WorkTimeFitter": WorkTimeFitter}[estimator]().get_params()
+        )
+    # hrc_cpp.fit (scikit-learn, seconds to import) loads on first use, not with hrc.
+    code = (
+        "import sys, hrc_cpp, hrc_cpp.cli; hrc_cpp.cli.build_parser();"
+        " assert 'sklearn' not in sys.modules; assert hrc_cpp.SktFitter.__name__ == 'SktFitter'"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)

@@ -60,7 +60,7 @@ def test_noise_sets_the_floor_and_bandwidth():
 
 def test_a_fixed_floor_is_kept_and_reported():
     rng = np.random.default_rng(3)
-    t, xyz, _ = synth_wrist(CENTRES, task_order(rng, 3), seed=3, noise_m=0.0005)
+    t, xyz, _ = synth_wrist(CENTRES, task_order(rng, 3), seed=3, noise_m=0.002)
     f = SktFitter(min_std_m=0.02).fit(traj(t, xyz))
     assert f.min_std_m_ == 0.02 and f.at_floor_.all()
 

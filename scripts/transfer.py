@@ -6,7 +6,7 @@ the other trial's dwell and transit frames (hrc_cpp.evaluate's speed quantiles) 
 access intervals of the model's work log, without and with registration, and the mean.
 Goal: mean dwell >= 70 %, transit <= 40 %, registration included.
 
-    PYTHONPATH=build/dev/stage .venv/bin/python scripts/transfer.py ../shared/data/human_assembly
+    PYTHONPATH=build/dev/stage .venv/bin/python scripts/transfer.py data/human_assembly
 """
 
 from __future__ import annotations

@@ -26,8 +26,8 @@ hrc_area(robot      DEPS hrc::common PkgConfig::BULLET)
 hrc_area(sim        DEPS hrc::common)
 hrc_area(space      DEPS hrc::learning hrc::robot)
 find_package(nlohmann_json 3 REQUIRED)  # Debian nlohmann-json3-dev: cell_model.json
-hrc_area(runtime    DEPS hrc::skt hrc::estimation hrc::selection hrc::robot hrc::sim
-                         hrc::lcmtypes nlohmann_json::nlohmann_json)
+hrc_area(runtime    DEPS hrc::skt hrc::estimation hrc::selection hrc::robot hrc::space
+                         hrc::sim hrc::lcmtypes nlohmann_json::nlohmann_json)
 
 add_executable(hrc_runtime_app apps/hrc_runtime.cc)
 set_target_properties(hrc_runtime_app PROPERTIES OUTPUT_NAME hrc_runtime)

@@ -45,6 +45,9 @@ void ExecutorParams::validate() const {
   require(std::isfinite(settle_s) && settle_s >= 0.0, "ExecutorParams.settle_s must be >= 0 s");
   require(positive(arrive_tol_m), "ExecutorParams.arrive_tol_m must be > 0 m");
   require(positive(arrive_timeout_s), "ExecutorParams.arrive_timeout_s must be > 0 s");
+  require(max_replans >= 0, "ExecutorParams.max_replans must be >= 0");
+  require(positive(detour_speed_mps) && detour_speed_mps <= 2.0,
+          "ExecutorParams.detour_speed_mps must be in (0, 2] m/s");
   safety.validate();
 }
 
@@ -53,6 +56,7 @@ std::string ExecutorParams::to_string() const {
   os << "ExecutorParams(cruise_speed_mps=" << cruise_speed_mps << ", min_motion_s=" << min_motion_s
      << ", stroke_s=" << stroke_s << ", lift_m=" << lift_m << ", settle_s=" << settle_s
      << ", arrive_tol_m=" << arrive_tol_m << ", arrive_timeout_s=" << arrive_timeout_s
+     << ", max_replans=" << max_replans << ", detour_speed_mps=" << detour_speed_mps
      << ", safety=" << safety.to_string() << ")";
   return os.str();
 }
@@ -218,6 +222,9 @@ void RobotTaskExecutor::begin_motion(Motion m) {
   stroke_phase_ = 0.0;
   grasped_ = released_ = false;
   settle_left_s_ = params_.settle_s;
+  detour_.clear();
+  detour_next_ = 0;
+  motion_replans_ = 0;
   const Eigen::Vector3d from = controller_.y_ref();
   switch (m) {
     case Motion::kApproach:
@@ -275,6 +282,60 @@ bool RobotTaskExecutor::arrived(const Eigen::Vector3d& target) const {
          world_.qd().norm() < 0.05;
 }
 
+std::optional<ToolLoad> RobotTaskExecutor::held_load() const {
+  const int id = world_.held_object();
+  if (id < 0) return std::nullopt;
+  // The object's box in the tool frame: its centre, and the tool-frame bounding box of its
+  // footprint (it turns with the tool, so the relative yaw stays as grasped).
+  const ObjectInfo o = world_.object(id);
+  const Eigen::Vector3d y = world_.y();
+  const double c = std::cos(y.z()), s = std::sin(y.z());
+  const Eigen::Vector2d d = o.position.head<2>() - y.head<2>();
+  const double a = o.yaw - y.z(), ca = std::abs(std::cos(a)), sa = std::abs(std::sin(a));
+  ToolLoad load;
+  load.offset = {c * d.x() + s * d.y(), -s * d.x() + c * d.y(),
+                 o.position.z() - world_.params().base_position.z()};
+  load.half_extents = {ca * o.half_extents.x() + sa * o.half_extents.y(),
+                       sa * o.half_extents.x() + ca * o.half_extents.y(), o.half_extents.z()};
+  return load;
+}
+
+void RobotTaskExecutor::blocked(Motion m, const Eigen::Vector3d& target) {
+  std::ostringstream os;
+  os << motion_name(m) << " blocked: the tool is " << (world_.y() - target).head<2>().norm()
+     << " m from its target";
+  if (!planner_) return finish(ExecStatus::kFailed, os.str());
+  if (motion_replans_ >= params_.max_replans) {
+    os << "; re-planned " << motion_replans_ << "x and still blocked";
+    return finish(ExecStatus::kFailed, os.str());
+  }
+  ++motion_replans_;
+  ++progress_.replans;
+  BlockedMotion b;
+  b.motion = m;
+  b.pose = world_.y();
+  b.target = target;
+  b.load = held_load();
+  b.elbow_sign = world_.q()(1) >= 0.0 ? 1 : -1;
+  b.attempt = progress_.replans;
+  // The plan is computed within this control period: the simulated clock does not move
+  // while it runs (in the lockstep cell the other components wait for this tick, for the
+  // wall-clock time the planner's episode budget bounds), and the arm holds still where
+  // it stopped.
+  const Detour d = planner_(world_, b);
+  progress_.replan_episodes += d.episodes;
+  progress_.replan_seconds += d.seconds;
+  if (d.waypoints.empty()) {
+    os << "; re-planned (" << d.episodes << " episodes): " << d.summary;
+    return finish(ExecStatus::kFailed, os.str());
+  }
+  detour_ = d.waypoints;
+  detour_next_ = 0;
+  wait_s_ = 0.0;
+  // From where the arm stopped, not from the target the reference already reached.
+  controller_.set_reference(world_.y());
+}
+
 void RobotTaskExecutor::step(const Eigen::Vector3d* wrist) {
   if (wrist == nullptr) return step(nullptr, false);
   const HumanPose hand{*wrist, *wrist};
@@ -302,20 +363,31 @@ void RobotTaskExecutor::step(const HumanPose* human, bool present) {
       const Eigen::Vector3d& target =
           m == Motion::kApproach ? pick_pose_ : m == Motion::kCarry ? place_pose_ : home_;
       controller_.step(world_, scale);
-      if (arrived(target)) {
+      if (detour_next_ < detour_.size()) {
+        // Following a detour: the next waypoint once the reference reached the last one.
+        if (!controller_.motion_active()) {
+          const Eigen::Vector3d from = controller_.y_ref(), to = detour_[detour_next_++];
+          const double length =
+              (to - from).head<2>().norm() +
+              world_.params().link_length(2) * std::abs(wrap_angle(to.z() - from.z()));
+          controller_.move_to(to, std::max(0.3, length / params_.detour_speed_mps),
+                              PathShape::kLinear);
+        }
+      } else if (arrived(target)) {
         if (m == Motion::kReturn) {
-          finish(ExecStatus::kDone, std::string(task_name(progress_.task)) + " done");
+          std::ostringstream os;
+          os << task_name(progress_.task) << " done";
+          if (progress_.replans > 0) {
+            os << " (re-planned " << progress_.replans << "x, " << progress_.replan_episodes
+               << " episodes)";
+          }
+          finish(ExecStatus::kDone, os.str());
         } else {
           begin_motion(m == Motion::kApproach ? Motion::kGrasp : Motion::kPlace);
         }
       } else if (!controller_.motion_active() && scale > 0.0) {
         wait_s_ += dt;
-        if (wait_s_ > params_.arrive_timeout_s) {
-          std::ostringstream os;
-          os << motion_name(m) << " blocked: the tool is "
-             << (world_.y() - target).head<2>().norm() << " m from its target";
-          finish(ExecStatus::kFailed, os.str());
-        }
+        if (wait_s_ > params_.arrive_timeout_s) blocked(m, target);
       }
       break;
     }

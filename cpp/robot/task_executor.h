@@ -38,6 +38,11 @@ struct ExecutorParams {
   /// Time allowed after the reference has arrived for the tool to arrive [s]; longer
   /// means the arm is blocked and the task fails.
   double arrive_timeout_s = 3.0;
+  /// Re-plans allowed per motion when a detour planner is set; one more block fails it.
+  int max_replans = 2;
+  /// Tool speed along a re-planned detour [m/s] (path length in x, y plus the tool link
+  /// swept by α), slower than cruising: the detour passes close to what blocked the arm.
+  double detour_speed_mps = 0.12;
   /// The speed and separation monitor.
   SafetyParams safety;
 
@@ -63,7 +68,34 @@ struct TaskProgress {
   std::string message;             ///< why it failed, or what it did
   double started_s = 0.0;          ///< simulated start time [s]
   double elapsed_s = 0.0;          ///< simulated time since start [s]
+  int replans = 0;                 ///< blocked motions re-planned (paper 001 §IV)
+  int64_t replan_episodes = 0;     ///< Q-learning episodes those re-plans ran
+  double replan_seconds = 0.0;     ///< wall-clock time they took [s]
 };
+
+/// A motion that stopped short of its target (the arm blocked), as the executor hands
+/// it to a detour planner.
+struct BlockedMotion {
+  Motion motion = Motion::kApproach;
+  Eigen::Vector3d pose = Eigen::Vector3d::Zero();    ///< tool pose now (x, y, α)
+  Eigen::Vector3d target = Eigen::Vector3d::Zero();  ///< where the motion goes
+  std::optional<ToolLoad> load;  ///< the held object as a box in the tool frame
+  int elbow_sign = 1;            ///< the arm's elbow branch (sign of θ2)
+  int attempt = 1;               ///< re-plans of this task so far, this one included
+};
+
+/// A path around what blocked a motion: tool poses to pass through in order, the
+/// target last; empty when the planner found none.
+struct Detour {
+  std::vector<Eigen::Vector3d> waypoints;
+  int64_t episodes = 0;  ///< learning episodes it ran
+  int states = 0;        ///< lattice states it planned over
+  double seconds = 0.0;  ///< wall-clock time [s]
+  std::string summary;   ///< what it did, and why no path if none
+};
+
+/// Plans a detour in the arm's own world (its walls are the obstacles).
+using DetourPlanner = std::function<Detour(const ScaraWorld&, const BlockedMotion&)>;
 
 /// What happened to an object, for the cell's inventory.
 enum class ObjectEvent : int { kPicked = 0, kPlaced = 1 };
@@ -115,6 +147,9 @@ class RobotTaskExecutor {
   void set_event_callback(std::function<void(const Delivery&)> callback) {
     callback_ = std::move(callback);
   }
+  /// Sets the planner a blocked motion asks for a detour (none: a blocked motion fails
+  /// the task, as without re-planning).
+  void set_detour_planner(DetourPlanner planner) { planner_ = std::move(planner); }
   /// The publishable state now.
   RobotState state() const;
   /// The tool pose over a point on the table: tool at `xy`, pointing away from the base.
@@ -131,6 +166,8 @@ class RobotTaskExecutor {
   void emit(ObjectEvent event, Station station, ObjectKind kind, int id);
   double motion_time(const Eigen::Vector3d& from, const Eigen::Vector3d& to) const;
   bool arrived(const Eigen::Vector3d& target) const;
+  void blocked(Motion m, const Eigen::Vector3d& target);
+  std::optional<ToolLoad> held_load() const;
   int find_object(Station s, bool product) const;
   std::optional<Eigen::Vector2d> free_slot(Station s, ObjectKind kind) const;
 
@@ -142,6 +179,10 @@ class RobotTaskExecutor {
   TaskProgress progress_;
   std::vector<Delivery> events_;
   std::function<void(const Delivery&)> callback_;
+  DetourPlanner planner_;
+  std::vector<Eigen::Vector3d> detour_;  // waypoints of the current detour
+  size_t detour_next_ = 0;               // the next waypoint to move to
+  int motion_replans_ = 0;               // re-plans of the current motion
   // The task being run.
   Station pick_station_ = Station::kStorage, place_station_ = Station::kStorage;
   int object_ = -1;

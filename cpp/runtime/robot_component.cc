@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "space/detour.h"
+
 namespace hrc::runtime {
 namespace {
 
@@ -42,6 +44,8 @@ RobotComponent::RobotComponent(const RobotParams& params, std::string name)
   controller_->set_reference(world_->y());
   executor_ = std::make_unique<robot::RobotTaskExecutor>(*world_, *controller_, params_.executor,
                                                          params_.layout);
+  // A blocked motion re-plans around what blocks it (paper 001 §IV) before it fails.
+  executor_->set_detour_planner(space::detour_planner());
   dt_us_ = static_cast<int64_t>(std::llround(1e6 * params_.controller.dt()));
   state_period_us_ = static_cast<int64_t>(std::llround(1e6 / params_.state_rate_hz));
 }

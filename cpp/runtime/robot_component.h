@@ -19,6 +19,9 @@
 /// arm's Bullet world, moved toward each new pose over one camera period, so a contact
 /// with them is measured from Bullet's manifolds (max_hand_force_n).
 ///
+/// A motion blocked by an obstacle is re-planned around it (space::plan_detour, paper 001
+/// §IV) before the task fails; progress() counts the re-plans.
+///
 /// Task reporting on HRC_ROBOT_STATE: `task` is T while task T runs and 0 when idle; a
 /// task that failed (executor status kFailed: nothing to retrieve, no free place, arm
 /// blocked) is reported by one state with task = −T before the idle states, so the cell

@@ -166,53 +166,55 @@ ReplanScene make_scene(int case_number, uint64_t seed, double measurement_error_
   return s;
 }
 
-ReplanTable build_table(const ReplanScene& scene, const robot::ScaraParams& arm) {
+ReplanTable build_lattice_table(
+    const std::array<int, 3>& shape,
+    const std::function<Eigen::Vector3d(const std::array<int, 3>&)>& pose_of,
+    const robot::ScaraParams& arm, const StateClassifier& classify, int elbow_sign) {
   const auto t0 = std::chrono::steady_clock::now();
-  const SceneWorld sw(scene, arm);
+  // θ1 + θ2 + θ3 = θ exactly, not modulo 2π.
+  const auto joints = [&](const Eigen::Vector3d& p) {
+    Eigen::Vector3d q = robot::inverse_kinematics(arm, p, elbow_sign);
+    q(2) = p.z() - q(0) - q(1);
+    return q;
+  };
   ReplanTable t;
-  t.shape = scene.shape;
-  const int n = scene.num_states();
+  t.shape = shape;
+  const int n = shape[0] * shape[1] * shape[2];
   t.blocked.assign(n, false);
   t.unreachable.assign(n, false);
   t.goal.assign(n, false);
   t.pose.resize(n);
   t.joints.assign(n, Eigen::Vector3d::Constant(std::nan("")));
-  int goals = 0;
-  for (int ix = 0; ix < scene.shape[0]; ++ix) {
-    for (int iy = 0; iy < scene.shape[1]; ++iy) {
-      for (int it = 0; it < scene.shape[2]; ++it) {
-        const int s = (ix * scene.shape[1] + iy) * scene.shape[2] + it;
-        t.pose[s] = scene.pose({ix, iy, it});
-        Eigen::Vector3d q;
+  for (int ix = 0; ix < shape[0]; ++ix) {
+    for (int iy = 0; iy < shape[1]; ++iy) {
+      for (int it = 0; it < shape[2]; ++it) {
+        const int s = (ix * shape[1] + iy) * shape[2] + it;
+        t.pose[s] = pose_of({ix, iy, it});
         if (!well_conditioned(arm, t.pose[s])) {
           t.unreachable[s] = t.blocked[s] = true;
           continue;
         }
         try {
-          q = robot::inverse_kinematics(arm, t.pose[s], 1);
-          q(2) = t.pose[s].z() - q(0) - q(1);  // θ1 + θ2 + θ3 = θ exactly, not modulo 2π
+          t.joints[s] = joints(t.pose[s]);
         } catch (const InputError&) {
           t.unreachable[s] = t.blocked[s] = true;
           continue;
         }
-        t.joints[s] = q;
-        const auto [blocked, goal] = classify(sw, scene, q);
+        const auto [blocked, goal] = classify(t.joints[s], t.pose[s]);
         t.blocked[s] = blocked;
         t.goal[s] = goal;
-        goals += goal ? 1 : 0;
       }
     }
   }
   // Moves between free neighbours, tested once per pair (moves are symmetric).
   t.blocked_moves.assign(static_cast<size_t>(n) * learning::LatticeEnvironment::kNumActions,
                          false);
-  const std::array<int, 3> stride{scene.shape[1] * scene.shape[2], scene.shape[2], 1};
+  const std::array<int, 3> stride{shape[1] * shape[2], shape[2], 1};
   for (int s = 0; s < n; ++s) {
     if (t.blocked[s]) continue;
-    const std::array<int, 3> c{s / stride[0], (s / stride[1]) % scene.shape[1],
-                               s % scene.shape[2]};
+    const std::array<int, 3> c{s / stride[0], (s / stride[1]) % shape[1], s % shape[2]};
     for (int axis = 0; axis < 3; ++axis) {
-      if (c[axis] + 1 >= scene.shape[axis]) continue;
+      if (c[axis] + 1 >= shape[axis]) continue;
       const int next = s + stride[axis];
       if (t.blocked[next]) continue;
       // Near the folded arm (wrist over the base) one lattice step can swing the elbow
@@ -224,9 +226,7 @@ ReplanTable build_table(const ReplanScene& scene, const robot::ScaraParams& arm)
         if (hit) break;
         const Eigen::Vector3d p = t.pose[s] + f * (t.pose[next] - t.pose[s]);
         try {
-          Eigen::Vector3d q = robot::inverse_kinematics(arm, p, 1);
-          q(2) = p.z() - q(0) - q(1);
-          hit = !well_conditioned(arm, p) || classify(sw, scene, q).first;
+          hit = !well_conditioned(arm, p) || classify(joints(p), p).first;
         } catch (const InputError&) {
           hit = true;
         }
@@ -235,11 +235,19 @@ ReplanTable build_table(const ReplanScene& scene, const robot::ScaraParams& arm)
       t.blocked_moves[static_cast<size_t>(next) * 6 + 2 * axis] = hit;
     }
   }
-  if (goals == 0) {
+  t.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return t;
+}
+
+ReplanTable build_table(const ReplanScene& scene, const robot::ScaraParams& arm) {
+  const SceneWorld sw(scene, arm);
+  ReplanTable t = build_lattice_table(
+      scene.shape, [&](const std::array<int, 3>& cell) { return scene.pose(cell); }, arm,
+      [&](const Eigen::Vector3d& q, const Eigen::Vector3d&) { return classify(sw, scene, q); });
+  if (std::find(t.goal.begin(), t.goal.end(), true) == t.goal.end()) {
     throw ModelError("no lattice state puts the component in the notch: " +
                      scene.to_string() + "; move the lattice or widen the notch");
   }
-  t.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return t;
 }
 

@@ -20,7 +20,9 @@
 #include <Eigen/Core>
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "learning/environment.h"
@@ -82,6 +84,19 @@ struct ReplanTable {
 /// Builds the table of `scene` for `arm` (one ScaraWorld with the scene's boxes).
 /// Throws ModelError if no state is a goal.
 ReplanTable build_table(const ReplanScene& scene, const robot::ScaraParams& arm = {});
+
+/// (blocked, goal) of the arm at joint angles q with the hand at `pose`.
+using StateClassifier =
+    std::function<std::pair<bool, bool>(const Eigen::Vector3d& q, const Eigen::Vector3d& pose)>;
+/// The table of any lattice, as build_table makes it: the hand pose of cell (ix, iy, iθ)
+/// is `pose_of(cell)`, its joint angles inverse kinematics on elbow branch `elbow_sign`
+/// (unreachable: out of reach or not well conditioned), each reachable state and each
+/// move between free neighbours (poses at 1/4, 1/2, 3/4, joint swings) classified by
+/// `classify`. No goal is not an error here.
+ReplanTable build_lattice_table(
+    const std::array<int, 3>& shape,
+    const std::function<Eigen::Vector3d(const std::array<int, 3>&)>& pose_of,
+    const robot::ScaraParams& arm, const StateClassifier& classify, int elbow_sign = 1);
 
 /// A learning run on one case.
 struct ReplanResult {

@@ -45,6 +45,8 @@ void ExecutorParams::validate() const {
   require(std::isfinite(settle_s) && settle_s >= 0.0, "ExecutorParams.settle_s must be >= 0 s");
   require(positive(arrive_tol_m), "ExecutorParams.arrive_tol_m must be > 0 m");
   require(positive(arrive_timeout_s), "ExecutorParams.arrive_timeout_s must be > 0 s");
+  require(std::isfinite(stop_distance_m) && stop_distance_m >= 0.0 && stop_distance_m <= 0.05,
+          "ExecutorParams.stop_distance_m must be in [0, 0.05] m");
   require(max_replans >= 0, "ExecutorParams.max_replans must be >= 0");
   require(positive(detour_speed_mps) && detour_speed_mps <= 2.0,
           "ExecutorParams.detour_speed_mps must be in (0, 2] m/s");
@@ -56,7 +58,7 @@ std::string ExecutorParams::to_string() const {
   os << "ExecutorParams(cruise_speed_mps=" << cruise_speed_mps << ", min_motion_s=" << min_motion_s
      << ", stroke_s=" << stroke_s << ", lift_m=" << lift_m << ", settle_s=" << settle_s
      << ", arrive_tol_m=" << arrive_tol_m << ", arrive_timeout_s=" << arrive_timeout_s
-     << ", max_replans=" << max_replans << ", detour_speed_mps=" << detour_speed_mps
+     << ", stop_distance_m=" << stop_distance_m << ", max_replans=" << max_replans << ", detour_speed_mps=" << detour_speed_mps
      << ", safety=" << safety.to_string() << ")";
   return os.str();
 }
@@ -225,6 +227,7 @@ void RobotTaskExecutor::begin_motion(Motion m) {
   detour_.clear();
   detour_next_ = 0;
   motion_replans_ = 0;
+  leaving_wall_ = false;
   const Eigen::Vector3d from = controller_.y_ref();
   switch (m) {
     case Motion::kApproach:
@@ -300,10 +303,14 @@ std::optional<ToolLoad> RobotTaskExecutor::held_load() const {
   return load;
 }
 
-void RobotTaskExecutor::blocked(Motion m, const Eigen::Vector3d& target) {
+bool RobotTaskExecutor::near_wall() const {
+  return !world_.walls_touched(world_.q(), params_.stop_distance_m, held_load()).empty();
+}
+
+void RobotTaskExecutor::blocked(Motion m, const Eigen::Vector3d& target, const char* why) {
   std::ostringstream os;
-  os << motion_name(m) << " blocked: the tool is " << (world_.y() - target).head<2>().norm()
-     << " m from its target";
+  os << motion_name(m) << " blocked: " << why << ", the tool "
+     << (world_.y() - target).head<2>().norm() << " m from its target";
   if (!planner_) return finish(ExecStatus::kFailed, os.str());
   if (motion_replans_ >= params_.max_replans) {
     os << "; re-planned " << motion_replans_ << "x and still blocked";
@@ -332,6 +339,7 @@ void RobotTaskExecutor::blocked(Motion m, const Eigen::Vector3d& target) {
   detour_ = d.waypoints;
   detour_next_ = 0;
   wait_s_ = 0.0;
+  leaving_wall_ = true;
   // From where the arm stopped, not from the target the reference already reached.
   controller_.set_reference(world_.y());
 }
@@ -362,7 +370,18 @@ void RobotTaskExecutor::step(const HumanPose* human, bool present) {
     case Motion::kReturn: {
       const Eigen::Vector3d& target =
           m == Motion::kApproach ? pick_pose_ : m == Motion::kCarry ? place_pose_ : home_;
+      const int64_t fast_steps = world_.fast_step_count();
       controller_.step(world_, scale);
+      // No wall near the arm when the step took the contact-free fast path; otherwise
+      // an obstacle in the way stops the motion before the arm touches it (safety first).
+      if (world_.fast_step_count() == fast_steps) {
+        const bool near = near_wall();
+        if (near && !leaving_wall_) {
+          blocked(m, target, "an obstacle in the way");
+          break;
+        }
+        leaving_wall_ = leaving_wall_ && near;
+      }
       if (detour_next_ < detour_.size()) {
         // Following a detour: the next waypoint once the reference reached the last one.
         if (!controller_.motion_active()) {
@@ -387,7 +406,7 @@ void RobotTaskExecutor::step(const HumanPose* human, bool present) {
         }
       } else if (!controller_.motion_active() && scale > 0.0) {
         wait_s_ += dt;
-        if (wait_s_ > params_.arrive_timeout_s) blocked(m, target);
+        if (wait_s_ > params_.arrive_timeout_s) blocked(m, target, "the arm stopped short");
       }
       break;
     }

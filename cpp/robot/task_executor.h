@@ -38,6 +38,10 @@ struct ExecutorParams {
   /// Time allowed after the reference has arrived for the tool to arrive [s]; longer
   /// means the arm is blocked and the task fails.
   double arrive_timeout_s = 3.0;
+  /// A motion is blocked at once where the arm's links or the held object come this near
+  /// a wall (a Bullet contact test of the boxes grown by it, every control period the
+  /// physics could touch one) [m]; it stops before touching.
+  double stop_distance_m = 0.012;
   /// Re-plans allowed per motion when a detour planner is set; one more block fails it.
   int max_replans = 2;
   /// Tool speed along a re-planned detour [m/s] (path length in x, y plus the tool link
@@ -150,6 +154,8 @@ class RobotTaskExecutor {
   /// Sets the planner a blocked motion asks for a detour (none: a blocked motion fails
   /// the task, as without re-planning).
   void set_detour_planner(DetourPlanner planner) { planner_ = std::move(planner); }
+  /// Waypoints of the detour the current motion follows (empty when none).
+  const std::vector<Eigen::Vector3d>& detour() const { return detour_; }
   /// The publishable state now.
   RobotState state() const;
   /// The tool pose over a point on the table: tool at `xy`, pointing away from the base.
@@ -166,7 +172,8 @@ class RobotTaskExecutor {
   void emit(ObjectEvent event, Station station, ObjectKind kind, int id);
   double motion_time(const Eigen::Vector3d& from, const Eigen::Vector3d& to) const;
   bool arrived(const Eigen::Vector3d& target) const;
-  void blocked(Motion m, const Eigen::Vector3d& target);
+  void blocked(Motion m, const Eigen::Vector3d& target, const char* why);
+  bool near_wall() const;
   std::optional<ToolLoad> held_load() const;
   int find_object(Station s, bool product) const;
   std::optional<Eigen::Vector2d> free_slot(Station s, ObjectKind kind) const;
@@ -183,6 +190,7 @@ class RobotTaskExecutor {
   std::vector<Eigen::Vector3d> detour_;  // waypoints of the current detour
   size_t detour_next_ = 0;               // the next waypoint to move to
   int motion_replans_ = 0;               // re-plans of the current motion
+  bool leaving_wall_ = false;            // a detour starts near the wall: no test until clear
   // The task being run.
   Station pick_station_ = Station::kStorage, place_station_ = Station::kStorage;
   int object_ = -1;

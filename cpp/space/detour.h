@@ -31,7 +31,7 @@ struct DetourParams {
   double spacing_rad = 0.2617993877991494;  ///< lattice spacing in θ (15°) [rad]
   int theta_cells = 5;               ///< cells in θ (odd: the centre is the outward tool)
   double margin_m = 0.20;            ///< the lattice extends this far beyond pose and target [m]
-  double clearance_m = 0.012;        ///< links and load grown by this for the collision test [m]
+  double clearance_m = 0.02;         ///< links and load grown by this for the collision test [m]
   int max_states = 12000;            ///< a larger lattice is refused (time bound) [-]
   double goal_reward = 10.0;         ///< r at the goal (paper 001 §IV.B)
   learning::QLearningParams q;       ///< α 0.1, γ 0.6, ε 0.1 decaying (paper 001 §IV.B)

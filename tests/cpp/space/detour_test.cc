@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -31,20 +32,51 @@ struct Cell {
 // A box at bearing −25° from the base, 0.47–0.77 m out, standing on the polar arc the
 // approach from home (bearing 90°, 0.30 m) to WS3 (bearing −45°, 0.57 m) sweeps; the arm
 // reaches WS3 only by tucking the tool inside 0.47 m while it passes the box.
+// The carry back to Storage crosses the same bearing and is blocked by it too, with the
+// product held.
+constexpr double kBoxBearing = -25.0 * M_PI / 180.0;
+const Eigen::Vector2d kBoxHalf(0.15, 0.03);
+
+Eigen::Vector2d box_center(const robot::ScaraParams& arm) {
+  return arm.base_position.head<2>() + 0.62 * Eigen::Vector2d(std::cos(kBoxBearing),
+                                                              std::sin(kBoxBearing));
+}
+
 int add_box_on_the_approach(Cell& c) {
-  const double bearing = -25.0 * M_PI / 180.0, r = 0.62;
-  const Eigen::Vector3d center(c.arm.base_position.x() + r * std::cos(bearing),
-                               c.arm.base_position.y() + r * std::sin(bearing),
-                               c.arm.base_position.z());
-  return c.world.add_wall(center, Eigen::Vector3d(0.15, 0.03, 0.2), bearing);
+  const Eigen::Vector2d xy = box_center(c.arm);
+  return c.world.add_wall(Eigen::Vector3d(xy.x(), xy.y(), c.arm.base_position.z()),
+                          Eigen::Vector3d(kBoxHalf.x(), kBoxHalf.y(), 0.2), kBoxBearing);
+}
+
+// Footprints of two boxes (centre, half extents, yaw) overlap: separating-axis test on
+// the four edge normals, the held object's check where walls_touched sees only the arm.
+bool footprints_overlap(const Eigen::Vector2d& ca, const Eigen::Vector2d& ha, double ya,
+                        const Eigen::Vector2d& cb, const Eigen::Vector2d& hb, double yb) {
+  const Eigen::Rotation2Dd ra(ya), rb(yb);
+  const Eigen::Matrix2d a = ra.toRotationMatrix(), b = rb.toRotationMatrix();
+  for (int k = 0; k < 4; ++k) {
+    const Eigen::Vector2d axis = k < 2 ? a.col(k) : b.col(k - 2);
+    const double reach_a =
+        ha.x() * std::abs(axis.dot(a.col(0))) + ha.y() * std::abs(axis.dot(a.col(1)));
+    const double reach_b =
+        hb.x() * std::abs(axis.dot(b.col(0))) + hb.y() * std::abs(axis.dot(b.col(1)));
+    if (std::abs(axis.dot(cb - ca)) > reach_a + reach_b) return false;
+  }
+  return true;
 }
 
 struct Contacts {
   double deepest = 1.0;         // most negative margin [m] at which the arm touched the box
   bool touched_after = false;   // touched it again after leaving it on the re-planned detour
+  bool load_touched = false;    // the held object's footprint overlapped the box
 };
 
-Contacts run_task(Cell& c, Task task, int box) {
+struct Footprint {
+  Eigen::Vector2d center = Eigen::Vector2d::Zero(), half = Eigen::Vector2d::Zero();
+  double yaw = 0.0;
+};
+
+Contacts run_task(Cell& c, Task task, int box, const Footprint& fp = Footprint{}) {
   Contacts r;
   bool left = false;
   c.dut.start(task);
@@ -59,6 +91,11 @@ Contacts run_task(Cell& c, Task task, int box) {
         if (touching && left) r.touched_after = true;
       }
     }
+    if (const int held = c.world.held_object(); held >= 0 && fp.half.x() > 0.0) {
+      const robot::ObjectInfo o = c.world.object(held);
+      r.load_touched |= footprints_overlap(o.position.head<2>(), o.half_extents.head<2>(), o.yaw,
+                                           fp.center, fp.half, fp.yaw);
+    }
   }
   return r;
 }
@@ -67,16 +104,17 @@ TEST(CellReplan, BlockedApproachIsReplannedAroundTheBoxAndTheTaskEndsDone) {
   Cell c;
   c.world.add_object(robot::ObjectKind::kProduct7, c.layout.position(Station::kWs3).head<2>());
   const int box = add_box_on_the_approach(c);
-  const Contacts r = run_task(c, Task::kRetrieveWs3, box);
+  const Contacts r =
+      run_task(c, Task::kRetrieveWs3, box, Footprint{box_center(c.arm), kBoxHalf, kBoxBearing});
   const robot::TaskProgress& p = c.dut.progress();
   EXPECT_EQ(p.status, ExecStatus::kDone) << p.message;
-  EXPECT_GE(p.replans, 1);
+  EXPECT_EQ(p.replans, 2);  // the approach, and the carry with the product
   EXPECT_GT(p.replan_episodes, 0);
   EXPECT_NE(p.message.find("re-planned"), std::string::npos) << p.message;
-  // Pressed against the box until the timeout found it blocked — Bullet's contact lets
-  // that sink in by less than 5 mm — and never touched it again once the detour had left it.
-  EXPECT_GT(r.deepest, -0.005);
+  // Stopped before touching the box, and never touched it on the detour either.
+  EXPECT_GT(r.deepest, 0.0);
   EXPECT_FALSE(r.touched_after);
+  EXPECT_FALSE(r.load_touched);
   // The product went to Storage.
   const auto events = c.dut.take_events();
   ASSERT_EQ(events.size(), 2u);

@@ -157,6 +157,9 @@ void init_robot(py::module_ m) {
       .def_readwrite("settle_s", &ExecutorParams::settle_s, "[s]")
       .def_readwrite("arrive_tol_m", &ExecutorParams::arrive_tol_m, "[m]")
       .def_readwrite("arrive_timeout_s", &ExecutorParams::arrive_timeout_s, "[s]")
+      .def_readwrite("stop_distance_m", &ExecutorParams::stop_distance_m, "[m]")
+      .def_readwrite("max_replans", &ExecutorParams::max_replans, "per motion")
+      .def_readwrite("detour_speed_mps", &ExecutorParams::detour_speed_mps, "[m/s]")
       .def_readwrite("safety", &ExecutorParams::safety)
       .def("validate", &ExecutorParams::validate)
       .def("__repr__", &ExecutorParams::to_string);
@@ -213,7 +216,10 @@ void init_robot(py::module_ m) {
       .def_readonly("status", &TaskProgress::status)
       .def_readonly("message", &TaskProgress::message)
       .def_readonly("started_s", &TaskProgress::started_s)
-      .def_readonly("elapsed_s", &TaskProgress::elapsed_s);
+      .def_readonly("elapsed_s", &TaskProgress::elapsed_s)
+      .def_readonly("replans", &TaskProgress::replans)
+      .def_readonly("replan_episodes", &TaskProgress::replan_episodes)
+      .def_readonly("replan_seconds", &TaskProgress::replan_seconds, "wall clock [s]");
 
   py::class_<Delivery>(m, "Delivery", "An object picked from or placed at a station.")
       .def_readonly("utime", &Delivery::utime, "[us]")
@@ -279,6 +285,12 @@ void init_robot(py::module_ m) {
            },
            py::arg("center"), py::arg("half_extents"), py::arg("yaw") = 0.0,
            "Static box [m]; returns its wall index.")
+      .def("walls_touched",
+           [](const ScaraWorld& w, const DoubleArray& q, double margin) {
+             return w.walls_touched(as_vector3(q, "q"), margin);
+           },
+           py::arg("q"), py::arg("margin") = 0.0,
+           "Indices of the walls the arm's links at q [rad], grown by margin [m], touch.")
       .def("add_box",
            [](ScaraWorld& w, ObjectKind kind, const DoubleArray& center, const DoubleArray& half_extents,
               double mass, double yaw) {
@@ -412,6 +424,13 @@ void init_robot(py::module_ m) {
            },
            py::arg("callback"), "callback(Delivery) for every pick and place; None clears it.")
       .def("state", &RobotTaskExecutor::state)
+      .def_property_readonly(
+          "detour",
+          [](const RobotTaskExecutor& e) {
+            std::vector<Eigen::Vector3d> d = e.detour();
+            return d;
+          },
+          "Waypoints (x, y, α) of the detour the current motion follows (empty: none).")
       .def("place_slots",
            [](const RobotTaskExecutor& e, int station, ObjectKind kind) {
              return e.place_slots(station_from_int(station), kind);

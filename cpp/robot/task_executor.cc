@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <exception>
 #include <sstream>
 
 #include "common/error.h"
@@ -58,7 +59,8 @@ std::string ExecutorParams::to_string() const {
   os << "ExecutorParams(cruise_speed_mps=" << cruise_speed_mps << ", min_motion_s=" << min_motion_s
      << ", stroke_s=" << stroke_s << ", lift_m=" << lift_m << ", settle_s=" << settle_s
      << ", arrive_tol_m=" << arrive_tol_m << ", arrive_timeout_s=" << arrive_timeout_s
-     << ", stop_distance_m=" << stop_distance_m << ", max_replans=" << max_replans << ", detour_speed_mps=" << detour_speed_mps
+     << ", stop_distance_m=" << stop_distance_m << ", max_replans=" << max_replans
+     << ", detour_speed_mps=" << detour_speed_mps
      << ", safety=" << safety.to_string() << ")";
   return os.str();
 }
@@ -329,7 +331,13 @@ void RobotTaskExecutor::blocked(Motion m, const Eigen::Vector3d& target, const c
   // while it runs (in the lockstep cell the other components wait for this tick, for the
   // wall-clock time the planner's episode budget bounds), and the arm holds still where
   // it stopped.
-  const Detour d = planner_(world_, b);
+  Detour d;
+  try {
+    d = planner_(world_, b);
+  } catch (const std::exception& e) {
+    os << "; re-planning failed: " << e.what();
+    return finish(ExecStatus::kFailed, os.str());
+  }
   progress_.replan_episodes += d.episodes;
   progress_.replan_seconds += d.seconds;
   if (d.waypoints.empty()) {
@@ -391,6 +399,8 @@ void RobotTaskExecutor::step(const HumanPose* human, bool present) {
               world_.params().link_length(2) * std::abs(wrap_angle(to.z() - from.z()));
           controller_.move_to(to, std::max(0.3, length / params_.detour_speed_mps),
                               PathShape::kLinear);
+          // Only the first leg, from where the arm stopped, may start near the wall.
+          if (detour_next_ > 1) leaving_wall_ = false;
         }
       } else if (arrived(target)) {
         if (m == Motion::kReturn) {

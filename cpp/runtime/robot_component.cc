@@ -155,6 +155,7 @@ void RobotComponent::after_executor() {
   const bool busy = executor_->busy();
   if (was_busy_ && !busy) {
     const robot::TaskProgress& p = executor_->progress();
+    replans_ += p.replans;
     if (p.status == robot::ExecStatus::kDone) {
       ++tasks_done_;
     } else if (p.status == robot::ExecStatus::kFailed) {

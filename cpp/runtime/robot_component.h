@@ -74,6 +74,8 @@ class RobotComponent final : public Component {
   /// Tasks the executor finished (kDone), and those it failed (kFailed).
   int64_t tasks_done() const { return tasks_done_; }
   int64_t tasks_failed() const { return tasks_failed_; }
+  /// Blocked motions re-planned, over the tasks that ended.
+  int64_t replans() const { return replans_; }
   /// Commands ignored because busy or invalid.
   int64_t commands_ignored() const { return ignored_; }
   /// Products added at WS3 / WS4 because the cell reported them; products the cell
@@ -132,6 +134,7 @@ class RobotComponent final : public Component {
   Task failed_report_ = Task::kWait;  // a failed task to report once as −T
   int64_t tasks_done_ = 0;
   int64_t tasks_failed_ = 0;
+  int64_t replans_ = 0;
   int64_t ignored_ = 0;
   int64_t products_added_ = 0;
   int64_t products_unplaced_ = 0;

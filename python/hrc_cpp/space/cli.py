@@ -1,8 +1,10 @@
-"""``hrc replan case1|case2|case3 --seed S --out DIR``: paper 001 §IV.B re-planning.
+"""``hrc replan case1|case2|case3|cell --seed S --out DIR``: paper 001 §IV.B re-planning.
 
 Writes DIR/table.csv (ours beside the paper's Table 1), DIR/spread.csv over the seeds,
 and for the first seed DIR/caseN_motion.lcmlog (robot_state_t on HRC_ROBOT_STATE) and
-DIR/caseN_motion.png (counterparts of Figs 4-7).
+DIR/caseN_motion.png (counterparts of Figs 4-7). ``cell`` runs the robot task "retrieve
+WS3" with a box across its path: the blocked motions re-plan around it (docs/space.md),
+drawn in DIR/cell_detour.png.
 """
 
 from __future__ import annotations
@@ -22,7 +24,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("cases", nargs="+", choices=["case1", "case2", "case3"], help="cases to run")
+    p.add_argument(
+        "cases", nargs="+", choices=["case1", "case2", "case3", "cell"], help="cases to run"
+    )
     p.add_argument("--seed", type=int, default=1, help="first seed (default 1)")
     p.add_argument("--seeds", type=int, default=1, help="number of seeds: seed .. seed+N-1")
     p.add_argument("--out", type=Path, default=Path("out/replan"), help="output directory")
@@ -66,6 +70,9 @@ def cmd_replan(args: argparse.Namespace) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     rows = []
     for name in dict.fromkeys(args.cases):
+        if name == "cell":
+            _cell(args)
+            continue
         case = int(name[-1])
         for seed in range(args.seed, args.seed + args.seeds):
             progress = None if args.quiet else replan.stderr_progress(case, seed)
@@ -82,7 +89,21 @@ def cmd_replan(args: argparse.Namespace) -> int:
                 print(f"  motion: {out['log']}, {out['png']} (component in the notch: "
                       f"{out['in_notch']})")  # fmt: skip
             sys.stdout.flush()
+    if not rows:
+        return 0
     table = replan.write_table(args.out / "table.csv", rows)
     spread = replan.write_spread(args.out / "spread.csv", rows)
     print(f"wrote {table} and {spread}")
     return 0
+
+
+def _cell(args: argparse.Namespace) -> None:
+    from hrc_cpp.space import cell_replan
+
+    run = cell_replan.run_cell_detour(args.seed)
+    print(f"cell seed {args.seed}: {run.status}, {run.replans} re-plans, {run.episodes} "
+          f"episodes, {run.replan_seconds:.3f} s re-planning (wall), task {run.elapsed_s:.2f} s "
+          f"(simulated), box touched {run.touched_box}: {run.message}")  # fmt: skip
+    if not args.no_motion:
+        print(f"  picture: {cell_replan.plot_cell_detour(args.out / 'cell_detour.png', run)}")
+    sys.stdout.flush()

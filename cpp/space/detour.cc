@@ -177,12 +177,35 @@ robot::Detour plan_detour(const robot::ScaraWorld& world, const robot::BlockedMo
        << " leave the greedy path from the arm short of the target";
     return done(os.str());
   }
-  // Straight runs of the path become one waypoint each.
+  // The learned path, shortened: from each waypoint straight on to the farthest later
+  // state of the path whose straight line (as the controller's linear reference moves)
+  // stays clear, well conditioned and on the elbow branch, tested every 1 cm.
+  const auto segment_clear = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+    const int n = std::max(1, static_cast<int>(std::ceil(pose_distance(arm, a, b) / 0.01)));
+    Eigen::Vector3d q_last = Eigen::Vector3d::Constant(std::nan(""));
+    for (int i = 0; i <= n; ++i) {
+      const Eigen::Vector3d y = a + (b - a) * (double(i) / n);
+      if (!well_conditioned(arm, y)) return false;
+      Eigen::Vector3d q;
+      try {
+        q = robot::inverse_kinematics(arm, y, blocked.elbow_sign);
+      } catch (const InputError&) {
+        return false;
+      }
+      q(2) = y.z() - q(0) - q(1);
+      if (q_last.allFinite() && (q - q_last).head<2>().cwiseAbs().maxCoeff() > 0.1) return false;
+      if (collides(q)) return false;
+      q_last = q;
+    }
+    return true;
+  };
   d.waypoints.push_back(table.pose[path.front()]);
-  for (size_t k = 1; k + 1 < path.size(); ++k) {
-    if (path[k] - path[k - 1] != path[k + 1] - path[k]) d.waypoints.push_back(table.pose[path[k]]);
+  for (size_t i = 0; i + 1 < path.size();) {
+    size_t j = i + 1;
+    while (j + 1 < path.size() && segment_clear(table.pose[path[i]], table.pose[path[j + 1]])) ++j;
+    d.waypoints.push_back(table.pose[path[j]]);
+    i = j;
   }
-  if (path.size() > 1) d.waypoints.push_back(target);
   std::ostringstream os;
   os << "detour of " << path.size() - 1 << " lattice steps (" << d.waypoints.size()
      << " waypoints) after " << run.episodes << " episodes on " << d.states << " states";

@@ -11,8 +11,9 @@
 /// (robot::ScaraWorld::walls_touched), or where eq. (2) cannot follow it
 /// (space::build_lattice_table). Q-learning then runs in C++ with the paper's α, γ, ε
 /// and r (learning::run_q_learning) until it converges or the episode budget ends, and the
-/// greedy path from the free state nearest the arm becomes the detour: its straight runs
-/// joined into waypoints, the target last.
+/// greedy path from the free state nearest the arm becomes the detour, shortened where a
+/// straight line between two of its states is clear too (same tests every 1 cm), the
+/// target last.
 
 #include <Eigen/Core>
 #include <cstdint>

@@ -73,15 +73,6 @@ bool tip_in_notch(const SceneWorld& sw, const ReplanScene& scene, const Eigen::V
   return std::abs(rel.dot(n)) <= scene.notch_clearance && rel.dot(u) >= -kNotchDepth;
 }
 
-/// The wrist keeps away from the folded (|l1 − l2|) and stretched (l1 + l2) arm, where
-/// the Jacobian of eq. (2) loses rank and the arm cannot follow its reference.
-bool well_conditioned(const robot::ScaraParams& arm, const Eigen::Vector3d& pose) {
-  const Eigen::Vector2d wrist =
-      pose.head<2>() - arm.link_length(2) * Eigen::Vector2d(std::cos(pose.z()), std::sin(pose.z()));
-  const double d = (wrist - arm.base_position.head<2>()).norm();
-  const double l1 = arm.link_length(0), l2 = arm.link_length(1);
-  return d >= std::abs(l1 - l2) + kSingularMargin && d <= l1 + l2 - 0.02;
-}
 
 /// (blocked, goal) of joint angles q, by Bullet contact tests (see replan.h).
 std::pair<bool, bool> classify(const SceneWorld& sw, const ReplanScene& scene,
@@ -102,6 +93,14 @@ std::pair<bool, bool> classify(const SceneWorld& sw, const ReplanScene& scene,
 }
 
 }  // namespace
+
+bool well_conditioned(const robot::ScaraParams& arm, const Eigen::Vector3d& pose) {
+  const Eigen::Vector2d wrist =
+      pose.head<2>() - arm.link_length(2) * Eigen::Vector2d(std::cos(pose.z()), std::sin(pose.z()));
+  const double d = (wrist - arm.base_position.head<2>()).norm();
+  const double l1 = arm.link_length(0), l2 = arm.link_length(1);
+  return d >= std::abs(l1 - l2) + kSingularMargin && d <= l1 + l2 - 0.02;
+}
 
 Eigen::Vector3d ReplanScene::pose(const std::array<int, 3>& cell) const {
   Eigen::Vector3d p = center;

@@ -85,6 +85,10 @@ struct ReplanTable {
 /// Throws ModelError if no state is a goal.
 ReplanTable build_table(const ReplanScene& scene, const robot::ScaraParams& arm = {});
 
+/// The wrist keeps away from the folded (|l1 − l2| + 0.15 m) and stretched (l1 + l2 −
+/// 0.02 m) arm, where the Jacobian of eq. (2) loses rank and the arm cannot follow y_r.
+bool well_conditioned(const robot::ScaraParams& arm, const Eigen::Vector3d& pose);
+
 /// (blocked, goal) of the arm at joint angles q with the hand at `pose`.
 using StateClassifier =
     std::function<std::pair<bool, bool>(const Eigen::Vector3d& q, const Eigen::Vector3d& pose)>;

@@ -132,7 +132,7 @@ def plot_cell_detour(path: str | os.PathLike, run: CellDetourRun) -> Path:
     ax.set_ylabel("y [m]")
     ax.set_title(f"retrieve WS3 around a box: {run.replans} re-plans, {run.episodes} episodes",
                  fontsize=10)  # fmt: skip
-    ax.legend(fontsize=7, loc="upper left")
+    ax.legend(fontsize=7, loc="center left")
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=110)

@@ -163,6 +163,27 @@ TEST(CellReplan, WalledOffGoalFailsSayingNoPath) {
   EXPECT_EQ(p.replans, 1);
 }
 
+// Two walls along the tool link at the WS3 pick pose, 25 mm clear of it either side: the
+// target pose is free, but every lattice move from it (0.04 m, 15°) brings the link within
+// the detour's 20 mm clearance, so no lattice state leads to it.
+TEST(CellReplan, GoalInANarrowSlotIsWalledOffOnTheLattice) {
+  Cell c;
+  const Eigen::Vector2d ws3 = c.layout.position(Station::kWs3).head<2>();
+  c.world.add_object(robot::ObjectKind::kProduct7, ws3);
+  const Eigen::Vector2d u = (ws3 - c.arm.base_position.head<2>()).normalized(), n(-u.y(), u.x());
+  int first = -1;
+  for (const double side : {-1.0, 1.0}) {
+    const Eigen::Vector2d xy = ws3 - 0.01 * u + side * 0.06 * n;
+    const int w = c.world.add_wall(Eigen::Vector3d(xy.x(), xy.y(), c.arm.base_position.z()),
+                                   Eigen::Vector3d(0.04, 0.005, 0.2), std::atan2(u.y(), u.x()));
+    if (first < 0) first = w;
+  }
+  run_task(c, Task::kRetrieveWs3, first);
+  const robot::TaskProgress& p = c.dut.progress();
+  EXPECT_EQ(p.status, ExecStatus::kFailed);
+  EXPECT_NE(p.message.find("no path: the target is walled off"), std::string::npos) << p.message;
+}
+
 // Too small an episode budget: the greedy path does not reach the target, and the
 // failure names the budget.
 TEST(CellReplan, ExhaustedBudgetFailsNamingIt) {

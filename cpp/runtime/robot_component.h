@@ -98,6 +98,12 @@ class RobotComponent final : public Component {
   const robot::TaskProgress& progress() const { return executor_->progress(); }
   /// The arm's world.
   const robot::ScaraWorld& world() const { return *world_; }
+  /// Puts a static box in the arm's world (something left on the bench) [m, rad]; returns
+  /// its wall index. A motion it blocks is re-planned around it.
+  int add_obstacle(const Eigen::Vector3d& center, const Eigen::Vector3d& half_extents,
+                   double yaw = 0.0) {
+    return world_->add_wall(center, half_extents, yaw);
+  }
   /// The executor's state (what HRC_ROBOT_STATE carries, before the failure report).
   robot::RobotState state() const { return executor_->state(); }
 

@@ -4,6 +4,7 @@
 // bad input is refused.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <hrc/cell_state_t.hpp>
 #include <hrc/robot_cmd_t.hpp>
@@ -156,6 +157,35 @@ TEST_F(RobotComponentTest, AFailedTaskIsReportedAsMinusTAndTheCellDoesNotApplyIt
   s.task = 0;
   EXPECT_FALSE(watcher.update(s).has_value());
   EXPECT_EQ(watcher.running(), Task::kWait);
+}
+
+// A box across the arc from home to WS3 and back (bearing −25° from the base, 0.47–0.77 m
+// out): the approach and the carry are blocked, re-planned around it, and the task is done.
+TEST_F(RobotComponentTest, ABoxOnThePathIsReplannedAroundAndTheTaskIsDone) {
+  const double bearing = -25.0 * M_PI / 180.0;
+  const robot::ScaraParams arm;
+  const int box = dut_.add_obstacle(
+      arm.base_position + 0.62 * Eigen::Vector3d(std::cos(bearing), std::sin(bearing), 0.0),
+      Eigen::Vector3d(0.15, 0.03, 0.2), bearing);
+  cell(1, 0);
+  tick(100);
+  command(Task::kRetrieveWs3);
+  bool touched = false;
+  tick();
+  for (int i = 0; i < 6000 && dut_.task() != Task::kWait; ++i) {
+    tick();
+    const auto hit = dut_.world().walls_touched(dut_.world().q());
+    touched = touched || std::find(hit.begin(), hit.end(), box) != hit.end();
+  }
+  tick(3);
+  EXPECT_EQ(dut_.tasks_done(), 1) << dut_.progress().message;
+  EXPECT_EQ(dut_.replans(), 2);
+  EXPECT_FALSE(touched);
+  EXPECT_EQ(count_near(Station::kStorage, robot::ObjectKind::kProduct7, 0.25), 1);
+  RobotTaskWatcher watcher;
+  int finished = 0;
+  for (const auto& s : states_) finished += watcher.update(s) == Task::kRetrieveWs3;
+  EXPECT_EQ(finished, 1);
 }
 
 TEST_F(RobotComponentTest, SuppliesArriveAtWs1AndLeaveWhenTheWorkerTakesThem) {

@@ -665,6 +665,8 @@ int ScaraWorld::held_object() const { return impl_->held; }
 
 namespace hrc::robot {
 
+int ScaraWorld::num_walls() const { return static_cast<int>(impl_->walls.size()); }
+
 std::vector<int> ScaraWorld::walls_touched(const Eigen::Vector3d& q, double margin,
                                            const std::optional<ToolLoad>& load) const {
   require_finite(q, "joint angles q [rad]");

@@ -85,6 +85,8 @@ class ScaraWorld {
   /// Returns its index among the walls.
   int add_wall(const Eigen::Vector3d& center, const Eigen::Vector3d& half_extents,
                double yaw = 0.0);
+  /// Number of walls (static boxes) added.
+  int num_walls() const;
   /// Adds a movable box of `mass` [kg]; returns its object id.
   int add_box(ObjectKind kind, const Eigen::Vector3d& center, const Eigen::Vector3d& half_extents,
               double mass, double yaw = 0.0);

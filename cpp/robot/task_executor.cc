@@ -382,7 +382,7 @@ void RobotTaskExecutor::step(const HumanPose* human, bool present) {
       controller_.step(world_, scale);
       // No wall near the arm when the step took the contact-free fast path; otherwise
       // an obstacle in the way stops the motion before the arm touches it (safety first).
-      if (world_.fast_step_count() == fast_steps) {
+      if (world_.num_walls() > 0 && world_.fast_step_count() == fast_steps) {
         const bool near = near_wall();
         if (near && !leaving_wall_) {
           blocked(m, target, "an obstacle in the way");

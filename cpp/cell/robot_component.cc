@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "space/detour.h"
+
 namespace hrc::cell {
 namespace {
 
@@ -46,6 +48,8 @@ RobotComponent::RobotComponent(const RobotParams& params, std::string name)
   controller_->set_reference(world_->y());
   executor_ = std::make_unique<robot::RobotTaskExecutor>(*world_, *controller_, params_.executor,
                                                          params_.layout);
+  // A blocked motion re-plans around what blocks it (paper 001 §IV) before it fails.
+  executor_->set_detour_planner(space::detour_planner());
   dt_us_ = static_cast<int64_t>(std::llround(1e6 * params_.controller.dt()));
   state_period_us_ = static_cast<int64_t>(std::llround(1e6 / params_.state_rate_hz));
 }
@@ -193,6 +197,7 @@ void RobotComponent::after_executor() {
   const bool busy = executor_->busy();
   if (was_busy_ && !busy) {
     const robot::TaskProgress& p = executor_->progress();
+    replans_ += p.replans;
     if (p.status == robot::ExecStatus::kDone) {
       ++tasks_done_;
     } else if (p.status == robot::ExecStatus::kFailed) {

@@ -19,6 +19,9 @@
 /// arm's Bullet world, moved toward each new pose over one camera period, so a contact
 /// with them is measured from Bullet's manifolds (max_hand_force_n).
 ///
+/// A motion blocked by an obstacle is re-planned around it (space::plan_detour, paper 001
+/// §IV) before the task fails; progress() counts the re-plans.
+///
 /// Faults: a task running longer than task_timeout_s is ended as failed. Across processes
 /// the robot watches the lockstep acks of the processes hosting the selector and the
 /// recognizer as heartbeats (once it has heard one): with none for silent_hold_s the
@@ -29,7 +32,7 @@
 /// Task reporting on HRC_ROBOT_STATE: `task` is T while task T runs and 0 when idle; a
 /// task that failed (executor status kFailed: nothing to retrieve, no free place, arm
 /// blocked) is reported by one state with task = −T before the idle states, so the cell
-/// (runtime::RobotTaskWatcher) does not apply it.
+/// (world::RobotTaskWatcher) does not apply it.
 
 #include <chrono>
 #include <cstdint>
@@ -86,6 +89,8 @@ class RobotComponent final : public bus::Component {
   /// Tasks the executor finished (kDone), and those it failed (kFailed).
   int64_t tasks_done() const { return tasks_done_; }
   int64_t tasks_failed() const { return tasks_failed_; }
+  /// Blocked motions re-planned, over the tasks that ended.
+  int64_t replans() const { return replans_; }
   /// Commands ignored because busy or invalid.
   int64_t commands_ignored() const { return ignored_; }
   /// Products added at WS3 / WS4 because the cell reported them; products the cell
@@ -117,6 +122,12 @@ class RobotComponent final : public bus::Component {
   const robot::TaskProgress& progress() const { return executor_->progress(); }
   /// The arm's world.
   const robot::ScaraWorld& world() const { return *world_; }
+  /// Puts a static box in the arm's world (something left on the bench) [m, rad]; returns
+  /// its wall index. A motion it blocks is re-planned around it.
+  int add_obstacle(const Eigen::Vector3d& center, const Eigen::Vector3d& half_extents,
+                   double yaw = 0.0) {
+    return world_->add_wall(center, half_extents, yaw);
+  }
   /// The executor's state (what HRC_ROBOT_STATE carries, before the failure report).
   robot::RobotState state() const { return executor_->state(); }
 
@@ -163,6 +174,7 @@ class RobotComponent final : public bus::Component {
   bool silent_stopped_ = false;
   int64_t tasks_done_ = 0;
   int64_t tasks_failed_ = 0;
+  int64_t replans_ = 0;
   int64_t ignored_ = 0;
   int64_t products_added_ = 0;
   int64_t products_unplaced_ = 0;

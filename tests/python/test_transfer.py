@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 
 import numpy as np
@@ -263,6 +264,11 @@ def _expected_failed(estimator):
 
 @parametrize_with_checks([SktFitter(), WorkTimeFitter()], expected_failed_checks=_expected_failed)
 def test_sklearn_estimator_checks(estimator, check):
+    name = getattr(check, "func", check).__name__
+    if name == "check_array_api_input" and os.environ.get("SCIPY_ARRAY_API") != "1":
+        # sklearn skips it unless SCIPY_ARRAY_API=1 was set before scipy was imported,
+        # which would change scipy for the whole session; the fitters take numpy only.
+        pytest.xfail("array-API dispatch is not checked: SCIPY_ARRAY_API is not set")
     check(estimator)
 
 

@@ -66,9 +66,9 @@ void AccessRecognizer::on_tick(int64_t utime) {
     // or every real frame after it would look backwards.
     if (s.utime > utime + kFrameFutureToleranceUs) {
       ++counts_.future_time;
-      bus_->count_rejected(bus::kChannelSkeleton, "a frame stamped " +
-                                                 std::to_string(s.utime - utime) +
-                                                 " us ahead of the clock");
+      bus_->count_rejected(
+          bus::kChannelSkeleton,
+          "a frame stamped " + std::to_string(s.utime - utime) + " us ahead of the clock");
       continue;
     }
     if (has_last_ && s.utime <= last_utime_) {

@@ -113,7 +113,7 @@ struct TaskSummary {
   double max_hand_force_n = 0.0;  ///< largest arm–hand contact force in Bullet [N]
   int64_t robot_tasks_refused = 0;  ///< finished robot tasks the cell could not apply
   int64_t commands_lost = 0;
-  cell::RecognizerCounts recognizer;    ///< frames skipped by reason
+  cell::RecognizerCounts recognizer;  ///< frames skipped by reason
   int64_t estimator_rejected = 0;
   int64_t physics_steps = 0;      ///< Bullet steps run
   int64_t control_steps = 0;      ///< control periods (physics or idle)

@@ -250,7 +250,7 @@ TEST(HumanErrorTest, ErrorVisitGivesHumanErrorWaitAndNoExtraNeed) {
   bus::LcmBus bus("memq://");
   cell::TaskEstimatorComponent estimator(model, 100000);
   cell::SelectorComponent selector(model, std::make_unique<selection::RuleBasedSelector>(), {},
-                             100000);
+                                   100000);
   estimator.on_start(bus, 0);
   selector.on_start(bus, 0);
   std::vector<hrc::selection_decision_t> decisions;

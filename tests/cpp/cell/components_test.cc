@@ -1,18 +1,20 @@
 // Components on a memq:// bus: bad skeleton frames counted not crashing, access events
-// and estimates flowing, the command gate, access accuracy by hand.
+// and estimates flowing, the command gate, the selector on a human error.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <hrc/robot_state_t.hpp>
 #include <random>
 
+#include "bus/bus.h"
 #include "cell/perception.h"
-#include "runs/run.h"
+#include "cell/robot_link.h"
+#include "cell/selector_component.h"
 #include "selection/rule_based.h"
 #include "support/skeleton_frames.h"
 #include "support/station_model.h"
 
-namespace hrc::runs {
+namespace hrc::cell {
 namespace {
 
 class RecognizerTest : public ::testing::Test {
@@ -33,7 +35,7 @@ class RecognizerTest : public ::testing::Test {
   }
   model::CellModel model_;
   bus::LcmBus bus_{"memq://"};
-  cell::AccessRecognizer dut_;
+  AccessRecognizer dut_;
   std::vector<hrc::access_event_t> events_;
 };
 
@@ -102,7 +104,7 @@ TEST(EstimatorComponentTest, PublishesOnEventsAndCountsRejectedOnes) {
   const model::CellModel model =
       model::load_cell_model(testing::write_station_model("estimator_test_model"));
   bus::LcmBus bus("memq://");
-  cell::TaskEstimatorComponent dut(model, 500000);
+  TaskEstimatorComponent dut(model, 500000);
   dut.on_start(bus, 0);
   std::vector<hrc::task_estimate_t> got;
   bus.subscribe_msg<hrc::task_estimate_t>(
@@ -140,7 +142,7 @@ TEST(EstimatorComponentTest, PublishesOnEventsAndCountsRejectedOnes) {
 }
 
 TEST(CommandGateTest, StartsThenFinishesOrTimesOut) {
-  cell::CommandGate dut(1000);
+  CommandGate dut(1000);
   EXPECT_TRUE(dut.idle(0));
   dut.commanded(Task::kRetrieveWs3, 0);
   hrc::robot_state_t s{};
@@ -166,7 +168,7 @@ TEST(CommandGateTest, StartsThenFinishesOrTimesOut) {
 // A task that fails part-way (task = -T on HRC_ROBOT_STATE) ends as not done, so the
 // selector can retry it; one that fails at once is not left to time out as lost.
 TEST(CommandGateTest, FailureIsNotDone) {
-  cell::CommandGate dut(1000000);
+  CommandGate dut(1000000);
   dut.commanded(Task::kRetrieveWs4, 0);
   hrc::robot_state_t s{};
   s.task = 4;
@@ -187,59 +189,6 @@ TEST(CommandGateTest, FailureIsNotDone) {
   EXPECT_FALSE(lost.has_value());
 }
 
-TEST(AccessAccuracyTest, KnownAnswer) {
-  using sim::WorkInterval;
-  const std::vector<std::optional<Station>> stations{Station::kWs1, Station::kWs2, std::nullopt};
-  const std::vector<WorkInterval> truth{{Station::kWs1, 0, 100, false, 7},
-                                        {Station::kWs2, 200, 300, false, 7},
-                                        {Station::kWs1, 400, 500, true, 7},
-                                        {Station::kWs3, 600, 700, false, 7},  // no SKT there
-                                        {Station::kWs2, 800, 900, false, 7}};
-  const std::vector<skt::AccessInterval> rec{{0, 50, 120},    // WS1 visit 1
-                                             {0, 210, 250},   // wrong station for visit 2
-                                             {1, 300, 310},   // touches visit 2's end
-                                             {2, 400, 500},   // station-less SKT
-                                             {1, 950, 990}};  // after visit 5
-  const AccessAccuracy a = access_accuracy(truth, rec, stations);
-  EXPECT_EQ(a.visits, 4);
-  EXPECT_EQ(a.recognized, 2);
-  EXPECT_DOUBLE_EQ(a.rate(), 0.5);
-  EXPECT_TRUE(std::isnan(access_accuracy({}, rec, stations).rate()));
-  EXPECT_THROW(access_accuracy(truth, {{7, 0, 1}}, stations), InputError);
-}
-
-TEST(RunConfigTest, ValidateNamesTheField) {
-  RunConfig c;
-  auto msg = [&]() -> std::string {
-    try {
-      c.validate();
-    } catch (const Error& e) {
-      return e.what();
-    }
-    return "";
-  };
-  EXPECT_NE(msg().find("model_dir"), std::string::npos);
-  c.mode = "operator";
-  EXPECT_EQ(msg(), "");
-  c.tick_us = 1500;  // not a multiple of the 1 ms control period
-  EXPECT_NE(msg().find("tick_us"), std::string::npos);
-  c.tick_us = 10000;
-  c.lcm_url = "localhost";
-  EXPECT_NE(msg().find("lcm_url"), std::string::npos);
-  c.lcm_url = "memq://";
-  c.profile = {{"base", "nobody"}};
-  EXPECT_NE(msg().find("nobody"), std::string::npos);
-  c.profile = {{"base", "average"}};
-  c.duration_s = std::nan("");
-  EXPECT_NE(msg().find("duration_s"), std::string::npos);
-}
-
-}  // namespace
-}  // namespace hrc::runs
-
-namespace hrc::runs {
-namespace {
-
 // paper 000 §IV: a visit under the threshold is a human error; back in that SKT the worker
 // is where the estimate says they work next, and the robot waits as a human error. The
 // aborted visit must not add to the need counts ("the robot erroneously recognizes that
@@ -248,8 +197,8 @@ TEST(HumanErrorTest, ErrorVisitGivesHumanErrorWaitAndNoExtraNeed) {
   const model::CellModel model =
       model::load_cell_model(testing::write_station_model("human_error_model"));
   bus::LcmBus bus("memq://");
-  cell::TaskEstimatorComponent estimator(model, 100000);
-  cell::SelectorComponent selector(model, std::make_unique<selection::RuleBasedSelector>(), {},
+  TaskEstimatorComponent estimator(model, 100000);
+  SelectorComponent selector(model, std::make_unique<selection::RuleBasedSelector>(), {},
                                    100000);
   estimator.on_start(bus, 0);
   selector.on_start(bus, 0);
@@ -303,4 +252,4 @@ TEST(HumanErrorTest, ErrorVisitGivesHumanErrorWaitAndNoExtraNeed) {
 }
 
 }  // namespace
-}  // namespace hrc::runs
+}  // namespace hrc::cell

@@ -16,7 +16,7 @@
 
 #include "common/cell.h"
 #include "common/error.h"
-#include "sim/cell.h"
+#include "sim/inventory.h"
 #include "sim/oracle.h"
 #include "sim/profile.h"
 #include "sim/skeleton.h"
@@ -27,10 +27,10 @@ namespace py = pybind11;
 namespace hrc::py_bindings {
 namespace {
 
-using sim::Cell;
-using sim::CellParams;
 using sim::CellState;
 using sim::Feedback;
+using sim::Inventory;
+using sim::InventoryParams;
 using sim::Lognormal;
 using sim::Oracle;
 using sim::Phase;
@@ -161,22 +161,23 @@ void init_sim(py::module_ m) {
   m.def("parse_profile", &profile_from_dict, py::arg("kv"),
         "A profile from {key: value}; raises InputError / ModelError naming the key.");
 
-  py::class_<CellParams>(m, "CellParams", "Stock, capacities and goal of one task (§VI.A).")
+  py::class_<InventoryParams>(m, "InventoryParams",
+                              "Stock, capacities and goal of one task (§VI.A).")
       .def(py::init<>())
-      .def_readwrite("small_size", &CellParams::small_size)
-      .def_readwrite("large_size", &CellParams::large_size)
-      .def_readwrite("small_count", &CellParams::small_count)
-      .def_readwrite("large_count", &CellParams::large_count)
-      .def_readwrite("initial_blocks", &CellParams::initial_blocks)
-      .def_readwrite("initial_containers", &CellParams::initial_containers)
-      .def_readwrite("block_capacity", &CellParams::block_capacity)
-      .def_readwrite("container_capacity", &CellParams::container_capacity)
-      .def_readwrite("refill_size", &CellParams::refill_size)
-      .def_readwrite("container_supply", &CellParams::container_supply)
-      .def_readwrite("product_capacity", &CellParams::product_capacity)
-      .def_readwrite("time_limit", &CellParams::time_limit, "[s]")
-      .def("validate", &CellParams::validate)
-      .def("__repr__", &CellParams::to_string);
+      .def_readwrite("small_size", &InventoryParams::small_size)
+      .def_readwrite("large_size", &InventoryParams::large_size)
+      .def_readwrite("small_count", &InventoryParams::small_count)
+      .def_readwrite("large_count", &InventoryParams::large_count)
+      .def_readwrite("initial_blocks", &InventoryParams::initial_blocks)
+      .def_readwrite("initial_containers", &InventoryParams::initial_containers)
+      .def_readwrite("block_capacity", &InventoryParams::block_capacity)
+      .def_readwrite("container_capacity", &InventoryParams::container_capacity)
+      .def_readwrite("refill_size", &InventoryParams::refill_size)
+      .def_readwrite("container_supply", &InventoryParams::container_supply)
+      .def_readwrite("product_capacity", &InventoryParams::product_capacity)
+      .def_readwrite("time_limit", &InventoryParams::time_limit, "[s]")
+      .def("validate", &InventoryParams::validate)
+      .def("__repr__", &InventoryParams::to_string);
 
   py::class_<CellState>(m, "CellState", "Fields of cell_state_t.")
       .def(py::init<>())
@@ -196,40 +197,48 @@ void init_sim(py::module_ m) {
         py::arg("stored"), py::arg("assemblies_total") = 4,
         "(made + stored) / (2 * total), paper 000 §VI.A.");
 
-  py::class_<Cell>(m, "Cell", "Inventory of one assembly task (paper 000 §VI.A).")
-      .def(py::init<const CellParams&, int64_t>(), py::arg("params") = CellParams(),
+  py::class_<Inventory>(m, "Inventory",
+                        "The cell inventory of one assembly task (paper 000 §VI.A).")
+      .def(py::init<const InventoryParams&, int64_t>(), py::arg("params") = InventoryParams(),
            py::arg("start_utime") = 0)
-      .def_property_readonly("params", &Cell::params)
-      .def_property_readonly("start_utime", &Cell::start_utime)
-      .def("state", &Cell::state, py::arg("utime"))
-      .def("timed_out", &Cell::timed_out, py::arg("utime"))
-      .def("complete", &Cell::complete)
-      .def("possible", [](const Cell& c, int task) { return c.possible(task_from_number(task)); },
-           py::arg("task"))
-      .def("useful", [](const Cell& c, int task) { return c.useful(task_from_number(task)); },
-           py::arg("task"))
-      .def("useful_tasks", [](const Cell& c) { return task_numbers(c.useful_tasks()); })
-      .def("apply", [](Cell& c, int task) { return c.apply(task_from_number(task)); },
-           py::arg("task"), "Effect of robot task `task` when it completes; False if impossible.")
-      .def("can_collect", &Cell::can_collect, py::arg("size"))
-      .def("collect", &Cell::collect, py::arg("size"))
-      .def("finish_assembly", &Cell::finish_assembly, py::arg("size"))
-      .def("can_place", &Cell::can_place, py::arg("size"))
-      .def("place", &Cell::place, py::arg("size"))
-      .def("product_station",
-           [](const Cell& c, int size) { return static_cast<int>(c.product_station(size)); },
-           py::arg("size"))
-      .def_property_readonly("blocks_ws1", &Cell::blocks_ws1)
-      .def_property_readonly("containers_ws1", &Cell::containers_ws1)
-      .def("products", [](const Cell& c, int s) { return c.products(station_from_int(s)); },
-           py::arg("station"))
-      .def_property_readonly("stored", &Cell::stored)
-      .def_property_readonly("assemblies_made", &Cell::assemblies_made)
-      .def_property_readonly("storage_blocks", &Cell::storage_blocks)
-      .def_property_readonly("storage_containers", &Cell::storage_containers)
-      .def_property_readonly("blocks_still_needed", &Cell::blocks_still_needed)
-      .def_property_readonly("containers_still_needed", &Cell::containers_still_needed)
-      .def("__repr__", [](const Cell& c) { return "Cell(" + c.state(c.start_utime()).to_string() + ")"; });
+      .def_property_readonly("params", &Inventory::params)
+      .def_property_readonly("start_utime", &Inventory::start_utime)
+      .def("state", &Inventory::state, py::arg("utime"))
+      .def("timed_out", &Inventory::timed_out, py::arg("utime"))
+      .def("complete", &Inventory::complete)
+      .def(
+          "possible",
+          [](const Inventory& c, int task) { return c.possible(task_from_number(task)); },
+          py::arg("task"))
+      .def(
+          "useful", [](const Inventory& c, int task) { return c.useful(task_from_number(task)); },
+          py::arg("task"))
+      .def("useful_tasks", [](const Inventory& c) { return task_numbers(c.useful_tasks()); })
+      .def(
+          "apply", [](Inventory& c, int task) { return c.apply(task_from_number(task)); },
+          py::arg("task"), "Effect of robot task `task` when it completes; False if impossible.")
+      .def("can_collect", &Inventory::can_collect, py::arg("size"))
+      .def("collect", &Inventory::collect, py::arg("size"))
+      .def("finish_assembly", &Inventory::finish_assembly, py::arg("size"))
+      .def("can_place", &Inventory::can_place, py::arg("size"))
+      .def("place", &Inventory::place, py::arg("size"))
+      .def(
+          "product_station",
+          [](const Inventory& c, int size) { return static_cast<int>(c.product_station(size)); },
+          py::arg("size"))
+      .def_property_readonly("blocks_ws1", &Inventory::blocks_ws1)
+      .def_property_readonly("containers_ws1", &Inventory::containers_ws1)
+      .def(
+          "products", [](const Inventory& c, int s) { return c.products(station_from_int(s)); },
+          py::arg("station"))
+      .def_property_readonly("stored", &Inventory::stored)
+      .def_property_readonly("assemblies_made", &Inventory::assemblies_made)
+      .def_property_readonly("storage_blocks", &Inventory::storage_blocks)
+      .def_property_readonly("storage_containers", &Inventory::storage_containers)
+      .def_property_readonly("blocks_still_needed", &Inventory::blocks_still_needed)
+      .def_property_readonly("containers_still_needed", &Inventory::containers_still_needed)
+      .def("__repr__",
+           [](const Inventory& c) { return "Cell(" + c.state(c.start_utime()).to_string() + ")"; });
 
   py::enum_<Phase>(m, "Phase", "What the simulated worker is doing.")
       .value("IDLE", Phase::kIdle)
@@ -297,9 +306,7 @@ void init_sim(py::module_ m) {
 
   py::class_<SimulatedWorker>(m, "SimulatedWorker",
                               "A simulated worker doing the assembly task; seeded.")
-      .def(py::init([](const WorkerProfile& p, uint64_t seed) {
-             return SimulatedWorker(p, seed);
-           }),
+      .def(py::init([](const WorkerProfile& p, uint64_t seed) { return SimulatedWorker(p, seed); }),
            py::arg("profile"), py::arg("seed"))
       .def("begin_task", &SimulatedWorker::begin_task, py::arg("task_index"), py::arg("cell"),
            py::arg("start_utime"))
@@ -307,7 +314,7 @@ void init_sim(py::module_ m) {
            "Advance by dt [s], doing the worker's steps on `cell`.")
       .def(
           "record",
-          [](SimulatedWorker& w, Cell& cell, int frames, double dt) {
+          [](SimulatedWorker& w, Inventory& cell, int frames, double dt) {
             if (frames < 0) throw InputError("record: frames must be >= 0");
             py::array_t<int64_t> ut(frames);
             py::array_t<double> pos({frames, sim::kNumSkeletonJoints, 3});
@@ -362,19 +369,19 @@ void init_sim(py::module_ m) {
       .def(py::init<>())
       .def(
           "decide",
-          [](const Oracle& o, const Cell& c, const WorkerTruth& w) {
+          [](const Oracle& o, const Inventory& c, const WorkerTruth& w) {
             return static_cast<int>(o.decide(c, w));
           },
           py::arg("cell"), py::arg("worker"), "The robot task to run now (0 = wait).")
       .def(
           "allowed",
-          [](const Oracle& o, const Cell& c, const WorkerTruth& w) {
+          [](const Oracle& o, const Inventory& c, const WorkerTruth& w) {
             return task_numbers(o.allowed(c, w));
           },
           py::arg("cell"), py::arg("worker"))
       .def(
           "acceptable",
-          [](const Oracle& o, int task, const Cell& c, const WorkerTruth& w) {
+          [](const Oracle& o, int task, const Inventory& c, const WorkerTruth& w) {
             return o.acceptable(task_from_number(task), c, w);
           },
           py::arg("robot_task"), py::arg("cell"), py::arg("worker"));

@@ -174,8 +174,8 @@ ComponentSet make_components(const RunConfig& config, const std::vector<std::str
     }
     return *set.model;
   };
-  sim::CellParams cell;
-  cell.time_limit = config.duration_s;
+  sim::InventoryParams inventory;
+  inventory.time_limit = config.duration_s;
   const auto period_us = static_cast<int64_t>(std::llround(config.decision_period_s * 1e6));
 
   if (has("worker")) {
@@ -183,7 +183,7 @@ ComponentSet make_components(const RunConfig& config, const std::vector<std::str
     wp.profile = sim::parse_profile(config.profile);
     wp.seed = config.seed;
     wp.task_index = config.task_index;
-    wp.cell = cell;
+    wp.inventory = inventory;
     wp.skeleton_rate_hz = config.skeleton_rate_hz;
     auto w = std::make_unique<world::WorkerComponent>(wp);
     set.worker = w.get();
@@ -228,7 +228,8 @@ ComponentSet make_components(const RunConfig& config, const std::vector<std::str
         policy = std::move(after);
       }
     }
-    auto s = std::make_unique<cell::SelectorComponent>(model, std::move(policy), cell, period_us);
+    auto s =
+        std::make_unique<cell::SelectorComponent>(model, std::move(policy), inventory, period_us);
     set.selector = s.get();
     set.components.push_back(std::move(s));
   }
@@ -263,7 +264,7 @@ TaskSummary summarize(const RunConfig& config, const ComponentSet& set, const bu
     s.achievement_rate = c.achievement_rate;
     s.assemblies_made = c.assemblies_made;
     s.stored = c.stored;
-    s.finished = set.worker->cell().complete();
+    s.finished = set.worker->inventory().complete();
     s.wrong_decisions = set.worker->decisions_wrong();
     s.feedback = set.worker->feedback_count();
     s.feedback_should = set.worker->feedback_should();
@@ -332,7 +333,7 @@ TaskSummary EmbeddedRun::run() {
     for (auto& c : set.components) c->on_tick(t);
     bus.handle_pending(0);
     if (t >= end_us) break;
-    if (config_.stop_when_finished && set.worker && set.worker->cell().complete() &&
+    if (config_.stop_when_finished && set.worker && set.worker->inventory().complete() &&
         (!set.robot || set.robot->task() == Task::kWait)) {
       break;
     }

@@ -85,12 +85,12 @@ Vector3d SimulatedWorker::work_position(Station s) const {
          task_offset_[static_cast<int>(s)];
 }
 
-void SimulatedWorker::begin_task(int task_index, const Cell& cell, int64_t start_utime) {
+void SimulatedWorker::begin_task(int task_index, const Inventory& inventory, int64_t start_utime) {
   if (task_index < 0) {
     throw InputError("begin_task: task_index " + std::to_string(task_index) +
                      " is negative: number the study's tasks from 0");
   }
-  const CellParams& cp = cell.params();
+  const InventoryParams& cp = inventory.params();
   task_index_ = task_index;
   small_size_ = cp.small_size;
   large_size_ = cp.large_size;
@@ -167,16 +167,16 @@ Vector3d SimulatedWorker::visit_position(Station s) {
   return work_position(s) + scatter_ * Vector3d(normal(), normal(), 0.5 * normal());
 }
 
-bool SimulatedWorker::stage_available(const Cell& cell) const {
-  if (stage_ == Stage::kCollect) return cell.can_collect(order_[k_]);
-  if (stage_ == Stage::kPlace) return cell.can_place(order_[k_]);
+bool SimulatedWorker::stage_available(const Inventory& inventory) const {
+  if (stage_ == Stage::kCollect) return inventory.can_collect(order_[k_]);
+  if (stage_ == Stage::kPlace) return inventory.can_place(order_[k_]);
   return true;
 }
 
-Task SimulatedWorker::stage_blocker(const Cell& cell) const {
-  if (stage_available(cell)) return Task::kWait;
+Task SimulatedWorker::stage_blocker(const Inventory& inventory) const {
+  if (stage_available(inventory)) return Task::kWait;
   if (stage_ == Stage::kCollect) {
-    return cell.blocks_ws1() < order_[k_] ? Task::kRefillBlocks : Task::kSupplyContainer;
+    return inventory.blocks_ws1() < order_[k_] ? Task::kRefillBlocks : Task::kSupplyContainer;
   }
   return order_[k_] == small_size_ ? Task::kRetrieveWs3 : Task::kRetrieveWs4;
 }
@@ -310,7 +310,7 @@ void SimulatedWorker::plan_visit(const Vector3d& from) {
   plan_.push_back(work);
 }
 
-void SimulatedWorker::plan_stage(Cell& cell) {
+void SimulatedWorker::plan_stage(Inventory& inventory) {
   const Vector3d from = planned_end();
   if (k_ >= static_cast<int>(order_.size())) {
     if ((from - rest_position()).norm() > 1e-9) {
@@ -320,7 +320,7 @@ void SimulatedWorker::plan_stage(Cell& cell) {
     }
     return;
   }
-  if (!stage_available(cell)) {
+  if (!stage_available(inventory)) {
     // paper 000 §VI.A: WS1 lacks blocks or a container, or WS3 / WS4 is full; the hand
     // waits at rest, out of the robot's way.
     if ((from - rest_position()).norm() > 1e-9) {
@@ -337,21 +337,21 @@ void SimulatedWorker::plan_stage(Cell& cell) {
   plan_visit(from);
 }
 
-void SimulatedWorker::complete_stage(Cell& cell) {
+void SimulatedWorker::complete_stage(Inventory& inventory) {
   const int size = order_[k_];
   switch (stage_) {
     case Stage::kCollect:
-      if (!cell.can_collect(size)) return;  // taken meanwhile: the stage is planned again
-      cell.collect(size);
+      if (!inventory.can_collect(size)) return;  // taken meanwhile: the stage is planned again
+      inventory.collect(size);
       stage_ = Stage::kAssemble;
       break;
     case Stage::kAssemble:
-      cell.finish_assembly(size);
+      inventory.finish_assembly(size);
       stage_ = Stage::kPlace;
       break;
     case Stage::kPlace:
-      if (!cell.can_place(size)) return;
-      cell.place(size);
+      if (!inventory.can_place(size)) return;
+      inventory.place(size);
       ++placed_;
       ++k_;
       stage_ = Stage::kCollect;
@@ -367,7 +367,7 @@ void SimulatedWorker::start_segment(int64_t t0) {
   phase_ = seg_.phase;
 }
 
-void SimulatedWorker::step(double dt, Cell& cell) {
+void SimulatedWorker::step(double dt, Inventory& inventory) {
   if (!started_) {
     throw InputError("SimulatedWorker::step: call begin_task() before step()");
   }
@@ -379,13 +379,13 @@ void SimulatedWorker::step(double dt, Cell& cell) {
   int64_t t = now_;
   for (int guard = 0; guard < 100000 && phase_ != Phase::kDone; ++guard) {
     if (!in_segment_) {
-      if (plan_.empty()) plan_stage(cell);
+      if (plan_.empty()) plan_stage(inventory);
       if (phase_ == Phase::kDone) break;
       if (plan_.empty()) continue;
       start_segment(t);
     }
     if (seg_.kind == SegmentKind::kWait) {
-      waiting_for_ = stage_blocker(cell);
+      waiting_for_ = stage_blocker(inventory);
       if (waiting_for_ != Task::kWait) break;  // still blocked
       in_segment_ = false;
       last_end_ = seg_.to;
@@ -399,7 +399,7 @@ void SimulatedWorker::step(double dt, Cell& cell) {
     if (seg_.log) {
       log_.push_back({seg_.station, seg_start_, seg_end, seg_.was_error, order_[k_]});
     }
-    if (seg_.completes_stage) complete_stage(cell);
+    if (seg_.completes_stage) complete_stage(inventory);
   }
   if (in_segment_ && seg_.kind != SegmentKind::kWait) waiting_for_ = Task::kWait;
   const double step_s = static_cast<double>(end - now_) * 1e-6;

@@ -14,7 +14,7 @@
 #include <vector>
 
 #include "common/cell.h"
-#include "sim/cell.h"
+#include "sim/inventory.h"
 #include "sim/profile.h"
 #include "sim/skeleton.h"
 
@@ -76,14 +76,14 @@ class SimulatedWorker {
 
   /// Starts task number `task_index` (0-based over the whole study; tasks >=
   /// profile.demo_tasks are after the demonstrations, paper 000 §VI.B step (1)) at
-  /// `start_utime` [us] for `cell`: a new assembly order, new per-task work positions.
-  /// Throws InputError if task_index < 0 or the cell does not ask for 7- and 13-block
+  /// `start_utime` [us] for `inventory`: a new assembly order, new per-task work positions.
+  /// Throws InputError if task_index < 0 or the inventory does not ask for 7- and 13-block
   /// assemblies.
-  void begin_task(int task_index, const Cell& cell, int64_t start_utime);
+  void begin_task(int task_index, const Inventory& inventory, int64_t start_utime);
 
-  /// Advances the worker by `dt` [s] (> 0, finite), doing its steps on `cell` (collect,
+  /// Advances the worker by `dt` [s] (> 0, finite), doing its steps on `inventory` (collect,
   /// finish, place) as they complete. Throws InputError for a bad dt or before begin_task().
-  void step(double dt, Cell& cell);
+  void step(double dt, Inventory& inventory);
 
   /// Current simulated time [us].
   int64_t utime() const { return now_; }
@@ -147,11 +147,11 @@ class SimulatedWorker {
   Eigen::Vector3d visit_position(Station s);
   Eigen::Vector3d rest_position() const;
   void push_reach(const Eigen::Vector3d& from, const Eigen::Vector3d& to, Phase phase);
-  void plan_stage(Cell& cell);
+  void plan_stage(Inventory& inventory);
   void plan_visit(const Eigen::Vector3d& from);
-  bool stage_available(const Cell& cell) const;
-  Task stage_blocker(const Cell& cell) const;
-  void complete_stage(Cell& cell);
+  bool stage_available(const Inventory& inventory) const;
+  Task stage_blocker(const Inventory& inventory) const;
+  void complete_stage(Inventory& inventory);
   void start_segment(int64_t t0);
   void update_wrist();
   Eigen::Vector3d planned_end() const;

@@ -11,7 +11,7 @@ namespace hrc::world {
 
 void WorkerParams::validate() const {
   profile.validate();
-  cell.validate();
+  inventory.validate();
   if (!(skeleton_rate_hz > 0.0 && skeleton_rate_hz <= 1000.0)) {
     throw ModelError("worker skeleton_rate_hz must be in (0, 1000] Hz, got " +
                      std::to_string(skeleton_rate_hz));
@@ -39,14 +39,14 @@ std::optional<Task> RobotTaskWatcher::update(const hrc::robot_state_t& state) {
 WorkerComponent::WorkerComponent(const WorkerParams& params, std::string name)
     : bus::Component(std::move(name)),
       params_((params.validate(), params)),
-      cell_(params.cell, 0),
+      inventory_(params.inventory, 0),
       worker_(params.profile, params.seed),
       frame_period_us_(static_cast<int64_t>(std::llround(1e6 / params.skeleton_rate_hz))) {}
 
 void WorkerComponent::on_start(bus::Bus& bus, int64_t utime) {
   bus_ = &bus;
-  cell_ = sim::Cell(params_.cell, utime);
-  worker_.begin_task(params_.task_index, cell_, utime);
+  inventory_ = sim::Inventory(params_.inventory, utime);
+  worker_.begin_task(params_.task_index, inventory_, utime);
   now_ = utime;
   next_frame_ = utime;
   last_cell_publish_ = utime - static_cast<int64_t>(params_.cell_period_s * 1e6);
@@ -79,7 +79,7 @@ void WorkerComponent::judge(const hrc::selection_decision_t& d, Task robot_task,
                             const sim::WorkerTruth& truth) {
   if (d.asking) {  // the robot asks which task: answered, not corrected
     waiting_ = false;
-    if (auto a = worker_.answer(d.utime, oracle_.decide(cell_, truth))) {
+    if (auto a = worker_.answer(d.utime, oracle_.decide(inventory_, truth))) {
       ++answers_;
       pending_.push_back({a->utime, d.decision_id, d.task, static_cast<int32_t>(a->task), false});
     }
@@ -95,13 +95,13 @@ void WorkerComponent::judge(const hrc::selection_decision_t& d, Task robot_task,
   }
   waiting_ = false;
   ++actions_;
-  if (!oracle_.acceptable(robot_task, cell_, truth)) {
-    correct(d.utime, d.decision_id, robot_task, oracle_.decide(cell_, truth));
+  if (!oracle_.acceptable(robot_task, inventory_, truth)) {
+    correct(d.utime, d.decision_id, robot_task, oracle_.decide(inventory_, truth));
   }
 }
 
 void WorkerComponent::publish_cell(int64_t utime) {
-  const sim::CellState s = cell_.state(utime);
+  const sim::CellState s = inventory_.state(utime);
   hrc::cell_state_t m{};
   m.blocks_ws1 = s.blocks_ws1;
   m.containers_ws1 = s.containers_ws1;
@@ -129,7 +129,7 @@ void WorkerComponent::on_tick(int64_t utime) {
   // The robot's finished tasks change the cell first (they happened before this tick).
   while (!robot_inbox_.empty()) {
     if (auto done = robot_.update(robot_inbox_.front())) {
-      if (cell_.apply(*done)) {
+      if (inventory_.apply(*done)) {
         ++applied_;
       } else {
         ++refused_;
@@ -140,7 +140,7 @@ void WorkerComponent::on_tick(int64_t utime) {
   // The worker moves in camera frames; each frame is published when captured.
   while (next_frame_ <= utime) {
     if (next_frame_ > now_) {
-      if (!worker_.done()) worker_.step(1e-6 * static_cast<double>(next_frame_ - now_), cell_);
+      if (!worker_.done()) worker_.step(1e-6 * static_cast<double>(next_frame_ - now_), inventory_);
       now_ = next_frame_;
     }
     const sim::SkeletonFrame f = worker_.skeleton(next_frame_);
@@ -159,7 +159,7 @@ void WorkerComponent::on_tick(int64_t utime) {
     next_frame_ += frame_period_us_;
   }
   if (utime > now_) {
-    if (!worker_.done()) worker_.step(1e-6 * static_cast<double>(utime - now_), cell_);
+    if (!worker_.done()) worker_.step(1e-6 * static_cast<double>(utime - now_), inventory_);
     now_ = utime;
   }
   // paper 000 §V.B, §VI.A: a wrong robot action may be noticed and corrected, once.
@@ -171,14 +171,15 @@ void WorkerComponent::on_tick(int64_t utime) {
     if (d.task < 0 || d.task > kNumTasks) continue;
     ++judged_;
     const Task robot_task = static_cast<Task>(d.task);
-    if (!oracle_.acceptable(robot_task, cell_, truth)) ++wrong_;
+    if (!oracle_.acceptable(robot_task, inventory_, truth)) ++wrong_;
     judge(d, robot_task, truth);
   }
   // A wait is an action too: while the robot waits, each task the worker needs is judged
   // once, when it has been needed for the worker's patience (short while it holds them up).
   if (waiting_) {
-    const Task needed =
-        oracle_.acceptable(Task::kWait, cell_, truth) ? Task::kWait : oracle_.decide(cell_, truth);
+    const Task needed = oracle_.acceptable(Task::kWait, inventory_, truth)
+                            ? Task::kWait
+                            : oracle_.decide(inventory_, truth);
     if (needed != wait_need_) {
       wait_need_ = needed;
       wait_start_ = utime;
@@ -230,12 +231,12 @@ void OperatorComponent::on_tick(int64_t utime) {
     inbox_.pop_front();
   }
   if (utime < next_decision_ || !gate_.idle(utime)) return;
-  if (world_.cell().state(utime).finished) return;
+  if (world_.inventory().state(utime).finished) return;
   // paper 000 §VI.B step (1): the operator sees the worker's true state.
   const sim::WorkerTruth truth = world_.worker().truth();
   const sim::Oracle oracle;
-  const std::vector<Task> allowed = oracle.allowed(world_.cell(), truth);
-  const Task task = oracle.decide(world_.cell(), truth);
+  const std::vector<Task> allowed = oracle.allowed(world_.inventory(), truth);
+  const Task task = oracle.decide(world_.inventory(), truth);
   auto m = cell::make_decision_msg(utime, next_id_++, hrc::selection_decision_t::OPERATOR, task);
   for (Task t : allowed) {
     m.executable[static_cast<int>(t) - 1] = true;

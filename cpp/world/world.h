@@ -19,7 +19,7 @@
 
 #include "bus/component.h"
 #include "cell/robot_link.h"
-#include "sim/cell.h"
+#include "sim/inventory.h"
 #include "sim/oracle.h"
 #include "sim/worker.h"
 
@@ -30,7 +30,7 @@ struct WorkerParams {
   sim::WorkerProfile profile;   ///< how the worker behaves
   uint64_t seed = 1;            ///< the worker's random streams
   int task_index = 0;           ///< task number in the study (0-based; >= demo_tasks: after demos)
-  sim::CellParams cell;         ///< stock and time limit
+  sim::InventoryParams inventory;  ///< stock and time limit
   double skeleton_rate_hz = 30.0;  ///< camera frame rate [Hz] (paper 000 §III.A: ~30 Hz)
   double cell_period_s = 1.0;   ///< HRC_CELL is published on change and at least this often [s]
 
@@ -62,11 +62,11 @@ class WorkerComponent final : public bus::Component {
   void on_tick(int64_t utime) override;
 
   /// The cell inventory.
-  const sim::Cell& cell() const { return cell_; }
+  const sim::Inventory& inventory() const { return inventory_; }
   /// The worker (ground truth, true work log).
   const sim::SimulatedWorker& worker() const { return worker_; }
   /// The cell snapshot at the last tick.
-  sim::CellState cell_state() const { return cell_.state(now_); }
+  sim::CellState cell_state() const { return inventory_.state(now_); }
   /// Feedback numbers the worker entered (revisions included).
   int64_t feedback_count() const { return feedback_sent_; }
   /// paper 000 Table I: robot actions the worker should have corrected, corrections
@@ -99,7 +99,7 @@ class WorkerComponent final : public bus::Component {
 
   WorkerParams params_;
   bus::Bus* bus_ = nullptr;
-  sim::Cell cell_;
+  sim::Inventory inventory_;
   sim::SimulatedWorker worker_;
   sim::Oracle oracle_;
   int64_t frame_period_us_;

@@ -212,7 +212,7 @@ def peak_wrist_speed(profile: str, seeds, dt: float, task_index: int = 9) -> flo
     peak = 0.0
     for seed in seeds:
         w = sim.SimulatedWorker(sim.profile(profile), seed)
-        cell = sim.Cell(sim.CellParams(), 0)
+        cell = sim.Inventory(sim.InventoryParams(), 0)
         w.begin_task(task_index, cell, 0)
         prev = np.array(w.wrist)
         for _ in range(int(120.0 / dt)):

@@ -8,7 +8,7 @@ from hrc_cpp._core import sim
 
 def run_with_oracle(worker, task_index=0, robot_task_s=10.0, dt=1.0 / 30.0):
     """A worker with a perfect robot: the oracle's task completes after robot_task_s."""
-    cell = sim.Cell()
+    cell = sim.Inventory()
     worker.begin_task(task_index, cell, 0)
     oracle = sim.Oracle()
     busy, busy_until = 0, 0
@@ -65,7 +65,7 @@ def test_parse_profile_from_dict():
 
 
 def test_cell_arithmetic_and_tasks():
-    cell = sim.Cell()
+    cell = sim.Inventory()
     assert cell.useful_tasks() == []
     cell.collect(13)
     assert cell.useful_tasks() == [1, 2]
@@ -99,7 +99,7 @@ def test_worker_finishes_with_the_oracle(name):
 def test_skeleton_stream_is_deterministic_and_shaped():
     def record(seed):
         w = sim.SimulatedWorker(sim.profile("average"), seed)
-        cell = sim.Cell()
+        cell = sim.Inventory()
         w.begin_task(0, cell, 0)
         return w.record(cell, 600)
 
@@ -119,7 +119,7 @@ def test_single_skeleton_matches_the_true_wrist_without_noise():
     p = sim.profile("average")
     p.wrist_noise = 0.0
     w = sim.SimulatedWorker(p, 1)
-    cell = sim.Cell()
+    cell = sim.Inventory()
     w.begin_task(0, cell, 0)
     for _ in range(90):
         w.step(1 / 30, cell)
@@ -138,7 +138,7 @@ def test_notice_and_truth():
     assert all(f.task == 1 and f.utime > 0 for f in hits)
     with pytest.raises(hrc_cpp.InputError):
         w.notice(0, 9, 1)
-    cell = sim.Cell()
+    cell = sim.Inventory()
     w.begin_task(0, cell, 0)
     w.step(0.5, cell)
     t = w.truth()
@@ -149,7 +149,7 @@ def test_notice_and_truth():
 
 def test_bad_step_is_an_input_error():
     w = sim.SimulatedWorker(sim.profile("average"), 1)
-    cell = sim.Cell()
+    cell = sim.Inventory()
     with pytest.raises(hrc_cpp.InputError, match="begin_task"):
         w.step(0.1, cell)
     w.begin_task(0, cell, 0)

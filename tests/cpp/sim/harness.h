@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <functional>
 
-#include "sim/cell.h"
+#include "sim/inventory.h"
 #include "sim/oracle.h"
 #include "sim/profile.h"
 #include "sim/worker.h"
@@ -21,38 +21,38 @@ struct RunResult {
 };
 
 inline RunResult run_with_perfect_robot(
-    SimulatedWorker& worker, int task_index, const CellParams& params = CellParams(),
+    SimulatedWorker& worker, int task_index, const InventoryParams& params = InventoryParams(),
     double robot_task_s = 10.0, double dt = 1.0 / 30.0,
-    const std::function<void(const SimulatedWorker&, const Cell&)>& on_frame = {}) {
-  Cell cell(params, 0);
-  worker.begin_task(task_index, cell, 0);
+    const std::function<void(const SimulatedWorker&, const Inventory&)>& on_frame = {}) {
+  Inventory inventory(params, 0);
+  worker.begin_task(task_index, inventory, 0);
   Oracle oracle;
   RunResult r;
   Task busy = Task::kWait;
   int64_t busy_until = 0;
-  while (!cell.state(worker.utime()).finished) {
+  while (!inventory.state(worker.utime()).finished) {
     const int64_t now = worker.utime();
     if (busy != Task::kWait && now >= busy_until) {
-      if (cell.apply(busy)) ++r.done[static_cast<int>(busy)];
+      if (inventory.apply(busy)) ++r.done[static_cast<int>(busy)];
       busy = Task::kWait;
     }
     if (busy == Task::kWait) {
-      const Task t = oracle.decide(cell, worker.truth());
+      const Task t = oracle.decide(inventory, worker.truth());
       if (t != Task::kWait) {
         busy = t;
         busy_until = now + static_cast<int64_t>(robot_task_s * 1e6);
       }
     }
-    worker.step(dt, cell);
+    worker.step(dt, inventory);
     const WorkerTruth truth = worker.truth();
     if (truth.phase == Phase::kWaiting &&
         (truth.waiting_for == Task::kRefillBlocks ||
          truth.waiting_for == Task::kSupplyContainer)) {
       ++r.waits_for_ws1;
     }
-    if (on_frame) on_frame(worker, cell);
+    if (on_frame) on_frame(worker, inventory);
   }
-  r.final_state = cell.state(worker.utime());
+  r.final_state = inventory.state(worker.utime());
   r.seconds = static_cast<double>(worker.utime()) * 1e-6;
   return r;
 }

@@ -42,7 +42,7 @@ TEST(SimulatedWorker, FinishesWithAPerfectRobotForEveryProfile) {
         EXPECT_EQ(r.final_state.assemblies_made, 4);
         EXPECT_EQ(r.final_state.stored, 4);
         EXPECT_DOUBLE_EQ(r.final_state.achievement_rate, 1.0);
-        EXPECT_LT(r.seconds, CellParams().time_limit);
+        EXPECT_LT(r.seconds, InventoryParams().time_limit);
         for (int n = 1; n <= kNumTasks; ++n) EXPECT_EQ(r.done[n], 2) << "robot task " << n;
       }
     }
@@ -64,11 +64,11 @@ TEST(SimulatedWorker, FasterProfilesFinishSooner) {
 
 std::vector<SkeletonFrame> stream(uint64_t seed, int frames) {
   SimulatedWorker dut(profile("average"), seed);
-  Cell cell;
-  dut.begin_task(0, cell, 0);
+  Inventory inventory;
+  dut.begin_task(0, inventory, 0);
   std::vector<SkeletonFrame> out;
   for (int i = 0; i < frames; ++i) {
-    dut.step(1.0 / 30.0, cell);
+    dut.step(1.0 / 30.0, inventory);
     out.push_back(dut.skeleton(dut.utime()));
   }
   return out;
@@ -93,9 +93,9 @@ TEST(SimulatedWorker, SameSeedSameSkeletonStreamDifferentSeedDiffers) {
 
 TEST(SimulatedWorker, SkeletonCallIsRepeatable) {
   SimulatedWorker dut(profile("average"), 3);
-  Cell cell;
-  dut.begin_task(0, cell, 0);
-  dut.step(2.0, cell);
+  Inventory inventory;
+  dut.begin_task(0, inventory, 0);
+  dut.step(2.0, inventory);
   const SkeletonFrame f1 = dut.skeleton(dut.utime());
   const SkeletonFrame f2 = dut.skeleton(dut.utime());
   EXPECT_TRUE(f1.position == f2.position);
@@ -107,7 +107,7 @@ TEST(SimulatedWorker, DwellTimesFollowTheProfile) {
   SimulatedWorker dut(p, 11);
   std::vector<double> ws1, small, large, place;
   for (int task = 0; task < 100; ++task) {
-    run_with_perfect_robot(dut, task, CellParams(), 10.0, 0.1);
+    run_with_perfect_robot(dut, task, InventoryParams(), 10.0, 0.1);
   }
   for (const WorkInterval& w : dut.work_log()) {
     ASSERT_FALSE(w.was_error);
@@ -144,14 +144,14 @@ TEST(SimulatedWorker, DwellTimesFollowTheProfile) {
 }
 
 TEST(SimulatedWorker, WaitsAwayFromWs1WhenItIsEmpty) {
-  CellParams params;
+  InventoryParams params;
   params.initial_blocks = 0;
-  Cell cell(params, 0);
+  Inventory inventory(params, 0);
   SimulatedWorker dut(profile("average"), 5);
-  dut.begin_task(0, cell, 0);
+  dut.begin_task(0, inventory, 0);
   const Eigen::Vector3d ws1 = CellLayout().position(Station::kWs1);
   for (int i = 0; i < 30 * 30; ++i) {
-    dut.step(1.0 / 30.0, cell);
+    dut.step(1.0 / 30.0, inventory);
     ASSERT_GT((dut.wrist() - ws1).head<2>().norm(), 0.2) << "went to an empty WS1";
   }
   WorkerTruth t = dut.truth();
@@ -160,35 +160,35 @@ TEST(SimulatedWorker, WaitsAwayFromWs1WhenItIsEmpty) {
   EXPECT_EQ(t.next_station, Station::kWs1);
   EXPECT_FALSE(t.current_station.has_value());
   EXPECT_TRUE(dut.work_log().empty());
-  EXPECT_EQ(cell.blocks_ws1(), 0);
+  EXPECT_EQ(inventory.blocks_ws1(), 0);
   // The robot refills; after enough blocks for the first assembly the worker collects.
-  ASSERT_TRUE(cell.apply(Task::kRefillBlocks));
+  ASSERT_TRUE(inventory.apply(Task::kRefillBlocks));
   if (dut.assembly_order()[0] == 13) {
-    for (int i = 0; i < 60; ++i) dut.step(1.0 / 30.0, cell);
+    for (int i = 0; i < 60; ++i) dut.step(1.0 / 30.0, inventory);
     EXPECT_EQ(dut.truth().phase, Phase::kWaiting);
-    ASSERT_TRUE(cell.apply(Task::kRefillBlocks));
+    ASSERT_TRUE(inventory.apply(Task::kRefillBlocks));
   }
-  for (int i = 0; i < 30 * 30 && dut.work_log().empty(); ++i) dut.step(1.0 / 30.0, cell);
+  for (int i = 0; i < 30 * 30 && dut.work_log().empty(); ++i) dut.step(1.0 / 30.0, inventory);
   ASSERT_FALSE(dut.work_log().empty());
   EXPECT_EQ(dut.work_log().front().station, Station::kWs1);
 }
 
 TEST(SimulatedWorker, WaitsForAFullWs3AndResumesAfterRetrieval) {
-  Cell cell;
+  Inventory inventory;
   SimulatedWorker dut(profile("skilled"), 21);
-  dut.begin_task(0, cell, 0);
+  dut.begin_task(0, inventory, 0);
   // No robot at all except the supplies: the second product of a size has to wait.
   bool waited = false;
   for (int i = 0; i < 30 * 400 && !dut.done(); ++i) {
     for (Task t : {Task::kRefillBlocks, Task::kSupplyContainer}) {
-      if (cell.useful(t) && dut.truth().current_station != Station::kWs1) cell.apply(t);
+      if (inventory.useful(t) && dut.truth().current_station != Station::kWs1) inventory.apply(t);
     }
-    dut.step(1.0 / 30.0, cell);
+    dut.step(1.0 / 30.0, inventory);
     const WorkerTruth w = dut.truth();
     if (w.phase == Phase::kWaiting &&
         (w.waiting_for == Task::kRetrieveWs3 || w.waiting_for == Task::kRetrieveWs4)) {
       waited = true;
-      cell.apply(w.waiting_for);
+      inventory.apply(w.waiting_for);
     }
   }
   EXPECT_TRUE(waited);
@@ -201,7 +201,7 @@ TEST(SimulatedWorker, HumanErrorRateMatchesTheProfile) {
     p.error_rate = rate;
     SimulatedWorker dut(p, 99);
     for (int task = 0; task < 40; ++task) {
-      run_with_perfect_robot(dut, task, CellParams(), 10.0, 0.1);
+      run_with_perfect_robot(dut, task, InventoryParams(), 10.0, 0.1);
     }
     int errors = 0, visits = 0;
     for (const WorkInterval& w : dut.work_log()) (w.was_error ? errors : visits) += 1;
@@ -217,7 +217,8 @@ TEST(SimulatedWorker, ErrorVisitsAreShortUnlessTheyAreLateErrors) {
     WorkerProfile p = profile(name);
     p.error_rate = 0.5;
     SimulatedWorker dut(p, 4);
-    for (int task = 0; task < 20; ++task) run_with_perfect_robot(dut, task, CellParams(), 10, 0.1);
+    for (int task = 0; task < 20; ++task)
+      run_with_perfect_robot(dut, task, InventoryParams(), 10, 0.1);
     std::vector<double> ratio;
     const auto& log = dut.work_log();
     for (size_t i = 0; i + 1 < log.size(); ++i) {
@@ -239,8 +240,8 @@ TEST(SimulatedWorker, WorkLogIsOrderedAndMatchesTheWrist) {
   p.tremor = 0.0;
   SimulatedWorker dut(p, 17);
   int checked = 0;
-  run_with_perfect_robot(dut, 0, CellParams(), 10.0, 1.0 / 30.0,
-                         [&](const SimulatedWorker& w, const Cell&) {
+  run_with_perfect_robot(dut, 0, InventoryParams(), 10.0, 1.0 / 30.0,
+                         [&](const SimulatedWorker& w, const Inventory&) {
                            const WorkerTruth t = w.truth();
                            if (!t.current_station) return;
                            const double d =
@@ -268,8 +269,8 @@ TEST(SimulatedWorker, SkeletonIsABodyWithConstantBonesAndTheWristAtIndex4) {
   int frames = 0;
   double max_speed = 0.0;
   Eigen::Vector3d last = Eigen::Vector3d::Constant(std::nan(""));
-  run_with_perfect_robot(dut, 9, CellParams(), 10.0, 1.0 / 30.0,
-                         [&](const SimulatedWorker& w, const Cell&) {
+  run_with_perfect_robot(dut, 9, InventoryParams(), 10.0, 1.0 / 30.0,
+                         [&](const SimulatedWorker& w, const Inventory&) {
                            const SkeletonFrame f = w.skeleton(w.utime());
                            ASSERT_TRUE(f.position.allFinite());
                            ASSERT_TRUE((f.confidence.array() >= 0).all());
@@ -309,7 +310,7 @@ TEST(SimulatedWorker, CameraNoiseHasTheProfileSd) {
   SimulatedWorker noisy(p, 2);
   p.wrist_noise = 0.0;
   SimulatedWorker clean(p, 2);
-  Cell c1, c2;
+  Inventory c1, c2;
   noisy.begin_task(0, c1, 0);
   clean.begin_task(0, c2, 0);
   double sum2 = 0.0;
@@ -329,11 +330,11 @@ TEST(SimulatedWorker, DropoutsGiveNanAndZeroConfidence) {
   WorkerProfile p = profile("average");
   p.dropout_rate = 0.25;
   SimulatedWorker dut(p, 2);
-  Cell cell;
-  dut.begin_task(0, cell, 0);
+  Inventory inventory;
+  dut.begin_task(0, inventory, 0);
   int lost = 0;
   for (int i = 0; i < 2000; ++i) {
-    dut.step(1.0 / 30.0, cell);
+    dut.step(1.0 / 30.0, inventory);
     const SkeletonFrame f = dut.skeleton(dut.utime());
     if (std::isnan(f.position(kRightWristIndex, 0))) {
       ++lost;
@@ -351,8 +352,8 @@ TEST(SimulatedWorker, SmallSktWorkerDriftsAfterTheDemonstrations) {
     int n = 0;
     for (int seed = 0; seed < 10; ++seed) {
       SimulatedWorker dut(p, seed);
-      Cell cell;
-      dut.begin_task(task, cell, 0);
+      Inventory inventory;
+      dut.begin_task(task, inventory, 0);
       for (Station s : {Station::kWs1, Station::kWs2, Station::kWs3, Station::kWs4}) {
         sum += (dut.work_position(s) - CellLayout().position(s)).head<2>().norm();
         ++n;
@@ -371,8 +372,8 @@ TEST(SimulatedWorker, SmallSktWorkerDriftsAfterTheDemonstrations) {
 int false_access_frames(const WorkerProfile& p, uint64_t seed, double radius) {
   SimulatedWorker dut(p, seed);
   int n = 0;
-  run_with_perfect_robot(dut, 0, CellParams(), 10.0, 1.0 / 30.0,
-                         [&](const SimulatedWorker& w, const Cell&) {
+  run_with_perfect_robot(dut, 0, InventoryParams(), 10.0, 1.0 / 30.0,
+                         [&](const SimulatedWorker& w, const Inventory&) {
                            const WorkerTruth t = w.truth();
                            for (Station s : {Station::kWs1, Station::kWs2, Station::kWs3,
                                              Station::kWs4}) {
@@ -423,7 +424,7 @@ TEST(SimulatedWorker, NoticeFollowsTheProfile) {
 
 TEST(SimulatedWorker, NoticeDoesNotChangeTheMotion) {
   SimulatedWorker a(profile("average"), 3), b(profile("average"), 3);
-  Cell ca, cb;
+  Inventory ca, cb;
   a.begin_task(0, ca, 0);
   b.begin_task(0, cb, 0);
   for (int i = 0; i < 900; ++i) {
@@ -436,13 +437,13 @@ TEST(SimulatedWorker, NoticeDoesNotChangeTheMotion) {
 
 TEST(SimulatedWorker, BadInputIsAnInputError) {
   SimulatedWorker dut(profile("average"), 1);
-  Cell cell;
-  EXPECT_THROW(dut.step(0.1, cell), InputError);  // before begin_task
-  EXPECT_THROW(dut.begin_task(-1, cell, 0), InputError);
-  dut.begin_task(0, cell, 0);
-  EXPECT_THROW(dut.step(std::nan(""), cell), InputError);
-  EXPECT_THROW(dut.step(-0.1, cell), InputError);
-  EXPECT_THROW(dut.step(0.0, cell), InputError);
+  Inventory inventory;
+  EXPECT_THROW(dut.step(0.1, inventory), InputError);  // before begin_task
+  EXPECT_THROW(dut.begin_task(-1, inventory, 0), InputError);
+  dut.begin_task(0, inventory, 0);
+  EXPECT_THROW(dut.step(std::nan(""), inventory), InputError);
+  EXPECT_THROW(dut.step(-0.1, inventory), InputError);
+  EXPECT_THROW(dut.step(0.0, inventory), InputError);
   WorkerProfile bad = profile("average");
   bad.hand_speed = -1.0;
   EXPECT_THROW(SimulatedWorker(bad, 1), ModelError);

@@ -1,4 +1,4 @@
-#include "sim/cell.h"
+#include "sim/inventory.h"
 
 #include <algorithm>
 #include <cmath>
@@ -19,7 +19,7 @@ void require(bool ok, const char* key, double value, const std::string& rule) {
 
 }  // namespace
 
-void CellParams::validate() const {
+void InventoryParams::validate() const {
   require(small_size > 0, "small_size", small_size, "use a block count > 0");
   require(large_size > small_size, "large_size", large_size,
           "use more blocks than small_size (WS3 and WS4 tell them apart by size)");
@@ -44,9 +44,9 @@ void CellParams::validate() const {
   require(time_limit > 0.0, "time_limit", time_limit, "use a positive duration [s]");
 }
 
-std::string CellParams::to_string() const {
+std::string InventoryParams::to_string() const {
   std::ostringstream os;
-  os << "CellParams(small_size=" << small_size << ", large_size=" << large_size
+  os << "InventoryParams(small_size=" << small_size << ", large_size=" << large_size
      << ", small_count=" << small_count << ", large_count=" << large_count
      << ", initial_blocks=" << initial_blocks << ", initial_containers=" << initial_containers
      << ", block_capacity=" << block_capacity << ", container_capacity=" << container_capacity
@@ -85,7 +85,7 @@ double achievement_rate(int assemblies_made, int stored, int assemblies_total) {
   return static_cast<double>(assemblies_made + stored) / (2.0 * assemblies_total);
 }
 
-Cell::Cell(const CellParams& params, int64_t start_utime)
+Inventory::Inventory(const InventoryParams& params, int64_t start_utime)
     : params_(params), start_utime_(start_utime) {
   params_.validate();
   blocks_ws1_ = params_.initial_blocks;
@@ -95,13 +95,13 @@ Cell::Cell(const CellParams& params, int64_t start_utime)
       std::max(0, params_.assemblies_total() - params_.initial_containers);
 }
 
-bool Cell::timed_out(int64_t utime) const {
+bool Inventory::timed_out(int64_t utime) const {
   return static_cast<double>(utime - start_utime_) >= params_.time_limit * 1e6;
 }
 
-CellState Cell::state(int64_t utime) const {
+CellState Inventory::state(int64_t utime) const {
   if (utime < start_utime_) {
-    throw InputError("Cell::state: utime " + std::to_string(utime) +
+    throw InputError("Inventory::state: utime " + std::to_string(utime) +
                      " us is before the task start " + std::to_string(start_utime_) +
                      " us: pass a time at or after the start");
   }
@@ -119,22 +119,22 @@ CellState Cell::state(int64_t utime) const {
   return s;
 }
 
-int Cell::blocks_still_needed() const {
+int Inventory::blocks_still_needed() const {
   return (params_.small_count - collected_small_) * params_.small_size +
          (params_.large_count - collected_large_) * params_.large_size;
 }
 
-int Cell::containers_still_needed() const {
+int Inventory::containers_still_needed() const {
   return params_.assemblies_total() - collected_small_ - collected_large_;
 }
 
-int Cell::products(Station s) const {
+int Inventory::products(Station s) const {
   if (s == Station::kWs3) return products_ws3_;
   if (s == Station::kWs4) return products_ws4_;
   return 0;
 }
 
-bool Cell::possible(Task task) const {
+bool Inventory::possible(Task task) const {
   switch (task) {
     case Task::kWait:
       return true;
@@ -155,14 +155,14 @@ bool Cell::possible(Task task) const {
 }
 
 // paper 000 §VI.A: the robot's four tasks, each needed twice in one task.
-bool Cell::useful(Task task) const {
+bool Inventory::useful(Task task) const {
   if (task == Task::kWait || !possible(task)) return false;
   if (task == Task::kRefillBlocks) return blocks_ws1_ < blocks_still_needed();
   if (task == Task::kSupplyContainer) return containers_ws1_ < containers_still_needed();
   return true;
 }
 
-std::vector<Task> Cell::useful_tasks() const {
+std::vector<Task> Inventory::useful_tasks() const {
   std::vector<Task> out;
   for (int n = 1; n <= kNumTasks; ++n) {
     if (useful(static_cast<Task>(n))) out.push_back(static_cast<Task>(n));
@@ -170,7 +170,7 @@ std::vector<Task> Cell::useful_tasks() const {
   return out;
 }
 
-bool Cell::apply(Task task) {
+bool Inventory::apply(Task task) {
   if (!possible(task)) return false;
   switch (task) {
     case Task::kWait:
@@ -199,7 +199,7 @@ bool Cell::apply(Task task) {
   return true;
 }
 
-void Cell::check_size(int size) const {
+void Inventory::check_size(int size) const {
   if (size != params_.small_size && size != params_.large_size) {
     throw InputError("assembly size " + std::to_string(size) + " is neither " +
                      std::to_string(params_.small_size) + " nor " +
@@ -207,19 +207,19 @@ void Cell::check_size(int size) const {
   }
 }
 
-Station Cell::product_station(int size) const {
+Station Inventory::product_station(int size) const {
   check_size(size);
   return size == params_.small_size ? Station::kWs3 : Station::kWs4;
 }
 
-bool Cell::can_collect(int size) const {
+bool Inventory::can_collect(int size) const {
   check_size(size);
   return blocks_ws1_ >= size && containers_ws1_ >= 1;
 }
 
-void Cell::collect(int size) {
+void Inventory::collect(int size) {
   if (!can_collect(size)) {
-    throw ModelError("Cell::collect(" + std::to_string(size) + "): WS1 has " +
+    throw ModelError("Inventory::collect(" + std::to_string(size) + "): WS1 has " +
                      std::to_string(blocks_ws1_) + " blocks and " +
                      std::to_string(containers_ws1_) +
                      " containers; wait for can_collect() before collecting");
@@ -227,7 +227,7 @@ void Cell::collect(int size) {
   const bool small = size == params_.small_size;
   if ((small ? collected_small_ : collected_large_) >=
       (small ? params_.small_count : params_.large_count)) {
-    throw ModelError("Cell::collect(" + std::to_string(size) +
+    throw ModelError("Inventory::collect(" + std::to_string(size) +
                      "): all assemblies of that size are already collected");
   }
   blocks_ws1_ -= size;
@@ -235,28 +235,28 @@ void Cell::collect(int size) {
   (small ? collected_small_ : collected_large_) += 1;
 }
 
-void Cell::finish_assembly(int size) {
+void Inventory::finish_assembly(int size) {
   check_size(size);
   const bool small = size == params_.small_size;
   if ((small ? made_small_ : made_large_) >= (small ? collected_small_ : collected_large_)) {
-    throw ModelError("Cell::finish_assembly(" + std::to_string(size) +
+    throw ModelError("Inventory::finish_assembly(" + std::to_string(size) +
                      "): no collected blocks for it; collect() first");
   }
   (small ? made_small_ : made_large_) += 1;
 }
 
-bool Cell::can_place(int size) const {
+bool Inventory::can_place(int size) const {
   return products(product_station(size)) < params_.product_capacity;
 }
 
-void Cell::place(int size) {
+void Inventory::place(int size) {
   const bool small = size == params_.small_size;
   if (!can_place(size)) {
-    throw ModelError(std::string("Cell::place: ") + (small ? "WS3" : "WS4") +
+    throw ModelError(std::string("Inventory::place: ") + (small ? "WS3" : "WS4") +
                      " is full; wait for can_place() (the robot retrieves products)");
   }
   if ((small ? placed_small_ : placed_large_) >= (small ? made_small_ : made_large_)) {
-    throw ModelError("Cell::place(" + std::to_string(size) +
+    throw ModelError("Inventory::place(" + std::to_string(size) +
                      "): no finished product of that size; finish_assembly() first");
   }
   (small ? placed_small_ : placed_large_) += 1;

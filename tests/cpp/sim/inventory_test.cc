@@ -1,4 +1,4 @@
-#include "sim/cell.h"
+#include "sim/inventory.h"
 
 #include <gtest/gtest.h>
 
@@ -27,8 +27,8 @@ TEST(AchievementRate, RejectsImpossibleCounts) {
   EXPECT_THROW(achievement_rate(0, 0, 0), InputError);
 }
 
-TEST(Cell, InitialStockAndUsefulTasks) {
-  Cell dut;
+TEST(Inventory, InitialStockAndUsefulTasks) {
+  Inventory dut;
   const CellState s = dut.state(0);
   EXPECT_EQ(s.blocks_ws1, 20);
   EXPECT_EQ(s.containers_ws1, 2);
@@ -44,8 +44,8 @@ TEST(Cell, InitialStockAndUsefulTasks) {
   EXPECT_EQ(dut.blocks_ws1(), 20);
 }
 
-TEST(Cell, OneAssemblyThroughTheCell) {
-  Cell dut;
+TEST(Inventory, OneAssemblyThroughTheCell) {
+  Inventory dut;
   ASSERT_TRUE(dut.can_collect(13));
   dut.collect(13);
   EXPECT_EQ(dut.blocks_ws1(), 7);
@@ -70,8 +70,8 @@ TEST(Cell, OneAssemblyThroughTheCell) {
   EXPECT_DOUBLE_EQ(dut.state(2).achievement_rate, 2.0 / 8.0);
 }
 
-TEST(Cell, WorkerStepsOutOfOrderAreModelErrors) {
-  Cell dut;
+TEST(Inventory, WorkerStepsOutOfOrderAreModelErrors) {
+  Inventory dut;
   EXPECT_THROW(dut.finish_assembly(7), ModelError);  // nothing collected
   EXPECT_THROW(dut.place(7), ModelError);            // nothing made
   EXPECT_THROW(dut.can_collect(8), InputError);      // no such assembly size
@@ -82,16 +82,16 @@ TEST(Cell, WorkerStepsOutOfOrderAreModelErrors) {
   EXPECT_THROW(dut.state(-1), InputError);
 }
 
-TEST(Cell, TimeLimitFinishesTheTask) {
-  CellParams p;
+TEST(Inventory, TimeLimitFinishesTheTask) {
+  InventoryParams p;
   p.time_limit = 300.0;
-  Cell dut(p, 1'000'000);
+  Inventory dut(p, 1'000'000);
   EXPECT_FALSE(dut.state(1'000'000 + 299'999'999).finished);
   EXPECT_TRUE(dut.state(1'000'000 + 300'000'000).finished);
 }
 
-TEST(CellParams, ValidateNamesTheField) {
-  CellParams p;
+TEST(InventoryParams, ValidateNamesTheField) {
+  InventoryParams p;
   p.large_size = 5;
   try {
     p.validate();
@@ -99,10 +99,10 @@ TEST(CellParams, ValidateNamesTheField) {
   } catch (const ModelError& e) {
     EXPECT_NE(std::string(e.what()).find("large_size"), std::string::npos) << e.what();
   }
-  p = CellParams();
+  p = InventoryParams();
   p.initial_blocks = 25;
-  EXPECT_THROW(Cell{p}, ModelError);
-  p = CellParams();
+  EXPECT_THROW(Inventory{p}, ModelError);
+  p = InventoryParams();
   p.time_limit = std::nan("");
   EXPECT_THROW(p.validate(), ModelError);
 }
@@ -110,13 +110,13 @@ TEST(CellParams, ValidateNamesTheField) {
 // Every assembly order with a robot that does each useful task as soon as it can, and one
 // that delays: the robot ends up doing each of its four tasks exactly twice (§VI.A), and
 // no order reaches a state where the worker waits for a task that is impossible.
-TEST(Cell, EveryOrderNeedsEachRobotTaskTwiceAndNeverDeadlocks) {
+TEST(Inventory, EveryOrderNeedsEachRobotTaskTwiceAndNeverDeadlocks) {
   std::vector<int> order{7, 7, 13, 13};
   std::sort(order.begin(), order.end());
   int orders = 0;
   do {
     for (bool eager : {true, false}) {
-      Cell dut;
+      Inventory dut;
       std::array<int, kNumTasks + 1> done{};
       auto robot = [&](bool all) {
         for (Task t : dut.useful_tasks()) {

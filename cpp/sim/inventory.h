@@ -7,7 +7,7 @@
 /// robot refills blocks and empty containers at WS1 and retrieves products from WS3 and
 /// WS4 to Storage.
 ///
-/// Initial stock (the default CellParams), chosen so that the robot has to do each of its
+/// Initial stock (the default InventoryParams), chosen so that the robot has to do each of its
 /// four tasks exactly twice, as §VI.A says: WS1 starts with 20 blocks (capacity 20) and 2
 /// empty containers (capacity 2); Storage holds the other 20 blocks and 2 containers; a
 /// refill brings 10 blocks and is possible only when the 10 fit (WS1 holds <= 10), a
@@ -24,7 +24,7 @@
 namespace hrc::sim {
 
 /// Stock, capacities and goal of the task. Plain parameters; validate() checks them.
-struct CellParams : StockCapacities {
+struct InventoryParams : StockCapacities {
   int small_size = 7;        ///< blocks in a small assembly (goes to WS3)
   int large_size = 13;       ///< blocks in a large assembly (goes to WS4)
   int small_count = 2;       ///< small assemblies per task
@@ -43,7 +43,7 @@ struct CellParams : StockCapacities {
   int blocks_needed() const { return small_count * small_size + large_count * large_size; }
 };
 
-/// Cell inventory and progress; the fields of lcmtypes/hrc/cell_state_t.lcm.
+/// The cell's inventory and progress; the fields of lcmtypes/hrc/cell_state_t.lcm.
 struct CellState {
   int64_t utime = 0;          ///< [us]
   int blocks_ws1 = 0;         ///< blocks available at WS1
@@ -65,12 +65,12 @@ double achievement_rate(int assemblies_made, int stored, int assemblies_total);
 
 /// The cell's inventory during one task. Deterministic: no randomness, no clock; time
 /// enters only as the utime given to state().
-class Cell {
+class Inventory {
  public:
   /// A fresh task that starts at `start_utime` [us]; throws ModelError for bad params.
-  explicit Cell(const CellParams& params = CellParams(), int64_t start_utime = 0);
+  explicit Inventory(const InventoryParams& params = InventoryParams(), int64_t start_utime = 0);
 
-  const CellParams& params() const { return params_; }
+  const InventoryParams& params() const { return params_; }
   int64_t start_utime() const { return start_utime_; }
 
   /// Snapshot at `utime` [us]; `finished` once all products are stored or the time
@@ -127,7 +127,7 @@ class Cell {
  private:
   void check_size(int size) const;
 
-  CellParams params_;
+  InventoryParams params_;
   int64_t start_utime_;
   int blocks_ws1_;
   int containers_ws1_;

@@ -4,7 +4,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
-#include "model/cell_model.h"
+#include "model/bundle.h"
 #include "runs/run.h"
 
 namespace py = pybind11;
@@ -151,7 +151,7 @@ void init_runtime(py::module_ m) {
            py::arg("next"))
       .def("__repr__", &CellModel::to_string);
 
-  m.attr("CELL_MODEL_SCHEMA_VERSION") = kCellModelSchemaVersion;
+  m.attr("CELL_MODEL_SCHEMA_VERSION") = kSchemaVersion;
   m.def("load_cell_model", &load_cell_model, py::arg("dir"),
         "Read DIR/cell_model.json; ModelError names a bad field.");
   m.def("parse_cell_model", &parse_cell_model, py::arg("json_text"));

@@ -14,7 +14,7 @@
 
 #include "bus/component.h"
 #include "estimation/task_process.h"
-#include "model/cell_model.h"
+#include "model/bundle.h"
 #include "skt/access_tracker.h"
 
 namespace hrc::cell {

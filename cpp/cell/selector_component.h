@@ -17,7 +17,7 @@
 
 #include "bus/component.h"
 #include "cell/robot_link.h"
-#include "model/cell_model.h"
+#include "model/bundle.h"
 #include "selection/selector.h"
 
 namespace hrc::cell {

@@ -22,7 +22,7 @@
 #include "cell/perception.h"
 #include "cell/robot_component.h"
 #include "cell/selector_component.h"
-#include "model/cell_model.h"
+#include "model/bundle.h"
 #include "world/world.h"
 
 namespace hrc::runs {

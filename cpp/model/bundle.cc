@@ -1,4 +1,4 @@
-#include "model/cell_model.h"
+#include "model/bundle.h"
 
 #include <Eigen/Eigenvalues>
 #include <cmath>
@@ -94,10 +94,10 @@ double CellModel::count(int prev, int cur, int cls, int next) const {
 
 void CellModel::validate() const {
   const int k = num_skts();
-  if (schema_version > kCellModelSchemaVersion) {
+  if (schema_version > kSchemaVersion) {
     fail("schema_version", "is " + std::to_string(schema_version) +
                                ", newer than this reader's " +
-                               std::to_string(kCellModelSchemaVersion) + ": upgrade hrc");
+                               std::to_string(kSchemaVersion) + ": upgrade hrc");
   }
   if (k == 0) fail("skts", "must hold at least one SKT");
   for (int i = 0; i < k; ++i) {
@@ -163,10 +163,10 @@ CellModel parse_cell_model(const std::string& json_text) {
   const auto& ver = need(j, "schema_version", "");
   if (!ver.is_number_integer()) fail("schema_version", "must be an integer");
   m.schema_version = ver.get<int>();
-  if (m.schema_version > kCellModelSchemaVersion) {
+  if (m.schema_version > kSchemaVersion) {
     fail("schema_version", "is " + std::to_string(m.schema_version) +
                                ", newer than this reader's " +
-                               std::to_string(kCellModelSchemaVersion) + ": upgrade hrc");
+                               std::to_string(kSchemaVersion) + ": upgrade hrc");
   }
   if (m.schema_version < 1) fail("schema_version", "must be >= 1");
   if (j.contains("hrc_version") && j["hrc_version"].is_string()) {

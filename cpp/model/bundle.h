@@ -13,7 +13,7 @@
 namespace hrc::model {
 
 /// The newest cell_model.json schema this reader understands.
-inline constexpr int kCellModelSchemaVersion = 1;
+inline constexpr int kSchemaVersion = 1;
 
 /// One Spatial-Knowledge-Tag: a 3D Gaussian ellipsoid (paper 000 §III.B).
 struct SktModel {
@@ -34,7 +34,7 @@ struct WorkTimeHmm {
 
 /// The contents of cell_model.json.
 struct CellModel {
-  int schema_version = kCellModelSchemaVersion;
+  int schema_version = kSchemaVersion;
   std::string hrc_version;
   std::vector<SktModel> skts;
   double hysteresis = 0.15;  ///< tracker.hysteresis: exit radius = (1 + h) * access [-]
@@ -60,7 +60,7 @@ struct CellModel {
 };
 
 /// Reads DIR/cell_model.json. Throws ModelError naming the missing, mistyped, misshapen
-/// or out-of-range field, or a schema_version newer than kCellModelSchemaVersion; and
+/// or out-of-range field, or a schema_version newer than kSchemaVersion; and
 /// InputError if the file cannot be read.
 CellModel load_cell_model(const std::string& dir);
 

@@ -1,5 +1,5 @@
 // load_cell_model: a known bundle read back field by field; every malformed field named.
-#include "model/cell_model.h"
+#include "model/bundle.h"
 
 #include <gtest/gtest.h>
 
@@ -98,7 +98,7 @@ TEST(CellModelTest, MissingDirectoryIsAnInputError) {
 
 TEST(CellModelTest, NewerSchemaIsRejected) {
   auto j = valid_model();
-  j["schema_version"] = kCellModelSchemaVersion + 1;
+  j["schema_version"] = kSchemaVersion + 1;
   const auto msg = expect_model_error(j);
   EXPECT_NE(msg.find("schema_version"), std::string::npos);
   EXPECT_NE(msg.find("newer"), std::string::npos);

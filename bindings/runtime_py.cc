@@ -152,6 +152,17 @@ void init_runtime(py::module_ m) {
       .def("__repr__", &CellModel::to_string);
 
   m.attr("CELL_MODEL_SCHEMA_VERSION") = kSchemaVersion;
+  // The bus's channel names (cpp/bus/bus.h), the one list Python reads them from.
+  m.attr("CHANNEL_SKELETON") = kChannelSkeleton;
+  m.attr("CHANNEL_ACCESS") = kChannelAccess;
+  m.attr("CHANNEL_TASK_ESTIMATE") = kChannelTaskEstimate;
+  m.attr("CHANNEL_DECISION") = kChannelDecision;
+  m.attr("CHANNEL_ROBOT_CMD") = kChannelRobotCmd;
+  m.attr("CHANNEL_ROBOT_STATE") = kChannelRobotState;
+  m.attr("CHANNEL_CELL") = kChannelCell;
+  m.attr("CHANNEL_FEEDBACK") = kChannelFeedback;
+  m.attr("CHANNEL_SIM_CLOCK") = kChannelSimClock;
+  m.attr("CHANNEL_SIM_ACK") = kChannelSimAck;
   m.def("load_cell_model", &load_cell_model, py::arg("dir"),
         "Read DIR/cell_model.json; ModelError names a bad field.");
   m.def("parse_cell_model", &parse_cell_model, py::arg("json_text"));

@@ -75,8 +75,8 @@ WorkerProfile profile_from_dict(const py::dict& d) {
 }
 
 py::tuple frame_arrays(const sim::SkeletonFrame& f) {
-  py::array_t<double> pos({sim::kNumSkeletonJoints, 3});
-  py::array_t<float> conf(sim::kNumSkeletonJoints);
+  py::array_t<double> pos({kNumSkeletonJoints, 3});
+  py::array_t<float> conf(kNumSkeletonJoints);
   std::copy(f.position.data(), f.position.data() + f.position.size(), pos.mutable_data());
   std::copy(f.confidence.data(), f.confidence.data() + f.confidence.size(),
             conf.mutable_data());
@@ -86,11 +86,13 @@ py::tuple frame_arrays(const sim::SkeletonFrame& f) {
 }  // namespace
 
 void init_sim(py::module_ m) {
-  m.attr("NUM_JOINTS") = sim::kNumSkeletonJoints;
-  m.attr("RIGHT_WRIST") = sim::kRightWristIndex;
+  m.attr("NUM_JOINTS") = kNumSkeletonJoints;
+  m.attr("RIGHT_WRIST") = kRightWristIndex;
+  m.attr("RIGHT_ELBOW") = kRightElbowIndex;
+  m.attr("RIGHT_SHOULDER") = kRightShoulderIndex;
   {
     py::list names;
-    for (int j = 0; j < sim::kNumSkeletonJoints; ++j) names.append(sim::joint_name(j));
+    for (int j = 0; j < kNumSkeletonJoints; ++j) names.append(sim::joint_name(j));
     m.attr("JOINT_NAMES") = names;
     py::list bones;
     for (const auto& b : sim::skeleton_bones()) bones.append(py::make_tuple(b[0], b[1]));
@@ -317,8 +319,8 @@ void init_sim(py::module_ m) {
           [](SimulatedWorker& w, Inventory& cell, int frames, double dt) {
             if (frames < 0) throw InputError("record: frames must be >= 0");
             py::array_t<int64_t> ut(frames);
-            py::array_t<double> pos({frames, sim::kNumSkeletonJoints, 3});
-            py::array_t<float> conf({frames, sim::kNumSkeletonJoints});
+            py::array_t<double> pos({frames, kNumSkeletonJoints, 3});
+            py::array_t<float> conf({frames, kNumSkeletonJoints});
             int64_t* u = ut.mutable_data();
             double* p = pos.mutable_data();
             float* c = conf.mutable_data();

@@ -3,10 +3,9 @@
 #include <cmath>
 #include <iostream>
 
+#include "common/skeleton.h"
+
 namespace hrc::cell {
-namespace {
-constexpr int kRightWrist = 4;  // COCO-18 (skeleton_t)
-}
 
 skt::AccessTracker make_access_tracker(const model::CellModel& model) {
   std::vector<skt::Skt> skts;
@@ -57,7 +56,7 @@ void AccessRecognizer::on_tick(int64_t utime) {
     inbox_.pop_front();
     ++counts_.frames;
     if (s.person_id != 0) continue;
-    if (s.num_joints <= kRightWrist ||
+    if (s.num_joints <= kRightWristIndex ||
         static_cast<int>(s.position.size()) != s.num_joints) {
       ++counts_.malformed;
       continue;
@@ -77,7 +76,7 @@ void AccessRecognizer::on_tick(int64_t utime) {
     }
     has_last_ = true;
     last_utime_ = s.utime;
-    const auto& w = s.position[kRightWrist];
+    const auto& w = s.position[kRightWristIndex];
     const Eigen::Vector3d wrist(w[0], w[1], w[2]);
     if (!wrist.allFinite()) {
       ++counts_.nan_wrist;

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "common/skeleton.h"
+
 namespace hrc::cell {
 namespace {
 
@@ -75,7 +77,7 @@ void RobotComponent::on_start(bus::Bus& bus, int64_t utime) {
 
 void RobotComponent::on_skeleton(const hrc::skeleton_t& s) {
   // paper 000 §III.A: joint 4 is the wrist the worker reaches with, joint 3 its elbow.
-  constexpr int kElbow = 3, kWrist = 4;
+  constexpr int kElbow = kRightElbowIndex, kWrist = kRightWristIndex;
   if (s.person_id != 0 || s.num_joints <= kWrist || s.position.size() <= kWrist ||
       s.confidence.size() <= kWrist) {
     return;

@@ -7,16 +7,9 @@
 #include <cstdint>
 #include <string>
 
-namespace hrc::sim {
+#include "common/skeleton.h"
 
-/// COCO-18 joints, in the order skeleton_t carries them.
-enum class Joint : int {
-  kNose = 0, kNeck, kRightShoulder, kRightElbow, kRightWrist, kLeftShoulder, kLeftElbow,
-  kLeftWrist, kRightHip, kRightKnee, kRightAnkle, kLeftHip, kLeftKnee, kLeftAnkle,
-  kRightEye, kLeftEye, kRightEar, kLeftEar
-};
-inline constexpr int kNumSkeletonJoints = 18;
-inline constexpr int kRightWristIndex = static_cast<int>(Joint::kRightWrist);  ///< 4
+namespace hrc::sim {
 
 /// Name of joint `index` ("nose", "neck", "r_shoulder", ...); throws InputError if not 0..17.
 const char* joint_name(int index);

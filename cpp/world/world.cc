@@ -148,10 +148,10 @@ void WorkerComponent::on_tick(int64_t utime) {
     m.utime = f.utime;
     m.frame = frame_counter_++;
     m.person_id = 0;
-    m.num_joints = sim::kNumSkeletonJoints;
-    m.position.resize(sim::kNumSkeletonJoints);
-    m.confidence.resize(sim::kNumSkeletonJoints);
-    for (int j = 0; j < sim::kNumSkeletonJoints; ++j) {
+    m.num_joints = kNumSkeletonJoints;
+    m.position.resize(kNumSkeletonJoints);
+    m.confidence.resize(kNumSkeletonJoints);
+    for (int j = 0; j < kNumSkeletonJoints; ++j) {
       m.position[j] = {f.position(j, 0), f.position(j, 1), f.position(j, 2)};
       m.confidence[j] = f.confidence(j);
     }

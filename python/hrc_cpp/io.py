@@ -31,6 +31,8 @@ from pathlib import Path
 import numpy as np
 
 from hrc_cpp import InputError
+from hrc_cpp._core import runtime as _runtime
+from hrc_cpp._core import sim as _sim
 
 __all__ = [
     "COCO18_JOINTS",
@@ -67,7 +69,7 @@ COCO18_JOINTS: list[str] = [
     "left_ear",
 ]
 #: Index of the right wrist in :data:`COCO18_JOINTS`.
-RIGHT_WRIST: int = COCO18_JOINTS.index("right_wrist")
+RIGHT_WRIST: int = _sim.RIGHT_WRIST  # cpp/common/skeleton.h
 
 #: Default largest deviation from the 5-frame running median before a frame is a dropout [m].
 DEFAULT_SPIKE_M = 0.06
@@ -573,7 +575,7 @@ def read_csv(
 
 def read_lcm_log(
     path: str | Path,
-    channel: str = "HRC_SKELETON",
+    channel: str = _runtime.CHANNEL_SKELETON,
     *,
     person_id: int = 0,
     min_confidence: float = 0.3,

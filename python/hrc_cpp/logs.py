@@ -26,17 +26,18 @@ from typing import Any
 import numpy as np
 
 from hrc_cpp import InputError, lcmlog
+from hrc_cpp._core import runtime as _runtime
 
-# Channel names the runtime publishes on (DESIGN.md, data flow).
-SKELETON = "HRC_SKELETON"
-ACCESS = "HRC_ACCESS"
-TASK_ESTIMATE = "HRC_TASK_ESTIMATE"
-DECISION = "HRC_DECISION"
-ROBOT_CMD = "HRC_ROBOT_CMD"
-ROBOT_STATE = "HRC_ROBOT_STATE"
-FEEDBACK = "HRC_FEEDBACK"
-CELL = "HRC_CELL"
-SIM_CLOCK = "HRC_SIM_CLOCK"
+# Channel names the runtime publishes on (DESIGN.md, data flow), as cpp/bus/bus.h names them.
+SKELETON = _runtime.CHANNEL_SKELETON
+ACCESS = _runtime.CHANNEL_ACCESS
+TASK_ESTIMATE = _runtime.CHANNEL_TASK_ESTIMATE
+DECISION = _runtime.CHANNEL_DECISION
+ROBOT_CMD = _runtime.CHANNEL_ROBOT_CMD
+ROBOT_STATE = _runtime.CHANNEL_ROBOT_STATE
+FEEDBACK = _runtime.CHANNEL_FEEDBACK
+CELL = _runtime.CHANNEL_CELL
+SIM_CLOCK = _runtime.CHANNEL_SIM_CLOCK
 
 EXPORT_FORMATS = ("csv", "parquet")
 

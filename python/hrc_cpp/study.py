@@ -30,6 +30,7 @@ import lcm
 import numpy as np
 
 from hrc_cpp import InputError
+from hrc_cpp._core import sim as _sim
 
 # Work positions of the stations, cell frame [m] (cpp/common/cell.h CellLayout), and the
 # height above them the wrist works at.
@@ -40,8 +41,9 @@ STATIONS = {
     "WS4": (0.30, -0.05, 0.80),
 }
 WORK_HEIGHT = 0.06  # [m]
-NUM_JOINTS = 18  # COCO-18
-RIGHT_WRIST, RIGHT_ELBOW, RIGHT_SHOULDER = 4, 3, 2
+# COCO-18 joints of skeleton_t (cpp/common/skeleton.h).
+NUM_JOINTS = _sim.NUM_JOINTS
+RIGHT_WRIST, RIGHT_ELBOW, RIGHT_SHOULDER = _sim.RIGHT_WRIST, _sim.RIGHT_ELBOW, _sim.RIGHT_SHOULDER
 
 # SKT fitter settings for the simulated cell (paper 000 §III.B). The fitter's defaults suit
 # the real camera recordings (1 cm areas); the simulated worker scatters a station's visits
@@ -164,6 +166,7 @@ def write_skeleton_log(
 ) -> Path:
     """Write frames as ``skeleton_t`` on HRC_SKELETON, the way the camera bridge would:
     the right arm follows the wrist, joints a camera does not see are NaN, confidence 0."""
+    from hrc_cpp._core import runtime
     from hrc_cpp.msg import skeleton_t
 
     path = Path(path)
@@ -187,7 +190,7 @@ def write_skeleton_log(
                 conf[j] = 0.9
             s.position = pos
             s.confidence = conf
-            log.write_event(s.utime, "HRC_SKELETON", s.encode())
+            log.write_event(s.utime, runtime.CHANNEL_SKELETON, s.encode())
     finally:
         log.close()
     return path
@@ -200,6 +203,7 @@ def write_access_log(
 ) -> Path:
     """Write a work log as HRC_ACCESS enter / exit events (after the skeleton frames of
     ``skeleton_log`` if given), so the timeline and lcm-spy show it."""
+    from hrc_cpp._core import runtime
     from hrc_cpp.msg import access_event_t
 
     events = []
@@ -215,7 +219,7 @@ def write_access_log(
             e.duration_s = end - start if kind == access_event_t.EXIT else 0.0
             e.position = [math.nan] * 3
             e.mahalanobis = math.nan
-            events.append((e.utime, "HRC_ACCESS", e.encode()))
+            events.append((e.utime, runtime.CHANNEL_ACCESS, e.encode()))
     events.sort(key=lambda x: x[0])
     path = Path(path)
     out = lcm.EventLog(str(path), "w", overwrite=True)

@@ -27,9 +27,10 @@ import numpy as np
 import tomllib
 
 from hrc_cpp import InputError
+from hrc_cpp._core import runtime as _runtime
 from hrc_cpp.io import COCO18_JOINTS
 
-CHANNEL = "HRC_SKELETON"
+CHANNEL = _runtime.CHANNEL_SKELETON
 NUM_JOINTS = len(COCO18_JOINTS)  # 18
 #: BODY_25 keypoint index of each COCO-18 joint (BODY_25 adds MidHip = 8 and the feet 19-24).
 BODY25_TO_COCO18 = (0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18)

@@ -47,6 +47,7 @@ from typing import Any
 import tomllib
 
 from hrc_cpp import ModelError
+from hrc_cpp._core import sim as _sim
 
 MODES = ("operator", "rule_based", "training", "after_learning")
 LEARNING_MODES = ("training", "after_learning")
@@ -56,62 +57,6 @@ MAX_TASKS_PER_PHASE = 1000
 MAX_TASK_TIME_LIMIT_S = 24 * 3600.0
 #: Largest run configuration read [bytes]; /dev/zero is not one.
 MAX_CONFIG_BYTES = 1 << 20
-
-# The sim's shipped profiles and their keys (cpp/sim/profile.h). Used when the sim binding
-# is not in this build; the bound list wins when it is (tests check the two agree).
-SHIPPED_PROFILES = (
-    "average",
-    "careless",
-    "close_skts",
-    "fast_reach",
-    "late_error",
-    "skilled",
-    "slow",
-    "small_skt",
-)
-_LOGNORMALS = (
-    "dwell_ws1",
-    "dwell_ws2_small",
-    "dwell_ws2_large",
-    "dwell_place",
-    "error_dwell_fraction",
-    "pass_over_linger",
-    "neighbour_rest",
-    "notice_delay",
-    "revise_delay",
-)
-PROFILE_KEYS = tuple(
-    sorted(
-        [
-            "hand_speed",
-            "reach_time_min",
-            "reach_jitter",
-            "lift_height",
-            "tremor",
-            "wrist_noise",
-            "dropout_rate",
-            "station_offset",
-            "visit_scatter",
-            "demo_tasks",
-            "drift_per_task",
-            "drift_max",
-            "scatter_after_demo",
-            "error_rate",
-            "error_leave_distance",
-            "pass_over_prob",
-            "pass_over_radius",
-            "neighbour_rest_prob",
-            "notice_prob",
-            "wait_patience_s",
-            "idle_patience_s",
-            "mistype_prob",
-            "revise_prob",
-            "answer_prob",
-        ]
-        + [f"{n}.{p}" for n in _LOGNORMALS for p in ("median", "spread")]
-    )
-)
-
 
 #: A profile name: one plain file-name component (logs go to OUT/NAME/), 1-64 characters.
 PROFILE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
@@ -132,28 +77,14 @@ class ConfigError(ModelError):
     """A run configuration that cannot be used; the message names file, key and fix."""
 
 
-def _sim() -> Any | None:
-    try:
-        from hrc_cpp._core import sim
-    except ImportError:
-        return None
-    return sim if hasattr(sim, "profiles") else None
-
-
 def shipped_profiles() -> tuple[str, ...]:
-    """Names of the simulated-worker profiles hrc ships, sorted."""
-    sim = _sim()
-    if sim is None:
-        return SHIPPED_PROFILES
-    return tuple(sorted(sim.profiles()))
+    """Names of the simulated-worker profiles hrc ships, sorted (cpp/sim/profile.h)."""
+    return tuple(sorted(_sim.profiles()))
 
 
 def profile_keys() -> tuple[str, ...]:
     """The numeric fields a profile table may override (dotted for lognormals)."""
-    sim = _sim()
-    if sim is None:
-        return PROFILE_KEYS
-    any_profile = next(iter(sim.profiles().values()))
+    any_profile = next(iter(_sim.profiles().values()))
     return tuple(sorted(any_profile.to_map()))
 
 
@@ -357,12 +288,10 @@ def _profile(
             raise _fail(source, f"{key}.{k}", f"must be a finite number, got {v!r}")
         overrides[k] = float(v)
     spec = ProfileSpec(name=name, base=base, overrides=overrides)
-    sim = _sim()
-    if sim is not None and hasattr(sim, "parse_profile"):
-        try:
-            sim.parse_profile(spec.as_kv())
-        except ValueError as e:  # InputError / ModelError from the C++ validate()
-            raise _fail(source, key, str(e)) from e
+    try:
+        _sim.parse_profile(spec.as_kv())
+    except ValueError as e:  # InputError / ModelError from the C++ validate()
+        raise _fail(source, key, str(e)) from e
     return spec
 
 

@@ -234,14 +234,21 @@ def test_task_seeds_distinct_and_fixed():
     assert cfg.task_seed(0, 0) != other.task_seed(0, 0)
 
 
-def test_shipped_profiles_match_sim_binding():
-    from hrc_cpp._core import sim
-
-    if not hasattr(sim, "profiles"):
-        pytest.skip("hrc_cpp._core.sim.profiles is not bound in this build")
-    assert set(sim.profiles()) == set(config.SHIPPED_PROFILES)
-    keys = set(next(iter(sim.profiles().values())).to_map())
-    assert keys == set(config.PROFILE_KEYS)
+def test_shipped_profiles_and_keys_are_the_sims():
+    # The names and fields of cpp/sim/profile.h, as config reads them from the binding.
+    assert config.shipped_profiles() == (
+        "average",
+        "careless",
+        "close_skts",
+        "fast_reach",
+        "late_error",
+        "skilled",
+        "slow",
+        "small_skt",
+    )
+    keys = config.profile_keys()
+    assert len(keys) == 24 + 2 * 9  # plain fields + (median, spread) of 9 lognormals
+    assert {"hand_speed", "answer_prob", "dwell_ws1.median", "revise_delay.spread"} <= set(keys)
 
 
 def test_random_unknown_keys_always_rejected():

@@ -139,9 +139,10 @@ void init_runtime(py::module_ m) {
       .def_readonly("schema_version", &CellModel::schema_version)
       .def_readonly("hrc_version", &CellModel::hrc_version)
       .def_readonly("skts", &CellModel::skts)
-      .def_readonly("hysteresis", &CellModel::hysteresis)
-      .def_readonly("min_dwell_s", &CellModel::min_dwell_s)
-      .def_readonly("max_gap_s", &CellModel::max_gap_s)
+      .def_property_readonly("hysteresis", [](const CellModel& c) { return c.tracker.hysteresis; })
+      .def_property_readonly("min_dwell_s",
+                             [](const CellModel& c) { return c.tracker.min_dwell_s; })
+      .def_property_readonly("max_gap_s", [](const CellModel& c) { return c.tracker.max_gap_s; })
       .def_readonly("work_time_edges", &CellModel::work_time_edges)
       .def_readonly("markov_num_classes", &CellModel::markov_num_classes)
       .def_readonly("markov_smoothing", &CellModel::markov_smoothing)

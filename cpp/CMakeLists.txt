@@ -27,7 +27,7 @@ hrc_area(sim        DEPS hrc::common)
 hrc_area(space      DEPS hrc::learning hrc::robot)
 hrc_area(bus        DEPS hrc::common hrc::lcmtypes)
 find_package(nlohmann_json 3 REQUIRED)  # Debian nlohmann-json3-dev: cell_model.json
-hrc_area(model      DEPS hrc::common nlohmann_json::nlohmann_json)
+hrc_area(model      DEPS hrc::common hrc::skt nlohmann_json::nlohmann_json)
 hrc_area(cell       DEPS hrc::bus hrc::model hrc::skt hrc::estimation hrc::selection hrc::robot)
 hrc_area(world      DEPS hrc::bus hrc::cell hrc::sim)
 hrc_area(runs       DEPS hrc::bus hrc::model hrc::cell hrc::world hrc::selection hrc::sim)

@@ -16,11 +16,7 @@ skt::AccessTracker make_access_tracker(const model::CellModel& model) {
     k.access_radius = s.access_radius;
     skts.push_back(k);
   }
-  skt::TrackerParams p;
-  p.hysteresis = model.hysteresis;
-  p.min_dwell_s = model.min_dwell_s;
-  p.max_gap_s = model.max_gap_s;
-  return skt::AccessTracker(skt::SktSet(std::move(skts)), p);
+  return skt::AccessTracker(skt::SktSet(std::move(skts)), model.tracker);
 }
 
 estimation::TaskProcessEstimator make_task_process_estimator(const model::CellModel& model) {

@@ -113,9 +113,9 @@ void CellModel::validate() const {
     }
     if (!(s.access_radius > 0.0)) fail(f + ".access_radius", "must be > 0");
   }
-  if (!(hysteresis >= 0.0)) fail("tracker.hysteresis", "must be >= 0");
-  if (!(min_dwell_s >= 0.0)) fail("tracker.min_dwell_s", "must be >= 0");
-  if (!(max_gap_s >= 0.0)) fail("tracker.max_gap_s", "must be >= 0");
+  if (!(tracker.hysteresis >= 0.0)) fail("tracker.hysteresis", "must be >= 0");
+  if (!(tracker.min_dwell_s >= 0.0)) fail("tracker.min_dwell_s", "must be >= 0");
+  if (!(tracker.max_gap_s >= 0.0)) fail("tracker.max_gap_s", "must be >= 0");
   if (static_cast<int>(work_time_edges.size()) != k) {
     fail("work_time.edges", "must have one row per SKT (" + std::to_string(k) + ")");
   }
@@ -188,9 +188,10 @@ CellModel parse_cell_model(const std::string& json_text) {
   const int k = m.num_skts();
 
   const auto& tr = need(j, "tracker", "");
-  m.hysteresis = number_min(need(tr, "hysteresis", "tracker."), "tracker.hysteresis", 0.0);
-  m.min_dwell_s = number_min(need(tr, "min_dwell_s", "tracker."), "tracker.min_dwell_s", 0.0);
-  m.max_gap_s = number_min(need(tr, "max_gap_s", "tracker."), "tracker.max_gap_s", 0.0);
+  auto& t = m.tracker;
+  t.hysteresis = number_min(need(tr, "hysteresis", "tracker."), "tracker.hysteresis", 0.0);
+  t.min_dwell_s = number_min(need(tr, "min_dwell_s", "tracker."), "tracker.min_dwell_s", 0.0);
+  t.max_gap_s = number_min(need(tr, "max_gap_s", "tracker."), "tracker.max_gap_s", 0.0);
 
   const auto& mk = need(j, "markov", "");
   const auto& nc = need(mk, "num_classes", "markov.");

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "common/cell.h"
+#include "skt/access_tracker.h"
 
 namespace hrc::model {
 
@@ -37,9 +38,7 @@ struct CellModel {
   int schema_version = kSchemaVersion;
   std::string hrc_version;
   std::vector<SktModel> skts;
-  double hysteresis = 0.15;  ///< tracker.hysteresis: exit radius = (1 + h) * access [-]
-  double min_dwell_s = 0.2;  ///< tracker.min_dwell_s [s]
-  double max_gap_s = 0.5;    ///< tracker.max_gap_s [s]
+  skt::TrackerParams tracker;  ///< the "tracker" section
   /// work_time.edges[k]: ascending class edges of SKT k [s]; the first is the
   /// human-error threshold (paper 000 §III.C).
   std::vector<std::vector<double>> work_time_edges;

@@ -24,6 +24,8 @@ from typing import Any
 import numpy as np
 
 from hrc_cpp import HrcError, ModelError, __version__
+from hrc_cpp._core import runtime as _runtime
+from hrc_cpp._core import skt as _skt
 
 __all__ = [
     "DEFAULT_TRACKER",
@@ -38,10 +40,12 @@ __all__ = [
     "output_lock",
 ]
 
-#: Version of cell_model.json this code writes and the newest it reads.
-SCHEMA_VERSION = 1
-#: Access-tracker defaults (hrc::skt::TrackerParams).
-DEFAULT_TRACKER: dict[str, float] = {"hysteresis": 0.15, "min_dwell_s": 0.2, "max_gap_s": 0.5}
+#: Version of cell_model.json this code writes and the newest it reads (the C++ reader's).
+SCHEMA_VERSION: int = _runtime.CELL_MODEL_SCHEMA_VERSION
+#: Access-tracker defaults, as hrc::skt::TrackerParams sets them.
+DEFAULT_TRACKER: dict[str, float] = {
+    k: getattr(_skt.TrackerParams(), k) for k in ("hysteresis", "min_dwell_s", "max_gap_s")
+}
 JSON_NAME = "cell_model.json"
 ARRAYS_NAME = "arrays.npz"
 #: Largest cell_model.json read [bytes] (a 20-SKT bundle is ~1 MB).

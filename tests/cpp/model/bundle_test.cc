@@ -74,8 +74,8 @@ TEST(CellModelTest, ReadsEveryFieldOfAKnownBundle) {
   EXPECT_DOUBLE_EQ(dut.skts[1].access_radius, 3.0);
   EXPECT_EQ(dut.skts[0].station, Station::kWs1);
   EXPECT_FALSE(dut.skts[1].station.has_value());
-  EXPECT_DOUBLE_EQ(dut.hysteresis, 0.15);
-  EXPECT_DOUBLE_EQ(dut.max_gap_s, 0.5);
+  EXPECT_DOUBLE_EQ(dut.tracker.hysteresis, 0.15);
+  EXPECT_DOUBLE_EQ(dut.tracker.max_gap_s, 0.5);
   EXPECT_EQ(dut.work_time_edges[1], std::vector<double>{1.5});
   ASSERT_TRUE(dut.work_time_hmm[0].has_value());
   EXPECT_DOUBLE_EQ(dut.work_time_hmm[0]->transmat(1, 0), 0.2);

@@ -254,12 +254,17 @@ void init_robot(py::module_ m) {
         [] {
           const CellLayout cell;
           Eigen::Matrix<double, kNumStations, 3, Eigen::RowMajor> stations;
-          for (int s = 0; s < kNumStations; ++s) stations.row(s) = cell.station[s].transpose();
-          return py::dict(py::arg("stations") = stations, py::arg("robot_base") = cell.robot_base,
+          py::tuple names(kNumStations);
+          for (int s = 0; s < kNumStations; ++s) {
+            stations.row(s) = cell.station[s].transpose();
+            names[s] = station_name(static_cast<Station>(s));
+          }
+          return py::dict(py::arg("names") = names, py::arg("stations") = stations,
+                          py::arg("robot_base") = cell.robot_base,
                           py::arg("table_height") = cell.table_height);
         },
-        "The default hrc::CellLayout: stations (5, 3) (WS1, WS2, WS3, WS4, Storage), "
-        "robot_base (3,) [m], table_height [m].");
+        "The default hrc::CellLayout: names (WS1, WS2, WS3, WS4, Storage), stations (5, 3) "
+        "in that order, robot_base (3,) [m], table_height [m].");
   m.def("home_pose", &home_pose, py::arg("arm"));
   m.def("home_joint_angles", &home_joint_angles, py::arg("arm"));
   m.def("minimum_jerk", &minimum_jerk, py::arg("phase"), "(s, ds/dτ) of the minimum-jerk profile.");

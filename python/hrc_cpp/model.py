@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from hrc_cpp import HrcError, ModelError, __version__
+from hrc_cpp._core import robot as _robot
 from hrc_cpp._core import runtime as _runtime
 from hrc_cpp._core import skt as _skt
 
@@ -65,7 +66,7 @@ MAX_HYSTERESIS = 1.0
 MAX_TRACKER_S = 60.0
 #: Largest work-time class edge [s] (a day).
 MAX_WORK_TIME_S = 86400.0
-STATIONS = ("WS1", "WS2", "WS3", "WS4", "Storage")
+STATIONS: tuple[str, ...] = _robot.cell_layout()["names"]  # cpp/common/cell.h
 
 
 @dataclass

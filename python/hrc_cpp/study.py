@@ -30,15 +30,16 @@ import lcm
 import numpy as np
 
 from hrc_cpp import InputError
+from hrc_cpp._core import robot as _robot
 from hrc_cpp._core import sim as _sim
 
-# Work positions of the stations, cell frame [m] (cpp/common/cell.h CellLayout), and the
-# height above them the wrist works at.
+# Work positions of the work stations, cell frame [m] (cpp/common/cell.h CellLayout), and
+# the height above them the wrist works at.
+_LAYOUT = _robot.cell_layout()
 STATIONS = {
-    "WS1": (-0.40, 0.20, 0.80),
-    "WS2": (0.00, -0.10, 0.80),
-    "WS3": (0.40, 0.20, 0.80),
-    "WS4": (0.30, -0.05, 0.80),
+    name: tuple(float(x) for x in pos)
+    for name, pos in zip(_LAYOUT["names"], _LAYOUT["stations"], strict=True)
+    if name != "Storage"
 }
 WORK_HEIGHT = 0.06  # [m]
 # COCO-18 joints of skeleton_t (cpp/common/skeleton.h).

@@ -38,8 +38,15 @@ void init_runtime(py::module_ m) {
                      "sim.parse_profile key/values: base, name, field overrides")
       .def_readwrite("seed", &RunConfig::seed)
       .def_readwrite("task_index", &RunConfig::task_index)
-      .def_readwrite("mode", &RunConfig::mode,
-                     "'operator', 'rule_based', 'training' or 'after_learning'")
+      .def_property(
+          "mode", [](const RunConfig& c) { return selection::mode_name(c.mode); },
+          [](RunConfig& c, const py::object& mode) {
+            c.mode = py::isinstance<py::str>(mode)
+                         ? selection::mode_from_name(mode.cast<std::string>())
+                         : mode.cast<selection::Mode>();
+          },
+          "the run's selection.Mode, read as its name (selection.RUN_MODES); set by name "
+          "or Mode")
       .def_readwrite("learning_path", &RunConfig::learning_path,
                      "teaching journal of the learning modes")
       .def_readwrite("reteach", &RunConfig::reteach, "after_learning keeps learning")
@@ -75,7 +82,8 @@ void init_runtime(py::module_ m) {
       .def_readonly("events", &RecognizerCounts::events);
 
   py::class_<TaskSummary>(m, "TaskSummary", "What one task of a run produced.")
-      .def_readonly("mode", &TaskSummary::mode)
+      .def_property_readonly("mode",
+                             [](const TaskSummary& s) { return selection::mode_name(s.mode); })
       .def_readonly("seed", &TaskSummary::seed)
       .def_readonly("sim_duration_s", &TaskSummary::sim_duration_s)
       .def_readonly("wall_s", &TaskSummary::wall_s)

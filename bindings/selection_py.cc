@@ -89,6 +89,18 @@ void init_selection(py::module_ m) {
       .value("TRAINING", Mode::kTraining)
       .value("AFTER_LEARNING", Mode::kAfterLearning)
       .value("OPERATOR", Mode::kOperator);
+  py::tuple run_modes(selection::kRunModes.size());
+  py::list learning_modes;
+  for (size_t i = 0; i < selection::kRunModes.size(); ++i) {
+    run_modes[i] = selection::mode_name(selection::kRunModes[i]);
+    if (selection::is_learning(selection::kRunModes[i])) {
+      learning_modes.append(selection::mode_name(selection::kRunModes[i]));
+    }
+  }
+  m.attr("RUN_MODES") = run_modes;  // the names a run's mode goes by, in study order
+  m.attr("LEARNING_MODES") = py::tuple(learning_modes);
+  m.def("mode_name", &selection::mode_name, py::arg("mode"));
+  m.def("mode_from_name", &selection::mode_from_name, py::arg("name"));
 
   py::class_<SelectionInput>(m, "SelectionInput",
                              "What a selector sees for one decision (plain values).")

@@ -72,7 +72,7 @@ nlohmann::json to_json(const hrc::runs::TaskSummary& s) {
              {"decode_errors", st.decode_errors}, {"rejected", st.rejected}};
   }
   const double acc = s.access.rate();
-  return {{"mode", s.mode},
+  return {{"mode", hrc::selection::mode_name(s.mode)},
           {"seed", s.seed},
           {"sim_duration_s", s.sim_duration_s},
           {"wall_s", s.wall_s},
@@ -143,7 +143,7 @@ int run(int argc, char** argv) {
     } else if (a == "--model") {
       cfg.model_dir = value();
     } else if (a == "--mode") {
-      cfg.mode = value();
+      cfg.mode = hrc::selection::mode_from_name(value());
     } else if (a == "--learning") {
       cfg.learning_path = value();
     } else if (a == "--reteach") {

@@ -16,14 +16,10 @@
 namespace hrc::runs {
 
 void RunConfig::validate() const {
-  if (mode != "operator" && mode != "rule_based" && mode != "training" &&
-      mode != "after_learning") {
-    throw ModelError("run mode '" + mode +
-                     "' is unknown: use operator, rule_based, training or after_learning");
-  }
-  const bool learning = mode == "training" || mode == "after_learning";
-  if (learning && learning_path.empty()) {
-    throw ModelError("mode " + mode + " needs learning_path, the teaching journal (training "
+  const std::string name = selection::mode_name(mode);
+  if (selection::is_learning(mode) && learning_path.empty()) {
+    throw ModelError("mode " + name +
+                     " needs learning_path, the teaching journal (training "
                      "creates it; after_learning reads the one training wrote)");
   }
   if (!(ask_margin >= 0.0 && std::isfinite(ask_margin))) {
@@ -36,8 +32,9 @@ void RunConfig::validate() const {
   if (!(duration_s > 0.0 && duration_s <= 24 * 3600.0)) {
     throw ModelError("duration_s must be in (0, 86400] s, got " + std::to_string(duration_s));
   }
-  if (mode != "operator" && model_dir.empty()) {
-    throw ModelError("mode " + mode + " needs model_dir, a fitted cell model (hrc fit); "
+  if (mode != selection::Mode::kOperator && model_dir.empty()) {
+    throw ModelError("mode " + name +
+                     " needs model_dir, a fitted cell model (hrc fit); "
                      "run the demonstrations in mode operator first");
   }
   if (task_index < 0) throw ModelError("task_index must be >= 0");
@@ -66,10 +63,9 @@ void RunConfig::validate() const {
 
 std::string RunConfig::to_string() const {
   std::ostringstream os;
-  os << "RunConfig(mode='" << mode << "', learning_path='" << learning_path
+  os << "RunConfig(mode='" << selection::mode_name(mode) << "', learning_path='" << learning_path
      << "', reteach=" << (reteach ? "true" : "false") << ", ask_margin=" << ask_margin
-     << ", seed=" << seed << ", task_index=" << task_index
-     << ", profile={";
+     << ", seed=" << seed << ", task_index=" << task_index << ", profile={";
   bool first = true;
   for (const auto& [k, v] : profile) {
     os << (first ? "" : ", ") << k << ": " << v;
@@ -131,11 +127,11 @@ AccessAccuracy access_accuracy(const std::vector<sim::WorkInterval>& truth,
 
 std::string TaskSummary::to_string() const {
   std::ostringstream os;
-  os << "TaskSummary(mode='" << mode << "', seed=" << seed << ", sim_s=" << sim_duration_s
-     << ", wall_s=" << wall_s << ", cpu_s=" << cpu_s << ", achievement_rate=" << achievement_rate
-     << ", access_accuracy=" << access.rate() << " (" << access.recognized << "/"
-     << access.visits << "), decisions=" << decisions << ", feedback=" << feedback
-     << ", robot_tasks_done=" << robot_tasks_done
+  os << "TaskSummary(mode='" << selection::mode_name(mode) << "', seed=" << seed
+     << ", sim_s=" << sim_duration_s << ", wall_s=" << wall_s << ", cpu_s=" << cpu_s
+     << ", achievement_rate=" << achievement_rate << ", access_accuracy=" << access.rate() << " ("
+     << access.recognized << "/" << access.visits << "), decisions=" << decisions
+     << ", feedback=" << feedback << ", robot_tasks_done=" << robot_tasks_done
      << ", robot_tasks_failed=" << robot_tasks_failed << ", decode_errors=" << decode_errors
      << ", rejected=" << rejected << ")";
   return os.str();
@@ -164,7 +160,7 @@ ComponentSet make_components(const RunConfig& config, const std::vector<std::str
     want.push_back(n);
   }
   auto has = [&](const char* n) { return std::find(want.begin(), want.end(), n) != want.end(); };
-  const bool op_mode = config.mode == "operator";
+  const bool op_mode = config.mode == selection::Mode::kOperator;
   ComponentSet set;
   if (!config.model_dir.empty()) set.model = model::load_cell_model(config.model_dir);
   auto need_model = [&](const char* who) -> const model::CellModel& {
@@ -208,14 +204,14 @@ ComponentSet make_components(const RunConfig& config, const std::vector<std::str
   if (has("selector") && !op_mode) {
     const model::CellModel& model = need_model("selector");
     std::unique_ptr<selection::Selector> policy;
-    if (config.mode == "rule_based") {
+    if (config.mode == selection::Mode::kRuleBased) {
       policy = std::make_unique<selection::RuleBasedSelector>();
     } else {
       const selection::LearningStates states(model.num_skts(), model.markov_num_classes);
       selection::LearningParams lp;
       lp.reteach = config.reteach;
       lp.ask_margin = config.ask_margin;
-      if (config.mode == "training") {
+      if (config.mode == selection::Mode::kTraining) {
         policy = std::make_unique<selection::TrainingSelector>(states, config.learning_path, lp);
       } else {
         auto after =

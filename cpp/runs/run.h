@@ -23,6 +23,7 @@
 #include "cell/robot_component.h"
 #include "cell/selector_component.h"
 #include "model/bundle.h"
+#include "selection/decision.h"
 #include "world/world.h"
 
 namespace hrc::runs {
@@ -37,7 +38,7 @@ struct RunConfig {
   /// "operator" (the robot run by the skilled-operator oracle: demonstrations, §VI.B
   /// step (1)), "rule_based" (paper 000 §IV), "training" (§V.B: the rule acts, the
   /// worker's feedback teaches) or "after_learning" (§V.A, §V.C: the learned MDP).
-  std::string mode = "rule_based";
+  selection::Mode mode = selection::Mode::kRuleBased;
   /// The teaching journal (training: resumed and appended; after_learning: read, and
   /// appended with reteach). Required by both learning modes.
   std::string learning_path;
@@ -83,7 +84,7 @@ AccessAccuracy access_accuracy(const std::vector<sim::WorkInterval>& truth,
 
 /// What one task of a run produced.
 struct TaskSummary {
-  std::string mode;               ///< the run's mode
+  selection::Mode mode = selection::Mode::kRuleBased;  ///< the run's mode
   uint64_t seed = 0;
   double sim_duration_s = 0.0;    ///< simulated time run [s]
   double wall_s = 0.0;            ///< wall time the run took [s]

@@ -21,6 +21,14 @@ const char* mode_name(Mode mode) {
   return "unknown";
 }
 
+Mode mode_from_name(const std::string& name) {
+  for (Mode m : kRunModes) {
+    if (name == mode_name(m)) return m;
+  }
+  throw ModelError("run mode '" + name +
+                   "' is unknown: use operator, rule_based, training or after_learning");
+}
+
 void SelectionInput::validate() const {
   const int n = num_skts();
   if (utime < 0) {

@@ -24,6 +24,15 @@ enum class Mode : int8_t {
 
 /// "rule_based", "training", "after_learning" or "operator".
 const char* mode_name(Mode mode);
+/// The mode a name means; throws ModelError naming the modes for anything else.
+Mode mode_from_name(const std::string& name);
+/// The modes a run can be in, in the order the study runs them (paper 000 §VI.B).
+inline constexpr std::array<Mode, 4> kRunModes{Mode::kOperator, Mode::kRuleBased, Mode::kTraining,
+                                               Mode::kAfterLearning};
+/// Whether a run in @p mode learns from the worker's feedback (paper 000 §V).
+inline bool is_learning(Mode mode) {
+  return mode == Mode::kTraining || mode == Mode::kAfterLearning;
+}
 
 /// Everything a selector needs for one decision.
 struct SelectionInput {

@@ -47,10 +47,11 @@ from typing import Any
 import tomllib
 
 from hrc_cpp import ModelError
+from hrc_cpp._core import selection as _selection
 from hrc_cpp._core import sim as _sim
 
-MODES = ("operator", "rule_based", "training", "after_learning")
-LEARNING_MODES = ("training", "after_learning")
+MODES: tuple[str, ...] = _selection.RUN_MODES  # selection::Mode, in the order the study runs them
+LEARNING_MODES: tuple[str, ...] = _selection.LEARNING_MODES
 JOURNAL_NAME = "teaching.journal"
 URL_SCHEMES = ("memq", "tcpq", "udpm", "file")
 MAX_TASKS_PER_PHASE = 1000

@@ -31,6 +31,7 @@ import numpy as np
 
 from hrc_cpp import InputError
 from hrc_cpp._core import robot as _robot
+from hrc_cpp._core import selection as _selection
 from hrc_cpp._core import sim as _sim
 
 # Work positions of the work stations, cell frame [m] (cpp/common/cell.h CellLayout), and
@@ -429,7 +430,7 @@ def run_task(
     rc.duration_s = cfg.task_time_limit_s
     rc.model_dir = str(model_dir) if model_dir is not None else ""
     rc.log_path = str(log_path)
-    if mode in ("training", "after_learning"):
+    if mode in _selection.LEARNING_MODES:
         journal = cfg.journal(spec.name, log_path.parents[2])
         journal.parent.mkdir(parents=True, exist_ok=True)
         rc.learning_path = str(journal)

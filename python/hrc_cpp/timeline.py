@@ -25,9 +25,11 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from hrc_cpp import InputError, logs
+from hrc_cpp._core import selection as _selection
 
 TASK_NAMES = ("wait", "refill blocks", "supply container", "retrieve WS3", "retrieve WS4")
-MODE_NAMES = {1: "rule_based", 2: "training", 3: "after_learning", 4: "operator"}
+#: selection_decision_t.mode -> the mode's name (selection::Mode, whose numbers they are).
+MODE_NAMES = {int(m): _selection.mode_name(m) for m in _selection.Mode.__members__.values()}
 _INVENTORY = (
     ("blocks_ws1", "blocks at WS1"),
     ("containers_ws1", "containers at WS1"),

@@ -117,9 +117,8 @@ def test_config_validate_says_what_to_fix(tmp_path):
     cfg = runtime.RunConfig()
     with pytest.raises(ModelError, match="model_dir"):
         cfg.validate()  # rule_based without a model
-    cfg.mode = "telepathy"
     with pytest.raises(ModelError, match="operator"):
-        cfg.validate()
+        cfg.mode = "telepathy"  # not a selection.Mode name
     cfg.mode = "operator"
     cfg.validate()
     assert "operator" in repr(cfg)

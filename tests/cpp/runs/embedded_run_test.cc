@@ -19,7 +19,7 @@ std::string read_bytes(const std::string& path) {
 RunConfig rule_based_config(uint64_t seed, const std::string& log) {
   RunConfig c;
   c.seed = seed;
-  c.mode = "rule_based";
+  c.mode = selection::Mode::kRuleBased;
   c.model_dir = testing::write_station_model("embedded_run_model");
   c.duration_s = 60.0;
   c.log_path = log;
@@ -28,7 +28,7 @@ RunConfig rule_based_config(uint64_t seed, const std::string& log) {
 
 TEST(EmbeddedRunTest, OperatorRunWithoutModelMovesTheCell) {
   RunConfig c;
-  c.mode = "operator";
+  c.mode = selection::Mode::kOperator;
   c.seed = 3;
   c.profile = {{"base", "skilled"}};
   c.duration_s = 300.0;

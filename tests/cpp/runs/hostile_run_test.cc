@@ -209,7 +209,7 @@ TaskSummary run_cell(const RunConfig& config, const Injector& inject, bool* fini
 TEST(HostileRunTest, EverySeenMessageLeavesTheDecisionsOfACleanRun) {
   RunConfig c;
   c.seed = 9;
-  c.mode = "rule_based";
+  c.mode = selection::Mode::kRuleBased;
   c.model_dir = testing::write_station_model("hostile_run_model");
   c.duration_s = 40.0;
   c.stop_when_finished = false;

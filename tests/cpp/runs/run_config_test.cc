@@ -42,7 +42,7 @@ TEST(RunConfigTest, ValidateNamesTheField) {
     return "";
   };
   EXPECT_NE(msg().find("model_dir"), std::string::npos);
-  c.mode = "operator";
+  c.mode = selection::Mode::kOperator;
   EXPECT_EQ(msg(), "");
   c.tick_us = 1500;  // not a multiple of the 1 ms control period
   EXPECT_NE(msg().find("tick_us"), std::string::npos);
@@ -55,6 +55,18 @@ TEST(RunConfigTest, ValidateNamesTheField) {
   c.profile = {{"base", "average"}};
   c.duration_s = std::nan("");
   EXPECT_NE(msg().find("duration_s"), std::string::npos);
+}
+
+TEST(RunModeTest, NamesMeanTheEnumAndNothingElse) {
+  EXPECT_EQ(selection::mode_from_name("after_learning"), selection::Mode::kAfterLearning);
+  EXPECT_EQ(selection::mode_from_name("operator"), selection::Mode::kOperator);
+  for (selection::Mode m : selection::kRunModes) {
+    EXPECT_EQ(selection::mode_from_name(selection::mode_name(m)), m);
+  }
+  EXPECT_STREQ(selection::mode_name(selection::kRunModes[0]), "operator");  // the study's order
+  EXPECT_THROW(selection::mode_from_name("telepathy"), ModelError);
+  EXPECT_THROW(selection::mode_from_name("Operator"), ModelError);
+  EXPECT_THROW(selection::mode_from_name(""), ModelError);
 }
 
 }  // namespace

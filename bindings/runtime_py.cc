@@ -4,7 +4,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
-#include "model/cell_model.h"
+#include "model/bundle.h"
 #include "runs/run.h"
 
 namespace py = pybind11;
@@ -38,8 +38,15 @@ void init_runtime(py::module_ m) {
                      "sim.parse_profile key/values: base, name, field overrides")
       .def_readwrite("seed", &RunConfig::seed)
       .def_readwrite("task_index", &RunConfig::task_index)
-      .def_readwrite("mode", &RunConfig::mode,
-                     "'operator', 'rule_based', 'training' or 'after_learning'")
+      .def_property(
+          "mode", [](const RunConfig& c) { return selection::mode_name(c.mode); },
+          [](RunConfig& c, const py::object& mode) {
+            c.mode = py::isinstance<py::str>(mode)
+                         ? selection::mode_from_name(mode.cast<std::string>())
+                         : mode.cast<selection::Mode>();
+          },
+          "the run's selection.Mode, read as its name (selection.RUN_MODES); set by name "
+          "or Mode")
       .def_readwrite("learning_path", &RunConfig::learning_path,
                      "teaching journal of the learning modes")
       .def_readwrite("reteach", &RunConfig::reteach, "after_learning keeps learning")
@@ -75,7 +82,8 @@ void init_runtime(py::module_ m) {
       .def_readonly("events", &RecognizerCounts::events);
 
   py::class_<TaskSummary>(m, "TaskSummary", "What one task of a run produced.")
-      .def_readonly("mode", &TaskSummary::mode)
+      .def_property_readonly("mode",
+                             [](const TaskSummary& s) { return selection::mode_name(s.mode); })
       .def_readonly("seed", &TaskSummary::seed)
       .def_readonly("sim_duration_s", &TaskSummary::sim_duration_s)
       .def_readonly("wall_s", &TaskSummary::wall_s)
@@ -139,9 +147,10 @@ void init_runtime(py::module_ m) {
       .def_readonly("schema_version", &CellModel::schema_version)
       .def_readonly("hrc_version", &CellModel::hrc_version)
       .def_readonly("skts", &CellModel::skts)
-      .def_readonly("hysteresis", &CellModel::hysteresis)
-      .def_readonly("min_dwell_s", &CellModel::min_dwell_s)
-      .def_readonly("max_gap_s", &CellModel::max_gap_s)
+      .def_property_readonly("hysteresis", [](const CellModel& c) { return c.tracker.hysteresis; })
+      .def_property_readonly("min_dwell_s",
+                             [](const CellModel& c) { return c.tracker.min_dwell_s; })
+      .def_property_readonly("max_gap_s", [](const CellModel& c) { return c.tracker.max_gap_s; })
       .def_readonly("work_time_edges", &CellModel::work_time_edges)
       .def_readonly("markov_num_classes", &CellModel::markov_num_classes)
       .def_readonly("markov_smoothing", &CellModel::markov_smoothing)
@@ -151,7 +160,18 @@ void init_runtime(py::module_ m) {
            py::arg("next"))
       .def("__repr__", &CellModel::to_string);
 
-  m.attr("CELL_MODEL_SCHEMA_VERSION") = kCellModelSchemaVersion;
+  m.attr("CELL_MODEL_SCHEMA_VERSION") = kSchemaVersion;
+  // The bus's channel names (cpp/bus/bus.h), the one list Python reads them from.
+  m.attr("CHANNEL_SKELETON") = kChannelSkeleton;
+  m.attr("CHANNEL_ACCESS") = kChannelAccess;
+  m.attr("CHANNEL_TASK_ESTIMATE") = kChannelTaskEstimate;
+  m.attr("CHANNEL_DECISION") = kChannelDecision;
+  m.attr("CHANNEL_ROBOT_CMD") = kChannelRobotCmd;
+  m.attr("CHANNEL_ROBOT_STATE") = kChannelRobotState;
+  m.attr("CHANNEL_CELL") = kChannelCell;
+  m.attr("CHANNEL_FEEDBACK") = kChannelFeedback;
+  m.attr("CHANNEL_SIM_CLOCK") = kChannelSimClock;
+  m.attr("CHANNEL_SIM_ACK") = kChannelSimAck;
   m.def("load_cell_model", &load_cell_model, py::arg("dir"),
         "Read DIR/cell_model.json; ModelError names a bad field.");
   m.def("parse_cell_model", &parse_cell_model, py::arg("json_text"));

@@ -84,7 +84,7 @@ int run(int argc, char** argv) {
     } else if (a == "--model") {
       cfg.model_dir = value();
     } else if (a == "--mode") {
-      cfg.mode = value();
+      cfg.mode = hrc::selection::mode_from_name(value());
     } else if (a == "--learning") {
       cfg.learning_path = value();
     } else if (a == "--reteach") {

@@ -3,10 +3,9 @@
 #include <cmath>
 #include <iostream>
 
+#include "common/skeleton.h"
+
 namespace hrc::cell {
-namespace {
-constexpr int kRightWrist = 4;  // COCO-18 (skeleton_t)
-}
 
 skt::AccessTracker make_access_tracker(const model::CellModel& model) {
   std::vector<skt::Skt> skts;
@@ -17,11 +16,7 @@ skt::AccessTracker make_access_tracker(const model::CellModel& model) {
     k.access_radius = s.access_radius;
     skts.push_back(k);
   }
-  skt::TrackerParams p;
-  p.hysteresis = model.hysteresis;
-  p.min_dwell_s = model.min_dwell_s;
-  p.max_gap_s = model.max_gap_s;
-  return skt::AccessTracker(skt::SktSet(std::move(skts)), p);
+  return skt::AccessTracker(skt::SktSet(std::move(skts)), model.tracker);
 }
 
 estimation::TaskProcessEstimator make_task_process_estimator(const model::CellModel& model) {
@@ -57,7 +52,7 @@ void AccessRecognizer::on_tick(int64_t utime) {
     inbox_.pop_front();
     ++counts_.frames;
     if (s.person_id != 0) continue;
-    if (s.num_joints <= kRightWrist ||
+    if (s.num_joints <= kRightWristIndex ||
         static_cast<int>(s.position.size()) != s.num_joints) {
       ++counts_.malformed;
       continue;
@@ -66,9 +61,9 @@ void AccessRecognizer::on_tick(int64_t utime) {
     // or every real frame after it would look backwards.
     if (s.utime > utime + kFrameFutureToleranceUs) {
       ++counts_.future_time;
-      bus_->count_rejected(bus::kChannelSkeleton, "a frame stamped " +
-                                                 std::to_string(s.utime - utime) +
-                                                 " us ahead of the clock");
+      bus_->count_rejected(
+          bus::kChannelSkeleton,
+          "a frame stamped " + std::to_string(s.utime - utime) + " us ahead of the clock");
       continue;
     }
     if (has_last_ && s.utime <= last_utime_) {
@@ -77,7 +72,7 @@ void AccessRecognizer::on_tick(int64_t utime) {
     }
     has_last_ = true;
     last_utime_ = s.utime;
-    const auto& w = s.position[kRightWrist];
+    const auto& w = s.position[kRightWristIndex];
     const Eigen::Vector3d wrist(w[0], w[1], w[2]);
     if (!wrist.allFinite()) {
       ++counts_.nan_wrist;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "common/skeleton.h"
 #include "space/detour.h"
 
 namespace hrc::cell {
@@ -121,7 +122,7 @@ std::optional<std::pair<std::string, int64_t>> RobotComponent::silent_since() co
 
 void RobotComponent::on_skeleton(const hrc::skeleton_t& s) {
   // paper 000 §III.A: joint 4 is the wrist the worker reaches with, joint 3 its elbow.
-  constexpr int kElbow = 3, kWrist = 4;
+  constexpr int kElbow = kRightElbowIndex, kWrist = kRightWristIndex;
   if (s.person_id != 0 || s.num_joints <= kWrist || s.position.size() <= kWrist ||
       s.confidence.size() <= kWrist) {
     return;

@@ -32,18 +32,22 @@ import lcm
 import numpy as np
 
 from hrc_cpp import InputError
+from hrc_cpp._core import robot as _robot
+from hrc_cpp._core import selection as _selection
+from hrc_cpp._core import sim as _sim
 
-# Work positions of the stations, cell frame [m] (cpp/common/cell.h CellLayout), and the
-# height above them the wrist works at.
+# Work positions of the work stations, cell frame [m] (cpp/common/cell.h CellLayout), and
+# the height above them the wrist works at.
+_LAYOUT = _robot.cell_layout()
 STATIONS = {
-    "WS1": (-0.40, 0.20, 0.80),
-    "WS2": (0.00, -0.10, 0.80),
-    "WS3": (0.40, 0.20, 0.80),
-    "WS4": (0.30, -0.05, 0.80),
+    name: tuple(float(x) for x in pos)
+    for name, pos in zip(_LAYOUT["names"], _LAYOUT["stations"], strict=True)
+    if name != "Storage"
 }
 WORK_HEIGHT = 0.06  # [m]
-NUM_JOINTS = 18  # COCO-18
-RIGHT_WRIST, RIGHT_ELBOW, RIGHT_SHOULDER = 4, 3, 2
+# COCO-18 joints of skeleton_t (cpp/common/skeleton.h).
+NUM_JOINTS = _sim.NUM_JOINTS
+RIGHT_WRIST, RIGHT_ELBOW, RIGHT_SHOULDER = _sim.RIGHT_WRIST, _sim.RIGHT_ELBOW, _sim.RIGHT_SHOULDER
 
 
 logger = logging.getLogger(__name__)
@@ -148,6 +152,7 @@ def write_skeleton_log(
 ) -> Path:
     """Write frames as ``skeleton_t`` on HRC_SKELETON, the way the camera bridge would:
     the right arm follows the wrist, joints a camera does not see are NaN, confidence 0."""
+    from hrc_cpp._core import runtime
     from hrc_cpp.msg import skeleton_t
 
     path = Path(path)
@@ -171,7 +176,7 @@ def write_skeleton_log(
                 conf[j] = 0.9
             s.position = pos
             s.confidence = conf
-            log.write_event(s.utime, "HRC_SKELETON", s.encode())
+            log.write_event(s.utime, runtime.CHANNEL_SKELETON, s.encode())
     finally:
         log.close()
     return path
@@ -184,6 +189,7 @@ def write_access_log(
 ) -> Path:
     """Write a work log as HRC_ACCESS enter / exit events (after the skeleton frames of
     ``skeleton_log`` if given), so the timeline and lcm-spy show it."""
+    from hrc_cpp._core import runtime
     from hrc_cpp.msg import access_event_t
 
     events = []
@@ -199,7 +205,7 @@ def write_access_log(
             e.duration_s = end - start if kind == access_event_t.EXIT else 0.0
             e.position = [math.nan] * 3
             e.mahalanobis = math.nan
-            events.append((e.utime, "HRC_ACCESS", e.encode()))
+            events.append((e.utime, runtime.CHANNEL_ACCESS, e.encode()))
     events.sort(key=lambda x: x[0])
     path = Path(path)
     out = lcm.EventLog(str(path), "w", overwrite=True)
@@ -411,7 +417,7 @@ def run_task(
     rc.duration_s = cfg.task_time_limit_s
     rc.model_dir = str(model_dir) if model_dir is not None else ""
     rc.log_path = str(log_path)
-    if mode in ("training", "after_learning"):
+    if mode in _selection.LEARNING_MODES:
         journal = cfg.journal(spec.name, log_path.parents[2])
         journal.parent.mkdir(parents=True, exist_ok=True)
         rc.learning_path = str(journal)

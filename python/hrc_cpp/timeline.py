@@ -25,12 +25,14 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from hrc_cpp import InputError, logs
+from hrc_cpp._core import selection as _selection
 
-# Labels of the lcmtypes constants: task numbers (robot_cmd_t) and decision modes.
+# Labels of the lcmtypes constants: task numbers (robot_cmd_t); decision modes
+# (selection::Mode, whose numbers selection_decision_t.mode carries).
 TASK_NAMES = tuple(
     n.replace("_", " ").replace("ws", "WS") for _, n in sorted(logs.task_labels().items())
 )
-MODE_NAMES = logs.constants("selection_decision_t")
+MODE_NAMES = {int(m): _selection.mode_name(m) for m in _selection.Mode.__members__.values()}
 _INVENTORY = (
     ("blocks_ws1", "blocks at WS1"),
     ("containers_ws1", "containers at WS1"),

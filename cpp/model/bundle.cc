@@ -1,4 +1,4 @@
-#include "model/cell_model.h"
+#include "model/bundle.h"
 
 #include <Eigen/Eigenvalues>
 #include <cmath>
@@ -94,10 +94,10 @@ double CellModel::count(int prev, int cur, int cls, int next) const {
 
 void CellModel::validate() const {
   const int k = num_skts();
-  if (schema_version > kCellModelSchemaVersion) {
+  if (schema_version > kSchemaVersion) {
     fail("schema_version", "is " + std::to_string(schema_version) +
                                ", newer than this reader's " +
-                               std::to_string(kCellModelSchemaVersion) + ": upgrade hrc");
+                               std::to_string(kSchemaVersion) + ": upgrade hrc");
   }
   if (k == 0) fail("skts", "must hold at least one SKT");
   for (int i = 0; i < k; ++i) {
@@ -113,9 +113,9 @@ void CellModel::validate() const {
     }
     if (!(s.access_radius > 0.0)) fail(f + ".access_radius", "must be > 0");
   }
-  if (!(hysteresis >= 0.0)) fail("tracker.hysteresis", "must be >= 0");
-  if (!(min_dwell_s >= 0.0)) fail("tracker.min_dwell_s", "must be >= 0");
-  if (!(max_gap_s >= 0.0)) fail("tracker.max_gap_s", "must be >= 0");
+  if (!(tracker.hysteresis >= 0.0)) fail("tracker.hysteresis", "must be >= 0");
+  if (!(tracker.min_dwell_s >= 0.0)) fail("tracker.min_dwell_s", "must be >= 0");
+  if (!(tracker.max_gap_s >= 0.0)) fail("tracker.max_gap_s", "must be >= 0");
   if (static_cast<int>(work_time_edges.size()) != k) {
     fail("work_time.edges", "must have one row per SKT (" + std::to_string(k) + ")");
   }
@@ -163,10 +163,10 @@ CellModel parse_cell_model(const std::string& json_text) {
   const auto& ver = need(j, "schema_version", "");
   if (!ver.is_number_integer()) fail("schema_version", "must be an integer");
   m.schema_version = ver.get<int>();
-  if (m.schema_version > kCellModelSchemaVersion) {
+  if (m.schema_version > kSchemaVersion) {
     fail("schema_version", "is " + std::to_string(m.schema_version) +
                                ", newer than this reader's " +
-                               std::to_string(kCellModelSchemaVersion) + ": upgrade hrc");
+                               std::to_string(kSchemaVersion) + ": upgrade hrc");
   }
   if (m.schema_version < 1) fail("schema_version", "must be >= 1");
   if (j.contains("hrc_version") && j["hrc_version"].is_string()) {
@@ -188,9 +188,10 @@ CellModel parse_cell_model(const std::string& json_text) {
   const int k = m.num_skts();
 
   const auto& tr = need(j, "tracker", "");
-  m.hysteresis = number_min(need(tr, "hysteresis", "tracker."), "tracker.hysteresis", 0.0);
-  m.min_dwell_s = number_min(need(tr, "min_dwell_s", "tracker."), "tracker.min_dwell_s", 0.0);
-  m.max_gap_s = number_min(need(tr, "max_gap_s", "tracker."), "tracker.max_gap_s", 0.0);
+  auto& t = m.tracker;
+  t.hysteresis = number_min(need(tr, "hysteresis", "tracker."), "tracker.hysteresis", 0.0);
+  t.min_dwell_s = number_min(need(tr, "min_dwell_s", "tracker."), "tracker.min_dwell_s", 0.0);
+  t.max_gap_s = number_min(need(tr, "max_gap_s", "tracker."), "tracker.max_gap_s", 0.0);
 
   const auto& mk = need(j, "markov", "");
   const auto& nc = need(mk, "num_classes", "markov.");

@@ -9,11 +9,12 @@
 #include <vector>
 
 #include "common/cell.h"
+#include "skt/access_tracker.h"
 
 namespace hrc::model {
 
 /// The newest cell_model.json schema this reader understands.
-inline constexpr int kCellModelSchemaVersion = 1;
+inline constexpr int kSchemaVersion = 1;
 
 /// One Spatial-Knowledge-Tag: a 3D Gaussian ellipsoid (paper 000 §III.B).
 struct SktModel {
@@ -34,12 +35,10 @@ struct WorkTimeHmm {
 
 /// The contents of cell_model.json.
 struct CellModel {
-  int schema_version = kCellModelSchemaVersion;
+  int schema_version = kSchemaVersion;
   std::string hrc_version;
   std::vector<SktModel> skts;
-  double hysteresis = 0.15;  ///< tracker.hysteresis: exit radius = (1 + h) * access [-]
-  double min_dwell_s = 0.2;  ///< tracker.min_dwell_s [s]
-  double max_gap_s = 0.5;    ///< tracker.max_gap_s [s]
+  skt::TrackerParams tracker;  ///< the "tracker" section
   /// work_time.edges[k]: ascending class edges of SKT k [s]; the first is the
   /// human-error threshold (paper 000 §III.C).
   std::vector<std::vector<double>> work_time_edges;
@@ -60,7 +59,7 @@ struct CellModel {
 };
 
 /// Reads DIR/cell_model.json. Throws ModelError naming the missing, mistyped, misshapen
-/// or out-of-range field, or a schema_version newer than kCellModelSchemaVersion; and
+/// or out-of-range field, or a schema_version newer than kSchemaVersion; and
 /// InputError if the file cannot be read.
 CellModel load_cell_model(const std::string& dir);
 

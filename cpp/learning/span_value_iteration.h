@@ -38,7 +38,10 @@ struct SpanValueIterationParams {
 /// first. The policy is the greedy action of the last sweep (lowest index on ties); q is
 /// that sweep's Q and residual its span. Throws ModelError for sizes that disagree,
 /// negative or non-finite probabilities, rows not summing to 1 (±1e-9) or non-finite
-/// rewards.
+/// rewards. P is read once to check it (and for Puterman's bound); sweep 1 is Q = R;
+/// later sweeps visit each state's actions together. A dense P with at most a quarter
+/// of its entries non-zero is swept as CSR built in that one pass (the same sums; only
+/// the zeros' terms are left out).
 ValueIterationResult value_iteration(const std::vector<DenseTransition>& transition,
                                      const RewardRef& reward,
                                      const SpanValueIterationParams& params);

@@ -68,6 +68,28 @@ def test_same_policy_value_and_sweeps_as_mdptoolbox(seed, kind):
     np.testing.assert_allclose(res.value, ref.V, rtol=1e-12, atol=1e-12)
 
 
+@pytest.mark.parametrize("seed", range(3))
+@pytest.mark.parametrize("share", [1.0, 0.5])
+def test_dense_matrices_with_few_zeros_as_mdptoolbox(seed, share):
+    # Every entry (share 1) or about half of them (0.5) non-zero: too many to sweep as
+    # CSR. With share 1, Puterman's h(j) >= 0.5 / states, so mdptoolbox's sweep bound
+    # is not the trivial one; sweeps, policy and value as mdptoolbox's.
+    rng = np.random.default_rng(seed)
+    states, actions = 50 + 10 * seed, 3
+    p = rng.random((actions, states, states)) * (rng.random((actions, states, states)) < share)
+    p[:, np.arange(states), np.arange(states)] += 1e-3  # no empty row
+    p /= p.sum(axis=2, keepdims=True)
+    if share == 1.0:
+        p = 0.5 * p + 0.5 / states
+    r = rng.random((states, actions))
+    ref = mdptoolbox.ValueIteration(p, r, 0.95)
+    ref.run()
+    res = learning.value_iteration(p, r, 0.95)
+    np.testing.assert_array_equal(res.policy, ref.policy)
+    assert res.iterations == ref.iter
+    np.testing.assert_allclose(res.value, ref.V, rtol=1e-12, atol=1e-12)
+
+
 def test_list_of_dense_matrices_and_other_index_types():
     mats, r = random_mdp(40, 3, 0.2, 1)
     dense = learning.value_iteration([m.toarray() for m in mats], r, 0.9)

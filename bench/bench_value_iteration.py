@@ -3,9 +3,11 @@
 Ours: hrc_cpp._core.learning.value_iteration(P, R, gamma) (C++ CSR or dense sweeps).
 Peer: hiive.mdptoolbox.mdp.ValueIteration(P, R, gamma) with its own defaults
 (epsilon 0.01, span stopping rule, Puterman's iteration bound), built and run as a user
-would. Random MDPs of 10^3 and 10^4 states, sparse (CSR, `--successors` per row) and
-dense; the same policy and sweep count are asserted. "total" times construction + solve
-(mdptoolbox checks P and bounds the sweeps in __init__); "solve" times run() alone.
+would. Random MDPs of 10^3 and 10^4 states, sparse (CSR, `--successors` per row), dense
+(the same P as an ndarray: ours sweeps it as CSR after its one checking pass) and full
+(dense, every entry non-zero: swept dense); the same policy and sweep count are asserted.
+"total" times construction + solve (mdptoolbox checks P and bounds the sweeps in
+__init__); "solve" times its run() alone against our whole call.
 Prints ours, peer and the ratio peer / ours (> 1: ours is faster). Not a timed test.
 
     PYTHONPATH=build/NAME/stage .venv/bin/python bench/bench_value_iteration.py
@@ -32,6 +34,13 @@ def random_mdp(states: int, actions: int, successors: int, seed: int):
         m = sp.csr_matrix((rng.random(rows.size), (rows, cols)), shape=(states, states))
         mats.append((sp.diags(1.0 / np.asarray(m.sum(axis=1)).ravel()) @ m).tocsr())
     return mats, rng.random((states, actions))
+
+
+def full_mdp(states: int, actions: int, seed: int):
+    """Dense P with every entry non-zero, R in [0, 1)."""
+    rng = np.random.default_rng(seed)
+    p = rng.random((actions, states, states))
+    return p / p.sum(axis=2, keepdims=True), rng.random((states, actions))
 
 
 def best_of(fn, repeats: int):
@@ -68,18 +77,22 @@ def main() -> None:
     ap.add_argument("--gamma", type=float, default=0.95)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--dense-max", type=int, default=10_000, help="largest dense MDP")
+    ap.add_argument("--full-max", type=int, default=1_000, help="largest full MDP")
     args = ap.parse_args()
     print(
         f"{'case':<16}{'sweeps':>7}{'ours [s]':>11}{'peer [s]':>11}{'ratio':>8}"
         f"{'ours solve':>12}{'peer solve':>12}{'ratio':>8}"
     )
     for states in (1_000, 10_000):
-        for kind in ("sparse", "dense"):
-            if kind == "dense" and states > args.dense_max:
+        for kind in ("sparse", "dense", "full"):
+            if states > {"sparse": states, "dense": args.dense_max, "full": args.full_max}[kind]:
                 continue
             actions = args.actions if kind == "sparse" or states <= 1_000 else 2
-            mats, r = random_mdp(states, actions, args.successors, states)
-            p = mats if kind == "sparse" else np.stack([m.toarray() for m in mats])
+            if kind == "full":
+                p, r = full_mdp(states, actions, states)
+            else:
+                mats, r = random_mdp(states, actions, args.successors, states)
+                p = mats if kind == "sparse" else np.stack([m.toarray() for m in mats])
             repeats = args.repeats if states <= 1_000 else 1
             t_ours, ours = best_of(
                 lambda p=p, r=r: learning.value_iteration(p, r, args.gamma), repeats

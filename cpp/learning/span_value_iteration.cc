@@ -59,24 +59,12 @@ struct PreparedTransitions {
 /// stored non-zero (8 + 4 bytes, gathered) costs about what 4 dense entries (streamed) do.
 constexpr double kCsrMaxDensity = 0.25;
 
-/// Columns j with h(j) > 0 so far, and h there; once none remain, h ≡ 0 and later rows
-/// need not be looked at for it (the usual case: one row without j is enough).
-class ColumnMinimum {
+/// h(j) of CSR rows: the columns j with h(j) > 0 so far, and h there. Once none remain,
+/// h ≡ 0 and later rows need not be looked at (the usual case: a row without j is enough).
+class SparseColumnMinimum {
  public:
-  explicit ColumnMinimum(int64_t n) : h_(Eigen::VectorXd::Zero(n)) {}
+  explicit SparseColumnMinimum(int64_t n) : h_(Eigen::VectorXd::Zero(n)) {}
   bool done() const { return started_ && candidates_.empty(); }
-  template <typename Row>
-  void dense_row(const Row& row) {
-    if (!started_) {
-      for (int64_t j = 0; j < row.size(); ++j) {
-        if (row[j] > 0.0) candidates_.push_back(j);
-      }
-      for (const int64_t j : candidates_) h_(j) = row[j];
-      started_ = true;
-      return;
-    }
-    keep_if([&](int64_t j) { return row[j]; });
-  }
   /// A sparse row: its columns `inner[0..n)` with values; absent columns are zeros.
   void sparse_row(const int* inner, const double* value, int n, Eigen::VectorXd& scratch) {
     if (!started_) {
@@ -147,11 +135,12 @@ RowScan scan_row(const double* row, int64_t n, std::vector<int>* inner,
 
 PreparedTransitions prepare(const std::vector<DenseTransition>& p) {
   const int64_t n = p[0].rows();
-  const auto na = static_cast<double>(p.size());
-  const auto limit = static_cast<size_t>(kCsrMaxDensity * na * static_cast<double>(n) *
-                                         static_cast<double>(n));
   PreparedTransitions out;
-  ColumnMinimum h(n);
+  // h(j) as a running minimum of the rows, until it is 0 everywhere (checked every
+  // kZeroCheck rows: in a mostly-zero P within the first few).
+  constexpr int64_t kZeroCheck = 16;
+  Eigen::RowVectorXd h = p[0].row(0);
+  bool h_zero = false;
   bool compact = true;  // still collecting the non-zeros
   size_t stored = 0;
   for (size_t a = 0; a < p.size(); ++a) {
@@ -164,7 +153,10 @@ PreparedTransitions prepare(const std::vector<DenseTransition>& p) {
       const bool negative = scan.min < 0.0;
       if (compact) {
         outer.push_back(static_cast<int>(inner.size()));
-        if (stored + inner.size() > limit) {
+        // Denser than kCsrMaxDensity over the rows so far (one row of slack): sweep dense.
+        const auto rows_seen = static_cast<double>(a * n + s + 1);
+        if (static_cast<double>(stored + inner.size()) >
+            kCsrMaxDensity * rows_seen * static_cast<double>(n) + static_cast<double>(n)) {
           compact = false;
           out.outer.clear(), out.inner.clear(), out.value.clear();
           std::vector<int>().swap(inner);
@@ -173,7 +165,10 @@ PreparedTransitions prepare(const std::vector<DenseTransition>& p) {
       }
       if (!std::isfinite(sum) || std::abs(sum - 1.0) > kRowTolerance || negative)
         bad_row(static_cast<int>(a), s, sum);
-      if (!h.done()) h.dense_row(p[a].row(s));
+      if (!h_zero) {
+        h = h.cwiseMin(p[a].row(s));
+        h_zero = (s + 1) % kZeroCheck == 0 && h.maxCoeff() <= 0.0;
+      }
     }
     if (compact) {
       stored += inner.size();
@@ -182,7 +177,7 @@ PreparedTransitions prepare(const std::vector<DenseTransition>& p) {
       out.value.push_back(std::move(value));
     }
   }
-  out.column_min = h.take();
+  out.column_min = h_zero ? Eigen::VectorXd::Zero(n) : Eigen::VectorXd(h.transpose());
   if (compact) {
     for (size_t a = 0; a < p.size(); ++a) {
       out.csr.push_back({out.outer[a].data(), out.inner[a].data(), out.value[a].data()});
@@ -194,7 +189,7 @@ PreparedTransitions prepare(const std::vector<DenseTransition>& p) {
 PreparedTransitions prepare(const std::vector<SparseTransition>& p) {
   const int64_t n = p[0].rows();
   PreparedTransitions out;
-  ColumnMinimum h(n);
+  SparseColumnMinimum h(n);
   Eigen::VectorXd scratch = Eigen::VectorXd::Zero(n);
   for (size_t a = 0; a < p.size(); ++a) {
     const int* outer = p[a].outerIndexPtr();

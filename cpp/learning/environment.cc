@@ -74,9 +74,7 @@ int LatticeEnvironment::state_of(const std::array<int, 3>& c) const {
 }
 
 int LatticeEnvironment::neighbour(int state, int action) const {
-  if (action < 0 || action >= kNumActions) {
-    throw InputError("action " + std::to_string(action) + " must be in [0, 6)");
-  }
+  if (action < 0 || action >= kNumActions) bad_action(action);
   if (state < 0 || state >= num_states()) {
     throw InputError("state " + std::to_string(state) + " is outside [0, " +
                      std::to_string(num_states()) + ")");
@@ -97,10 +95,8 @@ int LatticeEnvironment::move(int state, int action) const {
   return blocked_[next] ? state : next;
 }
 
-StepResult LatticeEnvironment::step(int action) {
-  state_ = neighbour(state_, action);
-  const bool done = goal_[state_];
-  return {state_, done ? goal_reward_ : 0.0, done};
+void LatticeEnvironment::bad_action(int action) {
+  throw InputError("action " + std::to_string(action) + " must be in [0, 6)");
 }
 
 std::vector<int> LatticeEnvironment::distances_to_goal() const {

@@ -45,7 +45,7 @@ class Environment {
 /// on contact) with reward 0; entering a goal cell gives `goal_reward` and ends the
 /// episode. Episodes start uniformly among the free cells (neither blocked nor goals)
 /// from which a goal can be reached; pockets walled off from every goal are left out.
-class LatticeEnvironment : public Environment {
+class LatticeEnvironment final : public Environment {
  public:
   static constexpr int kNumActions = 6;
 
@@ -62,7 +62,12 @@ class LatticeEnvironment : public Environment {
   int num_actions() const override { return kNumActions; }
   int reset(std::mt19937_64& rng) override;
   void set_state(int state) override;
-  StepResult step(int action) override;
+  StepResult step(int action) override {  // inline: the episode loop's every step
+    if (action < 0 || action >= kNumActions) bad_action(action);
+    state_ = next_[static_cast<size_t>(state_) * kNumActions + action];  // state_ is valid
+    const bool done = goal_[state_];
+    return {state_, done ? goal_reward_ : 0.0, done};
+  }
   const std::vector<int>& start_states() const override { return starts_; }
   bool deterministic() const override { return true; }
 
@@ -91,6 +96,7 @@ class LatticeEnvironment : public Environment {
   double goal_reward_;
   int state_ = 0;
   int move(int state, int action) const;
+  [[noreturn]] static void bad_action(int action);
 };
 
 }  // namespace hrc::learning

@@ -86,10 +86,13 @@ std::vector<int> greedy_path(Environment& env, const QTable& q, int start, int m
   return path;
 }
 
-LearningRun run_q_learning(Environment& env, QLearning& learner,
-                           const EpisodeRunnerParams& params, uint64_t seed,
-                           const ProgressCallback& progress, int progress_every) {
-  params.validate();
+namespace {
+
+/// The episode loop for any environment type: instantiated for the lattice (final, its
+/// step inline: no virtual call per step) and for any other Environment.
+template <typename Env>
+LearningRun run_episodes(Env& env, QLearning& learner, const EpisodeRunnerParams& params,
+                         uint64_t seed, const ProgressCallback& progress, int progress_every) {
   const QTable& q = learner.q_table();
   if (q.num_states() != env.num_states() || q.num_actions() != env.num_actions()) {
     throw InputError("the learner's Q-table does not match the environment's sizes");
@@ -145,6 +148,18 @@ LearningRun run_q_learning(Environment& env, QLearning& learner,
   run.goal_from_starts = greedy_reaching_starts(env, q);
   run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return run;
+}
+
+}  // namespace
+
+LearningRun run_q_learning(Environment& env, QLearning& learner,
+                           const EpisodeRunnerParams& params, uint64_t seed,
+                           const ProgressCallback& progress, int progress_every) {
+  params.validate();
+  if (auto* lattice = dynamic_cast<LatticeEnvironment*>(&env)) {
+    return run_episodes(*lattice, learner, params, seed, progress, progress_every);
+  }
+  return run_episodes(env, learner, params, seed, progress, progress_every);
 }
 
 }  // namespace hrc::learning

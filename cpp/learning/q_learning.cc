@@ -38,16 +38,16 @@ QTable::QTable(const Eigen::Ref<const Eigen::MatrixXd>& values) {
   q_ = values;
 }
 
-void QTable::check_state(int state) const {
-  if (state < 0 || state >= num_states()) {
+void QTable::bad_state(int state) const {
+  {
     throw InputError("state " + std::to_string(state) + " out of range: the table has " +
                      std::to_string(num_states()) + " states (0.." +
                      std::to_string(num_states() - 1) + ")");
   }
 }
 
-void QTable::check_action(int action) const {
-  if (action < 0 || action >= num_actions()) {
+void QTable::bad_action(int action) const {
+  {
     throw InputError("action " + std::to_string(action) + " out of range: the table has " +
                      std::to_string(num_actions()) + " actions (0.." +
                      std::to_string(num_actions() - 1) + ")");
@@ -152,65 +152,21 @@ QLearning::QLearning(int num_states, int num_actions, const QLearningParams& par
     : params_(params), q_(num_states, num_actions, initial_q), rng_(seed) {
   params_.validate();
   epsilon_ = params_.epsilon_at(0);
-  candidates_.reserve(num_actions);
 }
 
-double QLearning::update(int state, int action, double reward, int next_state,
-                         bool terminal) {
-  q_.check_state(state);
-  q_.check_action(action);
-  q_.check_state(next_state);
-  if (!std::isfinite(reward)) {
-    throw InputError("Q-learning reward is NaN or infinite; pass a finite reward");
-  }
-  // paper 000 eq. (3); paper 001 §IV.A
-  const double bootstrap = terminal ? 0.0 : params_.gamma * q_.max_value(next_state);
-  const double q = q_.value(state, action);
-  const double td_error = reward + bootstrap - q;
-  q_.set_value(state, action, q + params_.alpha * td_error);
-  ++updates_;
-  return td_error;
+void QLearning::non_finite_reward() {
+  throw InputError("Q-learning reward is NaN or infinite; pass a finite reward");
 }
 
-int QLearning::random_among(const std::vector<int>& candidates) {
-  std::uniform_int_distribution<size_t> pick(0, candidates.size() - 1);
-  return candidates[pick(rng_)];
-}
-
-int QLearning::select_action(int state) {
-  q_.check_state(state);
-  return choose(state, nullptr);
+void QLearning::non_finite_q(int state, int action) {
+  throw InputError("Q(" + std::to_string(state) + ", " + std::to_string(action) +
+                   ") would become non-finite; the rewards are too large");
 }
 
 int QLearning::select_action(int state, const std::vector<bool>& allowed) {
   q_.check_state(state);
   q_.greedy_action(state, allowed);  // validates the mask
   return choose(state, &allowed);
-}
-
-int QLearning::choose(int state, const std::vector<bool>* allowed) {
-  const int n = q_.num_actions();
-  const auto ok = [allowed](int a) { return allowed == nullptr || (*allowed)[a]; };
-  candidates_.clear();
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
-  // paper 001 §IV.A: a random action with probability ε, otherwise the best one.
-  if (unit(rng_) < epsilon_) {
-    for (int a = 0; a < n; ++a) {
-      if (ok(a)) candidates_.push_back(a);
-    }
-  } else {
-    double best_q = -std::numeric_limits<double>::infinity();
-    for (int a = 0; a < n; ++a) {
-      if (!ok(a)) continue;
-      const double v = q_.values()(state, a);
-      if (v > best_q) {
-        best_q = v;
-        candidates_.clear();
-      }
-      if (v == best_q) candidates_.push_back(a);
-    }
-  }
-  return candidates_.size() == 1 ? candidates_.front() : random_among(candidates_);
 }
 
 void QLearning::set_episodes(int64_t episodes) {

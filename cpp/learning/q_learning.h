@@ -3,7 +3,9 @@
 /// paper 000 §V.B (learning from the worker's feedback) and paper 001 §IV.A (re-planning).
 
 #include <Eigen/Core>
+#include <cmath>
 #include <cstdint>
+#include <limits>
 #include <random>
 #include <string>
 #include <vector>
@@ -43,10 +45,18 @@ class QTable {
   /// All values, states × actions.
   const Eigen::MatrixXd& values() const { return q_; }
 
-  void check_state(int state) const;
-  void check_action(int action) const;
+  /// Throw InputError for an index out of range (inline: they guard every step).
+  void check_state(int state) const {
+    if (state < 0 || state >= num_states()) bad_state(state);
+  }
+  void check_action(int action) const {
+    if (action < 0 || action >= num_actions()) bad_action(action);
+  }
 
  private:
+  [[noreturn]] void bad_state(int state) const;
+  [[noreturn]] void bad_action(int action) const;
+  friend class QLearning;  // its update writes Q(s, a) after checking s and a once
   Eigen::MatrixXd q_;
 };
 
@@ -81,11 +91,15 @@ class QLearning {
   /// (no bootstrap; next_state is still range-checked). Returns the TD error
   /// R + γ max Q(s′) − Q(s, a) before the update. Throws InputError for indices out of
   /// range or a non-finite reward.
-  double update(int state, int action, double reward, int next_state, bool terminal = false);
+  inline double update(int state, int action, double reward, int next_state,
+                       bool terminal = false);
 
   /// ε-greedy choice (paper 001 §IV.A): with probability ε a uniformly random action,
   /// otherwise a greedy action with ties broken uniformly at random (seeded).
-  int select_action(int state);
+  int select_action(int state) {
+    q_.check_state(state);
+    return choose(state, nullptr);
+  }
   /// The same restricted to the actions with `allowed[a]` true (size num_actions).
   int select_action(int state, const std::vector<bool>& allowed);
 
@@ -112,16 +126,72 @@ class QLearning {
   void set_q_table(const QTable& table);
 
  private:
-  int random_among(const std::vector<int>& candidates);
-  int choose(int state, const std::vector<bool>* allowed);
+  inline int choose(int state, const std::vector<bool>* allowed);
+  // Out of line, so that update() stays small enough to inline.
+  [[noreturn]] static void non_finite_reward();
+  [[noreturn]] static void non_finite_q(int state, int action);
 
   QLearningParams params_;
   QTable q_;
   std::mt19937_64 rng_;
   int64_t episodes_ = 0;
   double epsilon_ = 0.0;            // params_.epsilon_at(episodes_), kept with episodes_
-  std::vector<int> candidates_;     // scratch of select_action, reused between calls
   int64_t updates_ = 0;
 };
+
+// Inline: the episode loop calls these every step.
+
+inline double QLearning::update(int state, int action, double reward, int next_state,
+                                bool terminal) {
+  q_.check_state(state);
+  q_.check_action(action);
+  q_.check_state(next_state);
+  if (!std::isfinite(reward)) {
+    non_finite_reward();
+  }
+  // paper 000 eq. (3); paper 001 §IV.A
+  Eigen::MatrixXd& table = q_.q_;  // indices checked above
+  const double bootstrap = terminal ? 0.0 : params_.gamma * table.row(next_state).maxCoeff();
+  double& q = table(state, action);
+  const double td_error = reward + bootstrap - q;
+  const double updated = q + params_.alpha * td_error;
+  if (!std::isfinite(updated)) {
+    non_finite_q(state, action);
+  }
+  q = updated;
+  ++updates_;
+  return td_error;
+}
+
+inline int QLearning::choose(int state, const std::vector<bool>* allowed) {
+  const int n = q_.num_actions();
+  const Eigen::MatrixXd& table = q_.values();
+  const auto ok = [allowed](int a) { return allowed == nullptr || (*allowed)[a]; };
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  // paper 001 §IV.A: a random action with probability ε, otherwise the best one. The
+  // candidates are the allowed actions, or those of them with the greatest Q(s, ·); one is
+  // drawn uniformly (no draw if there is only one), counted rather than listed.
+  const bool explore = unit(rng_) < epsilon_;
+  double best = -std::numeric_limits<double>::infinity();
+  int count = 0;
+  for (int a = 0; a < n; ++a) {
+    if (!ok(a)) continue;
+    if (explore) {
+      ++count;
+      continue;
+    }
+    const double v = table(state, a);
+    if (v > best) best = v, count = 0;
+    if (v == best) ++count;
+  }
+  int pick = 0;
+  if (count > 1) {
+    pick = static_cast<int>(std::uniform_int_distribution<size_t>(0, count - 1)(rng_));
+  }
+  for (int a = 0; a < n; ++a) {
+    if (ok(a) && (explore || table(state, a) == best) && pick-- == 0) return a;
+  }
+  return -1;  // not reached: select_action checked that an action is allowed
+}
 
 }  // namespace hrc::learning

@@ -112,6 +112,9 @@ RowScan scan_row(const double* row, int64_t n, std::vector<int>* inner,
                  std::vector<double>* value) {
   using Block = Eigen::Array<double, 8, 1>;
   Block sum = Block::Zero(), min = Block::Constant(std::numeric_limits<double>::infinity());
+  const auto keep = [&](int64_t j) {
+    if (row[j] != 0.0) inner->push_back(static_cast<int>(j)), value->push_back(row[j]);
+  };
   int64_t j = 0;
   for (; j + Block::SizeAtCompileTime <= n; j += Block::SizeAtCompileTime) {
     const Eigen::Map<const Block> x(row + j);
@@ -119,16 +122,14 @@ RowScan scan_row(const double* row, int64_t n, std::vector<int>* inner,
     min = min.min(x);
     if (inner == nullptr) continue;
     if (x.abs().maxCoeff() > 0.0) {  // a NaN is caught by the row's sum
-      for (int t = 0; t < Block::SizeAtCompileTime; ++t) {
-        if (row[j + t] != 0.0) inner->push_back(static_cast<int>(j + t)), value->push_back(row[j + t]);
-      }
+      for (int t = 0; t < Block::SizeAtCompileTime; ++t) keep(j + t);
     }
   }
   RowScan out{sum.sum(), min.minCoeff()};
   for (; j < n; ++j) {
     out.sum += row[j];
     out.min = std::min(out.min, row[j]);
-    if (inner != nullptr && row[j] != 0.0) inner->push_back(static_cast<int>(j)), value->push_back(row[j]);
+    if (inner != nullptr) keep(j);
   }
   return out;
 }

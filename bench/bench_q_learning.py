@@ -5,7 +5,9 @@ Both run the same number of episodes (`--episodes`, no early stop) with the pape
 alpha = 0.1, gamma = 0.6, r = 10 and epsilon = 0.1 reduced by 0.99 per episode, from random
 start states, on the same Bullet-built table of blocked and goal states. Their random
 streams differ, so their step counts differ a little: the ratio is of time per step
-(and of total time). Prints ours, peer and peer / ours. Not a timed test.
+(and of total time), in wall time and in CPU time (steadier on a shared machine); then
+ours to convergence on the paper's schedule. Prints ours, peer and peer / ours. Not a
+timed test.
 
     PYTHONPATH=build/NAME/stage .venv/bin/python bench/bench_q_learning.py
 """
@@ -77,14 +79,14 @@ def main() -> None:
     env = lattice_of(scene, table)
     learner = learning.QLearning(729, 6, learning.QLearningParams(), args.seed)
     runner = learning.EpisodeRunnerParams(max_episodes=args.episodes, stop_on_convergence=False)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     ours = learning.run_q_learning(env, learner, runner, args.seed)
-    t_ours = time.perf_counter() - t0
-    t0 = time.perf_counter()
+    t_ours, c_ours = time.perf_counter() - t0, time.process_time() - c0
+    t0, c0 = time.perf_counter(), time.process_time()
     q_peer, steps_peer = python_q_learning(
         table, scene.shape, env.start_states, args.episodes, args.seed
     )
-    t_peer = time.perf_counter() - t0
+    t_peer, c_peer = time.perf_counter() - t0, time.process_time() - c0
     reach_ours = learning.greedy_reaching_starts(env, learner.q_table)
     reach_peer = learning.greedy_reaching_starts(env, learning.QTable(q_peer))
     starts = len(env.start_states)
@@ -96,6 +98,16 @@ def main() -> None:
           f"{reach_peer:>10}/{starts}")  # fmt: skip
     per_step = (t_peer / steps_peer) / (t_ours / ours.steps)
     print(f"ratio python / ours: {per_step:.1f}x per step, {t_peer / t_ours:.1f}x total")
+    # CPU time is steadier than wall time on a shared machine.
+    cpu_ours, cpu_peer = c_ours / ours.steps, c_peer / steps_peer
+    print(f"CPU time: ours {1e6 * cpu_ours:.3f} us/step, python {1e6 * cpu_peer:.3f} us/step, "
+          f"ratio {cpu_peer / cpu_ours:.1f}x per step")  # fmt: skip
+    learner = learning.QLearning(729, 6, learning.QLearningParams(), args.seed)
+    t0 = time.perf_counter()
+    run = learning.run_q_learning(env, learner, learning.EpisodeRunnerParams(), args.seed)
+    print(f"to convergence (paper schedule, stop when every start's greedy path reaches the "
+          f"goal): {run.episodes} episodes, {run.steps} steps, converged {run.converged}, "
+          f"{1e3 * (time.perf_counter() - t0):.1f} ms wall (table built once before)")  # fmt: skip
 
 
 if __name__ == "__main__":

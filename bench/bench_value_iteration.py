@@ -43,12 +43,15 @@ def full_mdp(states: int, actions: int, seed: int):
     return p / p.sum(axis=2, keepdims=True), rng.random((states, actions))
 
 
+clock = time.perf_counter  # --cpu: time.process_time (all threads, steadier when shared)
+
+
 def best_of(fn, repeats: int):
     best, out = float("inf"), None
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = clock()
         out = fn()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, clock() - t0)
     return best, out
 
 
@@ -62,9 +65,9 @@ def peer_solve_only(p, r, gamma, repeats):
     best, vi = float("inf"), None
     for _ in range(repeats):
         vi = mdptoolbox.ValueIteration(p, r, gamma)
-        t0 = time.perf_counter()
+        t0 = clock()
         vi.run()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, clock() - t0)
     return best, vi
 
 
@@ -78,12 +81,17 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--dense-max", type=int, default=10_000, help="largest dense MDP")
     ap.add_argument("--full-max", type=int, default=1_000, help="largest full MDP")
+    ap.add_argument("--sizes", default="1000,10000", help="state counts, comma-separated")
+    ap.add_argument("--cpu", action="store_true", help="time CPU (all threads), not wall")
     args = ap.parse_args()
+    if args.cpu:
+        global clock
+        clock = time.process_time
     print(
         f"{'case':<16}{'sweeps':>7}{'ours [s]':>11}{'peer [s]':>11}{'ratio':>8}"
         f"{'ours solve':>12}{'peer solve':>12}{'ratio':>8}"
     )
-    for states in (1_000, 10_000):
+    for states in (int(n) for n in args.sizes.split(",")):
         for kind in ("sparse", "dense", "full"):
             if states > {"sparse": states, "dense": args.dense_max, "full": args.full_max}[kind]:
                 continue

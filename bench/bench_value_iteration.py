@@ -3,9 +3,11 @@
 Ours: hrc_cpp._core.learning.value_iteration(P, R, gamma) (C++ CSR or dense sweeps).
 Peer: hiive.mdptoolbox.mdp.ValueIteration(P, R, gamma) with its own defaults
 (epsilon 0.01, span stopping rule, Puterman's iteration bound), built and run as a user
-would. Random MDPs of 10^3 and 10^4 states, sparse (CSR, `--successors` per row) and
-dense; the same policy and sweep count are asserted. "total" times construction + solve
-(mdptoolbox checks P and bounds the sweeps in __init__); "solve" times run() alone.
+would. Random MDPs of 10^3 and 10^4 states, sparse (CSR, `--successors` per row), dense
+(the same P as an ndarray: ours sweeps it as CSR after its one checking pass) and full
+(dense, every entry non-zero: swept dense); the same policy and sweep count are asserted.
+"total" times construction + solve (mdptoolbox checks P and bounds the sweeps in
+__init__); "solve" times its run() alone against our whole call.
 Prints ours, peer and the ratio peer / ours (> 1: ours is faster). Not a timed test.
 
     PYTHONPATH=build/NAME/stage .venv/bin/python bench/bench_value_iteration.py
@@ -34,12 +36,22 @@ def random_mdp(states: int, actions: int, successors: int, seed: int):
     return mats, rng.random((states, actions))
 
 
+def full_mdp(states: int, actions: int, seed: int):
+    """Dense P with every entry non-zero, R in [0, 1)."""
+    rng = np.random.default_rng(seed)
+    p = rng.random((actions, states, states))
+    return p / p.sum(axis=2, keepdims=True), rng.random((states, actions))
+
+
+clock = time.perf_counter  # --cpu: time.process_time (all threads, steadier when shared)
+
+
 def best_of(fn, repeats: int):
     best, out = float("inf"), None
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = clock()
         out = fn()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, clock() - t0)
     return best, out
 
 
@@ -53,9 +65,9 @@ def peer_solve_only(p, r, gamma, repeats):
     best, vi = float("inf"), None
     for _ in range(repeats):
         vi = mdptoolbox.ValueIteration(p, r, gamma)
-        t0 = time.perf_counter()
+        t0 = clock()
         vi.run()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, clock() - t0)
     return best, vi
 
 
@@ -68,18 +80,27 @@ def main() -> None:
     ap.add_argument("--gamma", type=float, default=0.95)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--dense-max", type=int, default=10_000, help="largest dense MDP")
+    ap.add_argument("--full-max", type=int, default=1_000, help="largest full MDP")
+    ap.add_argument("--sizes", default="1000,10000", help="state counts, comma-separated")
+    ap.add_argument("--cpu", action="store_true", help="time CPU (all threads), not wall")
     args = ap.parse_args()
+    if args.cpu:
+        global clock
+        clock = time.process_time
     print(
         f"{'case':<16}{'sweeps':>7}{'ours [s]':>11}{'peer [s]':>11}{'ratio':>8}"
         f"{'ours solve':>12}{'peer solve':>12}{'ratio':>8}"
     )
-    for states in (1_000, 10_000):
-        for kind in ("sparse", "dense"):
-            if kind == "dense" and states > args.dense_max:
+    for states in (int(n) for n in args.sizes.split(",")):
+        for kind in ("sparse", "dense", "full"):
+            if states > {"sparse": states, "dense": args.dense_max, "full": args.full_max}[kind]:
                 continue
             actions = args.actions if kind == "sparse" or states <= 1_000 else 2
-            mats, r = random_mdp(states, actions, args.successors, states)
-            p = mats if kind == "sparse" else np.stack([m.toarray() for m in mats])
+            if kind == "full":
+                p, r = full_mdp(states, actions, states)
+            else:
+                mats, r = random_mdp(states, actions, args.successors, states)
+                p = mats if kind == "sparse" else np.stack([m.toarray() for m in mats])
             repeats = args.repeats if states <= 1_000 else 1
             t_ours, ours = best_of(
                 lambda p=p, r=r: learning.value_iteration(p, r, args.gamma), repeats

@@ -13,6 +13,7 @@ void init_selection(py::module_ m);
 void init_robot(py::module_ m);
 void init_sim(py::module_ m);
 void init_runtime(py::module_ m);
+void init_model(py::module_ m);
 void init_space_cognitive(py::module_ m);
 void init_space(py::module_ m);
 }  // namespace hrc::py_bindings
@@ -43,6 +44,7 @@ PYBIND11_MODULE(_core, m) {
   init_robot(m.def_submodule("robot", "Bullet SCARA arm and controller"));
   init_sim(m.def_submodule("sim", "Simulated worker, cell and learning environments"));
   init_runtime(m.def_submodule("runtime", "Components, LCM bus, clocks"));
+  init_model(m.def_submodule("model", "The cell-model bundle's validator"));
   {
     py::module_ space = m.def_submodule("space", "Paper 001: the learning space robot");
     init_space(space);

@@ -19,21 +19,25 @@ using nlohmann::json;
                    " (see docs/cell_model.md; refit with `hrc fit`)");
 }
 
+// The JSON of a value, cut short for a message.
+std::string shown(const json& j) {
+  const auto s = j.dump();
+  return s.size() <= 40 ? s : s.substr(0, 37) + "...";
+}
+
 const json& need(const json& j, const std::string& key, const std::string& path) {
-  if (!j.is_object() || !j.contains(key)) fail(path + key, "is missing");
+  if (!j.is_object()) {
+    fail(path.empty() ? "(top level)" : path.substr(0, path.size() - 1),
+         "must be an object, got " + shown(j));
+  }
+  if (!j.contains(key)) fail(path + key, "is missing");
   return j.at(key);
 }
 
 double number(const json& j, const std::string& field) {
-  if (!j.is_number()) fail(field, "must be a number");
+  if (!j.is_number()) fail(field, "must be a number, got " + shown(j));
   const double v = j.get<double>();
   if (!std::isfinite(v)) fail(field, "must be finite");
-  return v;
-}
-
-double number_min(const json& j, const std::string& field, double lo) {
-  const double v = number(j, field);
-  if (v < lo) fail(field, "must be >= " + std::to_string(lo) + ", got " + std::to_string(v));
   return v;
 }
 
@@ -61,9 +65,33 @@ Eigen::MatrixXd matrix_of(const json& j, const std::string& field, int rows, int
   return m;
 }
 
+std::string fmt(double v) {
+  std::ostringstream os;
+  os << v;
+  return os.str();
+}
+
+// lo <= v <= hi, else a failure naming the range (unit: appended to the numbers).
+void within(double v, double lo, double hi, const std::string& field, const std::string& unit) {
+  if (!(v >= lo && v <= hi)) {
+    fail(field, "is " + fmt(v) + (unit.empty() ? "" : " " + unit) + ", must be in [" + fmt(lo) +
+                    ", " + fmt(hi) + "]");
+  }
+}
+
+// lo < v <= hi.
+void within_open_low(double v, double lo, double hi, const std::string& field,
+                     const std::string& unit) {
+  if (!(v > lo && v <= hi)) {
+    fail(field, "is " + fmt(v) + (unit.empty() ? "" : " " + unit) + ", must be in (" + fmt(lo) +
+                    ", " + fmt(hi) + "]");
+  }
+}
+
 void check_distribution(const Eigen::VectorXd& p, const std::string& field) {
-  if ((p.array() < 0.0).any() || std::abs(p.sum() - 1.0) > 1e-6) {
-    fail(field, "must be non-negative and sum to 1");
+  if (!p.allFinite() || (p.array() < 0.0).any() ||
+      std::abs(p.sum() - 1.0) > kProbabilityTolerance) {
+    fail(field, "must be non-negative and sum to 1 (a row-stochastic probability)");
   }
 }
 
@@ -99,23 +127,45 @@ void CellModel::validate() const {
                                ", newer than this reader's " +
                                std::to_string(kCellModelSchemaVersion) + ": upgrade hrc");
   }
+  if (schema_version < 1) fail("schema_version", "must be >= 1");
+  if (hrc_version.empty()) fail("hrc_version", "must be a non-empty string");
   if (k == 0) fail("skts", "must hold at least one SKT");
   for (int i = 0; i < k; ++i) {
     const auto f = "skts[" + std::to_string(i) + "]";
     const auto& s = skts[i];
     if (!s.mean.allFinite()) fail(f + ".mean", "must be finite");
-    if (!(s.covariance - s.covariance.transpose()).isZero(1e-9)) {
+    if (s.mean.norm() > kMaxSktCentreM) {
+      fail(f + ".mean", "is " + fmt(s.mean.norm()) + " m from the cell origin, more than " +
+                            fmt(kMaxSktCentreM) + " m: the bundle is not in metres");
+    }
+    if (!s.covariance.allFinite()) fail(f + ".covariance", "must be finite");
+    const double scale = s.covariance.cwiseAbs().maxCoeff();
+    if ((s.covariance - s.covariance.transpose()).cwiseAbs().maxCoeff() > 1e-9 * scale) {
       fail(f + ".covariance", "must be symmetric");
     }
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(s.covariance, Eigen::EigenvaluesOnly);
-    if (!(eig.eigenvalues().array() > 0.0).all()) {
-      fail(f + ".covariance", "must be positive definite");
+    const auto& ev = eig.eigenvalues();  // ascending
+    if (!(ev(0) > 0.0)) fail(f + ".covariance", "must be positive definite");
+    if (std::sqrt(ev(0)) < kMinSktSdM || std::sqrt(ev(2)) > kMaxSktSdM) {
+      fail(f + ".covariance", "has standard deviations " + fmt(std::sqrt(ev(0))) + ".." +
+                                  fmt(std::sqrt(ev(2))) + " m, outside [" + fmt(kMinSktSdM) +
+                                  ", " + fmt(kMaxSktSdM) +
+                                  "] m of an SKT in a cell: the bundle is not in metres");
     }
-    if (!(s.access_radius > 0.0)) fail(f + ".access_radius", "must be > 0");
+    within_open_low(s.access_radius, 0.0, kMaxAccessRadius, f + ".access_radius", "");
+    within(s.weight, 0.0, 1.0, f + ".weight", "");
   }
-  if (!(hysteresis >= 0.0)) fail("tracker.hysteresis", "must be >= 0");
-  if (!(min_dwell_s >= 0.0)) fail("tracker.min_dwell_s", "must be >= 0");
-  if (!(max_gap_s >= 0.0)) fail("tracker.max_gap_s", "must be >= 0");
+  within(hysteresis, 0.0, kMaxHysteresis, "tracker.hysteresis", "");
+  if (!(min_dwell_s >= 0.0 && min_dwell_s < kMaxTrackerS)) {
+    fail("tracker.min_dwell_s", "is " + fmt(min_dwell_s) + ", must be in [0, " +
+                                    fmt(kMaxTrackerS) + ") s");
+  }
+  if (!(max_gap_s > 0.0 && max_gap_s < kMaxTrackerS)) {
+    fail("tracker.max_gap_s", "is " + fmt(max_gap_s) + ", must be in (0, " +
+                                  fmt(kMaxTrackerS) + ") s");
+  }
+  // The first edge is the human-error threshold (paper 000 §III.C): at least two classes.
+  if (markov_num_classes < 2) fail("markov.num_classes", "must be >= 2");
   if (static_cast<int>(work_time_edges.size()) != k) {
     fail("work_time.edges", "must have one row per SKT (" + std::to_string(k) + ")");
   }
@@ -124,23 +174,59 @@ void CellModel::validate() const {
     const auto f = "work_time.edges[" + std::to_string(i) + "]";
     if (static_cast<int>(e.size()) != markov_num_classes - 1) {
       fail(f, "must have markov.num_classes - 1 = " + std::to_string(markov_num_classes - 1) +
-                  " edges");
+                  " edges, has " + std::to_string(e.size()));
     }
     for (size_t j = 0; j < e.size(); ++j) {
-      if (!(e[j] > 0.0) || (j > 0 && !(e[j] > e[j - 1]))) {
-        fail(f, "must be positive and strictly ascending [s]");
-      }
+      within_open_low(e[j], 0.0, kMaxWorkTimeS, f + "[" + std::to_string(j) + "]", "s");
+      if (j > 0 && !(e[j] > e[j - 1])) fail(f, "must be strictly ascending [s]");
     }
   }
   if (static_cast<int>(work_time_hmm.size()) != k) {
-    fail("work_time.hmm", "must have one entry (or null) per SKT");
+    fail("work_time.hmm", "must have one entry (or null) per SKT (" + std::to_string(k) + ")");
   }
-  if (markov_num_classes < 1) fail("markov.num_classes", "must be >= 1");
-  if (!(markov_smoothing >= 0.0)) fail("markov.smoothing", "must be >= 0");
-  const size_t want = static_cast<size_t>(k + 1) * k * markov_num_classes * k;
+  for (int i = 0; i < k; ++i) {
+    if (!work_time_hmm[i]) continue;
+    const auto f = "work_time.hmm[" + std::to_string(i) + "].";
+    const auto& h = *work_time_hmm[i];
+    const auto s = h.startprob.size();
+    if (s < 1) fail(f + "startprob", "must have at least one state");
+    check_distribution(h.startprob, f + "startprob");
+    if (h.transmat.rows() != s || h.transmat.cols() != s) {
+      fail(f + "transmat", "must be " + std::to_string(s) + "x" + std::to_string(s));
+    }
+    for (Eigen::Index r = 0; r < s; ++r) {
+      check_distribution(h.transmat.row(r).transpose(), f + "transmat[" + std::to_string(r) + "]");
+    }
+    if (h.means.size() != s || !h.means.allFinite()) {
+      fail(f + "means", "must be " + std::to_string(s) + " finite numbers [log s]");
+    }
+    if (h.vars.size() != s || !h.vars.allFinite() || !(h.vars.array() > 0.0).all()) {
+      fail(f + "vars", "must be " + std::to_string(s) + " positive numbers [log s ^2]");
+    }
+  }
+  if (!(std::isfinite(markov_smoothing) && markov_smoothing >= 0.0)) {
+    fail("markov.smoothing", "must be a finite number >= 0");
+  }
+  const int c = markov_num_classes;
+  const size_t want = static_cast<size_t>(k + 1) * k * c * k;
   if (markov_counts.size() != want) fail("markov.counts", "must have shape (K + 1, K, C, K)");
-  for (double c : markov_counts) {
-    if (!(c >= 0.0)) fail("markov.counts", "must be non-negative");
+  for (int p = 0; p <= k; ++p) {
+    for (int cur = 0; cur < k; ++cur) {
+      for (int cls = 0; cls < c; ++cls) {
+        for (int next = 0; next < k; ++next) {
+          const double n = count(p, cur, cls, next);
+          const auto f = "markov.counts[" + std::to_string(p) + "][" + std::to_string(cur) +
+                         "][" + std::to_string(cls) + "][" + std::to_string(next) + "]";
+          if (!(std::isfinite(n) && n >= 0.0)) fail(f, "must be a finite count >= 0");
+          // paper 000 §III.C: the chain runs over SKT visits, and a visit never follows
+          // itself (repeated accesses of one SKT are one visit).
+          if (next == cur && n != 0.0) {
+            fail(f, "is " + fmt(n) + ": a self-transition, which must be 0 (merge repeated "
+                                     "accesses of one SKT into one visit when counting)");
+          }
+        }
+      }
+    }
   }
 }
 
@@ -153,10 +239,20 @@ std::string CellModel::to_string() const {
 
 CellModel parse_cell_model(const std::string& json_text) {
   json j;
+  // The deepest field is markov.counts[p][c][k][n] (depth 5); far deeper is no cell model.
+  constexpr int kMaxDepth = 64;
+  const json::parser_callback_t depth_guard = [](int depth, json::parse_event_t, json&) {
+    if (depth > kMaxDepth) {
+      throw ModelError("cell_model.json: JSON nested too deeply to be a cell model; "
+                       "re-run hrc fit");
+    }
+    return true;
+  };
   try {
-    j = json::parse(json_text);
+    j = json::parse(json_text, depth_guard);
   } catch (const json::parse_error& e) {
-    throw ModelError(std::string("cell_model.json is not valid JSON: ") + e.what());
+    throw ModelError(std::string("cell_model.json: not valid JSON (") + e.what() +
+                     "); re-run hrc fit");
   }
   if (!j.is_object()) fail("(top level)", "must be an object");
   CellModel m;
@@ -169,9 +265,10 @@ CellModel parse_cell_model(const std::string& json_text) {
                                std::to_string(kCellModelSchemaVersion) + ": upgrade hrc");
   }
   if (m.schema_version < 1) fail("schema_version", "must be >= 1");
-  if (j.contains("hrc_version") && j["hrc_version"].is_string()) {
-    m.hrc_version = j["hrc_version"].get<std::string>();
-  }
+  const auto& hv = need(j, "hrc_version", "");
+  if (!hv.is_string()) fail("hrc_version", "must be a string, got " + shown(hv));
+  m.hrc_version = hv.get<std::string>();
+  if (j.contains("source") && !j["source"].is_object()) fail("source", "must be an object");
 
   const auto& skts = need(j, "skts", "");
   if (!skts.is_array() || skts.empty()) fail("skts", "must be a non-empty array");
@@ -182,15 +279,15 @@ CellModel parse_cell_model(const std::string& json_text) {
     s.covariance = matrix_of(need(skts[i], "covariance", f), f + "covariance", 3, 3);
     s.access_radius = number(need(skts[i], "access_radius", f), f + "access_radius");
     if (skts[i].contains("station")) s.station = station_of(skts[i]["station"], f + "station");
-    if (skts[i].contains("weight")) s.weight = number_min(skts[i]["weight"], f + "weight", 0.0);
+    if (skts[i].contains("weight")) s.weight = number(skts[i]["weight"], f + "weight");
     m.skts.push_back(s);
   }
   const int k = m.num_skts();
 
   const auto& tr = need(j, "tracker", "");
-  m.hysteresis = number_min(need(tr, "hysteresis", "tracker."), "tracker.hysteresis", 0.0);
-  m.min_dwell_s = number_min(need(tr, "min_dwell_s", "tracker."), "tracker.min_dwell_s", 0.0);
-  m.max_gap_s = number_min(need(tr, "max_gap_s", "tracker."), "tracker.max_gap_s", 0.0);
+  m.hysteresis = number(need(tr, "hysteresis", "tracker."), "tracker.hysteresis");
+  m.min_dwell_s = number(need(tr, "min_dwell_s", "tracker."), "tracker.min_dwell_s");
+  m.max_gap_s = number(need(tr, "max_gap_s", "tracker."), "tracker.max_gap_s");
 
   const auto& mk = need(j, "markov", "");
   const auto& nc = need(mk, "num_classes", "markov.");
@@ -198,7 +295,7 @@ CellModel parse_cell_model(const std::string& json_text) {
     fail("markov.num_classes", "must be an integer >= 1");
   }
   m.markov_num_classes = nc.get<int>();
-  m.markov_smoothing = number_min(need(mk, "smoothing", "markov."), "markov.smoothing", 0.0);
+  m.markov_smoothing = number(need(mk, "smoothing", "markov."), "markov.smoothing");
   const int c = m.markov_num_classes;
   const auto& counts = need(mk, "counts", "markov.");
   const std::vector<int> shape{k + 1, k, c, k};
@@ -206,7 +303,7 @@ CellModel parse_cell_model(const std::string& json_text) {
   std::function<void(const json&, size_t, const std::string&)> walk =
       [&](const json& a, size_t level, const std::string& f) {
         if (level == shape.size()) {
-          m.markov_counts.push_back(number_min(a, f, 0.0));
+          m.markov_counts.push_back(number(a, f));
           return;
         }
         if (!a.is_array() || static_cast<int>(a.size()) != shape[level]) {
@@ -243,19 +340,16 @@ CellModel parse_cell_model(const std::string& json_text) {
     h.startprob = vector_of(need(hmms[i], "startprob", f), f + "startprob");
     const int s = static_cast<int>(h.startprob.size());
     if (s < 1) fail(f + "startprob", "must have at least one state");
-    check_distribution(h.startprob, f + "startprob");
     h.transmat = matrix_of(need(hmms[i], "transmat", f), f + "transmat", s, s);
-    for (int r = 0; r < s; ++r) {
-      check_distribution(h.transmat.row(r).transpose(), f + "transmat[" + std::to_string(r) + "]");
-    }
     h.means = vector_of(need(hmms[i], "means", f), f + "means", s);
     h.vars = vector_of(need(hmms[i], "vars", f), f + "vars", s);
-    if (!(h.vars.array() > 0.0).all()) fail(f + "vars", "must be positive");
     m.work_time_hmm.emplace_back(std::move(h));
   }
   m.validate();
   return m;
 }
+
+void validate_cell_model(const std::string& json_text) { parse_cell_model(json_text); }
 
 CellModel load_cell_model(const std::string& dir) {
   const std::string path = dir + "/cell_model.json";

@@ -15,6 +15,18 @@ namespace hrc::model {
 /// The newest cell_model.json schema this reader understands.
 inline constexpr int kCellModelSchemaVersion = 1;
 
+// Plausibility bounds of a cell in a room: a bundle outside them is damaged or not in
+// metres and seconds, whatever its types say. The one validator of the bundle (Python's
+// reader calls it through hrc_cpp._core.model.validate_cell_model).
+inline constexpr double kMinSktSdM = 1e-3;        ///< smallest SKT standard deviation [m]
+inline constexpr double kMaxSktSdM = 2.0;         ///< largest SKT standard deviation [m]
+inline constexpr double kMaxSktCentreM = 10.0;    ///< largest |SKT mean| [m]
+inline constexpr double kMaxAccessRadius = 10.0;  ///< Mahalanobis; 99.99 % of a 3D Gaussian is 4.4
+inline constexpr double kMaxHysteresis = 1.0;     ///< exit radius at most twice the access one
+inline constexpr double kMaxTrackerS = 3600.0;    ///< tracker times are below an hour [s]
+inline constexpr double kMaxWorkTimeS = 86400.0;  ///< a work-time class edge is below a day [s]
+inline constexpr double kProbabilityTolerance = 1e-6;  ///< |sum of a distribution - 1|
+
 /// One Spatial-Knowledge-Tag: a 3D Gaussian ellipsoid (paper 000 §III.B).
 struct SktModel {
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();            ///< cell frame [m]
@@ -66,5 +78,9 @@ CellModel load_cell_model(const std::string& dir);
 
 /// Parses the text of a cell_model.json (same checks as load_cell_model).
 CellModel parse_cell_model(const std::string& json_text);
+
+/// Checks the text of a cell_model.json without keeping the model; throws as
+/// parse_cell_model does.
+void validate_cell_model(const std::string& json_text);
 
 }  // namespace hrc::model

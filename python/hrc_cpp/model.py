@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from hrc_cpp import HrcError, ModelError, __version__
+from hrc_cpp._core import model as _model
 
 __all__ = [
     "DEFAULT_TRACKER",
@@ -38,30 +39,14 @@ __all__ = [
     "output_lock",
 ]
 
-#: Version of cell_model.json this code writes and the newest it reads.
-SCHEMA_VERSION = 1
+#: Version of cell_model.json this code writes and the newest it reads (the C++ reader's).
+SCHEMA_VERSION: int = _model.SCHEMA_VERSION
 #: Access-tracker defaults (hrc::skt::TrackerParams).
 DEFAULT_TRACKER: dict[str, float] = {"hysteresis": 0.15, "min_dwell_s": 0.2, "max_gap_s": 0.5}
 JSON_NAME = "cell_model.json"
 ARRAYS_NAME = "arrays.npz"
 #: Largest cell_model.json read [bytes] (a 20-SKT bundle is ~1 MB).
 MAX_JSON_BYTES = 64 << 20
-
-# Plausibility bounds of a cell in a room: a bundle outside them is damaged or not in
-# metres and seconds, whatever its types say.
-#: Range of an SKT covariance's eigenvalues [m^2]: sd 0.1 mm to 1 m.
-COV_EIGENVALUES_M2 = (1e-8, 1.0)
-#: Largest distance of an SKT centre from the origin [m].
-MAX_POSITION_M = 100.0
-#: Largest access radius (a Mahalanobis distance; 99.99 % of a 3D Gaussian is 4.4) [-].
-MAX_ACCESS_RADIUS = 10.0
-#: Largest tracker hysteresis (outer radius = radius * (1 + hysteresis)) [-].
-MAX_HYSTERESIS = 1.0
-#: Largest tracker min_dwell_s and max_gap_s [s].
-MAX_TRACKER_S = 60.0
-#: Largest work-time class edge [s] (a day).
-MAX_WORK_TIME_S = 86400.0
-STATIONS = ("WS1", "WS2", "WS3", "WS4", "Storage")
 
 
 @dataclass
@@ -173,36 +158,45 @@ class CellModel:
 
     def to_json(self) -> dict[str, Any]:
         """The ``cell_model.json`` document (validated first)."""
-        self.validate()
-        return {
-            "schema_version": SCHEMA_VERSION,
-            "hrc_version": self.hrc_version,
-            "source": dict(self.source),
-            "skts": [
-                {
-                    "mean": [float(v) for v in s.mean],
-                    "covariance": [[float(v) for v in row] for row in np.asarray(s.covariance)],
-                    "access_radius": float(s.access_radius),
-                    "station": s.station,
-                    "weight": float(s.weight),
-                }
-                for s in self.skts
-            ],
-            "tracker": {k: float(self.tracker[k]) for k in DEFAULT_TRACKER},
-            "work_time": {
-                "edges": [[float(v) for v in e] for e in self.work_time_edges],
-                "hmm": [_hmm_to_json(h) for h in self.work_time_hmm],
-            },
-            "markov": {
-                "num_classes": self.num_classes,
-                "smoothing": float(self.markov_smoothing),
-                "counts": np.asarray(self.markov_counts, dtype=np.float64).tolist(),
-            },
-        }
+        doc = self._doc()
+        _validate(doc)
+        return doc
+
+    def _doc(self) -> dict[str, Any]:
+        # Unchecked: the C++ validator judges it (a value that is not a finite number is
+        # written as its repr, which the validator names).
+        try:
+            return {
+                "schema_version": SCHEMA_VERSION,
+                "hrc_version": self.hrc_version,
+                "source": dict(self.source),
+                "skts": [
+                    {
+                        "mean": _num(s.mean),
+                        "covariance": _num(s.covariance),
+                        "access_radius": _num(s.access_radius),
+                        "station": s.station,
+                        "weight": _num(s.weight),
+                    }
+                    for s in self.skts
+                ],
+                "tracker": {k: _num(self.tracker[k]) for k in DEFAULT_TRACKER if k in self.tracker},
+                "work_time": {
+                    "edges": _num(self.work_time_edges),
+                    "hmm": [_hmm_doc(h) for h in self.work_time_hmm],
+                },
+                "markov": {
+                    "num_classes": self.num_classes,
+                    "smoothing": _num(self.markov_smoothing),
+                    "counts": _num(self.markov_counts),
+                },
+            }
+        except (TypeError, ValueError, AttributeError) as e:
+            raise ModelError(f"the cell model holds a value that is not numbers ({e})") from None
 
     @classmethod
     def from_json(cls, doc: Any, points: np.ndarray | None = None) -> CellModel:
-        """Build and validate a model from a ``cell_model.json`` document.
+        """Build a model from a ``cell_model.json`` document, validated by the C++ reader.
 
         Raises
         ------
@@ -210,177 +204,40 @@ class CellModel:
             Naming the field that is missing, of the wrong type or shape, or out of range,
             or when ``schema_version`` is newer than :data:`SCHEMA_VERSION`.
         """
-        doc = _obj(doc, "cell_model.json")
-        version = _get(doc, "schema_version", "")
-        if not isinstance(version, int) or isinstance(version, bool) or version < 1:
-            raise ModelError(f"schema_version must be a positive integer, got {version!r}")
-        if version > SCHEMA_VERSION:
-            raise ModelError(
-                f"schema_version {version} is newer than this hrc reads ({SCHEMA_VERSION}); "
-                "upgrade hrc to load this bundle"
-            )
-        hrc_version = _get(doc, "hrc_version", "")
-        if not isinstance(hrc_version, str):
-            raise ModelError(f"hrc_version must be a string, got {hrc_version!r}")
-        source = _obj(_get(doc, "source", ""), "source")
-        skts_doc = _get(doc, "skts", "")
-        if not isinstance(skts_doc, list) or not skts_doc:
-            raise ModelError("skts must be a non-empty list of SKTs")
-        skts = []
-        for k, s in enumerate(skts_doc):
-            where = f"skts[{k}]"
-            s = _obj(s, where)
-            station = _get(s, "station", where)
-            if station is not None and station not in STATIONS:
-                raise ModelError(
-                    f"{where}.station must be one of {STATIONS} or null, got {station!r}"
-                )
-            skts.append(
+        _validate(doc)
+        return cls._from_valid(doc, points)
+
+    @classmethod
+    def _from_valid(cls, doc: dict[str, Any], points: np.ndarray | None) -> CellModel:
+        wt, mk = doc["work_time"], doc["markov"]
+        return cls(
+            skts=[
                 SktParams(
-                    mean=_array(_get(s, "mean", where), (3,), f"{where}.mean"),
-                    covariance=_array(_get(s, "covariance", where), (3, 3), f"{where}.covariance"),
-                    access_radius=_number(
-                        _get(s, "access_radius", where), f"{where}.access_radius"
-                    ),
-                    station=station,
-                    weight=_number(_get(s, "weight", where), f"{where}.weight"),
+                    mean=np.array(s["mean"], dtype=np.float64),
+                    covariance=np.array(s["covariance"], dtype=np.float64),
+                    access_radius=float(s["access_radius"]),
+                    station=s.get("station"),
+                    weight=float(s.get("weight", 0.0)),
                 )
-            )
-        tracker_doc = _obj(_get(doc, "tracker", ""), "tracker")
-        tracker = {
-            k: _number(_get(tracker_doc, k, "tracker"), f"tracker.{k}") for k in DEFAULT_TRACKER
-        }
-        wt = _obj(_get(doc, "work_time", ""), "work_time")
-        edges_doc = _get(wt, "edges", "work_time")
-        if not isinstance(edges_doc, list):
-            raise ModelError("work_time.edges must be a list (one list of edges per SKT)")
-        edges = []
-        for k, e in enumerate(edges_doc):
-            if not isinstance(e, list):
-                raise ModelError(f"work_time.edges[{k}] must be a list of numbers")
-            edges.append([_number(v, f"work_time.edges[{k}][{j}]") for j, v in enumerate(e)])
-        hmm_doc = _get(wt, "hmm", "work_time")
-        if not isinstance(hmm_doc, list):
-            raise ModelError("work_time.hmm must be a list (one HMM or null per SKT)")
-        hmms = [_hmm_from_json(h, f"work_time.hmm[{k}]") for k, h in enumerate(hmm_doc)]
-        mk = _obj(_get(doc, "markov", ""), "markov")
-        num_classes = _get(mk, "num_classes", "markov")
-        if not isinstance(num_classes, int) or isinstance(num_classes, bool):
-            raise ModelError(f"markov.num_classes must be an integer, got {num_classes!r}")
-        counts = _array(_get(mk, "counts", "markov"), None, "markov.counts")
-        model = cls(
-            skts=skts,
-            tracker=tracker,
-            work_time_edges=edges,
-            work_time_hmm=hmms,
-            markov_counts=counts,
-            markov_smoothing=_number(_get(mk, "smoothing", "markov"), "markov.smoothing"),
-            source=source,
+                for s in doc["skts"]
+            ],
+            tracker={k: float(doc["tracker"][k]) for k in DEFAULT_TRACKER},
+            work_time_edges=[[float(v) for v in e] for e in wt["edges"]],
+            work_time_hmm=[
+                None if h is None else {k: h[k] for k in ("startprob", "transmat", "means", "vars")}
+                for h in wt["hmm"]
+            ],
+            markov_counts=np.array(mk["counts"], dtype=np.float64),
+            markov_smoothing=float(mk["smoothing"]),
+            source=dict(doc.get("source", {})),
             points=np.zeros((0, 3)) if points is None else points,
-            hrc_version=hrc_version,
+            hrc_version=doc["hrc_version"],
         )
-        if num_classes != model.num_classes:
-            raise ModelError(
-                f"markov.num_classes is {num_classes} but work_time.edges give "
-                f"{model.num_classes} classes (edges per SKT + 1)"
-            )
-        model.validate()
-        return model
 
     def validate(self) -> None:
-        """Check shapes and ranges; raise :class:`hrc_cpp.ModelError` naming the field."""
-        k = len(self.skts)
-        if k == 0:
-            raise ModelError("skts must hold at least one SKT")
-        if not isinstance(self.hrc_version, str) or not self.hrc_version:
-            raise ModelError(f"hrc_version must be a non-empty string, got {self.hrc_version!r}")
-        lo, hi = COV_EIGENVALUES_M2
-        for i, s in enumerate(self.skts):
-            mean = np.asarray(s.mean, dtype=float)
-            cov = np.asarray(s.covariance, dtype=float)
-            if mean.shape != (3,) or not np.all(np.isfinite(mean)):
-                raise ModelError(f"skts[{i}].mean must be 3 finite numbers [m], got {s.mean!r}")
-            if np.linalg.norm(mean) > MAX_POSITION_M:
-                raise ModelError(
-                    f"skts[{i}].mean is {np.linalg.norm(mean):.4g} m from the origin, more than "
-                    f"{MAX_POSITION_M:g} m: the bundle is not in metres; refit it with hrc fit"
-                )
-            if cov.shape != (3, 3) or not np.all(np.isfinite(cov)):
-                raise ModelError(f"skts[{i}].covariance must be a finite 3x3 matrix [m^2]")
-            if not np.allclose(cov, cov.T, rtol=1e-9, atol=1e-15):
-                raise ModelError(f"skts[{i}].covariance must be symmetric")
-            eig = np.linalg.eigvalsh(cov)
-            if eig.min() <= 0:
-                raise ModelError(f"skts[{i}].covariance must be positive definite")
-            if not (lo <= eig.min() and eig.max() <= hi):
-                raise ModelError(
-                    f"skts[{i}].covariance has eigenvalues {eig.min():.3g}..{eig.max():.3g} m^2, "
-                    f"outside [{lo:g}, {hi:g}] m^2 (an SKT's sd from 0.1 mm to 1 m); refit "
-                    "it with hrc fit (recordings in millimetres need --units mm)"
-                )
-            if not (math.isfinite(s.access_radius) and 0 < s.access_radius <= MAX_ACCESS_RADIUS):
-                raise ModelError(
-                    f"skts[{i}].access_radius must be in (0, {MAX_ACCESS_RADIUS:g}], "
-                    f"got {s.access_radius!r}"
-                )
-            if not (math.isfinite(s.weight) and 0 <= s.weight <= 1):
-                raise ModelError(f"skts[{i}].weight must be in [0, 1], got {s.weight!r}")
-        for name in DEFAULT_TRACKER:
-            if name not in self.tracker:
-                raise ModelError(f"tracker.{name} is missing")
-        t = self.tracker
-        for name, low, high, closed in (
-            ("hysteresis", 0.0, MAX_HYSTERESIS, True),
-            ("min_dwell_s", 0.0, MAX_TRACKER_S, True),
-            ("max_gap_s", 0.0, MAX_TRACKER_S, False),
-        ):
-            v = t[name]
-            ok = isinstance(v, (int, float)) and math.isfinite(v) and v <= high
-            ok = ok and (v >= low if closed else v > low)
-            if not ok:
-                rng = f"[{low:g}, {high:g}]" if closed else f"({low:g}, {high:g}]"
-                raise ModelError(f"tracker.{name} must be in {rng}, got {v!r}")
-        if len(self.work_time_edges) != k:
-            raise ModelError(
-                f"work_time.edges has {len(self.work_time_edges)} entries, one per SKT ({k}) needed"
-            )
-        n_edges = len(self.work_time_edges[0])
-        for i, e in enumerate(self.work_time_edges):
-            if len(e) != n_edges or n_edges < 1:
-                raise ModelError(
-                    f"work_time.edges[{i}] has {len(e)} edges; every SKT needs the same "
-                    f"number (>= 1, here {n_edges})"
-                )
-            if not all(math.isfinite(v) and 0 < v <= MAX_WORK_TIME_S for v in e):
-                raise ModelError(
-                    f"work_time.edges[{i}] must be seconds in (0, {MAX_WORK_TIME_S:g}], got {e!r}"
-                )
-            if any(b <= a for a, b in zip(e, e[1:], strict=False)):
-                raise ModelError(f"work_time.edges[{i}] must be strictly ascending, got {e!r}")
-        if len(self.work_time_hmm) != k:
-            raise ModelError(
-                f"work_time.hmm has {len(self.work_time_hmm)} entries, one per SKT ({k}) needed"
-            )
-        for i, h in enumerate(self.work_time_hmm):
-            if h is not None:
-                _check_hmm(h, f"work_time.hmm[{i}]")
-        c = n_edges + 1
-        counts = np.asarray(self.markov_counts)
-        if counts.shape != (k + 1, k, c, k):
-            raise ModelError(
-                f"markov.counts must have shape (K+1, K, C, K) = {(k + 1, k, c, k)}, "
-                f"got {counts.shape}"
-            )
-        if not np.all(np.isfinite(counts)) or np.any(counts < 0):
-            raise ModelError("markov.counts must be finite and non-negative")
-        for j in range(k):
-            if np.any(counts[:, j, :, j] != 0):
-                raise ModelError(
-                    f"markov.counts[:, {j}, :, {j}] must be 0: the model has no "
-                    "self-transitions (an SKT's next SKT is another one)"
-                )
-        if not (math.isfinite(self.markov_smoothing) and self.markov_smoothing >= 0):
-            raise ModelError(f"markov.smoothing must be >= 0, got {self.markov_smoothing!r}")
+        """Check shapes and plausibility bounds with the C++ validator; raise
+        :class:`hrc_cpp.ModelError` naming the field."""
+        _validate(self._doc())
         pts = np.asarray(self.points)
         if pts.ndim != 2 or pts.shape[1] != 3:
             raise ModelError(f"points must have shape (M, 3), got {pts.shape}")
@@ -453,10 +310,14 @@ class CellModel:
                 f"{path}: larger than {MAX_JSON_BYTES >> 20} MB, not a cell model; re-run hrc fit"
             )
         try:
-            doc = json.loads(raw.decode("utf-8"), parse_constant=_reject_constant)
-        except (json.JSONDecodeError, UnicodeDecodeError) as e:
-            raise ModelError(f"{path}: corrupt JSON ({e}); re-run hrc fit") from None
-        except RecursionError:
+            text = raw.decode("utf-8")
+            _model.validate_cell_model(text)
+            doc = json.loads(text)
+        except UnicodeDecodeError as e:
+            raise ModelError(f"{path}: not UTF-8 text ({e}); re-run hrc fit") from None
+        except ModelError as e:
+            raise ModelError(f"{path}: {_unprefixed(e)}") from None
+        except RecursionError:  # an extra field nested deeper than Python parses
             raise ModelError(
                 f"{path}: JSON nested too deeply to be a cell model; re-run hrc fit"
             ) from None
@@ -468,13 +329,7 @@ class CellModel:
                     points = np.array(z["points"], dtype=np.float64)
             except Exception as e:  # noqa: BLE001 - any damage to the archive
                 raise ModelError(f"{arrays}: unreadable ({e}); re-run hrc fit") from None
-        try:
-            return cls.from_json(doc, points=points)
-        except ModelError as e:
-            fix = "" if "hrc fit" in str(e) else "; re-run hrc fit"
-            raise ModelError(f"{path}: {e}{fix}") from None
-        except RecursionError:
-            raise ModelError(f"{path}: a field is nested too deeply; re-run hrc fit") from None
+        return cls._from_valid(doc, points)
 
 
 # ---- output folders ----------------------------------------------------------------
@@ -637,10 +492,6 @@ def _check_file_name(name: str) -> None:
         raise ValueError(f"bad bundle file name {name!r}: a plain file name is needed")
 
 
-def _reject_constant(name: str) -> float:
-    raise ModelError(f"{name} is not allowed in a cell model (numbers must be finite)")
-
-
 def _exchange(a: Path, b: Path) -> bool:
     """Atomically swap two directories (Linux renameat2 RENAME_EXCHANGE).
 
@@ -686,84 +537,34 @@ def _fsync_dir(path: Path) -> None:
         os.close(fd)
 
 
-def _obj(v: Any, where: str) -> dict:
-    if not isinstance(v, dict):
-        raise ModelError(f"{where} must be a JSON object, got {type(v).__name__}")
-    return v
-
-
-def _get(d: dict, key: str, where: str) -> Any:
-    if key not in d:
-        name = f"{where}.{key}" if where else key
-        raise ModelError(f"{name} is missing")
-    return d[key]
-
-
-def _number(v: Any, where: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise ModelError(f"{where} must be a finite number, got {v!r}")
-    return float(v)
-
-
-def _array(v: Any, shape: tuple[int, ...] | None, where: str) -> np.ndarray:
+def _num(v: Any) -> Any:
+    """Numbers (nested lists or arrays of them) as JSON values; anything else, or a number
+    that is not finite, as itself or its repr, for the validator to name."""
+    if isinstance(v, (np.ndarray, list, tuple)):
+        return [_num(x) for x in v]
+    if v is None or isinstance(v, (bool, str)):
+        return v
     try:
-        a = np.array(v, dtype=np.float64)
+        f = float(v)
     except (TypeError, ValueError):
-        raise ModelError(f"{where} must be a (nested) list of numbers") from None
-    if a.dtype == object or (shape is not None and a.shape != shape):
-        raise ModelError(f"{where} must have shape {shape}, got {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ModelError(f"{where} must be finite")
-    return a
+        return repr(v)
+    return f if math.isfinite(f) else repr(f)
 
 
-def _hmm_to_json(h: dict[str, Any] | None) -> dict[str, Any] | None:
+def _hmm_doc(h: dict[str, Any] | None) -> dict[str, Any] | None:
     if h is None:
         return None
-    return {
-        "startprob": [float(v) for v in h["startprob"]],
-        "transmat": [[float(v) for v in row] for row in h["transmat"]],
-        "means": [float(v) for v in h["means"]],
-        "vars": [float(v) for v in h["vars"]],
-    }
+    return {k: _num(h[k]) for k in ("startprob", "transmat", "means", "vars") if k in h}
 
 
-def _hmm_from_json(h: Any, where: str) -> dict[str, Any] | None:
-    if h is None:
-        return None
-    h = _obj(h, where)
-    out = {}
-    for key in ("startprob", "means", "vars"):
-        a = _array(_get(h, key, where), None, f"{where}.{key}")
-        if a.ndim != 1:
-            raise ModelError(f"{where}.{key} must be a list of numbers")
-        out[key] = [float(v) for v in a]
-    t = _array(_get(h, "transmat", where), None, f"{where}.transmat")
-    out["transmat"] = [[float(v) for v in row] for row in np.atleast_2d(t)]
-    _check_hmm(out, where)
-    return out
+def _validate(doc: Any) -> None:
+    """The C++ validator (hrc::model::parse_cell_model) on a document."""
+    try:
+        text = json.dumps(doc)
+    except (TypeError, ValueError) as e:
+        raise ModelError(f"cell_model.json: not a JSON document ({e})") from None
+    _model.validate_cell_model(text)
 
 
-def _check_hmm(h: dict[str, Any], where: str) -> None:
-    for key in ("startprob", "transmat", "means", "vars"):
-        if key not in h:
-            raise ModelError(f"{where}.{key} is missing")
-    s = np.asarray(h["startprob"], dtype=float)
-    n = s.size
-    if n < 1 or s.ndim != 1:
-        raise ModelError(f"{where}.startprob must be a non-empty list")
-    t = np.asarray(h["transmat"], dtype=float)
-    if t.shape != (n, n):
-        raise ModelError(f"{where}.transmat must be {n}x{n}, got shape {t.shape}")
-    for key in ("means", "vars"):
-        if np.asarray(h[key], dtype=float).shape != (n,):
-            raise ModelError(f"{where}.{key} must have {n} entries")
-    if np.any(s < 0) or abs(s.sum() - 1) > 1e-6:
-        raise ModelError(f"{where}.startprob must be probabilities summing to 1")
-    if np.any(t < 0) or np.any(np.abs(t.sum(axis=1) - 1) > 1e-6):
-        raise ModelError(f"{where}.transmat rows must be probabilities summing to 1")
-    if not np.all(np.isfinite(h["means"])):
-        raise ModelError(f"{where}.means must be finite")
-    v = np.asarray(h["vars"], dtype=float)
-    if not np.all(np.isfinite(v)) or np.any(v <= 0):
-        raise ModelError(f"{where}.vars must be positive")
+def _unprefixed(e: ModelError) -> str:
+    return str(e).removeprefix(f"{JSON_NAME}: ")

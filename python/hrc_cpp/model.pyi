@@ -9,14 +9,7 @@ SCHEMA_VERSION: int
 DEFAULT_TRACKER: dict[str, float]
 JSON_NAME: str
 ARRAYS_NAME: str
-STATIONS: tuple[str, ...]
 MAX_JSON_BYTES: int
-COV_EIGENVALUES_M2: tuple[float, float]
-MAX_POSITION_M: float
-MAX_ACCESS_RADIUS: float
-MAX_HYSTERESIS: float
-MAX_TRACKER_S: float
-MAX_WORK_TIME_S: float
 
 @dataclass
 class SktParams:

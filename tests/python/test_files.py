@@ -343,41 +343,6 @@ def bundle(tmp_path: Path) -> Path:
     return random_model(0).save(tmp_path / "b")
 
 
-@pytest.mark.parametrize(
-    ("path", "value", "match"),
-    [
-        (
-            ("skts", 0, "covariance"),
-            np.diag([1e300, 1e-3, 1e-3]).tolist(),
-            r"skts\[0\].covariance has eig",
-        ),
-        (
-            ("skts", 0, "covariance"),
-            np.diag([1e-9, 1e-3, 1e-3]).tolist(),
-            r"outside \[1e-08, 1\] m\^2",
-        ),
-        (("skts", 1, "mean"), [1000.0, 0.0, 0.0], r"skts\[1\].mean is 1000 m from the origin"),
-        (("skts", 0, "access_radius"), 1e300, r"skts\[0\].access_radius must be in \(0, 10\]"),
-        (("tracker", "max_gap_s"), 1e300, r"tracker.max_gap_s must be in \(0, 60\]"),
-        (("tracker", "min_dwell_s"), 1e9, r"tracker.min_dwell_s must be in \[0, 60\]"),
-        (("tracker", "hysteresis"), 5.0, r"tracker.hysteresis must be in \[0, 1\]"),
-        (("work_time", "edges", 0, -1), 1e300, r"work_time.edges\[0\] must be seconds in"),
-        (("hrc_version",), None, "hrc_version must be a string, got None"),
-        (("hrc_version",), "", "hrc_version must be a non-empty string"),
-    ],
-)
-def test_implausible_bundles_are_refused(tmp_path, path, value, match):
-    d = bundle(tmp_path)
-    doc = json.loads((d / "cell_model.json").read_text())
-    node = doc
-    for key in path[:-1]:
-        node = node[key]
-    node[path[-1]] = value
-    (d / "cell_model.json").write_text(json.dumps(doc))
-    with pytest.raises(hrc_cpp.ModelError, match=match):
-        CellModel.load(d)
-
-
 def test_a_null_hrc_version_is_not_saved(tmp_path):
     from test_model import random_model
 

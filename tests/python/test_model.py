@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
+from pathlib import Path
 
 import hrc_cpp
 import numpy as np
@@ -111,7 +113,7 @@ def test_corrupt_json_is_a_model_error(tmp_path):
     d = tmp_path / "b"
     d.mkdir()
     (d / "cell_model.json").write_text('{"schema_version": 1, "skts": [')
-    with pytest.raises(hrc_cpp.ModelError, match="corrupt JSON"):
+    with pytest.raises(hrc_cpp.ModelError, match="not valid JSON"):
         CellModel.load(d)
 
 
@@ -120,7 +122,7 @@ def test_nan_in_json_is_rejected(tmp_path):
     d.mkdir()
     text = json.dumps(_doc()).replace('"access_radius": ', '"access_radius": NaN, "x": ', 1)
     (d / "cell_model.json").write_text(text)
-    with pytest.raises(hrc_cpp.ModelError, match="NaN"):
+    with pytest.raises(hrc_cpp.ModelError, match="not valid JSON"):
         CellModel.load(d)
 
 
@@ -136,59 +138,43 @@ def test_missing_bundle_is_file_not_found(tmp_path):
         CellModel.load(tmp_path / "nothing")
 
 
-@pytest.mark.parametrize(
-    ("path", "match"),
-    [
-        (("schema_version",), "schema_version is missing"),
-        (("skts", 0, "mean"), r"skts\[0\].mean is missing"),
-        (("skts", 1, "covariance"), r"skts\[1\].covariance is missing"),
-        (("tracker", "max_gap_s"), "tracker.max_gap_s is missing"),
-        (("work_time", "hmm"), "work_time.hmm is missing"),
-        (("work_time", "hmm", 1, "transmat"), r"work_time.hmm\[1\].transmat is missing"),
-        (("markov", "counts"), "markov.counts is missing"),
-        (("markov", "num_classes"), "markov.num_classes is missing"),
-    ],
-)
-def test_missing_field_is_named(tmp_path, path, match):
-    doc = _doc()
-    node = doc
-    for key in path[:-1]:
-        node = node[key]
-    del node[path[-1]]
-    with pytest.raises(hrc_cpp.ModelError, match=match):
-        CellModel.load(_write(tmp_path, doc))
+DATA = Path(__file__).resolve().parents[1] / "data"
+BAD = json.loads((DATA / "bad_bundles" / "index.json").read_text())
 
 
-@pytest.mark.parametrize(
-    ("mutate", "match"),
-    [
-        (lambda d: d["skts"][0].__setitem__("mean", [0, 0]), r"skts\[0\].mean must have shape"),
-        (
-            lambda d: d["skts"][0].__setitem__("covariance", [[1, 0, 0], [0, -1, 0], [0, 0, 1]]),
-            "positive definite",
-        ),
-        (
-            lambda d: d["skts"][0].__setitem__("covariance", [[1, 0.5, 0], [0, 1, 0], [0, 0, 1]]),
-            "symmetric",
-        ),
-        (lambda d: d["skts"][1].__setitem__("access_radius", 0), r"skts\[1\].access_radius"),
-        (lambda d: d["skts"][1].__setitem__("station", "WS9"), r"skts\[1\].station"),
-        (lambda d: d["tracker"].__setitem__("max_gap_s", -1), "tracker.max_gap_s"),
-        (lambda d: d["work_time"]["edges"][0].reverse(), "strictly ascending"),
-        (lambda d: d["work_time"]["edges"].pop(), "one per SKT"),
-        (lambda d: d["work_time"]["hmm"][1].__setitem__("startprob", [0.9, 0.9]), "sum"),
-        (lambda d: d["markov"].__setitem__("counts", [[1.0]]), "markov.counts must have shape"),
-        (lambda d: d["markov"].__setitem__("num_classes", 7), "num_classes"),
-        (lambda d: d.__setitem__("skts", []), "non-empty"),
-        (lambda d: d["skts"][0].__setitem__("weight", "heavy"), r"skts\[0\].weight"),
-        (lambda d: d["markov"]["counts"][0][1][0].__setitem__(1, 2.0), "self-transition"),
-    ],
-)
-def test_invalid_field_is_named(tmp_path, mutate, match):
-    doc = _doc(1)
-    mutate(doc)
-    with pytest.raises(hrc_cpp.ModelError, match=match):
-        CellModel.load(_write(tmp_path, doc))
+def test_the_shared_good_bundle_loads():
+    m = CellModel.load(DATA / "good_bundle")
+    assert (m.num_skts, m.num_classes, m.hrc_version) == (3, 3, "0.1.0")
+    assert [s.station for s in m.skts] == ["WS1", None, "Storage"]
+    assert m.work_time_hmm[1] is None and m.work_time_hmm[2]["vars"] == [0.2]
+    assert m.markov_counts[0, 1, 0, 1] == 0.0  # no self-transition
+    assert m.markov_counts[3, 2, 1, 0] == 1 + (3 + 1 + 0) % 3
+
+
+@pytest.mark.parametrize("name", sorted(BAD))
+def test_each_shared_bad_bundle_is_refused_with_its_message(tmp_path, name):
+    # The same files and fragments as tests/cpp/model/bad_bundles_test.cc.
+    d = tmp_path / "b"
+    d.mkdir()
+    shutil.copy(DATA / "bad_bundles" / f"{name}.json", d / "cell_model.json")
+    with pytest.raises(hrc_cpp.ModelError) as e:
+        CellModel.load(d)
+    assert BAD[name] in str(e.value)
+    assert str(e.value).startswith(f"{d / 'cell_model.json'}: ")
+    assert "hrc fit" in str(e.value)
+
+
+def test_an_implausible_model_in_memory_is_refused_by_the_same_validator():
+    m = random_model(0)
+    m.skts[1].covariance = np.diag([1e300, 1e-3, 1e-3])
+    with pytest.raises(hrc_cpp.ModelError, match=r"'skts\[1\].covariance' has standard dev"):
+        m.validate()
+    m = random_model(0)
+    m.tracker["max_gap_s"] = float("nan")
+    with pytest.raises(
+        hrc_cpp.ModelError, match=r"'tracker.max_gap_s' must be a number, got \"nan\""
+    ):
+        m.to_json()
 
 
 def test_save_replaces_an_existing_bundle_whole(tmp_path):

@@ -1,4 +1,5 @@
-// load_cell_model: a known bundle read back field by field; every malformed field named.
+// load_cell_model: a known bundle read back field by field (the malformed ones are in
+// bad_bundles_test.cc).
 #include "model/cell_model.h"
 
 #include <gtest/gtest.h>
@@ -20,7 +21,9 @@ json valid_model() {
     json a = json::array();
     for (int c = 0; c < 2; ++c) {
       json b = json::array();
-      for (int cls = 0; cls < 2; ++cls) b.push_back({p + c, cls + 1.0});
+      for (int cls = 0; cls < 2; ++cls) {
+        b.push_back({c == 0 ? 0.0 : p + 1.0, c == 1 ? 0.0 : cls + 1.0});  // none to itself
+      }
       a.push_back(b);
     }
     counts.push_back(a);
@@ -51,16 +54,6 @@ json valid_model() {
       {"markov", {{"num_classes", 2}, {"smoothing", 1.0}, {"counts", counts}}}};
 }
 
-std::string expect_model_error(const json& j) {
-  try {
-    parse_cell_model(j.dump());
-  } catch (const ModelError& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "no ModelError for " << j.dump();
-  return "";
-}
-
 TEST(CellModelTest, ReadsEveryFieldOfAKnownBundle) {
   const auto dir = std::filesystem::path(::testing::TempDir()) / "cell_model_test_bundle";
   std::filesystem::create_directories(dir);
@@ -81,65 +74,19 @@ TEST(CellModelTest, ReadsEveryFieldOfAKnownBundle) {
   EXPECT_DOUBLE_EQ(dut.work_time_hmm[0]->transmat(1, 0), 0.2);
   EXPECT_FALSE(dut.work_time_hmm[1].has_value());
   EXPECT_EQ(dut.markov_num_classes, 2);
-  // counts[p][c][cls] = {p + c, cls + 1}
+  // counts[p][0][cls] = {0, cls + 1}, counts[p][1][cls] = {p + 1, 0}
   for (int p = 0; p < 3; ++p)
-    for (int c = 0; c < 2; ++c)
-      for (int cls = 0; cls < 2; ++cls) {
-        EXPECT_DOUBLE_EQ(dut.count(p, c, cls, 0), p + c);
-        EXPECT_DOUBLE_EQ(dut.count(p, c, cls, 1), cls + 1.0);
-      }
+    for (int cls = 0; cls < 2; ++cls) {
+      EXPECT_DOUBLE_EQ(dut.count(p, 0, cls, 1), cls + 1.0);
+      EXPECT_DOUBLE_EQ(dut.count(p, 1, cls, 0), p + 1.0);
+      EXPECT_DOUBLE_EQ(dut.count(p, 0, cls, 0), 0.0);
+    }
   EXPECT_THROW(dut.count(3, 0, 0, 0), InputError);
   EXPECT_NE(dut.to_string().find("skts=2"), std::string::npos);
 }
 
 TEST(CellModelTest, MissingDirectoryIsAnInputError) {
   EXPECT_THROW(load_cell_model("/nonexistent/bundle"), InputError);
-}
-
-TEST(CellModelTest, NewerSchemaIsRejected) {
-  auto j = valid_model();
-  j["schema_version"] = kCellModelSchemaVersion + 1;
-  const auto msg = expect_model_error(j);
-  EXPECT_NE(msg.find("schema_version"), std::string::npos);
-  EXPECT_NE(msg.find("newer"), std::string::npos);
-}
-
-TEST(CellModelTest, EachBadFieldIsNamed) {
-  struct Case {
-    std::function<void(json&)> spoil;
-    std::string field;
-  };
-  const std::vector<Case> cases{
-      {[](json& j) { j.erase("skts"); }, "'skts'"},
-      {[](json& j) { j["skts"] = json::array(); }, "'skts'"},
-      {[](json& j) { j["skts"][0]["mean"] = {1.0, 2.0}; }, "skts[0].mean"},
-      {[](json& j) { j["skts"][1]["mean"][2] = "x"; }, "skts[1].mean[2]"},
-      {[](json& j) { j["skts"][0]["covariance"][0][0] = -1.0; }, "skts[0].covariance"},
-      {[](json& j) { j["skts"][0]["covariance"][0][1] = 0.5; }, "skts[0].covariance"},
-      {[](json& j) { j["skts"][1]["access_radius"] = 0.0; }, "skts[1].access_radius"},
-      {[](json& j) { j["skts"][0]["station"] = "WS9"; }, "skts[0].station"},
-      {[](json& j) { j["tracker"].erase("max_gap_s"); }, "tracker.max_gap_s"},
-      {[](json& j) { j["tracker"]["hysteresis"] = -0.1; }, "tracker.hysteresis"},
-      {[](json& j) { j["work_time"]["edges"] = {{0.8}}; }, "work_time.edges"},
-      {[](json& j) { j["work_time"]["edges"][0] = {0.8, 2.0}; }, "work_time.edges[0]"},
-      {[](json& j) { j["work_time"]["edges"][1][0] = -1.0; }, "work_time.edges[1]"},
-      {[](json& j) { j["work_time"]["hmm"][0]["startprob"] = {0.5, 0.6}; },
-       "work_time.hmm[0].startprob"},
-      {[](json& j) { j["work_time"]["hmm"][0]["transmat"][1] = {0.5, 0.4}; },
-       "work_time.hmm[0].transmat[1]"},
-      {[](json& j) { j["work_time"]["hmm"][0]["vars"][0] = 0.0; }, "work_time.hmm[0].vars"},
-      {[](json& j) { j["markov"]["num_classes"] = 0; }, "markov.num_classes"},
-      {[](json& j) { j["markov"]["counts"][2][1].erase(1); }, "markov.counts[2][1]"},
-      {[](json& j) { j["markov"]["counts"][0][0][0][1] = -2.0; }, "markov.counts[0][0][0][1]"},
-      {[](json& j) { j["markov"]["counts"].erase(0); }, "markov.counts"},
-  };
-  for (const auto& c : cases) {
-    auto j = valid_model();
-    c.spoil(j);
-    const auto msg = expect_model_error(j);
-    EXPECT_NE(msg.find(c.field), std::string::npos) << "message: " << msg;
-  }
-  EXPECT_THROW(parse_cell_model("{not json"), ModelError);
 }
 
 }  // namespace

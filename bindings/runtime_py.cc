@@ -4,8 +4,14 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <type_traits>
+#include <utility>
+#include <variant>
+
 #include "model/cell_model.h"
+#include "runs/process_run.h"
 #include "runs/run.h"
+#include "runs/run_fields.h"
 
 namespace py = pybind11;
 
@@ -32,29 +38,42 @@ void init_runtime(py::module_ m) {
                ", rejected=" + std::to_string(s.rejected) + ")";
       });
 
-  py::class_<RunConfig>(m, "RunConfig", "What one run of the cell does (cpp/runs/run.h).")
-      .def(py::init<>())
-      .def_readwrite("profile", &RunConfig::profile,
-                     "sim.parse_profile key/values: base, name, field overrides")
-      .def_readwrite("seed", &RunConfig::seed)
-      .def_readwrite("task_index", &RunConfig::task_index)
-      .def_readwrite("mode", &RunConfig::mode,
-                     "'operator', 'rule_based', 'training' or 'after_learning'")
-      .def_readwrite("learning_path", &RunConfig::learning_path,
-                     "teaching journal of the learning modes")
-      .def_readwrite("reteach", &RunConfig::reteach, "after_learning keeps learning")
-      .def_readwrite("ask_margin", &RunConfig::ask_margin,
-                     "after_learning asks when Q* margins are below it; 0 never")
-      .def_readwrite("lcm_url", &RunConfig::lcm_url)
-      .def_readwrite("duration_s", &RunConfig::duration_s, "task time limit [s]")
-      .def_readwrite("stop_when_finished", &RunConfig::stop_when_finished)
-      .def_readwrite("model_dir", &RunConfig::model_dir)
-      .def_readwrite("log_path", &RunConfig::log_path)
-      .def_readwrite("tick_us", &RunConfig::tick_us, "lockstep tick [us]")
-      .def_readwrite("control_rate_hz", &RunConfig::control_rate_hz)
-      .def_readwrite("robot_state_rate_hz", &RunConfig::robot_state_rate_hz)
-      .def_readwrite("skeleton_rate_hz", &RunConfig::skeleton_rate_hz)
-      .def_readwrite("decision_period_s", &RunConfig::decision_period_s)
+  py::class_<RunConfig> run_config(m, "RunConfig",
+                                   "What one run of the cell does (cpp/runs/run.h).");
+  run_config.def(py::init<>());
+  // One property per entry of the field table (runs/run_fields.h), which hrc_runtime's
+  // flags and the TOML keys of `hrc run` come from too.
+  for (const auto& f : run_config_fields()) {
+    std::visit(
+        [&](auto member) {
+          using T = std::decay_t<decltype(std::declval<RunConfig&>().*member)>;
+          run_config.def_property(
+              f.name, py::cpp_function([member](const RunConfig& c) { return c.*member; }),
+              py::cpp_function([member](RunConfig& c, const T& v) { c.*member = v; },
+                               py::is_method(run_config)),
+              f.doc);
+        },
+        f.member);
+  }
+  run_config
+      .def_static(
+          "fields",
+          [] {
+            py::dict out;
+            const RunConfig defaults;
+            for (const auto& f : run_config_fields()) {
+              py::dict d;
+              d["type"] = f.type();
+              d["flag"] = f.flag;
+              d["doc"] = f.doc;
+              std::visit([&](auto member) { d["default"] = py::cast(defaults.*member); },
+                         f.member);
+              out[f.name] = d;
+            }
+            return out;
+          },
+          "Every field: name -> {type ('str', 'bool', 'int', 'float', 'map'), flag (its "
+          "hrc_runtime option), doc, default}, in cpp/runs/run.h's order.")
       .def("validate", &RunConfig::validate)
       .def("__repr__", &RunConfig::to_string);
 
@@ -114,6 +133,8 @@ void init_runtime(py::module_ m) {
       .def_readonly("decode_errors", &TaskSummary::decode_errors)
       .def_readonly("rejected", &TaskSummary::rejected)
       .def_readonly("logged_events", &TaskSummary::logged_events)
+      .def("to_json", &summary_json,
+           "The summary as the JSON hrc_runtime --summary writes (the field names, once).")
       .def("__repr__", &TaskSummary::to_string);
 
   py::class_<EmbeddedRun>(m, "EmbeddedRun",
@@ -155,6 +176,8 @@ void init_runtime(py::module_ m) {
   m.def("load_cell_model", &load_cell_model, py::arg("dir"),
         "Read DIR/cell_model.json; ModelError names a bad field.");
   m.def("parse_cell_model", &parse_cell_model, py::arg("json_text"));
+  m.def("summary_json", &summary_json, py::arg("summary"),
+        "TaskSummary -> the JSON text hrc_runtime --summary writes.");
   m.def("component_names", &component_names, "Components hrc_runtime --component accepts.");
   m.def(
       "access_accuracy",

@@ -15,33 +15,22 @@
 #include <vector>
 
 #include "runs/process_run.h"
+#include "runs/run_fields.h"
 
 namespace {
 
 using hrc::runs::RunConfig;
 
-const char* kUsage =
-    "usage: hrc_runtime [options]\n"
+// The options of the run itself come from the RunConfig field table (runs/run_fields.h);
+// these are the process's own.
+const char* kProcessUsage =
     "  --component NAMES   comma-separated: worker, recognizer, estimator, selector, robot,\n"
     "                      all, or none (default all)\n"
-    "  --lcm URL           LCM URL (default memq://: everything in this process)\n"
-    "  --model DIR         cell-model bundle (needed by rule_based)\n"
-    "  --mode MODE         rule_based (default), operator, training or after_learning\n"
-    "  --learning PATH     teaching journal of the learning modes (training appends to it)\n"
-    "  --reteach           after_learning keeps learning from the worker's feedback\n"
-    "  --ask-margin M      after_learning asks the worker when Q* margins are below M\n"
-    "  --seed N            worker seed (default 1)\n"
-    "  --profile NAME      shipped worker profile (default average)\n"
     "  --set KEY=VALUE     override a profile field (repeatable)\n"
-    "  --task-index N      task number in the study (default 0)\n"
-    "  --duration S        task time limit [s] (default 300)\n"
-    "  --tick-us N         lockstep tick [us] (default 10000)\n"
-    "  --log PATH          write every message this process receives to an LCM log\n"
     "  --summary PATH      write the summary as JSON ('-' for stdout)\n"
     "  --clock-owner       own the simulated clock and tick it\n"
     "  --expect NAMES      with --clock-owner: comma-separated follower names to wait for\n"
     "  --name NAME         this follower's name in acks (default: its components, joined by +)\n"
-    "  --no-early-stop     run the full duration even when the task is finished\n"
     "  --version           print the version and exit\n"
     "  --run-id N          lockstep run id: the owner announces N (default: a random one);\n"
     "                      a follower given N ignores every other run's clock, and a\n"
@@ -54,6 +43,21 @@ const char* kUsage =
     "exit status: 0 done, 3 done but messages were refused (see the summary), 4 ended\n"
     "early because a participant stopped answering (named on stderr and in the summary's\n"
     "'ended'; every process writes its partial summary), 2 bad input, 1 other errors\n";
+
+std::string usage() {
+  std::ostringstream os;
+  os << "usage: hrc_runtime [options]\n";
+  for (const auto& f : hrc::runs::run_config_fields()) {
+    std::string opt = f.flag;
+    if (*f.value) opt += std::string(" ") + f.value;
+    os << "  " << opt << std::string(opt.size() < 20 ? 20 - opt.size() : 1, ' ') << f.doc;
+    const std::string d = f.default_text();
+    if (!d.empty() && std::string(f.type()) != "bool") os << " (default " << d << ")";
+    os << "\n";
+  }
+  os << kProcessUsage;
+  return os.str();
+}
 
 std::vector<std::string> split(const std::string& s) {
   std::vector<std::string> out;
@@ -73,26 +77,12 @@ int run(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&]() -> std::string {
-      if (i + 1 >= argc) throw hrc::InputError(a + " needs a value\n" + kUsage);
+      if (i + 1 >= argc) throw hrc::InputError(a + " needs a value\n" + usage());
       return argv[++i];
     };
     if (a == "--component") {
       opt.components = split(value());
       if (opt.components.size() == 1 && opt.components[0] == "none") opt.components.clear();
-    } else if (a == "--lcm") {
-      cfg.lcm_url = value();
-    } else if (a == "--model") {
-      cfg.model_dir = value();
-    } else if (a == "--mode") {
-      cfg.mode = value();
-    } else if (a == "--learning") {
-      cfg.learning_path = value();
-    } else if (a == "--reteach") {
-      cfg.reteach = true;
-    } else if (a == "--ask-margin") {
-      cfg.ask_margin = std::stod(value());
-    } else if (a == "--seed") {
-      cfg.seed = std::stoull(value());
     } else if (a == "--profile") {
       profile = value();
     } else if (a == "--set") {
@@ -100,14 +90,13 @@ int run(int argc, char** argv) {
       const auto eq = kv.find('=');
       if (eq == std::string::npos) throw hrc::InputError("--set needs KEY=VALUE, got " + kv);
       overrides[kv.substr(0, eq)] = kv.substr(eq + 1);
-    } else if (a == "--task-index") {
-      cfg.task_index = std::stoi(value());
-    } else if (a == "--duration") {
-      cfg.duration_s = std::stod(value());
-    } else if (a == "--tick-us") {
-      cfg.tick_us = std::stoll(value());
-    } else if (a == "--log") {
-      cfg.log_path = value();
+    } else if (const auto* f = hrc::runs::field_by_flag(a)) {
+      if (const auto* b = std::get_if<bool RunConfig::*>(&f->member)) {
+        const RunConfig defaults;
+        cfg.*(*b) = !(defaults.*(*b));  // a bool's option sets the opposite of its default
+      } else {
+        hrc::runs::set_from_text(cfg, *f, value());
+      }
     } else if (a == "--summary") {
       opt.summary_path = value();
     } else if (a == "--clock-owner") {
@@ -131,16 +120,14 @@ int run(int argc, char** argv) {
       opt.idle_timeout_ms = static_cast<int>(std::llround(1e3 * std::stod(value())));
     } else if (a == "--hub-wait") {
       opt.hub_wait_ms = static_cast<int>(std::llround(1e3 * std::stod(value())));
-    } else if (a == "--no-early-stop") {
-      cfg.stop_when_finished = false;
     } else if (a == "--version") {
       std::cout << "hrc_runtime " << HRC_VERSION << "\n";
       return 0;
     } else if (a == "--help" || a == "-h") {
-      std::cout << kUsage;
+      std::cout << usage();
       return 0;
     } else {
-      throw hrc::InputError("unknown option " + a + "\n" + kUsage);
+      throw hrc::InputError("unknown option " + a + "\n" + usage());
     }
   }
   cfg.profile = overrides;

@@ -75,6 +75,7 @@ nlohmann::json to_json(const TaskSummary& s) {
           {"future_frames", s.recognizer.future_time},
           {"decode_errors", s.decode_errors},
           {"rejected", s.rejected},
+          {"logged_events", s.logged_events},
           {"messages_lost", s.messages_lost},
           {"hub_reconnects", s.hub_reconnects},
           {"command_latency_ms",

@@ -16,6 +16,9 @@ model the demonstration phase is skipped.
     task_time_limit_s = 300.0   # a task stops after this much simulated time [s]
     model_dir = ""              # a fitted cell model; empty: fit one from the demonstrations
     out_dir = "out/run"         # logs, pictures and the fitted model go here
+    tick_us = 10000             # any other field of the C++ RunConfig, by its name
+                                # (runtime.RunConfig.fields(): stop_when_finished, the
+                                # rates, decision_period_s)
 
     [tasks]                     # tasks per profile and phase
     demonstration = 2
@@ -212,6 +215,9 @@ class RunConfig:
         after_learning asks the worker when its two best values differ by less; 0 never.
     out_dir : Path
         Where logs, pictures and the fitted model are written.
+    runtime : dict of str to Any
+        Fields of the C++ RunConfig set by their own TOML keys (:func:`passthrough_keys`),
+        given to every task as they are.
     source : str
         The file the configuration came from (for messages).
     """
@@ -229,6 +235,7 @@ class RunConfig:
     ask_margin: float = 0.0
     out_dir: Path = Path("out/run")
     source: str = "<config>"
+    runtime: dict[str, Any] = field(default_factory=dict)
 
     def task_seed(self, profile_index: int, task_index: int) -> int:
         """The seed of one task of one profile's worker: distinct for every (profile, task),
@@ -256,6 +263,75 @@ _TOP_KEYS = (
     "profiles",
 )
 _TASK_KEYS = ("demonstration", "evaluation")
+
+#: How the TOML reaches the fields of the C++ RunConfig (hrc_cpp._core.runtime.RunConfig
+#: .fields(), from cpp/runs/run_fields.h) that a study sets per task or checks itself:
+#: field -> where its value comes from. Every other field is a top-level key of its own
+#: name, checked by its bound type and the C++ validate() and passed to each task as it
+#: is, so a new C++ field needs no edit here.
+STUDY_RUN_FIELDS = {
+    "profile": "profiles (each profile's base, name and overrides)",
+    "seed": "seed (each task's seed derives from it)",
+    "task_index": "tasks (the task's number among its profile's tasks)",
+    "mode": "mode (demonstrations: operator)",
+    "learning_path": "learning_dir (LEARNING_DIR/PROFILE/teaching.journal)",
+    "reteach": "reteach",
+    "ask_margin": "ask_margin",
+    "lcm_url": "lcm_url",
+    "duration_s": "task_time_limit_s",
+    "model_dir": "model_dir (empty: fitted from the demonstrations)",
+    "log_path": "out_dir (OUT/PROFILE/PHASE/task_NN.lcmlog)",
+}
+
+
+def run_fields() -> dict[str, dict[str, Any]]:
+    """The C++ RunConfig's fields: name -> type, flag, doc, default ({} without the
+    runtime binding in this build)."""
+    try:
+        from hrc_cpp._core import runtime
+    except ImportError:
+        return {}
+    return dict(runtime.RunConfig.fields())
+
+
+def passthrough_keys() -> tuple[str, ...]:
+    """Top-level TOML keys that set a C++ RunConfig field of the same name directly."""
+    return tuple(k for k in run_fields() if k not in STUDY_RUN_FIELDS)
+
+
+_TOML_TYPES = {"bool": (bool,), "int": (int,), "float": (int, float), "str": (str,)}
+_TYPE_NAMES = {"bool": "true or false", "int": "an integer", "float": "a number", "str": "a string"}
+
+
+def _passthrough(source: str, data: dict[str, Any]) -> dict[str, Any]:
+    """The passthrough keys of ``data``, type-checked, then range-checked by the C++
+    RunConfig.validate() (on an operator run, which needs no model)."""
+    fields = run_fields()
+    out: dict[str, Any] = {}
+    for k in passthrough_keys():
+        if k not in data:
+            continue
+        v, want = data[k], fields[k]["type"]
+        ok = isinstance(v, _TOML_TYPES.get(want, ())) and (
+            want == "bool" or not isinstance(v, bool)
+        )
+        if not ok or (want == "float" and not math.isfinite(v)):
+            raise _fail(
+                source, k, f"must be {_TYPE_NAMES.get(want, want)} ({fields[k]['doc']}), got {v!r}"
+            )
+        out[k] = float(v) if want == "float" else v
+    if out:
+        from hrc_cpp._core import runtime
+
+        rc = runtime.RunConfig()
+        rc.mode = "operator"
+        for k, v in out.items():
+            setattr(rc, k, v)
+        try:
+            rc.validate()
+        except ValueError as e:  # ModelError / InputError naming the field
+            raise _fail(source, ", ".join(out), str(e)) from None
+    return out
 
 
 def _fail(source: str, key: str, what: str) -> ConfigError:
@@ -368,10 +444,11 @@ def _profile(
 
 def from_dict(data: dict[str, Any], source: str = "<config>") -> RunConfig:
     """Validate a parsed TOML table into a RunConfig; raises ConfigError."""
+    allowed = (*_TOP_KEYS, *passthrough_keys())
     for k in data:
-        if k not in _TOP_KEYS:
-            raise _unknown(source, "", k, _TOP_KEYS)
-    kw: dict[str, Any] = {"source": source}
+        if k not in allowed:
+            raise _unknown(source, "", k, allowed)
+    kw: dict[str, Any] = {"source": source, "runtime": _passthrough(source, data)}
     if "mode" in data:
         mode = _str(source, "mode", data["mode"])
         if mode not in MODES:

@@ -398,9 +398,69 @@ class ProfileResult:
         return float(np.mean(vals)) if vals else math.nan
 
 
-def _rate(acc: Any) -> float:
-    r = acc.rate() if callable(getattr(acc, "rate", None)) else getattr(acc, "rate", math.nan)
-    return float(r)
+#: The results.csv columns that come from a task's summary: column -> field of the C++
+#: summary JSON (cpp/runs/process_run.cc, the one place its names are written).
+SUMMARY_COLUMNS = {
+    "achievement_rate": "achievement_rate",
+    "access_accuracy": "access_accuracy",
+    "visits": "access_visits",
+    "decisions": "decisions",
+    "wrong_decisions": "wrong_decisions",
+    "feedback": "feedback",
+    "sim_duration_s": "sim_duration_s",
+    "wall_s": "wall_s",
+    "decode_errors": "decode_errors",
+    "logged_events": "logged_events",
+}
+
+
+def summary_fields(summary: Any) -> dict[str, Any]:
+    """A TaskSummary as the JSON hrc_runtime --summary writes (TaskSummary.to_json), parsed;
+    a null (no value, e.g. access accuracy without visits) is NaN."""
+    import json
+
+    def value(v: Any) -> Any:
+        if v is None:
+            return math.nan
+        return {k: value(x) for k, x in v.items()} if isinstance(v, dict) else v
+
+    return value(json.loads(summary.to_json()))
+
+
+def task_run_config(
+    cfg: Any,
+    spec: Any,
+    profile_index: int,
+    task_index: int,
+    mode: str,
+    model_dir: Path | None,
+    log_path: Path,
+    sim_task_index: int | None = None,
+) -> Any:
+    """The C++ RunConfig of one task (config.STUDY_RUN_FIELDS says where each field comes
+    from; the others are the TOML's own keys, ``cfg.runtime``)."""
+    from hrc_cpp._core import runtime
+
+    kv = spec.as_kv()
+    # The sim treats task indices >= demo_tasks as after the demonstrations (§VI.B).
+    kv.setdefault("demo_tasks", str(cfg.demonstration_tasks))
+    sim_index = task_index if sim_task_index is None else sim_task_index
+    rc = runtime.RunConfig()
+    for k, v in getattr(cfg, "runtime", {}).items():  # set by their TOML keys
+        setattr(rc, k, v)
+    rc.profile = kv
+    rc.seed = cfg.task_seed(profile_index, sim_index)
+    rc.task_index = sim_index
+    rc.mode = mode
+    rc.lcm_url = cfg.lcm_url
+    rc.duration_s = cfg.task_time_limit_s
+    rc.model_dir = str(model_dir) if model_dir is not None else ""
+    rc.log_path = str(log_path)
+    if mode in ("training", "after_learning"):
+        rc.learning_path = str(cfg.journal(spec.name, log_path.parents[2]))
+        rc.reteach = cfg.reteach
+        rc.ask_margin = cfg.ask_margin
+    return rc
 
 
 def run_task(
@@ -419,27 +479,14 @@ def run_task(
     ``sim_task_index`` (default ``task_index``) is the sim's, which seeds the task."""
     from hrc_cpp._core import runtime
 
-    kv = spec.as_kv()
-    # The sim treats task indices >= demo_tasks as after the demonstrations (§VI.B).
-    kv.setdefault("demo_tasks", str(cfg.demonstration_tasks))
     log_path.parent.mkdir(parents=True, exist_ok=True)
-    sim_index = task_index if sim_task_index is None else sim_task_index
-    rc = runtime.RunConfig()
-    rc.profile = kv
-    rc.seed = cfg.task_seed(profile_index, sim_index)
-    rc.task_index = sim_index
-    rc.mode = mode
-    rc.lcm_url = cfg.lcm_url
-    rc.duration_s = cfg.task_time_limit_s
-    rc.model_dir = str(model_dir) if model_dir is not None else ""
-    rc.log_path = str(log_path)
-    if mode in ("training", "after_learning"):
-        journal = cfg.journal(spec.name, log_path.parents[2])
-        journal.parent.mkdir(parents=True, exist_ok=True)
-        rc.learning_path = str(journal)
-        rc.reteach = cfg.reteach
-        rc.ask_margin = cfg.ask_margin
-    s = runtime.EmbeddedRun(rc).run()
+    rc = task_run_config(
+        cfg, spec, profile_index, task_index, mode, model_dir, log_path, sim_task_index
+    )
+    sim_index = rc.task_index
+    if rc.learning_path:
+        Path(rc.learning_path).parent.mkdir(parents=True, exist_ok=True)
+    summary = summary_fields(runtime.EmbeddedRun(rc).run())
     return TaskResult(
         profile=spec.name,
         phase=phase,
@@ -448,16 +495,7 @@ def run_task(
         sim_task_index=sim_index,
         seed=rc.seed,
         log=log_path,
-        achievement_rate=float(s.achievement_rate),
-        access_accuracy=_rate(s.access),
-        visits=int(s.access.visits),
-        decisions=int(s.decisions),
-        wrong_decisions=int(s.wrong_decisions),
-        feedback=int(s.feedback),
-        sim_duration_s=float(s.sim_duration_s),
-        wall_s=float(s.wall_s),
-        decode_errors=int(s.decode_errors),
-        logged_events=int(s.logged_events),
+        **{col: summary[key] for col, key in SUMMARY_COLUMNS.items()},
     )
 
 

@@ -249,7 +249,66 @@ def test_random_unknown_keys_always_rejected():
     alphabet = "abcdefghijklmnopqrstuvwxyz_"
     for _ in range(200):
         k = "".join(rng.choice(alphabet) for _ in range(rng.randint(1, 14)))
-        if k in config._TOP_KEYS:
+        if k in config._TOP_KEYS or k in config.passthrough_keys():
             continue
         with pytest.raises(config.ConfigError, match=f"{k}: unknown key"):
             config.from_dict({"profiles": ["skilled"], k: 1}, "r.toml")
+
+
+def test_every_run_config_field_is_reachable_from_toml(tmp_path):
+    """Each C++ RunConfig field gets a non-default value from some TOML key: the study's
+    own keys (config.STUDY_RUN_FIELDS) or a key of the field's name."""
+    from hrc_cpp import study
+    from hrc_cpp._core import runtime
+
+    require_runtime()
+    fields = runtime.RunConfig.fields()
+    assert set(config.STUDY_RUN_FIELDS) <= set(fields)
+    lines = [
+        'mode = "training"',
+        "seed = 7",
+        'lcm_url = "tcpq://127.0.0.1:7700"',
+        "task_time_limit_s = 42.0",
+        f'model_dir = "{tmp_path / "m"}"',
+        f'learning_dir = "{tmp_path / "learn"}"',
+        "reteach = true",
+        "ask_margin = 0.25",
+        f'out_dir = "{tmp_path / "out"}"',
+        'profiles = [{ base = "average", name = "p", wrist_noise = 0.02 }]',
+    ]
+    # Every other field by its own name: numbers doubled, bools flipped.
+    passthrough = {}
+    for name in config.passthrough_keys():
+        f = fields[name]
+        v = (not f["default"]) if f["type"] == "bool" else 2 * f["default"]
+        passthrough[name] = v
+        lines.append(f"{name} = {str(v).lower() if isinstance(v, bool) else repr(v)}")
+    assert {"tick_us", "control_rate_hz", "stop_when_finished"} <= set(passthrough)
+    cfg = config.loads("\n".join(lines), "all.toml")
+    log = tmp_path / "out" / "p" / "evaluation" / "task_03.lcmlog"
+    rc = study.task_run_config(cfg, cfg.profiles[0], 0, 3, cfg.mode, cfg.model_dir, log)
+    for name, f in fields.items():
+        assert getattr(rc, name) != f["default"], f"{name} is not reachable from the TOML"
+    assert (rc.seed, rc.task_index) == (cfg.task_seed(0, 3), 3)
+    assert rc.duration_s == 42.0 and rc.ask_margin == 0.25 and rc.reteach
+    assert rc.learning_path == str(tmp_path / "learn" / "p" / "teaching.journal")
+    assert rc.profile["wrist_noise"] == "0.02" and rc.log_path == str(log)
+    for name, v in passthrough.items():
+        assert getattr(rc, name) == v
+    rc.validate()
+
+
+@pytest.mark.parametrize(
+    ("line", "words"),
+    [
+        ('tick_us = "fast"', "tick_us: must be an integer (lockstep tick [us]), got 'fast'"),
+        ("stop_when_finished = 1", "stop_when_finished: must be true or false"),
+        ("tick_us = 0", "tick_us must be in (0, 1000000]"),
+        ("control_rate_hz = 300.0", "control_rate_hz must give a whole number"),
+    ],
+)
+def test_runtime_keys_are_checked_by_type_and_by_the_cpp_validate(line, words):
+    require_runtime()
+    with pytest.raises(config.ConfigError) as e:
+        config.loads(f'profiles = ["skilled"]\n{line}', "r.toml")
+    assert words in str(e.value) and str(e.value).startswith("r.toml: ")

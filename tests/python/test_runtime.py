@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import time
@@ -228,3 +229,69 @@ def test_lockstep_processes_through_tcp_hub_match_embedded(tmp_path, hub_kind):
         f"({1e3 * wall / ticks:.2f} ms per tick)"
     )
     assert os.path.getsize(hub_log) > 0
+
+
+def _non_default(field: dict) -> object:
+    """A valid value other than the field's default (numbers doubled, bools flipped)."""
+    d = field["default"]
+    if field["type"] == "bool":
+        return not d
+    if field["type"] in ("int", "float"):
+        return 2 * d if d else 1
+    return "x"
+
+
+def test_every_run_config_field_has_an_hrc_runtime_flag():
+    fields = runtime.RunConfig.fields()
+    assert list(fields)[:3] == ["profile", "seed", "task_index"]  # run.h's order
+    assert {"tick_us", "decision_period_s", "stop_when_finished"} <= set(fields)
+    # The binding's properties are the table's fields.
+    rc = runtime.RunConfig()
+    for name, f in fields.items():
+        assert getattr(rc, name) == f["default"], name
+    exe = str(_runtime_binary())
+    help_text = subprocess.run([exe, "--help"], capture_output=True, text=True, check=True).stdout
+    listed = set(re.findall(r"^  (--[a-z-]+)", help_text, re.MULTILINE))
+    flags = [f["flag"] for f in fields.values()]
+    assert len(set(flags)) == len(flags)
+    assert set(flags) <= listed, set(flags) - listed
+    assert "--tick-us N" in help_text and "(default 10000)" in help_text
+    # Every flag is accepted with a value of its type (--version ends after parsing).
+    args = []
+    for f in fields.values():
+        args.append(f["flag"])
+        if f["type"] == "map":
+            args.append("skilled")
+        elif f["type"] != "bool":
+            args.append(str(_non_default(f)))
+    p = subprocess.run([exe, *args, "--version"], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    p = subprocess.run([exe, "--tick-us", "fast"], capture_output=True, text=True)
+    assert p.returncode == 2 and "--tick-us needs an integer, got 'fast'" in p.stderr
+
+
+def test_the_summary_json_is_defined_once(tmp_path):
+    from hrc_cpp import study
+
+    d = station_model(tmp_path / "m")
+    s = runtime.EmbeddedRun(config(d, 5, 10.0)).run()
+    doc = json.loads(s.to_json())
+    assert doc == json.loads(runtime.summary_json(s))
+    assert (doc["decisions"], doc["access_visits"]) == (s.decisions, s.access.visits)
+    assert doc["logged_events"] == s.logged_events and doc["seed"] == 5
+    fields = study.summary_fields(s)
+    assert fields["achievement_rate"] == s.achievement_rate
+    assert all(key in fields for key in study.SUMMARY_COLUMNS.values())
+    # hrc_runtime --summary writes the same document for the same run.
+    out = tmp_path / "summary.json"
+    cmd = [str(_runtime_binary()), "--model", str(d), "--seed", "5", "--duration", "10"]
+    p = subprocess.run(
+        [*cmd, "--no-early-stop", "--summary", str(out)], capture_output=True, text=True
+    )
+    assert p.returncode == 0, p.stderr
+    written = json.loads(out.read_text())
+    assert written.keys() == doc.keys()
+    timing = ("wall_s", "cpu_s", "command_latency_ms")
+    assert {k: v for k, v in written.items() if k not in timing} == {
+        k: v for k, v in doc.items() if k not in timing
+    }

@@ -93,6 +93,21 @@ class Protocol:
         return config.RunConfig(profiles=(), seed=self.seed).task_seed(subject.index, task_index)
 
 
+#: The TaskRow fields that come from a task's summary, by the C++ summary JSON's names.
+SUMMARY_FIELDS = (
+    "achievement_rate",
+    "access_accuracy",
+    "feedback_should",
+    "feedback_given",
+    "revisions",
+    "wall_s",
+    "false_accesses",
+    "asks",
+    "journal_steps",
+    "cpu_s",
+)
+
+
 @dataclass
 class TaskRow:
     """One task of one subject: a row of tasks.csv (group set after grouping) plus its
@@ -144,23 +159,14 @@ def run_task(
     rc.duration_s = protocol.duration_s
     rc.model_dir = str(model_dir) if model_dir is not None else ""
     rc.log_path = str(log_path) if log_path is not None else ""
-    s = runtime.EmbeddedRun(rc).run()
+    summary = study.summary_fields(runtime.EmbeddedRun(rc).run())
     return TaskRow(
         subject=subject.name,
         phase=phase,
         task=task,
         seed=int(rc.seed),
-        achievement_rate=float(s.achievement_rate),
-        access_accuracy=study._rate(s.access),
-        feedback_should=int(s.feedback_should),
-        feedback_given=int(s.feedback_given),
-        revisions=int(s.revisions),
-        wall_s=float(s.wall_s),
         mode=rc.mode,
-        false_accesses=int(s.access.false_accesses),
-        asks=int(s.asks),
-        journal_steps=int(s.journal_steps),
-        cpu_s=float(s.cpu_s),
+        **{k: summary[k] for k in SUMMARY_FIELDS},
     )
 
 

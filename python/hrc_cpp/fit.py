@@ -22,6 +22,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from hrc_cpp import InputError, ModelError
+from hrc_cpp._core import model as _model
 from hrc_cpp.io import Trajectory
 
 __all__ = [
@@ -229,7 +230,8 @@ class SktFitter:
         positive("min_dwell_fraction", 0.0, 1.0, closed=True)
         positive("min_visits", 1, math.inf, closed=True)
         positive("visit_gap_s")
-        positive("min_std_m")
+        # The SKT bounds of the bundle's validator (cpp/model/cell_model.h).
+        positive("min_std_m", _model.MIN_SKT_SD_M, _model.MAX_SKT_SD_M, closed=True)
         positive("access_probability", 0.0, 1.0)
 
     def work_mask(self, traj: Trajectory) -> np.ndarray:

@@ -89,6 +89,8 @@ def test_fit_is_deterministic():
         ({"work_speed_quantile": 1.5}, "quantile"),
         ({"access_probability": math.nan}, "access_probability"),
         ({"min_std_m": -1}, "min_std_m"),
+        # below the validator's 1 mm: the bundle could not be saved
+        ({"min_std_m": 1e-4}, r"min_std_m must be in \[0.001, 2.0\]"),
     ],
 )
 def test_bad_fitter_parameters(kw, match):

@@ -159,7 +159,7 @@ class CellModel:
     def to_json(self) -> dict[str, Any]:
         """The ``cell_model.json`` document (validated first)."""
         doc = self._doc()
-        _validate(doc)
+        self._validate(doc)
         return doc
 
     def _doc(self) -> dict[str, Any]:
@@ -237,7 +237,10 @@ class CellModel:
     def validate(self) -> None:
         """Check shapes and plausibility bounds with the C++ validator; raise
         :class:`hrc_cpp.ModelError` naming the field."""
-        _validate(self._doc())
+        self._validate(self._doc())
+
+    def _validate(self, doc: dict[str, Any]) -> None:
+        _validate(doc)
         pts = np.asarray(self.points)
         if pts.ndim != 2 or pts.shape[1] != 3:
             raise ModelError(f"points must have shape (M, 3), got {pts.shape}")

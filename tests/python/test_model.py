@@ -164,7 +164,7 @@ def test_each_shared_bad_bundle_is_refused_with_its_message(tmp_path, name):
     assert "hrc fit" in str(e.value)
 
 
-def test_an_implausible_model_in_memory_is_refused_by_the_same_validator():
+def test_an_implausible_model_in_memory_is_refused_by_the_same_validator(tmp_path):
     m = random_model(0)
     m.skts[1].covariance = np.diag([1e300, 1e-3, 1e-3])
     with pytest.raises(hrc_cpp.ModelError, match=r"'skts\[1\].covariance' has standard dev"):
@@ -175,6 +175,11 @@ def test_an_implausible_model_in_memory_is_refused_by_the_same_validator():
         hrc_cpp.ModelError, match=r"'tracker.max_gap_s' must be a number, got \"nan\""
     ):
         m.to_json()
+    m = random_model(0)
+    m.points = np.zeros((5, 2))  # not in the JSON: checked on the Python side
+    with pytest.raises(hrc_cpp.ModelError, match=r"points must have shape \(M, 3\)"):
+        m.save(tmp_path / "b")
+    assert not (tmp_path / "b").exists()
 
 
 def test_save_replaces_an_existing_bundle_whole(tmp_path):

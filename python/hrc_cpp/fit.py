@@ -24,6 +24,7 @@ from sklearn.base import BaseEstimator
 from sklearn.utils.validation import check_is_fitted
 
 from hrc_cpp import InputError, ModelError
+from hrc_cpp._core import model as _model
 from hrc_cpp.io import Trajectory
 
 __all__ = [
@@ -309,7 +310,8 @@ class SktFitter(BaseEstimator):
         positive("min_visits", 1, math.inf, closed=True)
         positive("visit_gap_s")
         if self.min_std_m != "auto":
-            positive("min_std_m")
+            # The SKT bounds of the bundle's validator (cpp/model/bundle.h).
+            positive("min_std_m", _model.MIN_SKT_SD_M, _model.MAX_SKT_SD_M, closed=True)
         positive("access_probability", 0.0, 1.0)
 
     def work_mask(self, traj: Trajectory) -> np.ndarray:

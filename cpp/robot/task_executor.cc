@@ -107,10 +107,33 @@ std::vector<Eigen::Vector2d> RobotTaskExecutor::place_slots(Station s, ObjectKin
   const Eigen::Vector2d to_robot = (world_.params().base_position.head<2>() - c).normalized();
   const Eigen::Vector2d side(-to_robot.y(), to_robot.x());
   for (const Eigen::Vector2d& o : {Eigen::Vector2d(0.0, 0.0), Eigen::Vector2d(0.0, 0.11),
-                                   Eigen::Vector2d(0.0, -0.11), Eigen::Vector2d(0.10, 0.0)}) {
+                                   Eigen::Vector2d(0.0, -0.11), Eigen::Vector2d(0.11, 0.0)}) {
     slots.push_back(c + o(0) * to_robot + o(1) * side);
   }
   return slots;
+}
+
+Eigen::Vector3d RobotTaskExecutor::square_place_pose(const Eigen::Vector2d& xy,
+                                                     double object_yaw) const {
+  // The gripper holds the object rigidly, so its yaw turns with the tool angle α. Put
+  // down square to the station's slot grid, every object at a station is aligned with
+  // its neighbours: slots 0.11 m apart then keep a gap beside every object (at most
+  // 0.10 m wide). Put down at the yaw it happens to have, a 0.10 m box turned 15° spans
+  // 0.12 m and is lowered into its neighbour, whose contact kicks the light last link.
+  const Eigen::Vector3d natural = pose_over(xy);
+  const Station s = place_station_;
+  const Eigen::Vector2d c = cell_.position(s).head<2>();
+  const Eigen::Vector2d to_robot = world_.params().base_position.head<2>() - c;
+  const double grid_yaw = s == Station::kStorage ? 0.0 : std::atan2(to_robot.y(), to_robot.x());
+  const double yaw_there = object_yaw + natural(2) - pick_pose_(2);
+  const double turn = std::remainder(grid_yaw - yaw_there, 0.5 * M_PI);  // within ±45°
+  const Eigen::Vector3d square(xy.x(), xy.y(), natural(2) + turn);
+  try {
+    inverse_kinematics(world_.params(), square);
+  } catch (const InputError&) {
+    return natural;  // out of reach turned: the free-slot test still keeps centres apart
+  }
+  return square;
 }
 
 std::optional<Eigen::Vector2d> RobotTaskExecutor::free_slot(Station s, ObjectKind kind) const {
@@ -201,8 +224,9 @@ void RobotTaskExecutor::start(Task task) {
     finish(ExecStatus::kFailed, std::string("no free place at ") + station_name(place_station_));
     return;
   }
-  pick_pose_ = pose_over(world_.object(object_).position.head<2>());
-  place_pose_ = pose_over(*place);
+  const ObjectInfo picked = world_.object(object_);
+  pick_pose_ = pose_over(picked.position.head<2>());
+  place_pose_ = square_place_pose(*place, picked.yaw);
   begin_motion(Motion::kApproach);
 }
 

@@ -133,6 +133,9 @@ class RobotTaskExecutor {
   bool arrived(const Eigen::Vector3d& target) const;
   int find_object(Station s, bool product) const;
   std::optional<Eigen::Vector2d> free_slot(Station s, ObjectKind kind) const;
+  /// The tool pose over `xy` at place_station_ that sets the held object (yaw
+  /// `object_yaw` [rad] at pick_pose_) square to the station's slot grid.
+  Eigen::Vector3d square_place_pose(const Eigen::Vector2d& xy, double object_yaw) const;
 
   ScaraWorld& world_;
   TaskSpaceController& controller_;

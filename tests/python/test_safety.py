@@ -76,3 +76,12 @@ def test_the_fast_worker_is_near_the_moving_arm_and_the_arm_stays_useful(tmp_pat
     assert rep.max_toward_inside_sp > 0.5 * lim.v_pfl, label
     assert summary.robot_tasks_done >= 6, label
     assert summary.achievement_rate >= 0.75, label
+
+
+def test_placing_next_to_a_station_s_objects_does_not_kick_the_arm_toward_the_worker(tmp_path):
+    # A seeded run where the place stroke once lowered a tray into its neighbour at WS1 with
+    # the worker 0.24 m away: the contact kicked joint 3 and the arm approached the hand at
+    # 0.87 m/s (t = 146.2 s). Placed square to the station's grid, it touches nothing.
+    summary, lim, rep, label = embedded_run(tmp_path, "average", 1, 10, 148.0)
+    assert not rep.violations, f"{label}: {rep.violations[0]}"
+    assert summary.robot_tasks_done >= 8, label

@@ -154,6 +154,46 @@ TEST(Executor, EveryTaskRunsToCompletionWithPlausibleDuration) {
   EXPECT_EQ(trays_at_ws1, 2);
 }
 
+TEST(Executor, ObjectsAreSetDownSquareToTheStationWithoutTouchingTheirNeighbours) {
+  // Four supplies fill WS1's four slots. Each is set down square to the station's grid
+  // (the direction to the robot), so none is lowered into its neighbour: while placing the
+  // tool stands still over its slot and no contact kicks the light last link.
+  Cell c;
+  const Eigen::Vector2d ws1 = c.layout.position(Station::kWs1).head<2>();
+  const Eigen::Vector2d to_robot = c.arm.base_position.head<2>() - ws1;
+  const double grid = std::atan2(to_robot.y(), to_robot.x());
+  double max_place_qd = 0.0;
+  for (Task t : {Task::kSupplyContainer, Task::kRefillBlocks, Task::kSupplyContainer,
+                 Task::kRefillBlocks}) {
+    c.dut.start(t);
+    while (c.dut.busy()) {
+      c.dut.step();
+      if (c.dut.progress().motion == static_cast<int>(Motion::kPlace)) {
+        max_place_qd = std::max(max_place_qd, c.world.qd().cwiseAbs().maxCoeff());
+      }
+    }
+    ASSERT_EQ(c.dut.progress().status, ExecStatus::kDone) << c.dut.progress().message;
+  }
+  c.dut.run(500);
+  EXPECT_LT(max_place_qd, 0.2);  // rad/s; the kick of a neighbour's contact reached 3-7
+  std::vector<ObjectInfo> placed;
+  for (const ObjectInfo& o : c.world.objects()) {
+    if ((o.position.head<2>() - ws1).norm() < 0.2) placed.push_back(o);
+  }
+  ASSERT_EQ(placed.size(), 4u);
+  for (size_t i = 0; i < placed.size(); ++i) {
+    EXPECT_NEAR(std::remainder(placed[i].yaw - grid, 0.5 * M_PI), 0.0, 0.02) << i;
+    for (size_t j = 0; j < i; ++j) {
+      // Square to the same grid: apart along one of its axes by more than the half widths.
+      const Eigen::Vector2d d = placed[i].position.head<2>() - placed[j].position.head<2>();
+      const Eigen::Vector2d u(std::cos(grid), std::sin(grid)), v(-u.y(), u.x());
+      const double reach = placed[i].half_extents.head<2>().maxCoeff() +
+                           placed[j].half_extents.head<2>().maxCoeff();
+      EXPECT_GT(std::max(std::abs(d.dot(u)), std::abs(d.dot(v))), reach + 0.005) << i << j;
+    }
+  }
+}
+
 TEST(Executor, RetrieveWithNothingThereFails) {
   Cell c;
   c.dut.start(Task::kRetrieveWs4);

@@ -115,11 +115,11 @@ std::vector<Eigen::Vector2d> RobotTaskExecutor::place_slots(Station s, ObjectKin
 
 Eigen::Vector3d RobotTaskExecutor::square_place_pose(const Eigen::Vector2d& xy,
                                                      double object_yaw) const {
-  // The gripper holds the object rigidly, so its yaw turns with the tool angle α. Put
-  // down square to the station's slot grid, every object at a station is aligned with
-  // its neighbours: slots 0.11 m apart then keep a gap beside every object (at most
-  // 0.10 m wide). Put down at the yaw it happens to have, a 0.10 m box turned 15° spans
-  // 0.12 m and is lowered into its neighbour, whose contact kicks the light last link.
+  // The gripper holds the object rigidly, so the object's yaw turns with the tool angle α.
+  // Set down square to the station's slot grid, it is aligned with its neighbours, and
+  // slots 0.11 m apart leave a gap beside objects up to 0.10 m wide. Set down as it happens
+  // to be turned (15° makes a 0.10 m box 0.12 m wide), it is lowered into its neighbour,
+  // and through the grasp that contact kicks the light last link.
   const Eigen::Vector3d natural = pose_over(xy);
   const Station s = place_station_;
   const Eigen::Vector2d c = cell_.position(s).head<2>();
@@ -131,7 +131,7 @@ Eigen::Vector3d RobotTaskExecutor::square_place_pose(const Eigen::Vector2d& xy,
   try {
     inverse_kinematics(world_.params(), square);
   } catch (const InputError&) {
-    return natural;  // out of reach turned: the free-slot test still keeps centres apart
+    return natural;  // turned, the slot is out of reach: set down as it is
   }
   return square;
 }

@@ -115,10 +115,33 @@ std::vector<Eigen::Vector2d> RobotTaskExecutor::place_slots(Station s, ObjectKin
   const Eigen::Vector2d to_robot = (world_.params().base_position.head<2>() - c).normalized();
   const Eigen::Vector2d side(-to_robot.y(), to_robot.x());
   for (const Eigen::Vector2d& o : {Eigen::Vector2d(0.0, 0.0), Eigen::Vector2d(0.0, 0.11),
-                                   Eigen::Vector2d(0.0, -0.11), Eigen::Vector2d(0.10, 0.0)}) {
+                                   Eigen::Vector2d(0.0, -0.11), Eigen::Vector2d(0.11, 0.0)}) {
     slots.push_back(c + o(0) * to_robot + o(1) * side);
   }
   return slots;
+}
+
+Eigen::Vector3d RobotTaskExecutor::square_place_pose(const Eigen::Vector2d& xy,
+                                                     double object_yaw) const {
+  // The gripper holds the object rigidly, so the object's yaw turns with the tool angle α.
+  // Set down square to the station's slot grid, it is aligned with its neighbours, and
+  // slots 0.11 m apart leave a gap beside objects up to 0.10 m wide. Set down as it happens
+  // to be turned (15° makes a 0.10 m box 0.12 m wide), it is lowered into its neighbour,
+  // and through the grasp that contact kicks the light last link.
+  const Eigen::Vector3d natural = pose_over(xy);
+  const Station s = place_station_;
+  const Eigen::Vector2d c = cell_.position(s).head<2>();
+  const Eigen::Vector2d to_robot = world_.params().base_position.head<2>() - c;
+  const double grid_yaw = s == Station::kStorage ? 0.0 : std::atan2(to_robot.y(), to_robot.x());
+  const double yaw_there = object_yaw + natural(2) - pick_pose_(2);
+  const double turn = std::remainder(grid_yaw - yaw_there, 0.5 * M_PI);  // within ±45°
+  const Eigen::Vector3d square(xy.x(), xy.y(), natural(2) + turn);
+  try {
+    inverse_kinematics(world_.params(), square);
+  } catch (const InputError&) {
+    return natural;  // turned, the slot is out of reach: set down as it is
+  }
+  return square;
 }
 
 std::optional<Eigen::Vector2d> RobotTaskExecutor::free_slot(Station s, ObjectKind kind) const {
@@ -209,8 +232,9 @@ void RobotTaskExecutor::start(Task task) {
     finish(ExecStatus::kFailed, std::string("no free place at ") + station_name(place_station_));
     return;
   }
-  pick_pose_ = pose_over(world_.object(object_).position.head<2>());
-  place_pose_ = pose_over(*place);
+  const ObjectInfo picked = world_.object(object_);
+  pick_pose_ = pose_over(picked.position.head<2>());
+  place_pose_ = square_place_pose(*place, picked.yaw);
   begin_motion(Motion::kApproach);
 }
 

@@ -14,17 +14,15 @@ from hrc_cpp import HrcError
 
 
 class HelpFormatter(argparse.HelpFormatter):
-    """Every option's default in its help, unless the help already says it or there is
-    none to say (a flag, no default)."""
+    """Every option's default in its help, in one style (``(default: X)``), unless the help
+    describes it in words or there is none to say (a flag, no default). A default written by
+    hand, ``(X)`` or ``(default X)``, is replaced by the standard one."""
 
     def _get_help_string(self, action: argparse.Action) -> str | None:
         text = action.help or ""
         d = action.default
-        said = {f"({d})"} | ({f"({d:g})"} if isinstance(d, float) else set())
         if (
-            "default" in text
-            or any(x in text for x in said)
-            or d is None
+            d is None
             or d is argparse.SUPPRESS
             or isinstance(d, bool)
             or d == ""
@@ -32,6 +30,12 @@ class HelpFormatter(argparse.HelpFormatter):
             or not (action.option_strings or action.nargs in ("?", "*"))
         ):
             return action.help
+        values = {str(d)} | ({f"{d:g}"} if isinstance(d, float) else set())
+        for v in values:
+            for hand in (f" ({v})", f" (default {v})", f" (default: {v})", f"default {v}"):
+                text = text.replace(hand, "")
+        if "default" in text:  # said in words: "(default: the configuration's out_dir)"
+            return text
         return f"{text} (default: %(default)s)" if text else "default: %(default)s"
 
 
@@ -46,8 +50,9 @@ def subparsers(
                 yield from subparsers(p, f"{name} {n}")
 
 
-# One name per kind of value, for the options that do not name theirs.
+# One name per kind of value, for the options that do not name theirs: by name, else by type.
 _METAVARS = {"out": "DIR", "model": "DIR", "config": "FILE", "lcm_url": "URL", "seed": "N"}
+_TYPE_METAVARS = {int: "N", float: "X"}
 
 
 def _is_group(p: argparse.ArgumentParser) -> bool:
@@ -97,7 +102,7 @@ def build_parser() -> argparse.ArgumentParser:
             if not a.option_strings:
                 a.metavar = a.dest.upper()
             elif a.nargs != 0:
-                a.metavar = _METAVARS.get(a.dest)
+                a.metavar = _METAVARS.get(a.dest) or _TYPE_METAVARS.get(a.type)
         if p is not parser and not _is_group(p):
             _add_verbosity(p, argparse.SUPPRESS)
     return parser

@@ -319,9 +319,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "does, but listening on one address (127.0.0.1 by default). Prints 'hrc hub: "
         "listening on ADDR:PORT' once ready and its counts when stopped (Ctrl-C).",
     )
-    p.add_argument("--bind", default="127.0.0.1", help="address to listen on (127.0.0.1)")
+    p.add_argument("--bind", default="127.0.0.1", metavar="ADDRESS", help="address to listen on")
     p.add_argument(
-        "--port", type=int, default=7700, help="TCP port (7700); 0 picks a free one and prints it"
+        "--port", type=int, default=7700, help="TCP port; 0 picks a free one and prints it"
     )
     p.add_argument(
         "--allow-remote",

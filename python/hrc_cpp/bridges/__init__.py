@@ -26,15 +26,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     q.add_argument("directory", type=Path, help="folder of OpenPose *_keypoints.json files")
     q.add_argument("--lcm-url", required=True, help="e.g. tcpq://127.0.0.1:7700")
-    q.add_argument("--fps", type=float, default=30.0, help="frame rate [Hz] (30)")
+    q.add_argument("--fps", type=float, default=30.0, help="frame rate [Hz]")
     q.add_argument(
-        "--calibration", type=Path, help="camera-to-cell TOML/JSON (default: identity, m)"
+        "--calibration",
+        type=Path,
+        metavar="FILE",
+        help="camera-to-cell TOML/JSON (default: identity, m)",
     )
     q.add_argument("--live", action="store_true", help="follow the folder as OpenPose writes it")
     q.add_argument("--idle-timeout", type=float, default=None, metavar="S",
                    help="--live: stop after S seconds without a new file")  # fmt: skip
     q.add_argument("--min-confidence", type=float, default=0.1,
-                   help="keypoints below it are not seen: NaN, confidence 0 (0.1)")  # fmt: skip
+                   help="keypoints below it are not seen: NaN, confidence 0")  # fmt: skip
     q.set_defaults(func=cmd_openpose)
 
 

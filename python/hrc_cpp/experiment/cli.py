@@ -19,16 +19,18 @@ def register(sub: argparse._SubParsersAction) -> None:
         "learning; k-means groups, paired Wilcoxon tests, Figs 6-9 and Tables I-III beside "
         "the paper's. Writes tasks.csv, tests.csv, subjects.csv, report.md, report.html.",
     )
-    p.add_argument("--subjects", type=int, default=10, metavar="N", help="subjects (default 10)")
+    p.add_argument("--subjects", type=int, default=10, metavar="N", help="subjects")
     p.add_argument("--seed", type=int, default=1, help="seed of the population and every task")
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
-    p.add_argument("--jobs", type=int, default=1, metavar="J", help="processes (default 1)")
+    p.add_argument("--jobs", type=int, default=1, metavar="N", help="processes")
     p.add_argument(
         "--scheduler",
         metavar="ADDRESS",
         help="run subjects on this Dask scheduler (e.g. tcp://127.0.0.1:8786) instead",
     )
-    p.add_argument("--tasks-per-phase", type=int, default=8, metavar="T", help="default 8")
+    p.add_argument(
+        "--tasks-per-phase", type=int, default=8, metavar="N", help="tasks in each phase"
+    )
     p.add_argument("--duration", type=float, default=300.0, metavar="S", help="task time limit [s]")
     p.add_argument(
         "--reteach", action="store_true", help="after learning, keep learning from feedback"

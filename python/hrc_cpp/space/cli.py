@@ -23,32 +23,30 @@ def register(sub: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("cases", nargs="+", choices=["case1", "case2", "case3"], help="cases to run")
-    p.add_argument("--seed", type=int, default=1, help="first seed (default 1)")
-    p.add_argument("--seeds", type=int, default=1, help="number of seeds: seed .. seed+N-1")
+    p.add_argument("--seed", type=int, default=1, help="first seed")
+    p.add_argument(
+        "--seeds", type=int, default=1, metavar="N", help="number of seeds: seed .. seed+N-1"
+    )
     p.add_argument("--out", type=Path, default=Path("out/replan"), help="output directory")
     d = PAPER_PARAMS
-    p.add_argument("--alpha", type=float, help=f"learning rate (paper: {d['alpha']})")
-    p.add_argument("--gamma", type=float, help=f"discount rate (paper: {d['gamma']})")
-    p.add_argument("--epsilon", type=float, help=f"initial epsilon (paper: {d['epsilon']})")
-    p.add_argument(
-        "--epsilon-decay", type=float, help=f"epsilon factor per episode ({d['epsilon_decay']})"
-    )
-    p.add_argument(
-        "--deterministic-epsilon",
-        type=float,
-        help=f"epsilon counted as deterministic ({d['deterministic_epsilon']})",
-    )
-    p.add_argument(
-        "--stable-episodes",
-        type=int,
-        help=f"episodes without a policy change ({d['stable_episodes']})",
-    )
-    p.add_argument("--max-episodes", type=int, help=f"episode budget ({d['max_episodes']})")
+    # Defaults: the paper's parameters (Table 1).
+    for flag, help_text in (
+        ("--alpha", "learning rate"),
+        ("--gamma", "discount rate"),
+        ("--epsilon", "initial epsilon"),
+        ("--epsilon-decay", "epsilon factor per episode"),
+        ("--deterministic-epsilon", "epsilon counted as deterministic"),
+        ("--stable-episodes", "episodes without a policy change"),
+        ("--max-episodes", "episode budget"),
+    ):
+        key = flag[2:].replace("-", "_")
+        p.add_argument(flag, type=type(d[key]), default=d[key], help=help_text)
     p.add_argument(
         "--error-mm",
         type=float,
+        default=d["measurement_error_mm"],
         dest="measurement_error_mm",
-        help=f"case 1 vision error, mean [mm] ({d['measurement_error_mm']})",
+        help="case 1 vision error, mean [mm]",
     )
     p.add_argument("--no-motion", action="store_true", help="skip the LCM log and picture")
     p.set_defaults(func=cmd_replan)

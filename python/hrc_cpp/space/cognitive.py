@@ -327,7 +327,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         nargs="+",
         choices=(*REPRESENTATIONS, "all"),
         default=["all"],
-        help="representations to learn on (default: all)",
+        metavar="STATE",
+        help=f"representations to learn on: {', '.join(REPRESENTATIONS)} or all (the default)",
     )
     p.add_argument("--seed", type=int, default=1, help="seed of every random draw")
     p.add_argument("--out", type=Path, default=Path("out/cognitive"), help="output directory")
@@ -338,6 +339,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--max-seconds",
         type=float,
         default=600.0,
+        metavar="S",
         help="wall-clock budget of learning per representation [s]",
     )
     p.add_argument(

@@ -168,7 +168,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "and truss.png.",
     )
     p.add_argument("--out", type=Path, default=Path("out/truss"), help="output directory")
-    p.add_argument("--press-force", type=float, default=10.0, help="insertion force [N]")
+    p.add_argument(
+        "--press-force", type=float, default=10.0, metavar="F", help="insertion force [N]"
+    )
     p.set_defaults(func=cmd_truss)
 
 

@@ -18,12 +18,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("log", nargs="?", type=Path, help="an LCM log to replay (omit for --lcm-url)")
     p.add_argument("--model", type=Path, help="cell model bundle: its SKTs are drawn")
     p.add_argument("--lcm-url", help="view live from this LCM URL, e.g. tcpq://127.0.0.1:7700")
-    p.add_argument("--fps", type=float, default=10.0, help="replay frames per second (10)")
+    p.add_argument("--fps", type=float, default=10.0, help="replay frames per second")
     p.add_argument("--at", type=float, default=None, metavar="S", help="replay: state shown [s]")
     p.add_argument(
         "--screenshot", type=Path, metavar="PNG", help="write a PNG by headless Chromium"
     )
-    p.add_argument("--size", default="1280x800", help="screenshot size WxH (1280x800)")
+    p.add_argument(
+        "--size", default="1280x800", metavar="SIZE", help="screenshot WIDTHxHEIGHT [px]"
+    )
     p.add_argument(
         "--duration",
         type=float,

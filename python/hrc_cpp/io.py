@@ -31,9 +31,9 @@ from pathlib import Path
 import numpy as np
 
 from hrc_cpp import InputError
+from hrc_cpp._core import sim
 
 __all__ = [
-    "COCO18_JOINTS",
     "RIGHT_WRIST",
     "ReadReport",
     "Trajectory",
@@ -45,29 +45,9 @@ __all__ = [
     "to_metres",
 ]
 
-#: Joint names in COCO-18 order, as the RealSense skeleton SDK reports them (paper 000 §III.A).
-COCO18_JOINTS: list[str] = [
-    "nose",
-    "neck",
-    "right_shoulder",
-    "right_elbow",
-    "right_wrist",
-    "left_shoulder",
-    "left_elbow",
-    "left_wrist",
-    "right_hip",
-    "right_knee",
-    "right_ankle",
-    "left_hip",
-    "left_knee",
-    "left_ankle",
-    "right_eye",
-    "left_eye",
-    "right_ear",
-    "left_ear",
-]
-#: Index of the right wrist in :data:`COCO18_JOINTS`.
-RIGHT_WRIST: int = COCO18_JOINTS.index("right_wrist")
+#: Index of the right wrist among skeleton_t's joints (``sim.JOINT_NAMES``, COCO-18 order,
+#: paper 000 §III.A).
+RIGHT_WRIST: int = sim.RIGHT_WRIST
 
 #: Default largest deviation from the 5-frame running median before a frame is a dropout [m].
 DEFAULT_SPIKE_M = 0.06

@@ -3,7 +3,6 @@ from pathlib import Path
 
 import numpy as np
 
-COCO18_JOINTS: list[str]
 RIGHT_WRIST: int
 DEFAULT_SPIKE_M: float
 UNITS: dict[str, float]

@@ -11,11 +11,12 @@ from conftest import TEST_DATA
 from hrc_cpp import io
 
 
-def test_coco18_names_and_right_wrist_index():
-    assert len(io.COCO18_JOINTS) == 18
-    assert io.COCO18_JOINTS[4] == "right_wrist"
-    assert io.RIGHT_WRIST == 4
-    assert len(set(io.COCO18_JOINTS)) == 18
+def test_right_wrist_is_joint_4_of_the_one_joint_list():
+    from hrc_cpp._core import sim
+
+    assert io.RIGHT_WRIST == 4  # COCO-18 order (paper 000 §III.A)
+    assert sim.JOINT_NAMES[io.RIGHT_WRIST] == "r_wrist"
+    assert not hasattr(io, "COCO18_JOINTS")  # one list of joint names: sim.JOINT_NAMES
 
 
 def test_human_assembly_fixture_counts_each_defect():

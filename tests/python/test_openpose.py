@@ -16,13 +16,14 @@ import lcm
 import numpy as np
 import pytest
 from hrc_cpp import InputError, cli
+from hrc_cpp._core import sim
 from hrc_cpp.bridges.openpose import (
-    BODY25_TO_COCO18,
+    KEYPOINT_ORDER,
     Calibration,
     OpenPoseBridge,
     read_frame,
 )
-from hrc_cpp.io import COCO18_JOINTS, RIGHT_WRIST
+from hrc_cpp.io import RIGHT_WRIST
 from hrc_cpp.msg import skeleton_t
 from lcm_hub import free_port, wait_port
 
@@ -54,6 +55,13 @@ BODY25 = [
     "right_small_toe",
     "right_heel",
 ]  # fmt: skip  (OpenPose doc/02_output.md, BODY_25)
+COCO18 = [n for n in BODY25 if n != "mid_hip"][:18]  # OpenPose's COCO model: the same less MidHip
+
+
+def openpose_name(joint):
+    """skeleton_t's joint name (r_wrist) as OpenPose's documentation writes it (RWrist)."""
+    return joint.replace("r_", "right_").replace("l_", "left_")
+
 
 # Camera 1.6 m above the table's edge looking along +y of the cell, tilted down by 90°:
 # camera x = cell x, camera y (image down) = cell -z, camera z (depth) = cell +y.
@@ -126,9 +134,10 @@ def test_body25_maps_to_coco18_and_unseen_joints_are_nan(tmp_path):
     f = read_frame(p, cal, min_confidence=0.1)
     assert (f.number, f.layout, f.people) == (7, "BODY_25", 2)  # the confident person kept
     a = np.array(pts).reshape(25, 4)
-    for j, name in enumerate(COCO18_JOINTS):
-        b = BODY25.index(name)  # mapping by name, from OpenPose's documentation
-        assert BODY25_TO_COCO18[j] == b
+    for j, joint in enumerate(sim.JOINT_NAMES):
+        b = BODY25.index(openpose_name(joint))  # mapping by name, from OpenPose's documentation
+        assert KEYPOINT_ORDER["BODY_25"][j] == b
+        assert KEYPOINT_ORDER["COCO-18"][j] == COCO18.index(openpose_name(joint))
         if b == 3:
             assert np.isnan(f.position[j]).all() and f.confidence[j] == 0.0
         else:

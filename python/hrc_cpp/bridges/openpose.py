@@ -3,8 +3,9 @@ rate or followed while OpenPose writes it (``--write_json``), in wall-clock time
 
 OpenPose writes one file per frame, ``{"people": [{"pose_keypoints_2d": [x, y, c, ...]}]}``
 (or ``pose_keypoints_3d``: ``[x, y, z, c, ...]``) with 18 keypoints (COCO model) or 25
-(BODY_25). BODY_25 is mapped to COCO-18, the order of skeleton_t (right wrist = joint 4,
-paper 000 §III.A); its mid-hip and feet are dropped. Points go from the camera frame to
+(BODY_25). Both are mapped by name onto skeleton_t's joints (``sim.JOINT_NAMES``, COCO-18
+order, right wrist = joint 4, paper 000 §III.A) in :data:`OPENPOSE_INDEX`; BODY_25's mid-hip
+and feet are dropped. Points go from the camera frame to
 the cell frame by a calibration file (see :class:`Calibration`). A joint below the
 confidence threshold is not seen: position NaN, confidence 0.
 
@@ -27,13 +28,27 @@ import numpy as np
 import tomllib
 
 from hrc_cpp import InputError
-from hrc_cpp.io import COCO18_JOINTS
+from hrc_cpp._core import sim
 
 CHANNEL = "HRC_SKELETON"
-NUM_JOINTS = len(COCO18_JOINTS)  # 18
-#: BODY_25 keypoint index of each COCO-18 joint (BODY_25 adds MidHip = 8 and the feet 19-24).
-BODY25_TO_COCO18 = (0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18)
+NUM_JOINTS = sim.NUM_JOINTS  # 18
+#: OpenPose's keypoint index (COCO-18, BODY_25) of each skeleton_t joint, by the joint names
+#: of cpp/sim/skeleton.h; OpenPose's doc/02_output.md gives its orders. BODY_25 adds MidHip
+#: (8) and the feet (19-24), which skeleton_t has no joints for.
+OPENPOSE_INDEX: dict[str, tuple[int, int]] = {
+    "nose": (0, 0), "neck": (1, 1),
+    "r_shoulder": (2, 2), "r_elbow": (3, 3), "r_wrist": (4, 4),
+    "l_shoulder": (5, 5), "l_elbow": (6, 6), "l_wrist": (7, 7),
+    "r_hip": (8, 9), "r_knee": (9, 10), "r_ankle": (10, 11),
+    "l_hip": (11, 12), "l_knee": (12, 13), "l_ankle": (13, 14),
+    "r_eye": (14, 15), "l_eye": (15, 16), "r_ear": (16, 17), "l_ear": (17, 18),
+}  # fmt: skip
 LAYOUTS = {18: "COCO-18", 25: "BODY_25"}
+#: Per layout, the keypoint index of skeleton_t joint j (in sim.JOINT_NAMES order).
+KEYPOINT_ORDER: dict[str, tuple[int, ...]] = {
+    layout: tuple(OPENPOSE_INDEX[name][k] for name in sim.JOINT_NAMES)
+    for k, layout in enumerate(LAYOUTS.values())
+}
 UNITS_M = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 WRITE_SETTLE_S = 1.0  # live: a malformed file unchanged this long is an error [s]
 
@@ -207,14 +222,12 @@ def parse_keypoints(doc, where: str) -> tuple[np.ndarray, np.ndarray, str, int]:
     return (*best, len(doc["people"]))
 
 
-def to_coco18(
+def to_skeleton(
     points: np.ndarray, confidence: np.ndarray, layout: str
 ) -> tuple[np.ndarray, np.ndarray]:
-    """COCO-18 joints from COCO-18 or BODY_25 keypoints."""
-    if layout == "BODY_25":
-        idx = list(BODY25_TO_COCO18)
-        return points[idx], confidence[idx]
-    return points, confidence
+    """skeleton_t's joints (sim.JOINT_NAMES order) from COCO-18 or BODY_25 keypoints."""
+    idx = list(KEYPOINT_ORDER[layout])
+    return points[idx], confidence[idx]
 
 
 def read_frame(
@@ -240,7 +253,7 @@ def read_frame(
     position = np.full((NUM_JOINTS, 3), np.nan)
     confidence = np.zeros(NUM_JOINTS)
     if people:
-        pts, conf = to_coco18(pts, conf, layout)
+        pts, conf = to_skeleton(pts, conf, layout)
         seen = conf >= min_confidence
         position[seen] = calibration.apply(pts[seen])
         confidence[seen] = np.clip(conf[seen], 0.0, 1.0)

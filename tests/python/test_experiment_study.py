@@ -6,6 +6,11 @@ from __future__ import annotations
 
 import csv
 import math
+import os
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -218,3 +223,57 @@ def test_stars_follow_the_papers_marks():
         "n.s.",
         "-",
     ]
+
+
+# -- Ctrl-C -------------------------------------------------------------------------------
+
+
+def _interrupted_study(tmp_path, jobs: int) -> tuple[subprocess.CompletedProcess, Path]:
+    """``hrc study`` sent SIGINT (to its process group, as a terminal's Ctrl-C is) while the
+    first subject's first task runs."""
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "report.md").write_text("an earlier, whole study\n")
+    args = ["--subjects", "2", "--seed", "5", "--tasks-per-phase", "2", "--duration", "300"]
+    child = subprocess.Popen(
+        [sys.executable, "-m", "hrc_cpp.cli", "study", *args, "--jobs", str(jobs)]
+        + ["--keep-logs", "--no-screenshot", "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    deadline = time.monotonic() + 90
+    while not list(out.glob("subjects/S0*/operator/task_00.lcmlog")):
+        assert time.monotonic() < deadline and child.poll() is None, child.stderr.read()
+        time.sleep(0.02)
+    os.killpg(child.pid, signal.SIGINT)
+    stdout, err = child.communicate(timeout=90)
+    return subprocess.CompletedProcess(child.args, child.returncode, stdout, err), out
+
+
+def test_ctrl_c_keeps_the_finished_tasks_and_marks_the_study_partial(tmp_path):
+    r, out = _interrupted_study(tmp_path, jobs=1)
+    assert r.returncode == 130, r.stderr
+    assert "Traceback" not in r.stderr and "hrc study: interrupted" in r.stderr
+    assert "the 1 finished task(s) are in" in r.stderr
+    assert (out / "PARTIAL").is_file()
+    with open(out / "tasks.csv") as fh:
+        (row,) = csv.DictReader(fh)  # the running task finished and kept; no other began
+    assert (row["subject"], row["phase"], row["task"], row["group"]) == ("S01", "operator", "0", "")
+    assert 0.0 <= float(row["achievement_rate"]) <= 1.0
+    assert not (out / "subjects" / "S01" / "operator" / "task_01.lcmlog").exists()
+    for name in ("tests.csv", "subjects.csv", "report.md"):  # of a whole study only
+        assert not (out / name).exists()
+
+
+def test_ctrl_c_with_worker_processes_ends_them_without_tracebacks(tmp_path):
+    r, out = _interrupted_study(tmp_path, jobs=2)
+    assert r.returncode == 130, r.stderr
+    assert "Traceback" not in r.stderr and "hrc study: interrupted" in r.stderr
+    assert (out / "PARTIAL").is_file()
+    with open(out / "tasks.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [list(r) for r in rows[:1]] in ([], [list(TASK_COLUMNS)])
+    time.sleep(1.0)  # the workers are gone: no task of theirs lands after the parent's exit
+    assert not list(out.glob("subjects/S0*/operator/task_01.lcmlog"))

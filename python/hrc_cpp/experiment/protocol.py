@@ -10,6 +10,7 @@ that journal). Each task lasts ``duration_s`` of simulated time (about 5 minutes
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -177,12 +178,15 @@ def run_subject(
     protocol: Protocol,
     subject: Subject,
     out_dir: Path,
-    on_task: Callable[[], None] | None = None,
+    on_task: Callable[[TaskRow], None] | None = None,
+    hold: Callable[[], contextlib.AbstractContextManager[None]] = contextlib.nullcontext,
 ) -> SubjectResult:
     """Every phase of one subject, in order; writes ``OUT/subjects/NAME/`` (the fitted
-    model, the learning journal, the operator logs if kept). ``on_task`` is called after
-    each task. A subject whose demonstrations give no valid cell model (ModelError from
-    the fit) is excluded after its operator tasks, as a real study would re-record it."""
+    model, the learning journal, the operator logs if kept). ``on_task`` is called with
+    each finished task's row; each task runs within ``hold()`` (a signal waits for the
+    task's end, see hrc_cpp.study). A subject whose demonstrations give no valid cell
+    model (ModelError from the fit) is excluded after its operator tasks, as a real study
+    would re-record it."""
     from threadpoolctl import threadpool_limits
 
     sdir = Path(out_dir) / "subjects" / subject.name
@@ -203,9 +207,10 @@ def run_subject(
                 if log is not None:
                     log.parent.mkdir(parents=True, exist_ok=True)
                     logs.append(log)
-                rows.append(run_task(protocol, subject, phase, j, sdir, model_dir, log, mode))
-                if on_task is not None:
-                    on_task()
+                with hold():
+                    rows.append(run_task(protocol, subject, phase, j, sdir, model_dir, log, mode))
+                    if on_task is not None:
+                        on_task(rows[-1])
             if phase == "operator":
                 model_dir = sdir / "model"
                 try:

@@ -7,12 +7,15 @@ order, so the tables do not depend on how the subjects were spread.
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import logging
 import multiprocessing as mp
 import os
 import queue
+import signal
 import threading
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,7 +23,7 @@ from typing import Any
 
 from tqdm import tqdm
 
-from hrc_cpp import HrcError, InputError
+from hrc_cpp import HrcError, InputError, study
 from hrc_cpp.experiment import population, stats
 from hrc_cpp.experiment.protocol import (
     PHASES,
@@ -29,6 +32,15 @@ from hrc_cpp.experiment.protocol import (
     SubjectResult,
     TaskRow,
     run_subject,
+)
+
+logger = logging.getLogger(__name__)
+#: The marker of a study that stopped before its last task.
+PARTIAL = "PARTIAL"
+#: Outputs of a whole study only; a partial one removes those of an earlier run in OUT.
+WHOLE_STUDY_FILES = (
+    *("tests.csv", "subjects.csv", "report.md", "report.html", "report.png", "subjects.png"),
+    *(f"fig{k}.png" for k in range(6, 10)),
 )
 
 
@@ -53,8 +65,13 @@ class StudyResult:
 def _subject_job(
     protocol: Protocol, subject: population.Subject, out_dir: str, ticks: Any = None
 ) -> SubjectResult:
-    on_task = (lambda: ticks.put(1)) if ticks is not None else None
+    on_task = ticks.put if ticks is not None else None
     return run_subject(protocol, subject, Path(out_dir), on_task)
+
+
+def _ignore_sigint() -> None:
+    # Ctrl-C reaches the whole process group: the parent alone decides, and stops workers.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _run_local(
@@ -62,10 +79,11 @@ def _run_local(
     subjects: Sequence[population.Subject],
     out_dir: Path,
     jobs: int,
-    bar: tqdm,
+    finished: Callable[[TaskRow], None],
+    hold: Callable[[], contextlib.AbstractContextManager[None]],
 ) -> list[SubjectResult]:
     if jobs == 1:
-        return [run_subject(protocol, s, out_dir, lambda: bar.update(1)) for s in subjects]
+        return [run_subject(protocol, s, out_dir, finished, hold) for s in subjects]
     # Fresh interpreters (spawn): no LCM, Bullet or BLAS state inherited through fork.
     ctx = mp.get_context("spawn")
     with ctx.Manager() as manager:
@@ -75,23 +93,29 @@ def _run_local(
         def drain() -> None:
             while not done.is_set():
                 try:
-                    bar.update(ticks.get(timeout=0.2))
+                    finished(ticks.get(timeout=0.2))
                 except queue.Empty:
                     pass
 
         reader = threading.Thread(target=drain, daemon=True)
         reader.start()
+        pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_ignore_sigint)
         try:
-            with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
-                futures = [
-                    pool.submit(_subject_job, protocol, s, str(out_dir), ticks) for s in subjects
-                ]
-                results = [f.result() for f in futures]
+            futures = [
+                pool.submit(_subject_job, protocol, s, str(out_dir), ticks) for s in subjects
+            ]
+            results = [f.result() for f in futures]
+        except BaseException:
+            # A task cannot be stopped midway: the workers' running tasks are abandoned.
+            for proc in list(pool._processes.values()):
+                proc.terminate()
+            raise
         finally:
+            pool.shutdown(wait=True, cancel_futures=True)
             done.set()
             reader.join()
-        while not ticks.empty():
-            bar.update(ticks.get())
+            while not ticks.empty():
+                finished(ticks.get())
     return results
 
 
@@ -130,6 +154,11 @@ def run_study(
     ``jobs`` > 1 runs subjects on that many processes; ``scheduler`` (a Dask scheduler
     address, e.g. ``tcp://127.0.0.1:8786``) runs them on that cluster instead. The output
     is byte-identical however they were spread.
+
+    Ctrl-C (or SIGTERM) stops the study after the running task (with ``jobs`` > 1, the
+    workers' running tasks are abandoned): ``OUT/tasks.csv`` then holds the tasks finished
+    so far (group empty), ``OUT/PARTIAL`` marks the study partial, and the outputs of a
+    whole study (tests, subjects, report) are not written; KeyboardInterrupt is raised.
     """
     import time
 
@@ -145,11 +174,27 @@ def run_study(
     bar = tqdm(
         total=total, unit="task", desc=f"study ({where})", disable=None if progress else True
     )
-    with bar:
-        if scheduler:
-            per_subject = _run_dask(protocol, subjects, out, scheduler, bar)
-        else:
-            per_subject = _run_local(protocol, subjects, out, jobs, bar)
+    (out / PARTIAL).unlink(missing_ok=True)
+    done: list[TaskRow] = []
+
+    def finished(row: TaskRow) -> None:
+        done.append(row)
+        bar.update(1)
+
+    with bar, study._stop_signals() as hold:
+        try:
+            if scheduler:
+                per_subject = _run_dask(protocol, subjects, out, scheduler, bar)
+            else:
+                per_subject = _run_local(protocol, subjects, out, jobs, finished, hold)
+        except KeyboardInterrupt as e:
+            with hold():  # a second Ctrl-C does not cut the partial study short
+                _write_partial(out, subjects, done)
+            logger.warning(
+                "hrc study: stopped (%s); the %d finished task(s) are in %s, marked %s",
+                e or "interrupted", len(done), out / "tasks.csv", out / PARTIAL,
+            )  # fmt: skip
+            raise
     excluded = {r.name: r.excluded for r in per_subject if r.excluded}
     if len(excluded) == len(subjects):
         raise HrcError(f"every subject is excluded: {excluded[subjects[0].name]}")
@@ -171,6 +216,22 @@ def run_study(
         wall_s=time.perf_counter() - t0,
         protocol=protocol,
         excluded=excluded,
+    )
+
+
+def _write_partial(
+    out: Path, subjects: Sequence[population.Subject], rows: Sequence[TaskRow]
+) -> None:
+    """tasks.csv of the finished tasks in study order, and the PARTIAL marker."""
+    who = {s.name: i for i, s in enumerate(subjects)}
+    phase = {name: i for i, (name, _) in enumerate(PHASES)}
+    rows = sorted(rows, key=lambda r: (who[r.subject], phase[r.phase], r.task))
+    for name in WHOLE_STUDY_FILES:
+        (out / name).unlink(missing_ok=True)
+    write_tasks(out / "tasks.csv", rows)
+    (out / PARTIAL).write_text(
+        f"This study did not finish: tasks.csv holds the {len(rows)} task(s) finished; "
+        "groups, tests and the report are missing.\n"
     )
 
 

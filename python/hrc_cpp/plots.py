@@ -15,6 +15,7 @@ from matplotlib import colormaps
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+from matplotlib.ticker import MaxNLocator
 
 __all__ = ["png_bytes", "trajectory_figure", "trajectory_png", "worklog_figure", "worklog_png"]
 
@@ -87,6 +88,9 @@ def trajectory_figure(model, trajectories: Sequence = ()) -> Figure:
     ax.set_ylabel("y [m]", labelpad=8)
     ax.set_zlabel("z [m]", labelpad=8)
     ax.tick_params(labelsize=8)
+    ax.set_aspect("equal")  # an SKT's ellipsoid keeps its shape: a sphere looks round
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):  # few ticks: a short axis's labels stay apart
+        axis.set_major_locator(MaxNLocator(nbins=4))
     ax.set_title(f"Wrist trajectory and {model.num_skts} SKT access ellipsoids")
     fig.legend(handles=handles, loc="center right", fontsize=9, frameon=False)
     fig.subplots_adjust(left=0.0, right=0.78, bottom=0.04, top=0.93)

@@ -331,6 +331,7 @@ def synthetic_demo(
     if hasattr(model, "save"):
         model_dir = out_dir / "model"
         model.save(model_dir)
+        _add_trajectory_picture(model, logs_, model_dir)
         say(f"cell model -> {model_dir}")
     pictures = []
     for i in range(min(tasks, 1)):
@@ -471,6 +472,16 @@ def _fit_from_logs(log_paths: Sequence[Path], model_dir: Path, quiet: bool) -> A
     )
     model.save(model_dir)
     return model
+
+
+def _add_trajectory_picture(model: Any, log_paths: Sequence[Path], model_dir: Path) -> Path:
+    """The bundle's trajectory.png (docs/cell_model.md): the demonstrations' wrist paths and
+    the fitted SKTs, added after the bundle is saved."""
+    from hrc_cpp import io, plots
+    from hrc_cpp.model import add_file
+
+    trajs = [io.read_lcm_log(p) for p in log_paths]
+    return add_file(model_dir, "trajectory.png", plots.trajectory_png(model, trajs))
 
 
 def _write_results(path: Path, results: Sequence[ProfileResult], status: str = "complete") -> Path:
@@ -622,6 +633,8 @@ def run(
                 if cfg.model_dir is None and demo_logs:
                     res.model_dir = pdir / "model"
                     model = _fit_from_logs(demo_logs, res.model_dir, quiet)
+                    if pictures:
+                        _add_trajectory_picture(model, demo_logs, res.model_dir)
                     say(
                         f"{spec.name}: cell model of {len(model.skts)} SKTs at "
                         f"{', '.join(s.station or '-' for s in model.skts)}"

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from hrc_cpp import InputError, cli, io, logs, study
 from hrc_cpp._core import runtime
+from hrc_cpp.model import CellModel
 
 
 def test_access_accuracy_known_answers():
@@ -110,6 +111,18 @@ def test_hrc_demo_synthetic_cli(tmp_path, capsys):
     assert "access accuracy" in out
     assert (tmp_path / "demonstration" / "task_00.lcmlog").is_file()
     assert (tmp_path / "timeline_task_00.png").is_file()
+    assert_trajectory_picture(tmp_path / "model" / "trajectory.png", 4)
+
+
+def assert_trajectory_picture(png, num_skts):
+    """The bundle's trajectory.png (docs/cell_model.md) shows each SKT in its tab10 colour."""
+    from matplotlib import colormaps
+    from matplotlib.image import imread
+
+    rgb = (imread(png)[..., :3] * 255).round()
+    for k in range(num_skts):
+        want = np.array(colormaps["tab10"](k)[:3]) * 255
+        assert (np.abs(rgb - want).max(axis=-1) < 3).sum() > 50, f"SKT {k} not drawn in {png}"
 
 
 needs_runtime = pytest.mark.usefixtures("runtime_bound")
@@ -135,6 +148,8 @@ def test_hrc_run_tiny_config(tmp_path, capsys):
     demo_log = out / "skilled" / "demonstration" / "task_00.lcmlog"
     eval_log = out / "skilled" / "evaluation" / "task_00.lcmlog"
     assert (out / "skilled" / "model" / "cell_model.json").is_file()
+    model = CellModel.load(out / "skilled" / "model")
+    assert_trajectory_picture(out / "skilled" / "model" / "trajectory.png", model.num_skts)
     assert eval_log.with_suffix(".png").is_file()
     with open(out / "results.csv") as fh:
         rows = list(csv.DictReader(fh))

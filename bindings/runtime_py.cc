@@ -4,6 +4,8 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <sstream>
+
 #include "model/cell_model.h"
 #include "runs/run.h"
 
@@ -64,7 +66,14 @@ void init_runtime(py::module_ m) {
       .def_readonly("recognized", &AccessAccuracy::recognized)
       .def_readonly("accesses", &AccessAccuracy::accesses)
       .def_readonly("false_accesses", &AccessAccuracy::false_accesses)
-      .def_property_readonly("rate", &AccessAccuracy::rate);
+      .def_property_readonly("rate", &AccessAccuracy::rate)
+      .def("__repr__", [](const AccessAccuracy& a) {
+        std::ostringstream os;
+        os << "AccessAccuracy(rate=" << a.rate() << ", recognized=" << a.recognized
+           << ", visits=" << a.visits << ", accesses=" << a.accesses
+           << ", false_accesses=" << a.false_accesses << ")";
+        return os.str();
+      });
 
   py::class_<RecognizerCounts>(m, "RecognizerCounts", "Skeleton frames by what became of them.")
       .def_readonly("frames", &RecognizerCounts::frames)
@@ -72,7 +81,14 @@ void init_runtime(py::module_ m) {
       .def_readonly("backwards_time", &RecognizerCounts::backwards_time)
       .def_readonly("future_time", &RecognizerCounts::future_time)
       .def_readonly("malformed", &RecognizerCounts::malformed)
-      .def_readonly("events", &RecognizerCounts::events);
+      .def_readonly("events", &RecognizerCounts::events)
+      .def("__repr__", [](const RecognizerCounts& c) {
+        std::ostringstream os;
+        os << "RecognizerCounts(frames=" << c.frames << ", nan_wrist=" << c.nan_wrist
+           << ", backwards_time=" << c.backwards_time << ", future_time=" << c.future_time
+           << ", malformed=" << c.malformed << ", events=" << c.events << ")";
+        return os.str();
+      });
 
   py::class_<TaskSummary>(m, "TaskSummary", "What one task of a run produced.")
       .def_readonly("mode", &TaskSummary::mode)
@@ -133,7 +149,19 @@ void init_runtime(py::module_ m) {
                                if (!s.station) return py::none();
                                return py::str(station_name(*s.station));
                              })
-      .def_readonly("weight", &SktModel::weight);
+      .def_readonly("weight", &SktModel::weight)
+      .def("__repr__", [](const SktModel& s) {
+        // The mean and the standard deviations [m]; the covariance itself is an attribute.
+        const Eigen::Vector3d sd = s.covariance.diagonal().cwiseMax(0.0).cwiseSqrt();
+        std::ostringstream os;
+        os.precision(3);
+        os << std::fixed << "SktModel(station="
+           << (s.station ? "'" + std::string(station_name(*s.station)) + "'" : "None")
+           << ", mean=[" << s.mean.x() << ", " << s.mean.y() << ", " << s.mean.z()
+           << "] m, sd=[" << sd.x() << ", " << sd.y() << ", " << sd.z()
+           << "] m, access_radius=" << s.access_radius << ", weight=" << s.weight << ")";
+        return os.str();
+      });
 
   py::class_<CellModel>(m, "CellModel", "cell_model.json as the C++ runtime reads it.")
       .def_readonly("schema_version", &CellModel::schema_version)

@@ -165,7 +165,15 @@ void init_space_cognitive(py::module_ m) {
       .def_readonly("check_steps", &CognitiveLearningResult::check_steps)
       .def_readonly("q", &CognitiveLearningResult::q)
       .def_readonly("subspace_transitions", &CognitiveLearningResult::subspace_transitions)
-      .def_readonly("stop_reason", &CognitiveLearningResult::stop_reason);
+      .def_readonly("stop_reason", &CognitiveLearningResult::stop_reason)
+      .def("__repr__", [](const CognitiveLearningResult& r) {
+        return "CognitiveLearningResult(representation='" + r.representation +
+               "', num_states=" + std::to_string(r.num_states) +
+               ", converged=" + (r.converged ? "True" : "False") +
+               ", episodes=" + std::to_string(r.episodes) + ", steps=" + std::to_string(r.steps) +
+               ", seconds=" + std::to_string(r.seconds) + ", stop_reason='" + r.stop_reason +
+               "')";
+      });
 
   m.def("learn_peg_in_corner", &space::learn_peg_in_corner, py::arg("env"), py::arg("encoder"),
         py::arg("params"), py::call_guard<py::gil_scoped_release>(),

@@ -97,7 +97,13 @@ void init_space(py::module_ m) {
       .def_readonly("table", &space::ReplanResult::table)
       .def_readonly("run", &space::ReplanResult::run)
       .def_readonly("q", &space::ReplanResult::q)
-      .def_property_readonly("path", [](const space::ReplanResult& r) { return ints(r.path); });
+      .def_property_readonly("path", [](const space::ReplanResult& r) { return ints(r.path); })
+      .def("__repr__", [](const space::ReplanResult& r) {
+        return "ReplanResult(case=" + std::to_string(r.scene.case_number) +
+               ", states=" + std::to_string(r.scene.num_states()) +
+               ", path_cells=" + std::to_string(r.path.size()) + ", run=" + r.run.to_string() +
+               ")";
+      });
   m.def(
       "run_replan",
       [](const ReplanScene& scene, const learning::QLearningParams& q_params,

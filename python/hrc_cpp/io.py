@@ -32,6 +32,7 @@ import numpy as np
 
 from hrc_cpp import InputError
 from hrc_cpp._core import sim
+from hrc_cpp._repr import short_repr
 
 __all__ = [
     "RIGHT_WRIST",
@@ -111,6 +112,8 @@ class Trajectory:
     report : ReadReport
         Counts of the frames read and skipped.
     """
+
+    __repr__ = short_repr
 
     t: np.ndarray
     wrist: np.ndarray

@@ -34,6 +34,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from hrc_cpp import InputError, lcmlog
+from hrc_cpp._repr import short_repr
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -146,6 +147,8 @@ class ChannelData:
         Events that did not decode (unknown fingerprint or malformed payload).
     """
 
+    __repr__ = short_repr
+
     name: str
     type_name: str = ""
     log_utime: list[int] = field(default_factory=list)
@@ -196,6 +199,8 @@ class ChannelData:
 @dataclass
 class Log:
     """A whole log read into memory, one ChannelData per channel in first-seen order."""
+
+    __repr__ = short_repr
 
     path: Path
     channels: dict[str, ChannelData]

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from hrc_cpp import HrcError, ModelError, __version__
+from hrc_cpp._repr import short_repr
 
 __all__ = [
     "DEFAULT_TRACKER",
@@ -68,6 +69,8 @@ STATIONS = ("WS1", "WS2", "WS3", "WS4", "Storage")
 class SktParams:
     """One Spatial-Knowledge-Tag as stored in the bundle (paper 000 §III.B)."""
 
+    __repr__ = short_repr
+
     mean: np.ndarray  #: centre (3,) [m]
     covariance: np.ndarray  #: (3, 3) symmetric positive definite [m²]
     access_radius: float  #: Mahalanobis distance [-]
@@ -106,6 +109,8 @@ class CellModel:
     hrc_version : str
         Version of hrc that wrote it.
     """
+
+    __repr__ = short_repr
 
     skts: list[SktParams]
     tracker: dict[str, float]

@@ -32,6 +32,7 @@ import lcm
 import numpy as np
 
 from hrc_cpp import InputError
+from hrc_cpp._repr import short_repr
 
 # Work positions of the stations, cell frame [m] (cpp/common/cell.h CellLayout), and the
 # height above them the wrist works at.
@@ -249,6 +250,8 @@ def access_accuracy(
 class SyntheticResult:
     """What the synthetic demonstration produced."""
 
+    __repr__ = short_repr
+
     model: Any
     logs: list[Path]
     work_logs: list[list[tuple[int, float, float]]]
@@ -365,6 +368,8 @@ def runtime_available() -> bool:
 class TaskResult:
     """One task of a run: where its log is and what its summary said."""
 
+    __repr__ = short_repr
+
     profile: str
     phase: str  # "demonstration" or "evaluation"
     mode: str
@@ -388,6 +393,8 @@ class TaskResult:
 @dataclass
 class ProfileResult:
     """Per profile: its tasks and the model it ran with."""
+
+    __repr__ = short_repr
 
     name: str
     model_dir: Path | None

@@ -29,6 +29,7 @@ import tomllib
 
 from hrc_cpp import InputError
 from hrc_cpp._core import sim
+from hrc_cpp._repr import short_repr
 
 CHANNEL = "HRC_SKELETON"
 NUM_JOINTS = sim.NUM_JOINTS  # 18
@@ -80,6 +81,8 @@ class Calibration:
     scale : float
         Metres per keypoint unit.
     """
+
+    __repr__ = short_repr
 
     rotation: np.ndarray
     translation: np.ndarray
@@ -177,6 +180,8 @@ def _quaternion_matrix(q: np.ndarray) -> np.ndarray:
 @dataclass
 class Frame:
     """One OpenPose frame as COCO-18 joints in the cell frame."""
+
+    __repr__ = short_repr
 
     number: int  # from the file name (OpenPose's 12-digit counter), else the file's index
     position: np.ndarray  # (18, 3) [m]; NaN where not seen

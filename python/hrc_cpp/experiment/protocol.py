@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from hrc_cpp import InputError, ModelError, config, study
+from hrc_cpp._repr import short_repr
 from hrc_cpp.experiment.population import Subject
 
 #: Study phases and the runtime mode each runs in.
@@ -168,6 +169,8 @@ def run_task(
 @dataclass
 class SubjectResult:
     """One subject's tasks, or why the subject is out of the study."""
+
+    __repr__ = short_repr
 
     name: str
     rows: list[TaskRow]

@@ -24,6 +24,7 @@ from typing import Any
 from tqdm import tqdm
 
 from hrc_cpp import HrcError, InputError, study
+from hrc_cpp._repr import short_repr
 from hrc_cpp.experiment import population, stats
 from hrc_cpp.experiment.protocol import (
     PHASES,
@@ -47,6 +48,8 @@ WHOLE_STUDY_FILES = (
 @dataclass
 class StudyResult:
     """What a study produced."""
+
+    __repr__ = short_repr
 
     subjects: list[population.Subject]
     rows: list[TaskRow]  # subject order, then phase, then task (excluded subjects: none)

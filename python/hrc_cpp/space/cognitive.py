@@ -22,6 +22,7 @@ import numpy as np
 
 from hrc_cpp import InputError
 from hrc_cpp._core import space as _space
+from hrc_cpp._repr import short_repr
 
 #: Variables of the full state (1), in order.
 STATE_VARIABLES: tuple[str, ...] = tuple(_space.STATE_VARIABLES)
@@ -62,6 +63,8 @@ TABLE_COLUMNS = (
 @dataclass
 class CognitiveRun:
     """One representation learned: the table row, the C++ result and its encoder."""
+
+    __repr__ = short_repr
 
     state: str
     encoder: Any

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from hrc_cpp._core import learning, space
+from hrc_cpp._repr import short_repr
 
 logger = logging.getLogger(__name__)
 
@@ -47,6 +48,8 @@ TABLE_COLUMNS = [
 @dataclass
 class CaseResult:
     """One learned case: its Table 1 row and what is needed to show the motion."""
+
+    __repr__ = short_repr
 
     row: dict[str, object]
     result: object = field(repr=False)  # hrc_cpp._core.space.ReplanResult

@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from hrc_cpp import InputError, logs, timeline
+from hrc_cpp._repr import short_repr
 from hrc_cpp.view._meshcat import meshcat
 from hrc_cpp.view.scene import CellScene
 
@@ -19,6 +20,8 @@ Animation: Any = meshcat.animation.Animation
 @dataclass
 class Replay:
     """What was put into the view."""
+
+    __repr__ = short_repr
 
     frames: int
     fps: float

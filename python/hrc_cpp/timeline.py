@@ -4,8 +4,8 @@ Three panels over the task's time [s]: the worker's SKT accesses (HRC_ACCESS ent
 intervals, paper 000 §III.B), the robot's task (HRC_ROBOT_STATE, with HRC_ROBOT_CMD
 commands and the worker's feedback HRC_FEEDBACK, §V.B), and the cell's inventory (HRC_CELL,
 §VI.A). Every robot decision that starts a task (HRC_DECISION) is a vertical line across
-all panels, coloured by its task number (in the legend); a wait for a human error (§III.C)
-is a red dotted line.
+all panels, coloured by its task number (in the legend); waiting for a human error
+(§III.C) is a light red band over the time the robot kept re-deciding so.
 
 Time is message time: each message's own ``utime`` (the cell's clock, simulated or wall),
 from the first message of the log. The logger's receive time is another clock — the wall
@@ -22,7 +22,9 @@ from pathlib import Path
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.artist import Artist
 from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
 
 from hrc_cpp import InputError, logs
 
@@ -42,6 +44,10 @@ _INVENTORY = (
 # Decision lines by task number (1..4): colours that stay apart from the inventory's.
 _TASK_COLORS = {1: "#1b9e77", 2: "#d95f02", 3: "#7570b3", 4: "#e7298a"}
 _HUMAN_ERROR_COLOR = "#d62728"
+_HUMAN_ERROR_BAND = dict(color=_HUMAN_ERROR_COLOR, alpha=0.15)
+#: Waits for a human error less than this apart are one band: the selector re-decides
+#: every few tenths of a second while the error lasts [s].
+HUMAN_ERROR_GAP_S = 2.0
 
 
 def message_utime(c: logs.ChannelData) -> np.ndarray:
@@ -81,6 +87,19 @@ def feedback_groups(feedback: Sequence, min_gap_us: float) -> list[tuple[int, in
         else:
             out.append([f.utime, f.utime, f.correct_task, 1])
     return [(a, b, task, n) for a, b, task, n in out]
+
+
+def bursts(utimes: Sequence[int], max_gap_us: float) -> list[tuple[int, int, int]]:
+    """(first, last utime [us], count) per burst of sorted times, each less than
+    ``max_gap_us`` after the one before."""
+    out: list[list[int]] = []
+    for t in utimes:
+        if out and t - out[-1][1] < max_gap_us:
+            out[-1][1] = t
+            out[-1][2] += 1
+        else:
+            out.append([t, t, 1])
+    return [(a, b, n) for a, b, n in out]
 
 
 def run_mode(log: logs.Log) -> str:
@@ -209,20 +228,27 @@ def task_figure(
     ax_c.set_xlabel("time [s]")
     ax_c.set_xlim(0, max(sec(t1), 1e-3))
 
-    # Waits are re-decided every few tenths of a second: draw only the decisions that
-    # start a task, and waits for a human error (paper 000 §III.C).
-    decision_handles: dict[str, Line2D] = {}
-    for d in log.messages(logs.DECISION):
-        if d.task == 0 and not d.human_error:
-            continue
-        if d.task == 0:
-            color, ls, name = _HUMAN_ERROR_COLOR, ":", "wait: human error"
-        else:
-            color, ls = _TASK_COLORS.get(d.task, "0.5"), "-"
-            name = f"decision: task {d.task} {TASK_NAMES[d.task] if d.task < 5 else ''}"
+    # Waits are re-decided every few tenths of a second: draw the decisions that start a
+    # task as lines, and each run of waits for a human error (paper 000 §III.C) as one band,
+    # so that hundreds of waits do not hatch over the data.
+    decision_handles: dict[str, Artist] = {}
+    decisions = log.messages(logs.DECISION)
+    waits = sorted(d.utime for d in decisions if d.task == 0 and d.human_error)
+    min_width = (t1 - t0) * 1e-6 / 400  # [s]: a single wait is still visible
+    for a, b, _ in bursts(waits, max_gap_us=HUMAN_ERROR_GAP_S * 1e6):
         for ax in (ax_w, ax_r, ax_c):
-            ax.axvline(sec(d.utime), color=color, lw=0.9, ls=ls, alpha=0.8)
-        decision_handles.setdefault(name, Line2D([], [], color=color, ls=ls, lw=1.2))
+            ax.axvspan(sec(a), max(sec(b), sec(a) + min_width), **_HUMAN_ERROR_BAND, lw=0)
+        decision_handles.setdefault(
+            "waiting: human error", Patch(**_HUMAN_ERROR_BAND, label="waiting: human error")
+        )
+    for d in decisions:
+        if d.task == 0:
+            continue
+        color = _TASK_COLORS.get(d.task, "0.5")
+        name = f"decision: task {d.task} {TASK_NAMES[d.task] if d.task < 5 else ''}"
+        for ax in (ax_w, ax_r, ax_c):
+            ax.axvline(sec(d.utime), color=color, lw=0.9, alpha=0.8)
+        decision_handles.setdefault(name, Line2D([], [], color=color, lw=1.2))
     handles, names = ax_r.get_legend_handles_labels()
     for name in sorted(decision_handles):
         handles.append(decision_handles[name])

@@ -204,6 +204,40 @@ def test_chromium_screenshot_of_replay_shows_arm_and_ellipsoids(recorded, tmp_pa
     assert all(n < label[task] / 10 for k, n in label.items() if k != task), label  # edges
 
 
+def test_screenshot_is_taken_before_any_animation_is_sent(recorded, tmp_path, monkeypatch):
+    """A 300 s task at 10 fps is 3000 frames, which take the browser longer to load than a
+    headless screenshot waits (the shot showed a bare table): --screenshot draws the state
+    at --at, takes the shot, and only then (when serving) sends the animation."""
+    from hrc_cpp import view
+
+    log_path, model_dir = recorded
+    events = []
+    real_replay = view.replay
+
+    def spy_replay(*args, **kw):
+        r = real_replay(*args, **kw)
+        events.append(("replay", r.animation is not None))
+        return r
+
+    monkeypatch.setattr(view, "replay", spy_replay)
+    monkeypatch.setattr(view, "screenshot", lambda url, png, size: events.append(("shot",)))
+    argv = ["view", str(log_path), "--model", str(model_dir), "--at", "12", "--screenshot",
+            str(tmp_path / "x.png")]  # fmt: skip
+    assert cli.main(argv) == 0
+    assert events == [("replay", False), ("shot",)]  # screenshot only: no animation at all
+    events.clear()
+    assert cli.main([*argv, "--duration", "0.1"]) == 0  # then served: the animation after
+    assert events == [("replay", False), ("shot",), ("replay", True)]
+
+
+def test_replay_without_animation_draws_only_the_state(recorded):
+    log_path, model_dir = recorded
+    with Viewer() as v:
+        r = replay(v.vis, CellScene(CellModel.load(model_dir)), log_path, fps=10.0, at_s=12.0,
+                   animate=False)  # fmt: skip
+    assert r.animation is None and r.shown_at_s == 12.0 and r.frames == int(r.duration_s * 10) + 1
+
+
 @pytest.mark.slow
 def test_live_view_over_tcpq_draws_what_the_bus_says(tmp_path, recorded):
     assert LCM_JAR.exists() and shutil.which("java"), "scripts/setup.sh installs liblcm-java"

@@ -47,7 +47,7 @@ def _size(text: str) -> tuple[int, int]:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
-    from hrc_cpp import InputError
+    from hrc_cpp import InputError, logs
     from hrc_cpp.model import CellModel
     from hrc_cpp.view import CellScene, Viewer, replay, screenshot
     from hrc_cpp.view.live import LiveView
@@ -60,16 +60,18 @@ def cmd_view(args: argparse.Namespace) -> int:
         scene = CellScene(model)
         print(f"hrc view: open {v.url}", file=sys.stderr, flush=True)
         if args.log is not None:
-            r = replay(v.vis, scene, args.log, fps=args.fps, at_s=args.at)
+            log = logs.read(args.log)
+            if args.screenshot:  # of the state at --at, before the animation is sent
+                replay(v.vis, scene, log, fps=args.fps, at_s=args.at, animate=False)
+                print(screenshot(v.url, args.screenshot, size))
+                if args.duration is None:
+                    return 0
+            r = replay(v.vis, scene, log, fps=args.fps, at_s=args.at)
             print(
                 f"{args.log}: {r.duration_s:.1f} s in {r.frames} frames at {r.fps:g} fps "
                 f"(Open Controls > Animations: play, time slider)",
                 file=sys.stderr,
             )
-            if args.screenshot:
-                print(screenshot(v.url, args.screenshot, size))
-                if args.duration is None:
-                    return 0
             _serve(args.duration)
         else:
             live = LiveView(v.vis, scene, args.lcm_url)

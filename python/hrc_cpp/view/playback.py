@@ -27,7 +27,8 @@ class Replay:
     fps: float
     duration_s: float  # message time from the log's first to its last message [s]
     shown_at_s: float  # the state drawn before the animation is played [s]
-    animation: Any  # the meshcat Animation sent (keyframes equal to both neighbours dropped)
+    animation: Any  # the meshcat Animation sent (keyframes equal to both neighbours
+    # dropped); None when only the state at shown_at_s was drawn
 
 
 class _Latest:
@@ -85,6 +86,7 @@ def replay(
     log: logs.Log | str | os.PathLike,
     fps: float = 10.0,
     at_s: float | None = None,
+    animate: bool = True,
 ) -> Replay:
     """Build the scene and load the log into it as an animation (not playing).
 
@@ -98,6 +100,10 @@ def replay(
     at_s : float, optional
         Message time [s from the first message] whose state is drawn until the animation
         is played or scrubbed; the start by default.
+    animate : bool
+        Send the animation; without it only the state at ``at_s`` is drawn (for a
+        screenshot: a long log's animation takes the browser longer to load than a
+        headless screenshot waits).
     """
     if fps <= 0:
         raise InputError(f"fps must be positive, got {fps}")
@@ -113,11 +119,12 @@ def replay(
     state = _State(log)
     scene.build(vis)
     n = int(np.floor(duration * fps)) + 1
-    anim = Animation(default_framerate=fps)
-    for i in range(n):
+    anim = Animation(default_framerate=fps) if animate else None
+    for i in range(n if animate else 0):
         with anim.at_frame(vis, i) as frame:
             state.draw(scene, frame, t0 + round(i / fps * 1e6))
-    _compact(anim)
     state.draw(scene, vis, t0 + round(at * 1e6))
-    vis.set_animation(anim, play=False)
+    if anim is not None:
+        _compact(anim)
+        vis.set_animation(anim, play=False)
     return Replay(n, fps, duration, at, anim)

@@ -36,7 +36,8 @@ class HelpFormatter(argparse.HelpFormatter):
                 text = text.replace(hand, "")
         if "default" in text:  # said in words: "(default: the configuration's out_dir)"
             return text
-        return f"{text} (default: %(default)s)" if text else "default: %(default)s"
+        shown = f"{d:g}" if isinstance(d, float) else "%(default)s"  # 10, not 10.0
+        return f"{text} (default: {shown})" if text else f"default: {shown}"
 
 
 def subparsers(

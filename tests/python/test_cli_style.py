@@ -21,10 +21,11 @@ def test_every_default_is_shown_once_in_one_form():
             continue
         text = p._get_formatter()._expand_help(a)
         assert text.count("default") == 1, (name, a.option_strings, text)
-        if f"(default: {a.default})" not in text:  # else said in words, e.g. "(the default)"
+        value = f"{a.default:g}" if isinstance(a.default, float) else str(a.default)
+        if f"(default: {value})" not in text:  # else said in words, e.g. "(the default)"
             assert re.search(r"\(default: [a-z]|\(the default\)", text), (name, text)
         # no second, hand-written copy of the value: "(10)", "(default 30)"
-        assert f"({a.default})" not in text.replace(f"(default: {a.default})", ""), text
+        assert f"({value})" not in text.replace(f"(default: {value})", ""), text
 
 
 def test_metavars_name_a_kind_of_value():
@@ -44,7 +45,7 @@ def test_formatter_replaces_a_hand_written_default():
     p.add_argument("--n", type=int, default=10, help="count (10)")
     p.add_argument("--out", default="x", help="folder (default: the configuration's)")
     text = " ".join(p.format_help().split())
-    assert "frame rate [Hz] (default: 30.0)" in text
+    assert "frame rate [Hz] (default: 30)" in text
     assert "count (default: 10)" in text
     assert "folder (default: the configuration's)" in text
     assert "(default 30)" not in text and "(10)" not in text

@@ -17,7 +17,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Draw N simulated subjects; per subject: operator tasks, SKTs fitted "
         "from their logs, tasks before learning, training tasks with feedback, tasks after "
         "learning; k-means groups, paired Wilcoxon tests, Figs 6-9 and Tables I-III beside "
-        "the paper's. Writes tasks.csv, tests.csv, subjects.csv, report.md, report.html.",
+        "the paper's. Writes tasks.csv, tests.csv, subjects.csv, report.md, report.html. "
+        "Ctrl-C (or SIGTERM) stops it after the running task: tasks.csv keeps the finished "
+        "tasks and OUT/PARTIAL marks the study partial.",
     )
     p.add_argument("--subjects", type=int, default=10, metavar="N", help="subjects")
     p.add_argument("--seed", type=int, default=1, help="seed of the population and every task")

@@ -32,10 +32,10 @@ import numpy as np
 
 from hrc_cpp import InputError
 from hrc_cpp._core import runtime as _runtime
-from hrc_cpp._core import sim as _sim
+from hrc_cpp._core import sim
+from hrc_cpp._repr import short_repr
 
 __all__ = [
-    "COCO18_JOINTS",
     "RIGHT_WRIST",
     "ReadReport",
     "Trajectory",
@@ -47,29 +47,9 @@ __all__ = [
     "to_metres",
 ]
 
-#: Joint names in COCO-18 order, as the RealSense skeleton SDK reports them (paper 000 §III.A).
-COCO18_JOINTS: list[str] = [
-    "nose",
-    "neck",
-    "right_shoulder",
-    "right_elbow",
-    "right_wrist",
-    "left_shoulder",
-    "left_elbow",
-    "left_wrist",
-    "right_hip",
-    "right_knee",
-    "right_ankle",
-    "left_hip",
-    "left_knee",
-    "left_ankle",
-    "right_eye",
-    "left_eye",
-    "right_ear",
-    "left_ear",
-]
-#: Index of the right wrist in :data:`COCO18_JOINTS`.
-RIGHT_WRIST: int = _sim.RIGHT_WRIST  # cpp/common/skeleton.h
+#: Index of the right wrist among skeleton_t's joints (``sim.JOINT_NAMES``, COCO-18 order,
+#: paper 000 §III.A).
+RIGHT_WRIST: int = sim.RIGHT_WRIST
 
 #: Default largest deviation from the 5-frame running median before a frame is a dropout [m].
 DEFAULT_SPIKE_M = 0.06
@@ -133,6 +113,8 @@ class Trajectory:
     report : ReadReport
         Counts of the frames read and skipped.
     """
+
+    __repr__ = short_repr
 
     t: np.ndarray
     wrist: np.ndarray

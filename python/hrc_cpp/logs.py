@@ -35,6 +35,7 @@ import numpy as np
 
 from hrc_cpp import InputError, lcmlog
 from hrc_cpp._core import runtime as _runtime
+from hrc_cpp._repr import short_repr
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -147,6 +148,8 @@ class ChannelData:
         Events that did not decode (unknown fingerprint or malformed payload).
     """
 
+    __repr__ = short_repr
+
     name: str
     type_name: str = ""
     log_utime: list[int] = field(default_factory=list)
@@ -197,6 +200,8 @@ class ChannelData:
 @dataclass
 class Log:
     """A whole log read into memory, one ChannelData per channel in first-seen order."""
+
+    __repr__ = short_repr
 
     path: Path
     channels: dict[str, ChannelData]

@@ -27,6 +27,7 @@ from hrc_cpp import HrcError, ModelError, __version__
 from hrc_cpp._core import model as _model
 from hrc_cpp._core import robot as _robot
 from hrc_cpp._core import skt as _skt
+from hrc_cpp._repr import short_repr
 
 __all__ = [
     "DEFAULT_TRACKER",
@@ -58,6 +59,8 @@ STATIONS: tuple[str, ...] = _robot.cell_layout()["names"]  # cpp/common/cell.h
 @dataclass
 class SktParams:
     """One Spatial-Knowledge-Tag as stored in the bundle (paper 000 §III.B)."""
+
+    __repr__ = short_repr
 
     mean: np.ndarray  #: centre (3,) [m]
     covariance: np.ndarray  #: (3, 3) symmetric positive definite [m²]
@@ -97,6 +100,8 @@ class CellModel:
     hrc_version : str
         Version of hrc that wrote it.
     """
+
+    __repr__ = short_repr
 
     skts: list[SktParams]
     tracker: dict[str, float]

@@ -35,6 +35,7 @@ from hrc_cpp import InputError
 from hrc_cpp._core import robot as _robot
 from hrc_cpp._core import selection as _selection
 from hrc_cpp._core import sim as _sim
+from hrc_cpp._repr import short_repr
 
 # Work positions of the work stations, cell frame [m] (cpp/common/cell.h CellLayout), and
 # the height above them the wrist works at.
@@ -234,6 +235,8 @@ def access_accuracy(
 class SyntheticResult:
     """What the synthetic demonstration produced."""
 
+    __repr__ = short_repr
+
     model: Any
     logs: list[Path]
     work_logs: list[list[tuple[int, float, float]]]
@@ -315,6 +318,7 @@ def synthetic_demo(
     if hasattr(model, "save"):
         model_dir = out_dir / "model"
         model.save(model_dir)
+        _add_trajectory_picture(model, logs_, model_dir)
         say(f"cell model -> {model_dir}")
     pictures = []
     for i in range(min(tasks, 1)):
@@ -348,6 +352,8 @@ def runtime_available() -> bool:
 class TaskResult:
     """One task of a run: where its log is and what its summary said."""
 
+    __repr__ = short_repr
+
     profile: str
     phase: str  # "demonstration" or "evaluation"
     mode: str
@@ -371,6 +377,8 @@ class TaskResult:
 @dataclass
 class ProfileResult:
     """Per profile: its tasks and the model it ran with."""
+
+    __repr__ = short_repr
 
     name: str
     model_dir: Path | None
@@ -491,6 +499,16 @@ def _fit_from_logs(log_paths: Sequence[Path], model_dir: Path, quiet: bool) -> A
     model = fit.fit_cell_model(trajs, station_layout=STATIONS, fps=30.0, progress=not quiet)
     model.save(model_dir)
     return model
+
+
+def _add_trajectory_picture(model: Any, log_paths: Sequence[Path], model_dir: Path) -> Path:
+    """The bundle's trajectory.png (docs/cell_model.md): the demonstrations' wrist paths and
+    the fitted SKTs, added after the bundle is saved."""
+    from hrc_cpp import io, plots
+    from hrc_cpp.model import add_file
+
+    trajs = [io.read_lcm_log(p) for p in log_paths]
+    return add_file(model_dir, "trajectory.png", plots.trajectory_png(model, trajs))
 
 
 def _write_results(path: Path, results: Sequence[ProfileResult], status: str = "complete") -> Path:
@@ -642,6 +660,8 @@ def run(
                 if cfg.model_dir is None and demo_logs:
                     res.model_dir = pdir / "model"
                     model = _fit_from_logs(demo_logs, res.model_dir, quiet)
+                    if pictures:
+                        _add_trajectory_picture(model, demo_logs, res.model_dir)
                     say(
                         f"{spec.name}: cell model of {len(model.skts)} SKTs at "
                         f"{', '.join(s.station or '-' for s in model.skts)}"

@@ -10,12 +10,14 @@ that journal). Each task lasts ``duration_s`` of simulated time (about 5 minutes
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 from hrc_cpp import InputError, ModelError, config, study
+from hrc_cpp._repr import short_repr
 from hrc_cpp.experiment.population import Subject
 
 #: Study phases and the runtime mode each runs in.
@@ -174,6 +176,8 @@ def run_task(
 class SubjectResult:
     """One subject's tasks, or why the subject is out of the study."""
 
+    __repr__ = short_repr
+
     name: str
     rows: list[TaskRow]
     excluded: str = ""  # non-empty: no cell model could be fitted from its demonstrations
@@ -183,12 +187,15 @@ def run_subject(
     protocol: Protocol,
     subject: Subject,
     out_dir: Path,
-    on_task: Callable[[], None] | None = None,
+    on_task: Callable[[TaskRow], None] | None = None,
+    hold: Callable[[], contextlib.AbstractContextManager[None]] = contextlib.nullcontext,
 ) -> SubjectResult:
     """Every phase of one subject, in order; writes ``OUT/subjects/NAME/`` (the fitted
-    model, the learning journal, the operator logs if kept). ``on_task`` is called after
-    each task. A subject whose demonstrations give no valid cell model (ModelError from
-    the fit) is excluded after its operator tasks, as a real study would re-record it."""
+    model, the learning journal, the operator logs if kept). ``on_task`` is called with
+    each finished task's row; each task runs within ``hold()`` (a signal waits for the
+    task's end, see hrc_cpp.study). A subject whose demonstrations give no valid cell
+    model (ModelError from the fit) is excluded after its operator tasks, as a real study
+    would re-record it."""
     from threadpoolctl import threadpool_limits
 
     sdir = Path(out_dir) / "subjects" / subject.name
@@ -209,9 +216,10 @@ def run_subject(
                 if log is not None:
                     log.parent.mkdir(parents=True, exist_ok=True)
                     logs.append(log)
-                rows.append(run_task(protocol, subject, phase, j, sdir, model_dir, log, mode))
-                if on_task is not None:
-                    on_task()
+                with hold():
+                    rows.append(run_task(protocol, subject, phase, j, sdir, model_dir, log, mode))
+                    if on_task is not None:
+                        on_task(rows[-1])
             if phase == "operator":
                 model_dir = sdir / "model"
                 try:

@@ -22,6 +22,7 @@ import numpy as np
 
 from hrc_cpp import InputError
 from hrc_cpp._core import space as _space
+from hrc_cpp._repr import short_repr
 
 #: Variables of the full state (1), in order.
 STATE_VARIABLES: tuple[str, ...] = tuple(_space.STATE_VARIABLES)
@@ -62,6 +63,8 @@ TABLE_COLUMNS = (
 @dataclass
 class CognitiveRun:
     """One representation learned: the table row, the C++ result and its encoder."""
+
+    __repr__ = short_repr
 
     state: str
     encoder: Any
@@ -327,7 +330,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         nargs="+",
         choices=(*REPRESENTATIONS, "all"),
         default=["all"],
-        help="representations to learn on (default: all)",
+        metavar="STATE",
+        help=f"representations to learn on: {', '.join(REPRESENTATIONS)} or all (the default)",
     )
     p.add_argument("--seed", type=int, default=1, help="seed of every random draw")
     p.add_argument("--out", type=Path, default=Path("out/cognitive"), help="output directory")
@@ -338,6 +342,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--max-seconds",
         type=float,
         default=600.0,
+        metavar="S",
         help="wall-clock budget of learning per representation [s]",
     )
     p.add_argument(

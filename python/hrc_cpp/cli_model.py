@@ -133,8 +133,9 @@ def _add_fitter_options(p: argparse.ArgumentParser) -> None:
             "--" + name.replace("_", "-"),
             dest=name,
             type=_auto_or_float if kind == "length" else kind,
+            metavar="M" if kind == "length" else None,  # metres, or "auto"
             default=_FitterDefault(estimator, name),
-            help=f"{text} (default %(default)s)",
+            help=text,
         )
 
 

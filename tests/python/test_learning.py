@@ -55,9 +55,12 @@ def journal_steps(path: Path) -> list[tuple]:
 def test_training_teaches_what_the_rule_cannot_do_and_after_learning_does_it(tmp_path):
     model = small_ws3_model(tmp_path / "model")
     journal = tmp_path / "teaching.journal"
-    before = [run(model, "rule_based", 10 + i, 8 + i) for i in range(2)]
     training = [run(model, "training", 20 + i, 10 + i, journal) for i in range(3)]
-    after = [run(model, "after_learning", 30 + i, 13 + i, journal) for i in range(2)]
+    # Whether a task meets a WS3 product in a state where retrieving it was taught depends
+    # on the whole timeline: of seeds 30-33, 32 and 33 do (31 did too before objects were
+    # set down square to their station, which moved its timeline).
+    after = [run(model, "after_learning", 30 + i, 13 + i, journal) for i in range(4)]
+    before = [run(model, "rule_based", 30 + i, 13 + i) for i in range(4)]  # the same tasks
     # The rule never retrieves from WS3: the worker should correct it, and does.
     assert all(s.feedback_should > 0 for s in training)
     assert sum(s.taught for s in training) > 0
@@ -71,6 +74,8 @@ def test_training_teaches_what_the_rule_cannot_do_and_after_learning_does_it(tmp
     # After learning, the robot carries the WS3 products the rule left there: with WS4's
     # two at most, more than two stored means WS3's were retrieved too.
     assert all(s.stored <= 2 for s in before), [s.stored for s in before]
+    assert all(s.decisions_per_task[3] == 0 for s in before)  # the rule never retrieves WS3
+    assert any(s.decisions_per_task[3] > 0 for s in after)
     assert any(s.stored > 2 for s in after), [s.stored for s in after]
 
     def mean(xs, attr):

@@ -15,7 +15,7 @@ import os
 import queue
 import signal
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -77,6 +77,19 @@ def _ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+@contextlib.contextmanager
+def _spawning_without_sigint() -> Iterator[None]:
+    """Processes started inside begin with SIGINT ignored: an interpreter started with it
+    ignored keeps ignoring it, so a Ctrl-C to the process group while they import cannot
+    print their tracebacks (the initializer runs too late for that). The parent ignores a
+    Ctrl-C in this short window too."""
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def _run_local(
     protocol: Protocol,
     subjects: Sequence[population.Subject],
@@ -89,7 +102,9 @@ def _run_local(
         return [run_subject(protocol, s, out_dir, finished, hold) for s in subjects]
     # Fresh interpreters (spawn): no LCM, Bullet or BLAS state inherited through fork.
     ctx = mp.get_context("spawn")
-    with ctx.Manager() as manager:
+    with _spawning_without_sigint():
+        manager = ctx.Manager()
+    with manager:
         ticks = manager.Queue()
         done = threading.Event()
 
@@ -104,9 +119,10 @@ def _run_local(
         reader.start()
         pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_ignore_sigint)
         try:
-            futures = [
-                pool.submit(_subject_job, protocol, s, str(out_dir), ticks) for s in subjects
-            ]
+            with _spawning_without_sigint():  # submit starts the workers
+                futures = [
+                    pool.submit(_subject_job, protocol, s, str(out_dir), ticks) for s in subjects
+                ]
             results = [f.result() for f in futures]
         except BaseException:
             # A task cannot be stopped midway: the workers' running tasks are abandoned.

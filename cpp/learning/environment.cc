@@ -34,6 +34,7 @@ LatticeEnvironment::LatticeEnvironment(const std::array<int, 3>& shape,
     any_goal |= goal_[s];
   }
   if (!any_goal) throw InputError("the lattice has no goal cell: mark at least one");
+  goal_byte_.assign(goal_.begin(), goal_.end());
   next_.resize(n * kNumActions);
   for (size_t s = 0; s < n; ++s) {
     for (int a = 0; a < kNumActions; ++a) next_[s * kNumActions + a] = move(static_cast<int>(s), a);

@@ -65,7 +65,7 @@ class LatticeEnvironment final : public Environment {
   StepResult step(int action) override {  // inline: the episode loop's every step
     if (action < 0 || action >= kNumActions) bad_action(action);
     state_ = next_[static_cast<size_t>(state_) * kNumActions + action];  // state_ is valid
-    const bool done = goal_[state_];
+    const bool done = goal_byte_[state_];
     return {state_, done ? goal_reward_ : 0.0, done};
   }
   const std::vector<int>& start_states() const override { return starts_; }
@@ -90,6 +90,7 @@ class LatticeEnvironment final : public Environment {
   std::array<int, 3> shape_;
   std::vector<bool> blocked_;
   std::vector<bool> goal_;
+  std::vector<unsigned char> goal_byte_;  // goal_ as bytes: one load per step, no bit shift
   std::vector<bool> blocked_moves_;
   std::vector<int> next_;  // neighbour of (s, a) at s · 6 + a, computed once
   std::vector<int> starts_;

@@ -3,6 +3,7 @@
 #include <chrono>
 #include <random>
 #include <sstream>
+#include <type_traits>
 
 #include "common/error.h"
 
@@ -97,6 +98,9 @@ LearningRun run_episodes(Env& env, QLearning& learner, const EpisodeRunnerParams
   if (q.num_states() != env.num_states() || q.num_actions() != env.num_actions()) {
     throw InputError("the learner's Q-table does not match the environment's sizes");
   }
+  // The lattice's action count is known here (checked equal to the table's just above).
+  constexpr int kActions =
+      std::is_same_v<Env, LatticeEnvironment> ? LatticeEnvironment::kNumActions : 0;
   const auto t0 = std::chrono::steady_clock::now();
   std::mt19937_64 rng(seed);
   LearningRun run;
@@ -111,16 +115,21 @@ LearningRun run_episodes(Env& env, QLearning& learner, const EpisodeRunnerParams
     bool changed = false;
     // paper 001 §IV.A: ε-greedy action, observe s′ and r, update Q by eq. (1).
     while (!done && n < params.max_steps_per_episode) {
-      const int a = learner.select_action(s);
+      const int a = learner.template select_action_of<kActions>(s);
       const StepResult r = env.step(a);
-      const double td = learner.update(s, a, r.reward, r.next_state, r.done);
+      const double td = learner.template update_of<kActions>(s, a, r.reward, r.next_state, r.done);
       // policy[s] was argmax Q(s, ·) (lowest index on ties) before this update of Q(s, a).
       const int p = policy[s];
-      const int greedy = a == p ? (td >= 0.0 ? p : q.greedy_action(s))
-                                : (q.values()(s, a) > q.values()(s, p) ||
-                                           (q.values()(s, a) == q.values()(s, p) && a < p)
-                                       ? a
-                                       : p);
+      int greedy = p;
+      if constexpr (kActions > 0) {
+        greedy = q.template greedy_action_of<kActions>(s);  // branch-free: no guess to miss
+      } else {
+        greedy = a == p ? (td >= 0.0 ? p : q.greedy_action(s))
+                        : (q.values()(s, a) > q.values()(s, p) ||
+                                   (q.values()(s, a) == q.values()(s, p) && a < p)
+                               ? a
+                               : p);
+      }
       changed |= greedy != p;
       policy[s] = greedy;
       s = r.next_state;

@@ -151,7 +151,7 @@ QLearning::QLearning(int num_states, int num_actions, const QLearningParams& par
                      uint64_t seed, double initial_q)
     : params_(params), q_(num_states, num_actions, initial_q), rng_(seed) {
   params_.validate();
-  epsilon_ = params_.epsilon_at(0);
+  set_episodes(0);
 }
 
 void QLearning::non_finite_reward() {
@@ -166,7 +166,7 @@ void QLearning::non_finite_q(int state, int action) {
 int QLearning::select_action(int state, const std::vector<bool>& allowed) {
   q_.check_state(state);
   q_.greedy_action(state, allowed);  // validates the mask
-  return choose(state, &allowed);
+  return choose<0>(state, &allowed);
 }
 
 void QLearning::set_episodes(int64_t episodes) {
@@ -176,6 +176,7 @@ void QLearning::set_episodes(int64_t episodes) {
   }
   episodes_ = episodes;
   epsilon_ = params_.epsilon_at(episodes_);
+  explore_below_ = static_cast<uint64_t>(std::ldexp(epsilon_, 32));
 }
 
 void QLearning::set_num_updates(int64_t updates) {

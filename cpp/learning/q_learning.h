@@ -6,15 +6,30 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
-#include <random>
 #include <string>
 #include <vector>
 
+#include "learning/xoshiro.h"
+
 namespace hrc::learning {
 
-/// A table of action values Q(s, a): num_states rows × num_actions columns.
+/// max of x[0..N), as a pairwise tree (a short dependency chain for a fixed small N).
+template <int N>
+inline double max_of(const double* x) {
+  if constexpr (N == 1) {
+    return x[0];
+  } else {
+    const double left = max_of<N / 2>(x), right = max_of<N - N / 2>(x + N / 2);
+    return left > right ? left : right;
+  }
+}
+
+/// A table of action values Q(s, a): num_states rows × num_actions columns, stored row
+/// by row (a state's actions contiguous: one step reads one row).
 class QTable {
  public:
+  using Values = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
   /// A table of the given size with every entry set to `initial_value`.
   /// Throws InputError unless both sizes are positive and the value is finite.
   QTable(int num_states, int num_actions, double initial_value = 0.0);
@@ -42,8 +57,34 @@ class QTable {
   /// The greedy action of every state (deterministic ties as above).
   std::vector<int> greedy_policy() const;
 
-  /// All values, states × actions.
-  const Eigen::MatrixXd& values() const { return q_; }
+  /// All values, states × actions (assigns to an Eigen::MatrixXd like any matrix).
+  const Values& values() const { return q_; }
+  /// Q(s, ·) without the range check (the caller checked `state`).
+  const double* row(int state) const { return q_.data() + static_cast<size_t>(state) * q_.cols(); }
+  /// max_a Q(s, a) without the range check. kActions > 0: the table has that many
+  /// actions (known at compile time, e.g. the lattice's 6); 0: num_actions().
+  template <int kActions = 0>
+  double row_max(int state) const {
+    const double* x = row(state);
+    if constexpr (kActions > 0) {
+      return max_of<kActions>(x);
+    } else {
+      double best = x[0];
+      for (Eigen::Index a = 1; a < q_.cols(); ++a) best = x[a] > best ? x[a] : best;
+      return best;
+    }
+  }
+  /// greedy_action(state) without the range check, for a table of kActions ≤ 64 actions:
+  /// the lowest set bit of the tied-for-best mask, with no data-dependent branch.
+  template <int kActions>
+  int greedy_action_of(int state) const {
+    static_assert(kActions > 0 && kActions <= 64, "a fixed action count of 1..64");
+    const double* x = row(state);
+    const double best = max_of<kActions>(x);
+    uint64_t tied = 0;
+    for (int a = 0; a < kActions; ++a) tied |= static_cast<uint64_t>(x[a] == best) << a;
+    return __builtin_ctzll(tied);
+  }
 
   /// Throw InputError for an index out of range (inline: they guard every step).
   void check_state(int state) const {
@@ -57,7 +98,7 @@ class QTable {
   [[noreturn]] void bad_state(int state) const;
   [[noreturn]] void bad_action(int action) const;
   friend class QLearning;  // its update writes Q(s, a) after checking s and a once
-  Eigen::MatrixXd q_;
+  Values q_;
 };
 
 /// Parameters of Q-learning. Defaults are paper 001 §IV.A (α = 0.1, γ = 0.6, ε = 0.1
@@ -79,7 +120,7 @@ struct QLearningParams {
 /// Tabular Q-learning: Q ← Q + α (R + γ max_a' Q(s′, a′) − Q), paper 000 eq. (3), the
 /// same update as paper 001 §IV.A written as (1 − α) Q + α [r + γ max Q]. Rewards come
 /// from outside (the worker's feedback, or the environment); exploration is ε-greedy
-/// with a seeded std::mt19937_64.
+/// with a seeded xoshiro256++ (one draw per action choice).
 class QLearning {
  public:
   /// Throws InputError for non-positive sizes, ModelError for invalid parameters.
@@ -91,14 +132,24 @@ class QLearning {
   /// (no bootstrap; next_state is still range-checked). Returns the TD error
   /// R + γ max Q(s′) − Q(s, a) before the update. Throws InputError for indices out of
   /// range or a non-finite reward.
-  inline double update(int state, int action, double reward, int next_state,
-                       bool terminal = false);
+  double update(int state, int action, double reward, int next_state, bool terminal = false) {
+    return update_of<0>(state, action, reward, next_state, terminal);
+  }
+  /// update() for a table known to have kActions actions (0: any; the episode loop passes
+  /// the lattice's 6 so that max_a Q(s′, a) is an unrolled tree). The same arithmetic.
+  template <int kActions>
+  inline double update_of(int state, int action, double reward, int next_state,
+                          bool terminal = false);
 
   /// ε-greedy choice (paper 001 §IV.A): with probability ε a uniformly random action,
-  /// otherwise a greedy action with ties broken uniformly at random (seeded).
-  int select_action(int state) {
+  /// otherwise a greedy action with ties broken uniformly at random. One draw of the
+  /// seeded engine per call: the same seed and calls give the same actions.
+  int select_action(int state) { return select_action_of<0>(state); }
+  /// select_action(state) for a table known to have kActions actions (0: any), as above.
+  template <int kActions>
+  int select_action_of(int state) {
     q_.check_state(state);
-    return choose(state, nullptr);
+    return choose<kActions>(state, nullptr);
   }
   /// The same restricted to the actions with `allowed[a]` true (size num_actions).
   int select_action(int state, const std::vector<bool>& allowed);
@@ -126,6 +177,7 @@ class QLearning {
   void set_q_table(const QTable& table);
 
  private:
+  template <int kActions>
   inline int choose(int state, const std::vector<bool>* allowed);
   // Out of line, so that update() stays small enough to inline.
   [[noreturn]] static void non_finite_reward();
@@ -133,16 +185,18 @@ class QLearning {
 
   QLearningParams params_;
   QTable q_;
-  std::mt19937_64 rng_;
+  Xoshiro256pp rng_;
   int64_t episodes_ = 0;
   double epsilon_ = 0.0;            // params_.epsilon_at(episodes_), kept with episodes_
+  uint64_t explore_below_ = 0;      // ⌊ε · 2³²⌋: explore when a draw's high half is below
   int64_t updates_ = 0;
 };
 
 // Inline: the episode loop calls these every step.
 
-inline double QLearning::update(int state, int action, double reward, int next_state,
-                                bool terminal) {
+template <int kActions>
+inline double QLearning::update_of(int state, int action, double reward, int next_state,
+                                   bool terminal) {
   q_.check_state(state);
   q_.check_action(action);
   q_.check_state(next_state);
@@ -150,9 +204,8 @@ inline double QLearning::update(int state, int action, double reward, int next_s
     non_finite_reward();
   }
   // paper 000 eq. (3); paper 001 §IV.A
-  Eigen::MatrixXd& table = q_.q_;  // indices checked above
-  const double bootstrap = terminal ? 0.0 : params_.gamma * table.row(next_state).maxCoeff();
-  double& q = table(state, action);
+  const double bootstrap = terminal ? 0.0 : params_.gamma * q_.row_max<kActions>(next_state);
+  double& q = q_.q_(state, action);  // indices checked above
   const double td_error = reward + bootstrap - q;
   const double updated = q + params_.alpha * td_error;
   if (!std::isfinite(updated)) {
@@ -163,33 +216,56 @@ inline double QLearning::update(int state, int action, double reward, int next_s
   return td_error;
 }
 
+template <int kActions>
 inline int QLearning::choose(int state, const std::vector<bool>* allowed) {
-  const int n = q_.num_actions();
-  const Eigen::MatrixXd& table = q_.values();
+  const int n = kActions > 0 ? kActions : q_.num_actions();
+  const double* row = q_.q_.data() + static_cast<size_t>(state) * n;
   const auto ok = [allowed](int a) { return allowed == nullptr || (*allowed)[a]; };
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
   // paper 001 §IV.A: a random action with probability ε, otherwise the best one. The
-  // candidates are the allowed actions, or those of them with the greatest Q(s, ·); one is
-  // drawn uniformly (no draw if there is only one), counted rather than listed.
-  const bool explore = unit(rng_) < epsilon_;
-  double best = -std::numeric_limits<double>::infinity();
-  int count = 0;
-  for (int a = 0; a < n; ++a) {
-    if (!ok(a)) continue;
-    if (explore) {
-      ++count;
-      continue;
+  // candidates are the allowed actions, or those of them with the greatest Q(s, ·). One
+  // draw: its high 32 bits decide exploration, its low 32 bits pick the candidate
+  // (⌊low · count / 2³²⌋, Lemire's multiply-shift), so no branch waits on a second draw.
+  const uint64_t draw = rng_();
+  const bool explore = (draw >> 32) < explore_below_;
+  const uint64_t low = draw & 0xffffffffULL;
+  constexpr double kNone = -std::numeric_limits<double>::infinity();
+  double best = kNone;
+  if (kActions > 0 && allowed == nullptr) {
+    best = q_.row_max<kActions>(state);
+  } else {
+    for (int a = 0; a < n; ++a) {
+      const double v = ok(a) ? row[a] : kNone;
+      best = v > best ? v : best;
     }
-    const double v = table(state, a);
-    if (v > best) best = v, count = 0;
-    if (v == best) ++count;
   }
-  int pick = 0;
-  if (count > 1) {
-    pick = static_cast<int>(std::uniform_int_distribution<size_t>(0, count - 1)(rng_));
+  if (n <= 64) {  // candidates as bits: the pick-th set bit, without data-dependent jumps
+    uint64_t allowed_bits = 0, tied_bits = 0;
+    int allowed_count = 0, tied_count = 0;
+    for (int a = 0; a < n; ++a) {
+      const bool is_ok = ok(a);
+      const bool tied = is_ok && row[a] == best;
+      allowed_bits |= static_cast<uint64_t>(is_ok) << a;
+      tied_bits |= static_cast<uint64_t>(tied) << a;
+      allowed_count += is_ok;
+      tied_count += tied;
+    }
+    uint64_t candidates = explore ? allowed_bits : tied_bits;
+    const uint64_t count = static_cast<uint64_t>(explore ? allowed_count : tied_count);
+    const uint64_t pick = (low * count) >> 32;
+    if constexpr (kActions > 0) {  // a fixed number of conditional moves, no loop to guess
+      for (uint64_t k = 0; k + 1 < static_cast<uint64_t>(kActions); ++k) {
+        candidates = k < pick ? candidates & (candidates - 1) : candidates;
+      }
+    } else {
+      for (uint64_t k = 0; k < pick; ++k) candidates &= candidates - 1;
+    }
+    return __builtin_ctzll(candidates);  // not 0: select_action checked an allowed action
   }
+  int count = 0;
+  for (int a = 0; a < n; ++a) count += ok(a) && (explore || row[a] == best);
+  int pick = static_cast<int>((low * static_cast<uint64_t>(count)) >> 32);
   for (int a = 0; a < n; ++a) {
-    if (ok(a) && (explore || table(state, a) == best) && pick-- == 0) return a;
+    if (ok(a) && (explore || row[a] == best) && pick-- == 0) return a;
   }
   return -1;  // not reached: select_action checked that an action is allowed
 }

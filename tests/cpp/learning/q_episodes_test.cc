@@ -70,13 +70,14 @@ void expect_shortest_paths(LatticeEnvironment& env, const QLearningParams& qp, u
 }
 
 // Paper 001 §IV.B's α = 0.1, γ = 0.6, r = 10, with ε starting at 1 (every action tried
-// early) and reduced by 0.995 per episode until deterministic. With ε starting at 0.1
-// the greedy policy still does the task but keeps some first-found detours.
-QLearningParams exploring() { return QLearningParams{0.1, 0.6, 1.0, 0.995, 0.0}; }
+// early) and reduced by 0.998 per episode until deterministic. With ε starting at 0.1
+// the greedy policy still does the task but keeps some first-found detours; with a decay
+// of 0.995 about 1 seed in 50 keeps one (the walled room, seeds 1..300).
+QLearningParams exploring() { return QLearningParams{0.1, 0.6, 1.0, 0.998, 0.0}; }
 
 // Known answer: the learned greedy policy is a shortest path from every start.
 TEST(QEpisodes, LearnsShortestPathsInAWalledRoom) {
-  for (uint64_t seed : {1, 2, 3}) {
+  for (uint64_t seed = 1; seed <= 10; ++seed) {
     LatticeEnvironment env = walled_room();
     expect_shortest_paths(env, exploring(), seed);
   }
@@ -85,7 +86,7 @@ TEST(QEpisodes, LearnsShortestPathsInAWalledRoom) {
 TEST(QEpisodes, LearnsShortestPathsInACube) {
   std::vector<bool> blocked(27, false), goal(27, false);
   goal[0] = true;
-  for (uint64_t seed : {1, 2, 3}) {
+  for (uint64_t seed = 1; seed <= 10; ++seed) {
     LatticeEnvironment env({3, 3, 3}, blocked, goal);
     expect_shortest_paths(env, exploring(), seed);
   }

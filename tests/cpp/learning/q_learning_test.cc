@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <map>
+#include <random>
 
 #include "common/error.h"
 #include "learning/mdp.h"
@@ -123,6 +124,51 @@ TEST(QLearning, EpsilonGreedyFrequenciesMatchEpsilon) {
     const int a = dut.select_action(0, {true, true, false, false});
     EXPECT_TRUE(a == 0 || a == 1);
   }
+}
+
+// Known answers: seed 0 gives the state of splitmix64's first four outputs from 0
+// (published vectors e220a8397b1dcdaf, 6e789e6aa1b965f4, ...); the outputs are the
+// reference xoshiro256plusplus.c's next() on that state, worked out by hand-transcribed
+// 64-bit arithmetic.
+TEST(Xoshiro256pp, MatchesTheReferenceFromSplitmixSeeding) {
+  Xoshiro256pp dut(0);
+  EXPECT_EQ(dut(), 0x53175d61490b23dfULL);
+  EXPECT_EQ(dut(), 0x61da6f3dc380d507ULL);
+  EXPECT_EQ(dut(), 0x5c0fdf91ec9a7bfcULL);
+  Xoshiro256pp a(7), b(7), c(8);
+  EXPECT_EQ(a(), b());
+  EXPECT_NE(a(), c());
+}
+
+// Greedy ties are drawn uniformly (the pick-th tied action from one draw's low half),
+// within a mask too, and a table wider than 64 actions takes the counted path.
+TEST(QLearning, GreedyTiesAreUniform) {
+  QLearningParams p;
+  p.epsilon_initial = 0.0;
+  p.epsilon_min = 0.0;
+  QLearning dut(1, 6, p, 99);
+  QTable q(1, 6);
+  for (int a : {1, 3, 4}) q.set_value(0, a, 2.0);
+  dut.set_q_table(q);
+  std::map<int, int> counts;
+  const int n = 30000;
+  for (int i = 0; i < n; ++i) ++counts[dut.select_action(0)];
+  ASSERT_EQ(counts.size(), 3u);
+  for (int a : {1, 3, 4}) EXPECT_NEAR(counts[a] / static_cast<double>(n), 1.0 / 3.0, 0.012);
+  counts.clear();
+  for (int i = 0; i < n; ++i) ++counts[dut.select_action(0, {true, true, true, true, false, true})];
+  ASSERT_EQ(counts.size(), 2u);  // 4 is masked out: 1 and 3 remain tied
+  EXPECT_NEAR(counts[1] / static_cast<double>(n), 0.5, 0.012);
+
+  const int wide = 100;
+  QLearning big(1, wide, p, 5);
+  QTable qb(1, wide);
+  for (int a : {10, 70, 99}) qb.set_value(0, a, 1.0);
+  big.set_q_table(qb);
+  counts.clear();
+  for (int i = 0; i < n; ++i) ++counts[big.select_action(0)];
+  ASSERT_EQ(counts.size(), 3u);
+  for (int a : {10, 70, 99}) EXPECT_NEAR(counts[a] / static_cast<double>(n), 1.0 / 3.0, 0.012);
 }
 
 TEST(QLearning, SameSeedSameChoices) {

@@ -64,8 +64,10 @@ TEST_F(QTableFileTest, RoundTripIsBitExact) {
     const QTableRecord dut = load_q_table(path("q.bin"));
     ASSERT_EQ(dut.table.num_states(), ns);
     ASSERT_EQ(dut.table.num_actions(), na);
-    for (int i = 0; i < m.size(); ++i) {
-      EXPECT_EQ(std::memcmp(&dut.table.values().data()[i], &m.data()[i], sizeof(double)), 0);
+    for (int s = 0; s < ns; ++s) {
+      for (int a = 0; a < na; ++a) {
+        EXPECT_EQ(std::memcmp(&dut.table.values()(s, a), &m(s, a), sizeof(double)), 0);
+      }
     }
     EXPECT_EQ(dut.episodes, trial * 3);
     EXPECT_EQ(dut.updates, trial * 100);

@@ -53,6 +53,7 @@ struct PreparedTransitions {
   // Storage of a dense P compacted to CSR.
   std::vector<std::vector<int>> outer, inner;
   std::vector<std::vector<double>> value;
+  Eigen::MatrixXd first_products;  // dense P only: P(· | s, a) · V₁ at (s, a), or empty
 };
 
 /// A dense P is swept as CSR when at most this share of its entries are non-zero: a
@@ -100,59 +101,117 @@ class SparseColumnMinimum {
   bool started_ = false;
 };
 
+// The dense kernels below read every entry of P once per pass and are bound by memory
+// and by the baseline SSE2 this build targets (it must run on any x86-64). GCC compiles
+// each twice: for AVX2 + FMA (x86-64-v3) and for the baseline, and picks one at load time
+// from what the CPU supports (function multiversioning).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define HRC_DENSE_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
+#else
+#define HRC_DENSE_CLONES
+#endif
+
+/// Four doubles as one GCC/Clang generic vector: one AVX2 register in the x86-64-v3
+/// clone, two SSE2 registers in the baseline one, plain lanes on other targets.
+using Lanes4 = double __attribute__((vector_size(32)));
+/// The same read from any 8-byte aligned address (numpy's rows need not be 32-aligned).
+using UnalignedLanes4 = double __attribute__((vector_size(32), aligned(8)));
+#define HRC_LOAD4(p) (*reinterpret_cast<const UnalignedLanes4*>(p))
+
+/// Independent partial sums per pass: lane t takes entries j ≡ t (mod 8), two Lanes4.
+constexpr int kLanes = 8;
+
+/// The 8 lanes added pairwise (t + 4, then t + 2, then t + 1).
+inline double reduce(const Lanes4& lo, const Lanes4& hi) {
+  const Lanes4 x = lo + hi;
+  return (x[0] + x[2]) + (x[1] + x[3]);
+}
+
+/// Σ_j row[j] v[j] in kLanes partial sums; scan_row's `dot` does exactly this arithmetic,
+/// so its products equal these.
+HRC_DENSE_CLONES double dense_dot(const double* row, const double* v, int64_t n) {
+  Lanes4 lo = {}, hi = {};
+  int64_t j = 0;
+  for (; j + kLanes <= n; j += kLanes) {
+    lo += HRC_LOAD4(row + j) * HRC_LOAD4(v + j);
+    hi += HRC_LOAD4(row + j + 4) * HRC_LOAD4(v + j + 4);
+  }
+  for (int t = 0; j < n; ++j, ++t) (t < 4 ? lo[t] : hi[t - 4]) += row[j] * v[j];
+  return reduce(lo, hi);
+}
+
 struct RowScan {
-  double sum, min;
+  double sum, min, dot;
 };
 
-/// Sum and minimum of a dense row in one pass and, if `inner` is given, its non-zeros
-/// appended to inner/value. Fixed blocks of 8 (Eigen packets of the baseline instruction
-/// set); a block is searched for its non-zeros only if its largest |entry| is > 0.
-/// (numpy's BLAS picks AVX kernels at run time; this build must run on any x86-64.)
-RowScan scan_row(const double* row, int64_t n, std::vector<int>* inner,
-                 std::vector<double>* value) {
+/// One pass over a dense row: its sum and minimum (the row check) and its product with
+/// `v` (as dense_dot computes it); then, if `h` is given, h[j] = min(h[j], row[j]) over
+/// the row just read (in L1).
+HRC_DENSE_CLONES RowScan scan_row(const double* row, const double* v, int64_t n, double* h) {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  Lanes4 sum_lo = {}, sum_hi = {}, dot_lo = {}, dot_hi = {};
+  Lanes4 min_lo = {kInf, kInf, kInf, kInf}, min_hi = min_lo;
+  int64_t j = 0;
+  for (; j + kLanes <= n; j += kLanes) {
+    const Lanes4 x = HRC_LOAD4(row + j), y = HRC_LOAD4(row + j + 4);
+    sum_lo += x, sum_hi += y;
+    min_lo = x < min_lo ? x : min_lo, min_hi = y < min_hi ? y : min_hi;
+    dot_lo += x * HRC_LOAD4(v + j), dot_hi += y * HRC_LOAD4(v + j + 4);
+  }
+  for (int t = 0; j < n; ++j, ++t) {
+    (t < 4 ? sum_lo[t] : sum_hi[t - 4]) += row[j];
+    (t < 4 ? dot_lo[t] : dot_hi[t - 4]) += row[j] * v[j];
+    double& low = t < 4 ? min_lo[t] : min_hi[t - 4];
+    low = std::min(low, row[j]);
+  }
+  min_lo = min_hi < min_lo ? min_hi : min_lo;
+  const double low = std::min(std::min(min_lo[0], min_lo[2]), std::min(min_lo[1], min_lo[3]));
+  if (h != nullptr) {
+    for (int64_t k = 0; k < n; ++k) h[k] = row[k] < h[k] ? row[k] : h[k];
+  }
+  return {reduce(sum_lo, sum_hi), low, reduce(dot_lo, dot_hi)};
+}
+
+/// Appends a dense row's non-zeros to inner/value, skipping blocks of zeros.
+void append_nonzeros(const double* row, int64_t n, std::vector<int>* inner,
+                     std::vector<double>* value) {
   using Block = Eigen::Array<double, 8, 1>;
-  Block sum = Block::Zero(), min = Block::Constant(std::numeric_limits<double>::infinity());
   const auto keep = [&](int64_t j) {
     if (row[j] != 0.0) inner->push_back(static_cast<int>(j)), value->push_back(row[j]);
   };
   int64_t j = 0;
   for (; j + Block::SizeAtCompileTime <= n; j += Block::SizeAtCompileTime) {
-    const Eigen::Map<const Block> x(row + j);
-    sum += x;
-    min = min.min(x);
-    if (inner == nullptr) continue;
-    if (x.abs().maxCoeff() > 0.0) {  // a NaN is caught by the row's sum
+    if (Eigen::Map<const Block>(row + j).abs().maxCoeff() > 0.0) {  // NaN: caught by the sum
       for (int t = 0; t < Block::SizeAtCompileTime; ++t) keep(j + t);
     }
   }
-  RowScan out{sum.sum(), min.minCoeff()};
-  for (; j < n; ++j) {
-    out.sum += row[j];
-    out.min = std::min(out.min, row[j]);
-    if (inner != nullptr) keep(j);
-  }
-  return out;
+  for (; j < n; ++j) keep(j);
 }
 
-PreparedTransitions prepare(const std::vector<DenseTransition>& p) {
+/// `v1` is V after sweep 1 (max_a R(s, a)): the pass also takes sweep 2's products
+/// P(· | s, a) · v1, kept in `first_products` (S × A) when P stays dense, so that sweep 2
+/// reads no P either.
+PreparedTransitions prepare(const std::vector<DenseTransition>& p, const Eigen::VectorXd& v1) {
   const int64_t n = p[0].rows();
   PreparedTransitions out;
   // h(j) as a running minimum of the rows, until it is 0 everywhere (checked every
   // kZeroCheck rows: in a mostly-zero P within the first few).
   constexpr int64_t kZeroCheck = 16;
-  Eigen::RowVectorXd h = p[0].row(0);
+  Eigen::VectorXd h = p[0].row(0).transpose();
   bool h_zero = false;
   bool compact = true;  // still collecting the non-zeros
   size_t stored = 0;
+  out.first_products.resize(n, static_cast<Eigen::Index>(p.size()));
   for (size_t a = 0; a < p.size(); ++a) {
     std::vector<int> outer{0}, inner;
     std::vector<double> value;
     if (compact) outer.reserve(n + 1);
     for (int64_t s = 0; s < n; ++s) {
-      const RowScan scan = scan_row(p[a].data() + s * n, n, compact ? &inner : nullptr, &value);
-      const double sum = scan.sum;
-      const bool negative = scan.min < 0.0;
+      const double* row = p[a].data() + s * n;
+      const RowScan scan = scan_row(row, v1.data(), n, h_zero ? nullptr : h.data());
+      out.first_products(s, static_cast<Eigen::Index>(a)) = scan.dot;
       if (compact) {
+        append_nonzeros(row, n, &inner, &value);
         outer.push_back(static_cast<int>(inner.size()));
         // Denser than kCsrMaxDensity over the rows so far (one row of slack): sweep dense.
         const auto rows_seen = static_cast<double>(a * n + s + 1);
@@ -164,12 +223,10 @@ PreparedTransitions prepare(const std::vector<DenseTransition>& p) {
           std::vector<double>().swap(value);
         }
       }
-      if (!std::isfinite(sum) || std::abs(sum - 1.0) > kRowTolerance || negative)
-        bad_row(static_cast<int>(a), s, sum);
-      if (!h_zero) {
-        h = h.cwiseMin(p[a].row(s));
-        h_zero = (s + 1) % kZeroCheck == 0 && h.maxCoeff() <= 0.0;
-      }
+      if (!std::isfinite(scan.sum) || std::abs(scan.sum - 1.0) > kRowTolerance ||
+          scan.min < 0.0)
+        bad_row(static_cast<int>(a), s, scan.sum);
+      if (!h_zero) h_zero = (s + 1) % kZeroCheck == 0 && h.maxCoeff() <= 0.0;
     }
     if (compact) {
       stored += inner.size();
@@ -178,8 +235,9 @@ PreparedTransitions prepare(const std::vector<DenseTransition>& p) {
       out.value.push_back(std::move(value));
     }
   }
-  out.column_min = h_zero ? Eigen::VectorXd::Zero(n) : Eigen::VectorXd(h.transpose());
+  out.column_min = h_zero ? Eigen::VectorXd::Zero(n) : h;
   if (compact) {
+    out.first_products.resize(0, 0);  // swept as CSR: its own products
     for (size_t a = 0; a < p.size(); ++a) {
       out.csr.push_back({out.outer[a].data(), out.inner[a].data(), out.value[a].data()});
     }
@@ -187,7 +245,7 @@ PreparedTransitions prepare(const std::vector<DenseTransition>& p) {
   return out;
 }
 
-PreparedTransitions prepare(const std::vector<SparseTransition>& p) {
+PreparedTransitions prepare(const std::vector<SparseTransition>& p, const Eigen::VectorXd&) {
   const int64_t n = p[0].rows();
   PreparedTransitions out;
   SparseColumnMinimum h(n);
@@ -242,7 +300,9 @@ ValueIterationResult solve(const std::vector<Matrix>& p, const RewardRef& reward
                        " states but P[0] has " + std::to_string(p[0].rows()));
     }
   }
-  const PreparedTransitions prepared = prepare(p);
+  // Sweep 1 from V₀ = 0 gives V₁ = max_a R(s, a) exactly (P·0 = 0).
+  const Eigen::VectorXd v1 = reward.rowwise().maxCoeff();
+  const PreparedTransitions prepared = prepare(p, v1);
   const int64_t ns = p[0].rows();
   const double gamma = params.gamma;
   const double thresh = gamma < 1.0 ? params.epsilon * (1.0 - gamma) / gamma : params.epsilon;
@@ -277,7 +337,7 @@ ValueIterationResult solve(const std::vector<Matrix>& p, const RewardRef& reward
       return sweep([&](int a, int64_t s) { return row_dot(prepared.csr[a], s, x); });
     }
     if constexpr (std::is_same_v<Matrix, DenseTransition>) {
-      return sweep([&](int a, int64_t s) { return p[a].row(s).dot(v_prev.transpose()); });
+      return sweep([&](int a, int64_t s) { return dense_dot(p[a].data() + s * ns, x, ns); });
     }
     return 0.0;  // a CSR input is always swept as CSR
   };
@@ -299,7 +359,11 @@ ValueIterationResult solve(const std::vector<Matrix>& p, const RewardRef& reward
   while (variation >= thresh && it < cap) {
     ++it;
     std::swap(v, v_prev);
-    variation = bellman();
+    if (it == 2 && prepared.first_products.size() > 0) {  // v_prev is V₁: products known
+      variation = sweep([&](int a, int64_t s) { return prepared.first_products(s, a); });
+    } else {
+      variation = bellman();
+    }
   }
   result.value = std::move(v);
   result.iterations = it;

@@ -90,6 +90,26 @@ def test_dense_matrices_with_few_zeros_as_mdptoolbox(seed, share):
     np.testing.assert_allclose(res.value, ref.V, rtol=1e-12, atol=1e-12)
 
 
+@pytest.mark.parametrize("states", [41, 64])
+def test_dense_action_after_a_sparse_one_as_mdptoolbox(states):
+    # Action 0 has 3 non-zeros a row, action 1 every entry: the checking pass gives up the
+    # CSR form only in action 1, so sweep 2 takes action 0's products from rows scanned
+    # while still compacting. 41 states leaves a tail after the 8-wide blocks.
+    rng = np.random.default_rng(states)
+    p = np.zeros((2, states, states))
+    for s in range(states):
+        p[0, s, rng.choice(states, 3, replace=False)] = rng.random(3) + 0.1
+    p[1] = rng.random((states, states)) + 0.01
+    p /= p.sum(axis=2, keepdims=True)
+    r = rng.random((states, 2))
+    ref = mdptoolbox.ValueIteration(p, r, 0.9)
+    ref.run()
+    res = learning.value_iteration(p, r, 0.9)
+    np.testing.assert_array_equal(res.policy, ref.policy)
+    assert res.iterations == ref.iter
+    np.testing.assert_allclose(res.value, ref.V, rtol=1e-12, atol=1e-12)
+
+
 def test_list_of_dense_matrices_and_other_index_types():
     mats, r = random_mdp(40, 3, 0.2, 1)
     dense = learning.value_iteration([m.toarray() for m in mats], r, 0.9)

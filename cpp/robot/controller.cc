@@ -79,6 +79,22 @@ void TaskSpaceController::stop_motion() {
   goal_ = y_ref_;
 }
 
+void TaskSpaceController::comply(const Eigen::Vector3d& y) {
+  require_finite(y, "measured pose y (x [m], y [m], alpha [rad])");
+  if (motion_active_) {
+    const Eigen::Vector3d goal = goal_;
+    const PathShape shape = shape_;
+    const double duration = duration_s_;
+    y_ref_ = y;
+    move_to(goal, duration, shape);  // phase 0: the reference velocity is zero
+  } else {
+    y_ref_ = y;
+    goal_ = y;
+  }
+  last_increment_.setZero();
+  resting_ = false;
+}
+
 Eigen::Vector3d TaskSpaceController::path_point(double s) const {
   if (shape_ == PathShape::kLinear) return start_ + s * (goal_ - start_);
   const Eigen::Vector3d p = polar_start_ + s * (polar_goal_ - polar_start_);

@@ -46,6 +46,11 @@ class TaskSpaceController {
                PathShape shape = PathShape::kPolar);
   /// Freezes y_r where it is and ends the motion.
   void stop_motion();
+  /// Compliant stop: re-anchors y_r at the measured pose `y` with zero reference velocity,
+  /// so the PD law only damps the arm where it was pushed and never springs it back.
+  /// A motion in progress restarts from `y` toward its goal (minimum-jerk from rest,
+  /// same duration) once the speed scale rises again. Throws InputError for non-finite y.
+  void comply(const Eigen::Vector3d& y);
   /// True while a motion's reference has not reached its goal.
   bool motion_active() const { return motion_active_; }
   /// Phase of the current (or last) motion in [0, 1].

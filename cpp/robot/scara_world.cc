@@ -83,10 +83,42 @@ struct ScaraWorld::Impl {
   std::unique_ptr<btMultiBody> arm;
   std::vector<std::unique_ptr<btMultiBodyLinkCollider>> link_colliders;
   std::vector<std::unique_ptr<btRigidBody>> walls;
-  // The worker's hand (0) and forearm (1): kinematic bodies moved by move_human.
+  // The worker's hand (0) and forearm (1): dynamic bodies driven toward move_human's poses.
   std::array<std::unique_ptr<btDefaultMotionState>, 2> human_motion;
   std::array<std::unique_ptr<btRigidBody>, 2> human;
-  std::array<std::pair<btVector3, btVector3>, 2> human_aabbs;
+  std::array<std::pair<btVector3, btVector3>, 2> human_aabbs;  // of the target and the body
+  std::array<btTransform, 2> human_target, human_last_target;
+  std::array<double, 2> human_dv_max{0.0, 0.0}, human_dw_max{0.0, 0.0};  // per step
+
+  // Drives each human body toward its target within its force cap (a deadbeat velocity
+  // command, its change per step clamped to F dt / m and τ dt / I).
+  void drive_human(double dt) {
+    for (int h = 0; h < 2; ++h) {
+      btRigidBody& b = *human[h];
+      const btTransform& now = b.getWorldTransform();
+      const btVector3 v = b.getLinearVelocity(), w = b.getAngularVelocity();
+      btVector3 dv = (human_target[h].getOrigin() - now.getOrigin()) / dt - v;
+      if (dv.length() > human_dv_max[h]) dv *= human_dv_max[h] / dv.length();
+      const btQuaternion err = human_target[h].getRotation() * now.getRotation().inverse();
+      btVector3 axis = err.getAxis();
+      btScalar angle = err.getAngle();
+      if (angle > SIMD_PI) angle -= SIMD_2_PI;
+      btVector3 dw = (err.getW() > 1.0 - 1e-12 ? btVector3(0, 0, 0) : axis * (angle / dt)) - w;
+      if (dw.length() > human_dw_max[h]) dw *= human_dw_max[h] / dw.length();
+      b.setLinearVelocity(v + dv);
+      b.setAngularVelocity(w + dw);
+    }
+  }
+  // Places each human body at its target moving as the targets do (no contact possible).
+  void place_human(double dt) {
+    for (int h = 0; h < 2; ++h) {
+      human[h]->setWorldTransform(human_target[h]);
+      human_motion[h]->setWorldTransform(human_target[h]);
+      human[h]->setLinearVelocity(
+          (human_target[h].getOrigin() - human_last_target[h].getOrigin()) / dt);
+      human[h]->setAngularVelocity(btVector3(0, 0, 0));
+    }
+  }
   struct Object {
     ObjectKind kind;
     Eigen::Vector3d half_extents;
@@ -379,12 +411,14 @@ void ScaraWorld::step(int n) {
       mb.processDeltaVeeMultiDof2();
       mb.stepPositionsMultiDof(dt_);
       mb.clearForcesAndTorques();
+      if (w.human[0]) w.place_human(dt_);
       w.colliders_stale = true;
       w.last_step_fast = true;
       human_force_ = 0.0;
       ++fast_steps_;
     } else {
       sync_colliders();
+      if (w.human[0]) w.drive_human(dt_);
       w.world->stepSimulation(dt_, 0, dt_);
       w.last_step_fast = false;
       w.arm_touching = false;
@@ -549,7 +583,8 @@ void HumanBodyParams::validate() const {
   const std::pair<const char*, double> fields[] = {
       {"hand_radius_m", hand_radius_m},       {"forearm_radius_m", forearm_radius_m},
       {"forearm_length_m", forearm_length_m}, {"stiffness_n_per_m", stiffness_n_per_m},
-      {"damping_n_s_per_m", damping_n_s_per_m}};
+      {"damping_n_s_per_m", damping_n_s_per_m}, {"hand_mass_kg", hand_mass_kg},
+      {"forearm_mass_kg", forearm_mass_kg},     {"max_push_n", max_push_n}};
   for (const auto& [key, v] : fields) {
     if (!(std::isfinite(v) && v > 0.0)) {
       throw ModelError(std::string("HumanBodyParams.") + key + " = " + std::to_string(v) +
@@ -569,14 +604,26 @@ void ScaraWorld::add_human(const HumanBodyParams& params) {
   w.shapes.push_back(std::move(hand));
   w.shapes.push_back(std::move(forearm));
   const btTransform parked(btQuaternion::getIdentity(), btVector3(0, 0, -10.0));
+  const double mass[2] = {params.hand_mass_kg, params.forearm_mass_kg};
   for (int h = 0; h < 2; ++h) {
     w.human_motion[h] = std::make_unique<btDefaultMotionState>(parked);
-    btRigidBody::btRigidBodyConstructionInfo info(0.0, w.human_motion[h].get(), shapes[h]);
+    btVector3 inertia(0, 0, 0);
+    shapes[h]->calculateLocalInertia(mass[h], inertia);
+    btRigidBody::btRigidBodyConstructionInfo info(mass[h], w.human_motion[h].get(), shapes[h],
+                                                  inertia);
     info.m_friction = 0.5;
     w.human[h] = std::make_unique<btRigidBody>(info);
-    w.human[h]->setCollisionFlags(w.human[h]->getCollisionFlags() |
-                                  btCollisionObject::CF_KINEMATIC_OBJECT);
+    // The worker holds the arm up: the drive, not gravity, moves it.
+    w.human[h]->setFlags(w.human[h]->getFlags() | BT_DISABLE_WORLD_GRAVITY);
+    w.human[h]->setGravity(btVector3(0, 0, 0));
     w.human[h]->setActivationState(DISABLE_DEACTIVATION);
+    w.human_target[h] = w.human_last_target[h] = parked;
+    // One limb: the push is shared by mass, so both bodies accelerate alike and together
+    // press with at most max_push_n; the forearm's share also turns it about its middle.
+    const double push = params.max_push_n * mass[h] / (mass[0] + mass[1]);
+    const double lever = h == 0 ? params.hand_radius_m : 0.5 * params.forearm_length_m;
+    w.human_dv_max[h] = push * dt_ / mass[h];
+    w.human_dw_max[h] = push * lever * dt_ / inertia[inertia.maxAxis()];
     w.human[h]->setContactStiffnessAndDamping(params.stiffness_n_per_m, params.damping_n_s_per_m);
     w.world->addRigidBody(w.human[h].get(), kGroupHuman, kMaskHuman);
     shapes[h]->getAabb(parked, w.human_aabbs[h].first, w.human_aabbs[h].second);
@@ -599,13 +646,21 @@ void ScaraWorld::move_human(const Eigen::Vector3d& elbow, const Eigen::Vector3d&
   const btTransform poses[2] = {btTransform(btQuaternion::getIdentity(), bt(wrist)),
                                 btTransform(turn, bt(0.5 * (elbow + wrist)))};
   for (int h = 0; h < 2; ++h) {
-    w.human_motion[h]->setWorldTransform(poses[h]);
+    w.human_last_target[h] = teleport ? poses[h] : w.human_target[h];
+    w.human_target[h] = poses[h];
     if (teleport) {
+      w.human_motion[h]->setWorldTransform(poses[h]);
       w.human[h]->setWorldTransform(poses[h]);
       w.human[h]->setInterpolationWorldTransform(poses[h]);
+      w.human[h]->setLinearVelocity(btVector3(0, 0, 0));
+      w.human[h]->setAngularVelocity(btVector3(0, 0, 0));
     }
-    w.human[h]->getCollisionShape()->getAabb(poses[h], w.human_aabbs[h].first,
-                                             w.human_aabbs[h].second);
+    const btCollisionShape& shape = *w.human[h]->getCollisionShape();
+    btVector3 lo, hi;
+    shape.getAabb(poses[h], w.human_aabbs[h].first, w.human_aabbs[h].second);
+    shape.getAabb(w.human[h]->getWorldTransform(), lo, hi);
+    w.human_aabbs[h].first.setMin(lo);
+    w.human_aabbs[h].second.setMax(hi);
   }
 }
 

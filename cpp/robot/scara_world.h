@@ -41,16 +41,24 @@ struct ObjectInfo {
   bool resting = false;                     ///< asleep in Bullet (not moving)
 };
 
-/// The worker's hand and forearm in the Bullet world: kinematic bodies (a sphere at the
-/// wrist, a capsule from the elbow to the wrist) that touch only the arm, with the hand's
-/// contact stiffness (ISO/TS 15066 Annex A: 75 N/mm) so a contact's force is the spring
-/// force Bullet's solver finds, not an assumption.
+/// The worker's hand and forearm in the Bullet world: driven dynamic bodies (a sphere at
+/// the wrist, a capsule from the elbow to the wrist) that touch only the arm, with the
+/// hand's contact stiffness (ISO/TS 15066 Annex A: 75 N/mm) so a contact's force is the
+/// spring force Bullet's solver finds, not an assumption. Each body has Annex A's
+/// effective mass and follows its target pose with a drive of at most `max_push_n`: a
+/// real hand is stopped by a rigid arm, it cannot push through it with kilonewtons.
 struct HumanBodyParams {
   double hand_radius_m = 0.06;             ///< [m]
   double forearm_radius_m = 0.04;          ///< [m]
   double forearm_length_m = 0.27;          ///< elbow to wrist [m]
   double stiffness_n_per_m = 75000.0;      ///< contact stiffness [N/m]
   double damping_n_s_per_m = 20.0;         ///< contact damping [N s/m]
+  double hand_mass_kg = 0.6;               ///< Annex A, hand and fingers [kg]
+  double forearm_mass_kg = 2.0;            ///< Annex A, lower arm and wrist [kg]
+  /// Largest force the worker's drive applies to hand and forearm together, shared by
+  /// mass [N]: Annex A's quasi-static hand limit, the onset of pain, past which a worker
+  /// does not press a hand on an edge.
+  double max_push_n = 140.0;
 
   /// Throws ModelError naming the first invalid field.
   void validate() const;
@@ -157,9 +165,9 @@ class ScaraWorld {
   /// Adds the worker's hand and forearm (once; throws InputError if already added) parked
   /// out of reach until move_human places them.
   void add_human(const HumanBodyParams& params = HumanBodyParams{});
-  /// Moves the hand to `wrist` and the forearm along elbow → wrist [m] for the next
-  /// physics step; Bullet derives their velocity from the motion, except when
-  /// `teleport` (placed at rest). Throws InputError before add_human or for a
+  /// Sets the target of the hand (`wrist`) and the forearm (elbow → wrist) [m] for the
+  /// next physics step; their drives (at most HumanBodyParams::max_push_n) move them
+  /// there unless the arm is in the way. `teleport` places them at rest. Throws InputError before add_human or for a
   /// non-finite point.
   void move_human(const Eigen::Vector3d& elbow, const Eigen::Vector3d& wrist,
                   bool teleport = false);

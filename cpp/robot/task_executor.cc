@@ -10,6 +10,8 @@
 
 namespace hrc::robot {
 namespace {
+// A contact with the worker's hand or forearm above this force [N] counts as a push.
+constexpr double kComplyContactN = 1.0;
 
 void require(bool ok, const std::string& what) {
   if (!ok) throw ModelError(what);
@@ -389,6 +391,13 @@ void RobotTaskExecutor::step(const HumanPose* human, bool present) {
       human || present ? monitor_.update(human, world_.q(), world_.qd(),
                                       controller_.reference_velocity(), holding, dt)
                     : monitor_.update_clear(dt);
+  // Compliant stop (collision reaction): while the worker's hand or forearm pushes the arm,
+  // and for the rest of a protective stop after a push, the reference follows the arm
+  // where it was pushed, so the PD law (paper 001 eq. (2)) damps it and never springs it
+  // back toward the hand. An unpushed protective stop keeps its frozen reference (T_s).
+  const bool pushed = world_.human_contact_force() > kComplyContactN;
+  complying_ = pushed || (complying_ && scale == 0.0);
+  if (complying_) controller_.comply(world_.y());
   if (!busy()) {
     controller_.step(world_, scale);
     return;

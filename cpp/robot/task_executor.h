@@ -199,6 +199,7 @@ class RobotTaskExecutor {
   size_t detour_next_ = 0;               // the next waypoint to move to
   int motion_replans_ = 0;               // re-plans of the current motion
   bool leaving_wall_ = false;            // a detour starts near the wall: no test until clear
+  bool complying_ = false;               // pushed by the worker: the reference follows the arm
   // The task being run.
   Station pick_station_ = Station::kStorage, place_station_ = Station::kStorage;
   int object_ = -1;

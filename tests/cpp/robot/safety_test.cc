@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <vector>
 
@@ -359,6 +360,7 @@ TEST(HumanBodies, QuasiStaticPushIsTheSeriesSpringOfTheControllerAndTheHand) {
   ScaraWorld world(arm);
   TaskSpaceController ctrl(arm, ControllerParams{});
   HumanBodyParams hb;
+  hb.max_push_n = 2000.0;  // a braced hand: its drive holds it still against the arm
   world.add_human(hb);
   const Eigen::Vector3d y0 = world.y();  // home: tool at (0, 0.9), pointing +y
   const double z = arm.base_position.z();
@@ -394,10 +396,83 @@ double peak_force_into_hand(double cruise_mps, bool monitored) {
 
 TEST(HumanBodies, AContactUnderTheMonitorStaysWithinTheHandsLimits) {
   const SafetyParams sp;
-  const double free = peak_force_into_hand(1.2, false);
+  // The driven forearm recoils (2 kg, Annex A), so it takes the fastest cruise to exceed.
+  const double free = peak_force_into_hand(2.0, false);
+  std::printf("unmonitored 2.0 m/s arm into the forearm: %.0f N\n", free);
   EXPECT_GT(free, sp.hand_transient_force_n);
   const double held = peak_force_into_hand(1.2, true);
   EXPECT_LE(held, sp.hand_transient_force_n);
+}
+
+
+// A hand rising at `v_up` [m/s] (and `v_side` sideways, across the last link) from under
+// the last link of an arm standing in a protective stop (the worker unseen), pressing up
+// into it for 0.4 s, then drawn back down. The SCARA cannot give way vertically.
+struct Strike {
+  double peak_n = 0.0;     // largest contact force [N]
+  double pressed_n = 0.0;  // mean contact force over the last 0.1 s of pressing [N]
+  double toward = 0.0;     // fastest approach of the arm toward the hand from the contact on [m/s]
+  double v_pfl = 0.0;
+};
+
+Strike strike_a_stopped_arm(double v_up, double v_side) {
+  Arm a(0.35);
+  HumanBodyParams hb;
+  a.world.add_human(hb);
+  const SafetyParams& sp = a.dut->params().safety;
+  Strike out;
+  out.v_pfl = sp.pfl_speed_limit_mps(a.arm);
+  a.dut->start(Task::kRefillBlocks);  // a carry to WS1 that the stop holds at home
+  for (int k = 0; k < 50; ++k) a.dut->step(nullptr, true);  // unseen: a protective stop
+  EXPECT_EQ(a.dut->monitor().speed_scale(), 0.0);
+  const Joints j = planar_joints(a.arm, a.world.q());
+  const Eigen::Vector3d mid = 0.5 * (j[2] + j[3]);
+  const Eigen::Vector3d across = Eigen::Vector3d::UnitZ().cross(j[3] - j[2]).normalized();
+  const double touch_z = mid.z() - 0.5 * a.arm.link_height - hb.hand_radius_m;
+  Eigen::Vector3d wrist = mid - across * 0.02;
+  wrist.z() = touch_z - 0.02;  // 2 cm under the link
+  const Eigen::Vector3d down(0.0, 0.0, -hb.forearm_length_m);
+  a.world.move_human(wrist + down, wrist, true);
+  const int rise = static_cast<int>(0.05 / v_up / kDt);  // to 3 cm past touching
+  bool touched = false;
+  for (int k = 0; k < rise + 400 + 400; ++k) {
+    if (k < rise) wrist += kDt * Eigen::Vector3d(0.0, 0.0, v_up) + kDt * v_side * across;
+    if (k >= rise + 400) wrist.z() -= kDt * 0.3;  // drawn back down
+    a.world.move_human(wrist + down, wrist);
+    a.dut->step(nullptr, true);
+    const double f = a.world.human_contact_force();
+    out.peak_n = std::max(out.peak_n, f);
+    if (k >= rise + 300 && k < rise + 400) out.pressed_n += f / 100.0;
+    touched = touched || f > 0.0;
+    if (touched) {
+      const HumanPose h{wrist + down, wrist};
+      out.toward = std::max(
+          out.toward, sampled(a.arm, sp, a.world.q(), a.world.qd(), h, false).toward_mps);
+    }
+  }
+  EXPECT_TRUE(touched);
+  return out;
+}
+
+TEST(HumanBodies, AHandStrikingAStoppedArmIsStoppedByItAndTheArmYieldsWithoutSpringingBack) {
+  const HumanBodyParams hb;
+  const SafetyParams sp;
+  for (const auto& [v_up, v_side] : {std::pair{1.0, 0.0}, std::pair{1.8, 0.5}}) {
+    SCOPED_TRACE("v_up " + std::to_string(v_up) + " m/s, v_side " + std::to_string(v_side));
+    const Strike s = strike_a_stopped_arm(v_up, v_side);
+    // Pressed up against a link that cannot rise, hand and forearm bear their drive's push.
+    EXPECT_NEAR(s.pressed_n, hb.max_push_n, 0.1 * hb.max_push_n);
+    EXPECT_LE(s.pressed_n, sp.hand_quasi_static_force_n * 1.05);
+    std::printf("strike v_up %.1f m/s: peak %.0f N, pressed %.0f N, toward %.3f m/s\n", v_up,
+                s.peak_n, s.pressed_n, s.toward);
+    // The impact: at most the limb's mass (hand and forearm) on the contact spring,
+    // pushed by its drive, F = F0 + sqrt(F0² + m k v²); a kinematic hand gave kilonewtons.
+    const double f0 = hb.max_push_n, m = hb.hand_mass_kg + hb.forearm_mass_kg;
+    const double bound = f0 + std::sqrt(f0 * f0 + m * hb.stiffness_n_per_m * v_up * v_up);
+    EXPECT_LE(s.peak_n, 1.1 * bound);
+    // The arm gives way and is never sprung back toward the hand.
+    EXPECT_LE(s.toward, s.v_pfl);
+  }
 }
 
 

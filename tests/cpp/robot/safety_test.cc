@@ -405,9 +405,10 @@ TEST(HumanBodies, AContactUnderTheMonitorStaysWithinTheHandsLimits) {
 }
 
 
-// A hand rising at `v_up` [m/s] (and `v_side` sideways, across the last link) from under
-// the last link of an arm standing in a protective stop (the worker unseen), pressing up
-// into it for 0.4 s, then drawn back down. The SCARA cannot give way vertically.
+// A hand moving at `v` [m/s] into the last link of an arm standing in a protective stop
+// (the worker unseen): from under it (`up`: the SCARA cannot give way vertically) or from
+// its side at its height (the arm is shoved). It goes on 3 cm past touching, presses for
+// 0.4 s, then is drawn back the way it came at 0.5 m/s.
 struct Strike {
   double peak_n = 0.0;     // largest contact force [N]
   double pressed_n = 0.0;  // mean contact force over the last 0.1 s of pressing [N]
@@ -415,7 +416,7 @@ struct Strike {
   double v_pfl = 0.0;
 };
 
-Strike strike_a_stopped_arm(double v_up, double v_side) {
+Strike strike_a_stopped_arm(bool up, double v) {
   Arm a(0.35);
   HumanBodyParams hb;
   a.world.add_human(hb);
@@ -428,21 +429,21 @@ Strike strike_a_stopped_arm(double v_up, double v_side) {
   const Joints j = planar_joints(a.arm, a.world.q());
   const Eigen::Vector3d mid = 0.5 * (j[2] + j[3]);
   const Eigen::Vector3d across = Eigen::Vector3d::UnitZ().cross(j[3] - j[2]).normalized();
-  const double touch_z = mid.z() - 0.5 * a.arm.link_height - hb.hand_radius_m;
-  Eigen::Vector3d wrist = mid - across * 0.02;
-  wrist.z() = touch_z - 0.02;  // 2 cm under the link
+  const Eigen::Vector3d dir = up ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d(-across);
+  const double gap = (up ? 0.5 * a.arm.link_height : 0.5 * a.arm.link_width) + hb.hand_radius_m;
+  Eigen::Vector3d wrist = mid - (gap + 0.02) * dir;  // 2 cm from touching
   const Eigen::Vector3d down(0.0, 0.0, -hb.forearm_length_m);
   a.world.move_human(wrist + down, wrist, true);
-  const int rise = static_cast<int>(0.05 / v_up / kDt);  // to 3 cm past touching
+  const int go = static_cast<int>(0.05 / v / kDt), back = static_cast<int>(0.05 / 0.5 / kDt);
   bool touched = false;
-  for (int k = 0; k < rise + 400 + 400; ++k) {
-    if (k < rise) wrist += kDt * Eigen::Vector3d(0.0, 0.0, v_up) + kDt * v_side * across;
-    if (k >= rise + 400) wrist.z() -= kDt * 0.3;  // drawn back down
+  for (int k = 0; k < go + 400 + back + 300; ++k) {
+    if (k < go) wrist += kDt * v * dir;
+    if (k >= go + 400 && k < go + 400 + back) wrist -= kDt * 0.5 * dir;
     a.world.move_human(wrist + down, wrist);
     a.dut->step(nullptr, true);
     const double f = a.world.human_contact_force();
     out.peak_n = std::max(out.peak_n, f);
-    if (k >= rise + 300 && k < rise + 400) out.pressed_n += f / 100.0;
+    if (k >= go + 300 && k < go + 400) out.pressed_n += f / 100.0;
     touched = touched || f > 0.0;
     if (touched) {
       const HumanPose h{wrist + down, wrist};
@@ -457,24 +458,25 @@ Strike strike_a_stopped_arm(double v_up, double v_side) {
 TEST(HumanBodies, AHandStrikingAStoppedArmIsStoppedByItAndTheArmYieldsWithoutSpringingBack) {
   const HumanBodyParams hb;
   const SafetyParams sp;
-  for (const auto& [v_up, v_side] : {std::pair{1.0, 0.0}, std::pair{1.8, 0.5}}) {
-    SCOPED_TRACE("v_up " + std::to_string(v_up) + " m/s, v_side " + std::to_string(v_side));
-    const Strike s = strike_a_stopped_arm(v_up, v_side);
-    // Pressed up against a link that cannot rise, hand and forearm bear their drive's push.
-    EXPECT_NEAR(s.pressed_n, hb.max_push_n, 0.1 * hb.max_push_n);
+  for (const auto& [up, v] : {std::pair{true, 1.0}, std::pair{true, 1.8}, std::pair{false, 1.0}}) {
+    SCOPED_TRACE(std::string(up ? "from under" : "from the side") + " at " + std::to_string(v));
+    const Strike s = strike_a_stopped_arm(up, v);
+    std::printf("strike %s at %.1f m/s: peak %.0f N, pressed %.0f N, toward %.3f m/s\n",
+                up ? "from under" : "from the side", v, s.peak_n, s.pressed_n, s.toward);
+    // Against a link that cannot rise, hand and forearm bear their drive's push; a link
+    // shoved sideways gives way (the reference follows it), so the push is less.
+    if (up) EXPECT_NEAR(s.pressed_n, hb.max_push_n, 0.1 * hb.max_push_n);
     EXPECT_LE(s.pressed_n, sp.hand_quasi_static_force_n * 1.05);
-    std::printf("strike v_up %.1f m/s: peak %.0f N, pressed %.0f N, toward %.3f m/s\n", v_up,
-                s.peak_n, s.pressed_n, s.toward);
     // The impact: at most the limb's mass (hand and forearm) on the contact spring,
     // pushed by its drive, F = F0 + sqrt(F0² + m k v²); a kinematic hand gave kilonewtons.
     const double f0 = hb.max_push_n, m = hb.hand_mass_kg + hb.forearm_mass_kg;
-    const double bound = f0 + std::sqrt(f0 * f0 + m * hb.stiffness_n_per_m * v_up * v_up);
+    const double bound = f0 + std::sqrt(f0 * f0 + m * hb.stiffness_n_per_m * v * v);
     EXPECT_LE(s.peak_n, 1.1 * bound);
-    // The arm gives way and is never sprung back toward the hand.
-    EXPECT_LE(s.toward, s.v_pfl);
+    // The arm is never sprung back toward the hand, also not as the hand draws back: the
+    // reference followed the shoved arm (a frozen reference sprang it back at 0.2 m/s).
+    EXPECT_LE(s.toward, 0.1 * s.v_pfl);
   }
 }
-
 
 // Property over seeded random hand paths at up to v_h (hand and forearm as the monitor
 // sees them): while the arm moves, it is at least S_p from the hand or approaches it no

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <vector>
 
@@ -359,6 +360,7 @@ TEST(HumanBodies, QuasiStaticPushIsTheSeriesSpringOfTheControllerAndTheHand) {
   ScaraWorld world(arm);
   TaskSpaceController ctrl(arm, ControllerParams{});
   HumanBodyParams hb;
+  hb.max_push_n = 2000.0;  // a braced hand: its drive holds it still against the arm
   world.add_human(hb);
   const Eigen::Vector3d y0 = world.y();  // home: tool at (0, 0.9), pointing +y
   const double z = arm.base_position.z();
@@ -394,12 +396,87 @@ double peak_force_into_hand(double cruise_mps, bool monitored) {
 
 TEST(HumanBodies, AContactUnderTheMonitorStaysWithinTheHandsLimits) {
   const SafetyParams sp;
-  const double free = peak_force_into_hand(1.2, false);
+  // The driven forearm recoils (2 kg, Annex A), so it takes the fastest cruise to exceed.
+  const double free = peak_force_into_hand(2.0, false);
+  std::printf("unmonitored 2.0 m/s arm into the forearm: %.0f N\n", free);
   EXPECT_GT(free, sp.hand_transient_force_n);
   const double held = peak_force_into_hand(1.2, true);
   EXPECT_LE(held, sp.hand_transient_force_n);
 }
 
+
+// A hand moving at `v` [m/s] into the last link of an arm standing in a protective stop
+// (the worker unseen): from under it (`up`: the SCARA cannot give way vertically) or from
+// its side at its height (the arm is shoved). It goes on 3 cm past touching, presses for
+// 0.4 s, then is drawn back the way it came at 0.5 m/s.
+struct Strike {
+  double peak_n = 0.0;     // largest contact force [N]
+  double pressed_n = 0.0;  // mean contact force over the last 0.1 s of pressing [N]
+  double toward = 0.0;     // fastest approach of the arm toward the hand from the contact on [m/s]
+  double v_pfl = 0.0;
+};
+
+Strike strike_a_stopped_arm(bool up, double v) {
+  Arm a(0.35);
+  HumanBodyParams hb;
+  a.world.add_human(hb);
+  const SafetyParams& sp = a.dut->params().safety;
+  Strike out;
+  out.v_pfl = sp.pfl_speed_limit_mps(a.arm);
+  a.dut->start(Task::kRefillBlocks);  // a carry to WS1 that the stop holds at home
+  for (int k = 0; k < 50; ++k) a.dut->step(nullptr, true);  // unseen: a protective stop
+  EXPECT_EQ(a.dut->monitor().speed_scale(), 0.0);
+  const Joints j = planar_joints(a.arm, a.world.q());
+  const Eigen::Vector3d mid = 0.5 * (j[2] + j[3]);
+  const Eigen::Vector3d across = Eigen::Vector3d::UnitZ().cross(j[3] - j[2]).normalized();
+  const Eigen::Vector3d dir = up ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d(-across);
+  const double gap = (up ? 0.5 * a.arm.link_height : 0.5 * a.arm.link_width) + hb.hand_radius_m;
+  Eigen::Vector3d wrist = mid - (gap + 0.02) * dir;  // 2 cm from touching
+  const Eigen::Vector3d down(0.0, 0.0, -hb.forearm_length_m);
+  a.world.move_human(wrist + down, wrist, true);
+  const int go = static_cast<int>(0.05 / v / kDt), back = static_cast<int>(0.05 / 0.5 / kDt);
+  bool touched = false;
+  for (int k = 0; k < go + 400 + back + 300; ++k) {
+    if (k < go) wrist += kDt * v * dir;
+    if (k >= go + 400 && k < go + 400 + back) wrist -= kDt * 0.5 * dir;
+    a.world.move_human(wrist + down, wrist);
+    a.dut->step(nullptr, true);
+    const double f = a.world.human_contact_force();
+    out.peak_n = std::max(out.peak_n, f);
+    if (k >= go + 300 && k < go + 400) out.pressed_n += f / 100.0;
+    touched = touched || f > 0.0;
+    if (touched) {
+      const HumanPose h{wrist + down, wrist};
+      out.toward = std::max(
+          out.toward, sampled(a.arm, sp, a.world.q(), a.world.qd(), h, false).toward_mps);
+    }
+  }
+  EXPECT_TRUE(touched);
+  return out;
+}
+
+TEST(HumanBodies, AHandStrikingAStoppedArmIsStoppedByItAndTheArmYieldsWithoutSpringingBack) {
+  const HumanBodyParams hb;
+  const SafetyParams sp;
+  for (const auto& [up, v] : {std::pair{true, 1.0}, std::pair{true, 1.8}, std::pair{false, 1.0}}) {
+    SCOPED_TRACE(std::string(up ? "from under" : "from the side") + " at " + std::to_string(v));
+    const Strike s = strike_a_stopped_arm(up, v);
+    std::printf("strike %s at %.1f m/s: peak %.0f N, pressed %.0f N, toward %.3f m/s\n",
+                up ? "from under" : "from the side", v, s.peak_n, s.pressed_n, s.toward);
+    // Against a link that cannot rise, hand and forearm bear their drive's push; a link
+    // shoved sideways gives way (the reference follows it), so the push is less.
+    if (up) EXPECT_NEAR(s.pressed_n, hb.max_push_n, 0.1 * hb.max_push_n);
+    EXPECT_LE(s.pressed_n, sp.hand_quasi_static_force_n * 1.05);
+    // The impact: at most the limb's mass (hand and forearm) on the contact spring,
+    // pushed by its drive, F = F0 + sqrt(F0² + m k v²); a kinematic hand gave kilonewtons.
+    const double f0 = hb.max_push_n, m = hb.hand_mass_kg + hb.forearm_mass_kg;
+    const double bound = f0 + std::sqrt(f0 * f0 + m * hb.stiffness_n_per_m * v * v);
+    EXPECT_LE(s.peak_n, 1.1 * bound);
+    // The arm is never sprung back toward the hand, also not as the hand draws back: the
+    // reference followed the shoved arm (a frozen reference sprang it back at 0.2 m/s).
+    EXPECT_LE(s.toward, 0.1 * s.v_pfl);
+  }
+}
 
 // Property over seeded random hand paths at up to v_h (hand and forearm as the monitor
 // sees them): while the arm moves, it is at least S_p from the hand or approaches it no

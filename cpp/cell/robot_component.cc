@@ -297,7 +297,13 @@ void RobotComponent::on_tick(int64_t utime) {
       ++tasks_timed_out_;
       executor_->abort("timed out after " + std::to_string(params_.task_timeout_s) + " s");
     }
-    max_hand_force_n_ = std::max(max_hand_force_n_, world_->human_contact_force());
+    const double force = world_->human_contact_force();
+    max_hand_force_n_ = std::max(max_hand_force_n_, force);
+    // A contact while the monitor lets the arm move is one the arm's motion may cause
+    // (ISO/TS 15066's limits); one on an arm held in a protective stop is the worker's.
+    if (executor_->monitor().speed_scale() > 0.0) {
+      max_hand_force_moving_n_ = std::max(max_hand_force_moving_n_, force);
+    }
     after_executor();
     ++control_steps_;
     now_ += dt_us_;

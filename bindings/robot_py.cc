@@ -6,6 +6,7 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
+#include <pybind11/typing.h>
 
 #include <memory>
 #include <optional>
@@ -255,8 +256,9 @@ void init_robot(py::module_ m) {
           const CellLayout cell;
           Eigen::Matrix<double, kNumStations, 3, Eigen::RowMajor> stations;
           for (int s = 0; s < kNumStations; ++s) stations.row(s) = cell.station[s].transpose();
-          return py::dict(py::arg("stations") = stations, py::arg("robot_base") = cell.robot_base,
-                          py::arg("table_height") = cell.table_height);
+          return py::typing::Dict<py::str, py::object>(py::dict(
+              py::arg("stations") = stations, py::arg("robot_base") = cell.robot_base,
+              py::arg("table_height") = cell.table_height));
         },
         "The default hrc::CellLayout: stations (5, 3) (WS1, WS2, WS3, WS4, Storage), "
         "robot_base (3,) [m], table_height [m].");
@@ -346,7 +348,8 @@ void init_robot(py::module_ m) {
            [](TaskSpaceController& c, const DoubleArray& goal, double duration_s, PathShape shape) {
              c.move_to(as_vector3(goal, "goal"), duration_s, shape);
            },
-           py::arg("goal"), py::arg("duration_s"), py::arg("shape") = PathShape::kPolar)
+           py::arg("goal"), py::arg("duration_s"),
+           py::arg_v("shape", PathShape::kPolar, "PathShape.POLAR"))
       .def("stop_motion", &TaskSpaceController::stop_motion)
       .def_property_readonly("motion_active", &TaskSpaceController::motion_active)
       .def_property_readonly("motion_phase", &TaskSpaceController::motion_phase)
@@ -398,7 +401,8 @@ void init_robot(py::module_ m) {
       .def_property_readonly("progress", &RobotTaskExecutor::progress)
       .def("take_events", &RobotTaskExecutor::take_events)
       .def("set_event_callback",
-           [](RobotTaskExecutor& e, std::optional<py::function> callback) {
+           [](RobotTaskExecutor& e,
+              std::optional<py::typing::Callable<void(const Delivery&)>> callback) {
              if (!callback) {
                e.set_event_callback(nullptr);
                return;

@@ -4,6 +4,9 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <optional>
+#include <string>
+
 #include "model/cell_model.h"
 #include "runs/run.h"
 
@@ -129,9 +132,9 @@ void init_runtime(py::module_ m) {
       .def_readonly("covariance", &SktModel::covariance)
       .def_readonly("access_radius", &SktModel::access_radius)
       .def_property_readonly("station",
-                             [](const SktModel& s) -> py::object {
-                               if (!s.station) return py::none();
-                               return py::str(station_name(*s.station));
+                             [](const SktModel& s) -> std::optional<std::string> {
+                               if (!s.station) return std::nullopt;
+                               return std::string(station_name(*s.station));
                              })
       .def_readonly("weight", &SktModel::weight);
 

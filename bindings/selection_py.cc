@@ -3,6 +3,7 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
+#include <pybind11/typing.h>
 
 #include <optional>
 #include <string>
@@ -103,7 +104,7 @@ void init_selection(py::module_ m) {
       .def_property(
           "skt_station",
           [](const SelectionInput& in) {
-            py::list out;
+            py::typing::List<py::typing::Optional<py::int_>> out;
             for (const auto& s : in.skt_station) {
               if (s) {
                 out.append(static_cast<int>(*s));

@@ -5,6 +5,7 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
+#include <pybind11/typing.h>
 
 #include <cmath>
 #include <cstdint>
@@ -58,7 +59,7 @@ std::vector<int> task_numbers(const std::vector<Task>& tasks) {
 }
 
 /// A profile from a dict of key -> value (numbers or strings), as parse_profile() takes.
-WorkerProfile profile_from_dict(const py::dict& d) {
+WorkerProfile profile_from_dict(const py::typing::Dict<py::str, py::object>& d) {
   std::map<std::string, std::string> kv;
   for (const auto& item : d) {
     const std::string key = py::str(item.first);
@@ -74,7 +75,8 @@ WorkerProfile profile_from_dict(const py::dict& d) {
   return sim::parse_profile(kv);
 }
 
-py::tuple frame_arrays(const sim::SkeletonFrame& f) {
+py::typing::Tuple<py::array_t<double>, py::array_t<float>> frame_arrays(
+    const sim::SkeletonFrame& f) {
   py::array_t<double> pos({sim::kNumSkeletonJoints, 3});
   py::array_t<float> conf(sim::kNumSkeletonJoints);
   std::copy(f.position.data(), f.position.data() + f.position.size(), pos.mutable_data());

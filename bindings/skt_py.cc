@@ -3,6 +3,7 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
+#include <pybind11/typing.h>
 
 #include <cstdint>
 #include <sstream>
@@ -123,7 +124,8 @@ void init_skt(py::module_ m) {
           "(N, K) float64 Mahalanobis distances [-] of (N, 3) points [m] to each SKT.")
       .def(
           "access",
-          [](const SktSet& s, const DoubleArray& points) -> py::object {
+          [](const SktSet& s, const DoubleArray& points)
+              -> py::typing::Union<py::int_, py::array_t<int32_t>> {
             if (points.ndim() == 1) {
               return py::int_(s.access(as_vector3(points, "points")));
             }
@@ -244,7 +246,7 @@ void init_skt(py::module_ m) {
           start.mutable_data()[i] = log[i].start_utime;
           end.mutable_data()[i] = log[i].end_utime;
         }
-        py::dict out;
+        py::typing::Dict<py::str, py::object> out;
         out["skt"] = skt;
         out["start_utime"] = start;
         out["end_utime"] = end;

@@ -5,6 +5,7 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
+#include <pybind11/typing.h>
 
 #include "common/error.h"
 #include "space/cognitive_env.h"
@@ -29,7 +30,7 @@ using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::R
 
 /// The robot states of a trace as a dict of arrays (utime (N,), q, qd, tau, y, y_ref,
 /// wrench (N, 3)).
-py::dict trace_arrays(const std::vector<robot::RobotState>& trace) {
+py::typing::Dict<py::str, py::object> trace_arrays(const std::vector<robot::RobotState>& trace) {
   const Eigen::Index n = static_cast<Eigen::Index>(trace.size());
   Eigen::Matrix<int64_t, Eigen::Dynamic, 1> utime(n);
   RowMatrix q(n, 3), qd(n, 3), tau(n, 3), y(n, 3), y_ref(n, 3), wrench(n, 3);
@@ -43,7 +44,7 @@ py::dict trace_arrays(const std::vector<robot::RobotState>& trace) {
     y_ref.row(i) = s.y_ref.transpose();
     wrench.row(i) = s.wrench.transpose();
   }
-  py::dict d;
+  py::typing::Dict<py::str, py::object> d;
   d["utime"] = utime;
   d["q"] = q;
   d["qd"] = qd;
@@ -84,7 +85,8 @@ void init_space_cognitive(py::module_ m) {
 
   py::class_<PegInCorner>(m, "PegInCorner",
                           "The SCARA arm pressing a component into a corner (Bullet).")
-      .def(py::init<const PegInCornerParams&>(), py::arg("params") = PegInCornerParams{})
+      .def(py::init<const PegInCornerParams&>(),
+           py::arg_v("params", PegInCornerParams{}, "PegInCornerParams()"))
       .def_property_readonly("params", &PegInCorner::params)
       .def_property_readonly("contact_pose", &PegInCorner::contact_pose)
       .def_property_readonly("corner", &PegInCorner::corner)
@@ -183,7 +185,7 @@ void init_space_cognitive(py::module_ m) {
         }
         RowMatrix states(static_cast<Eigen::Index>(r.states.size()), 9);
         for (size_t i = 0; i < r.states.size(); ++i) states.row(i) = r.states[i].transpose();
-        py::dict d;
+        py::typing::Dict<py::str, py::object> d;
         d["reached_goal"] = r.reached_goal;
         d["actions"] = r.actions;
         d["states"] = states;
@@ -205,7 +207,7 @@ void init_space_cognitive(py::module_ m) {
           e = space::collect_experience(env, episodes, steps_per_episode, sampling_s, reward,
                                         seed, start_margin);
         }
-        py::dict d;
+        py::typing::Dict<py::str, py::object> d;
         d["state"] = RowMatrix(e.state);
         d["action"] = Eigen::VectorXi(e.action);
         d["reward"] = Eigen::VectorXd(e.reward);
@@ -276,14 +278,14 @@ void init_space_cognitive(py::module_ m) {
         const char* names[10] = {"base",     "base_velocity", "tool_right", "tool_left",
                                  "ref_right", "ref_left",     "q_right",    "q_left",
                                  "member",   "member_wrench"};
-        py::dict samples;
+        py::typing::Dict<py::str, py::object> samples;
         samples["t"] = t;
         samples["phase"] = phase;
         samples["com"] = com;
         for (int c = 0; c < 10; ++c) samples[names[c]] = cols[c];
         RowMatrix boxes(static_cast<Eigen::Index>(r.boxes.size()), 4);
         for (size_t i = 0; i < r.boxes.size(); ++i) boxes.row(i) = r.boxes[i].transpose();
-        py::dict d;
+        py::typing::Dict<py::str, py::object> d;
         d["berthed"] = r.berthed;
         d["installed"] = r.installed;
         d["base_drift_m"] = r.base_drift_m;

@@ -24,6 +24,11 @@ echo "== ruff"
 .venv/bin/ruff check python tests bench examples
 .venv/bin/ruff format --check python tests bench examples
 
+echo "== mypy"
+# Over python/hrc_cpp and examples/ (pyproject.toml [tool.mypy]); hrc_cpp._core's stubs come
+# from the installed package, generated when it was built.
+.venv/bin/mypy
+
 echo "== pytest"
 # CI draws one fixed hypothesis seed, so a failing run can be repeated as it was; the
 # property tests search anew on a developer's machine, and scripts/safety_sweep.py and

@@ -10,7 +10,14 @@ import sys
 from collections.abc import Iterator
 from typing import Any
 
-from hrc_cpp import HrcError
+from tqdm import tqdm
+from tqdm.contrib.logging import logging_redirect_tqdm
+
+from hrc_cpp import HrcError, __version__, bridges, cli_cell, cli_model, console, hub
+from hrc_cpp.experiment import cli as experiment_cli
+from hrc_cpp.space import cli as space_cli
+from hrc_cpp.space import cognitive, truss
+from hrc_cpp.view import cli as view_cli
 
 
 class HelpFormatter(argparse.HelpFormatter):
@@ -66,17 +73,11 @@ def _add_verbosity(p: argparse.ArgumentParser, default: object) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    # Each group of subcommands lives beside the code it drives and registers itself here.
-    from hrc_cpp import __version__, bridges, cli_cell, cli_model, console, hub
-    from hrc_cpp.experiment import cli as experiment_cli
-    from hrc_cpp.space import cli as space_cli
-    from hrc_cpp.space import cognitive, truss
-    from hrc_cpp.view import cli as view_cli
-
     parser = argparse.ArgumentParser(prog="hrc", description=__doc__)
     parser.add_argument("--version", action="version", version=f"hrc {__version__}")
     _add_verbosity(parser, 0)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    # Each group of subcommands lives beside the code it drives and registers itself here.
     cli_model.register(sub)  # fit, show, worklog
     cli_cell.register(sub)  # demo, run, log, spy
     console.register(sub)  # feedback
@@ -119,7 +120,7 @@ class _StderrHandler(logging.StreamHandler):
     """A handler on whatever ``sys.stderr`` is when a record comes (it may be replaced)."""
 
     @property
-    def stream(self):  # type: ignore[override]
+    def stream(self) -> Any:
         return sys.stderr
 
     @stream.setter
@@ -162,9 +163,6 @@ def progress_bar(quiet: int = 0, **tqdm_args: Any) -> Iterator[Any]:
     """A tqdm progress bar with ETA on stderr, on a terminal only and not with ``-q``; the
     hrc_cpp log lines are printed above it, and those logged with ``extra={"progress":
     (done, total)}`` (hrc_cpp.fit.Progress) move it. Yields the bar."""
-    from tqdm import tqdm
-    from tqdm.contrib.logging import logging_redirect_tqdm
-
     log = logging.getLogger("hrc_cpp")
     with tqdm(disable=True if quiet else None, **tqdm_args) as bar, logging_redirect_tqdm([log]):
         mover = _BarHandler(bar)

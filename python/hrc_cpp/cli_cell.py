@@ -17,7 +17,9 @@ import signal
 import subprocess
 from pathlib import Path
 
-from hrc_cpp import HrcError, InputError
+import hrc_cpp
+from hrc_cpp import HrcError, InputError, config, logs, study
+from hrc_cpp.config import check_lcm_url
 
 logger = logging.getLogger(__name__)
 
@@ -45,11 +47,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=None,
         metavar="N",
         help="tasks per profile and phase (default: the demo's own)",
-    )
-    p.add_argument(
-        "--synthetic",
-        action="store_true",
-        help="use the synthetic wrist demonstration even if the runtime is built",
     )
     p.set_defaults(func=cmd_demo)
 
@@ -147,15 +144,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_log_summary(args: argparse.Namespace) -> int:
-    from hrc_cpp import logs
-
     print(logs.format_summary(logs.summary(args.file)))
     return 0
 
 
 def cmd_log_export(args: argparse.Namespace) -> int:
-    from hrc_cpp import logs
-
     files = logs.export(args.file, args.out, args.format)
     for f in files:
         print(f)
@@ -164,6 +157,7 @@ def cmd_log_export(args: argparse.Namespace) -> int:
 
 
 def cmd_log_timeline(args: argparse.Namespace) -> int:
+    # Lazy: matplotlib takes a second to load; `hrc` imports this module for every command.
     from hrc_cpp import timeline
 
     fig = timeline.task_figure(args.file, profile=args.profile, task=args.task)
@@ -189,8 +183,6 @@ def spy_classpath() -> list[Path]:
     HrcError
         A jar is missing; the message says which package provides it.
     """
-    import hrc_cpp
-
     ours = Path(hrc_cpp.__file__).resolve().parent / "java" / "hrc_types.jar"
     lcm_jar, chart = _find_jar("lcm.jar"), _find_jar("jchart2d.jar")
     missing = []
@@ -202,6 +194,7 @@ def spy_classpath() -> list[Path]:
         missing.append("jchart2d.jar (Debian package libjchart2d-java)")
     if missing:
         raise HrcError("lcm-spy class path incomplete, missing: " + "; ".join(missing))
+    assert lcm_jar is not None and chart is not None
     return [lcm_jar, ours, chart]
 
 
@@ -221,8 +214,6 @@ def spy_command(lcm_url: str = "") -> list[str]:
     cp = ":".join(str(p) for p in spy_classpath())
     cmd = [java, "-cp", cp, "lcm.spy.Spy"]
     if lcm_url:
-        from hrc_cpp.config import check_lcm_url
-
         check_lcm_url(lcm_url, "hrc spy", "--lcm-url")
         cmd += ["--lcm-url", lcm_url]
     return cmd
@@ -271,15 +262,12 @@ def cmd_spy(args: argparse.Namespace) -> int:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from hrc_cpp import study
-
-    study.demo(args.out, seed=args.seed, tasks=args.tasks, synthetic=args.synthetic)
+    study.demo(args.out, seed=args.seed, tasks=args.tasks)
     return 0
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from hrc_cpp import config, study
-    from hrc_cpp.cli import progress_bar
+    from hrc_cpp.cli import progress_bar  # Lazy: hrc_cpp.cli imports this module.
 
     cfg = config.load(args.config)
     with progress_bar(args.quiet, total=study.task_count(cfg), unit="task", desc="hrc run") as bar:

@@ -9,6 +9,10 @@ import os
 import tempfile
 from pathlib import Path
 
+from hrc_cpp.fit import SktFitter, WorkTimeFitter, fit_cell_model, track_trajectory
+from hrc_cpp.io import Trajectory, read_any
+from hrc_cpp.model import CellModel, add_file, check_replaceable, made_public, output_lock
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add this module's subcommands to the ``hrc`` parser."""
@@ -73,8 +77,6 @@ MAX_DRAWN_POINTS = 20_000
 
 
 def _thinned(tr):
-    from hrc_cpp.io import Trajectory
-
     step = -(-len(tr) // MAX_DRAWN_POINTS)
     if step <= 1:
         return tr
@@ -82,10 +84,9 @@ def _thinned(tr):
 
 
 def cmd_fit(args: argparse.Namespace) -> int:
-    from hrc_cpp.cli import progress_bar
-    from hrc_cpp.fit import SktFitter, WorkTimeFitter, fit_cell_model
-    from hrc_cpp.io import read_any
-    from hrc_cpp.model import add_file, check_replaceable, output_lock
+    from hrc_cpp.cli import progress_bar  # Lazy: hrc_cpp.cli imports this module.
+
+    # Lazy: matplotlib takes a second to load; `hrc` imports this module for every command.
     from hrc_cpp.plots import trajectory_png
 
     # The lock and --out are checked first: a second fit to the same --out, or an --out
@@ -135,8 +136,6 @@ def _skt_table(model, accesses: list[int] | None = None) -> str:
 
 
 def cmd_show(args: argparse.Namespace) -> int:
-    from hrc_cpp.model import CellModel
-
     model = CellModel.load(args.bundle)
     src = model.source
     print(
@@ -154,9 +153,7 @@ def cmd_show(args: argparse.Namespace) -> int:
 
 
 def cmd_worklog(args: argparse.Namespace) -> int:
-    from hrc_cpp.fit import track_trajectory
-    from hrc_cpp.io import read_any
-    from hrc_cpp.model import CellModel
+    # Lazy: matplotlib takes a second to load; `hrc` imports this module for every command.
     from hrc_cpp.plots import png_bytes, worklog_figure
 
     model = CellModel.load(args.model)
@@ -179,8 +176,6 @@ def cmd_worklog(args: argparse.Namespace) -> int:
 
 
 def _atomic_write(path: Path, data: bytes) -> None:
-    from hrc_cpp.model import made_public
-
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
     made_public(tmp)
     try:

@@ -21,7 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
+from hrc_cpp.fit import fit_cell_model, track_trajectory, wrist_speed
 from hrc_cpp.io import Trajectory, read_any
+from hrc_cpp.model import CellModel
 
 __all__ = [
     "DWELL_QUANTILE",
@@ -69,14 +71,12 @@ def access_mask(t: np.ndarray, log: list[tuple[int, float, float]]) -> np.ndarra
     return inside
 
 
-def coverage(model, traj: Trajectory, smooth_s: float = 0.0) -> tuple[float, float, int]:
+def coverage(model: CellModel, traj: Trajectory, smooth_s: float = 0.0) -> tuple[float, float, int]:
     """(dwell share, transit share, accesses) of ``traj`` under ``model``'s SKTs.
 
     The speed is by central differences on the frame times; ``smooth_s`` > 0 averages it
     over a centred window of that length [s] first (as the fitter does).
     """
-    from hrc_cpp.fit import track_trajectory, wrist_speed
-
     log = track_trajectory(model.skt_set(), model.tracker_params(), traj)
     speed = wrist_speed(traj, smooth_s)
     lo, hi = np.quantile(speed, [DWELL_QUANTILE, TRANSIT_QUANTILE])
@@ -111,8 +111,6 @@ def fit_quality(data_dir: str | Path, fps: float = 30.0, **fit_kw) -> list[FitQu
     -------
     list of FitQualityRow
     """
-    from hrc_cpp.fit import fit_cell_model
-
     data_dir = Path(data_dir)
     rows = []
     for person, files in _trials(data_dir).items():

@@ -18,11 +18,15 @@ import logging
 import math
 import time
 from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from hrc_cpp import InputError, ModelError
+from hrc_cpp._core import estimation as _est
+from hrc_cpp._core import skt as _skt
 from hrc_cpp.io import Trajectory
+from hrc_cpp.model import DEFAULT_TRACKER, CellModel, SktParams
 
 __all__ = [
     "SktFitter",
@@ -212,7 +216,9 @@ class SktFitter:
         self.random_state = random_state
 
     def _validate(self) -> None:
-        def positive(name: str, lo: float = 0.0, hi: float = math.inf, closed: bool = False):
+        def positive(
+            name: str, lo: float = 0.0, hi: float = math.inf, closed: bool = False
+        ) -> None:
             v = getattr(self, name)
             ok = (
                 isinstance(v, (int, float))
@@ -249,6 +255,7 @@ class SktFitter:
         -------
         self
         """
+        # Lazy: scikit-learn and SciPy take seconds to load; `import hrc_cpp` stays fast.
         from scipy.special import gammaincinv
         from sklearn.cluster import MeanShift
         from sklearn.mixture import GaussianMixture
@@ -446,6 +453,7 @@ class WorkTimeFitter:
         -------
         self
         """
+        # Lazy: hmmlearn loads scikit-learn (seconds); `import hrc_cpp` stays fast.
         from hmmlearn.hmm import GaussianHMM
 
         if not (isinstance(self.num_classes, int) and self.num_classes >= 2):
@@ -463,12 +471,12 @@ class WorkTimeFitter:
         per_skt: list[list[list[float]]] = [[] for _ in range(num_skts)]
         for log in work_logs:
             seqs: list[list[float]] = [[] for _ in range(num_skts)]
-            for skt, d in log:
+            for skt, dur in log:
                 if not (0 <= skt < num_skts):
                     raise InputError(f"work log names SKT {skt}, the model has {num_skts}")
-                if not (math.isfinite(d) and d > 0):
-                    raise InputError(f"work time must be a positive number of seconds, got {d!r}")
-                seqs[skt].append(float(d))
+                if not (math.isfinite(dur) and dur > 0):
+                    raise InputError(f"work time must be a positive number of seconds, got {dur!r}")
+                seqs[skt].append(float(dur))
             for k in range(num_skts):
                 if seqs[k]:
                     per_skt[k].append(seqs[k])
@@ -479,7 +487,8 @@ class WorkTimeFitter:
                 "check the SKTs (too small?) and the tracker parameters"
             )
         self.durations_ = [np.array([d for s in seqs for d in s]) for seqs in per_skt]
-        self.edges_, self.hmms_ = [], []
+        self.edges_: list[list[float]] = []
+        self.hmms_: list[dict[str, Any] | None] = []
         levels = np.arange(1, self.num_classes - 1) / (self.num_classes - 1)
         for k in range(num_skts):
             d = self.durations_[k] if self.durations_[k].size else pooled
@@ -519,7 +528,9 @@ class WorkTimeFitter:
         return self
 
 
-def track_trajectory(skt_set, tracker_params, traj: Trajectory) -> list[tuple[int, float, float]]:
+def track_trajectory(
+    skt_set: _skt.SktSet, tracker_params: _skt.TrackerParams, traj: Trajectory
+) -> list[tuple[int, float, float]]:
     """Run the C++ access tracker over a trajectory.
 
     Returns
@@ -527,8 +538,6 @@ def track_trajectory(skt_set, tracker_params, traj: Trajectory) -> list[tuple[in
     list of (skt, start_s, end_s)
         The work log (paper 000 §III.B), start and end in the trajectory's time [s].
     """
-    from hrc_cpp._core import skt as _skt
-
     out = _skt.track(skt_set, tracker_params, traj.utime, traj.wrist)
     return [
         (int(k), int(s) * 1e-6, int(e) * 1e-6)
@@ -546,7 +555,7 @@ def fit_cell_model(
     station_layout: Mapping[str, Sequence[float]] | None = None,
     fps: float | None = None,
     progress: bool = True,
-):
+) -> CellModel:
     """Fit a whole cell model from demonstrations (paper 000 §III.B-C).
 
     Parameters
@@ -570,9 +579,6 @@ def fit_cell_model(
     -------
     hrc_cpp.model.CellModel
     """
-    from hrc_cpp._core import estimation as _est
-    from hrc_cpp.model import DEFAULT_TRACKER, CellModel, SktParams
-
     trajectories = list(trajectories)
     if not trajectories:
         raise InputError("fit_cell_model needs at least one trajectory")

@@ -22,6 +22,8 @@ from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from hrc_cpp import InputError
+
 # The protocol, all words unsigned 32-bit big-endian (htonl in lcm_tcpq.c, writeInt in Java).
 MAGIC_SERVER = 0x287617FA  # first word the hub sends
 MAGIC_CLIENT = 0x287617FB  # first word a client sends
@@ -258,8 +260,6 @@ class Hub:
 def remote_addresses(address: str, allow_remote: bool) -> list[str]:
     """The addresses ``address`` resolves to that are not loopback; an InputError if there
     are any and ``allow_remote`` is false."""
-    from hrc_cpp import InputError
-
     try:
         infos = socket.getaddrinfo(address, None, type=socket.SOCK_STREAM)
     except socket.gaierror as e:
@@ -332,8 +332,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_hub(args: argparse.Namespace) -> int:
-    from hrc_cpp import InputError
-
     if not 0 <= args.port <= 65535:
         raise InputError(f"--port {args.port}: give 0 (any free port) to 65535")
     remote = remote_addresses(args.bind, args.allow_remote)

@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hrc_cpp import InputError
+from hrc_cpp import InputError, lcmlog, logs
 
 __all__ = [
     "COCO18_JOINTS",
@@ -478,7 +478,7 @@ def _csv_rows_slow(path: Path, lineno: int, block: bytes, ncols: int) -> np.ndar
 
 
 def _csv_rows(path: Path, lineno: int, block: bytes, ncols: int) -> np.ndarray:
-    import pandas as pd
+    import pandas as pd  # lazy: pandas takes a second to load; `import hrc_cpp` stays fast
 
     try:
         rows = pd.read_csv(
@@ -606,8 +606,6 @@ def read_lcm_log(
     Trajectory
         Times are the messages' ``utime`` in seconds.
     """
-    from hrc_cpp import lcmlog, logs
-
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such LCM log file")

@@ -27,16 +27,18 @@ import struct
 import tempfile
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
-from functools import cache
+from functools import cache, partial
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from hrc_cpp import InputError, lcmlog
+from hrc_cpp import InputError, lcmlog, msg
+from hrc_cpp._core import sim
+from hrc_cpp.model import made_public
 
 if TYPE_CHECKING:
-    import pandas as pd
+    import pandas as pd  # lazy: pandas takes a second to load; `import hrc_cpp` stays fast
 
 # Channel names the runtime publishes on (DESIGN.md, data flow).
 SKELETON = "HRC_SKELETON"
@@ -69,8 +71,6 @@ CHANNEL_TYPES = {
 
 def message_types() -> dict[bytes, list[type]]:
     """Every ``hrc_cpp.msg`` type by its packed 8-byte fingerprint (several may share one)."""
-    from hrc_cpp import msg
-
     types: dict[bytes, list[type]] = {}
     for name in sorted(dir(msg)):
         t = getattr(msg, name)
@@ -101,7 +101,7 @@ def decode(data: bytes, channel: str = "", types: dict[bytes, list[type]] | None
             f"unknown message fingerprint {bytes(data[:8]).hex()}: not an hrc_cpp.msg type; "
             "decode it with its own lcm-gen type"
         )
-    t = candidates[0]
+    t: Any = candidates[0]  # an lcm-gen class
     want = CHANNEL_TYPES.get(channel)
     for c in candidates:
         if c.__name__ == want:
@@ -172,7 +172,7 @@ class ChannelData:
     def frame(self, t0_utime: int = 0) -> pd.DataFrame:
         """The decoded messages as a DataFrame (see :func:`frames`); ``t`` is counted from
         ``t0_utime`` [us]."""
-        import pandas as pd
+        import pandas as pd  # lazy: pandas takes a second to load; `import hrc_cpp` stays fast
 
         type_name = type(self.messages[0]).__name__ if self.messages else ""
         units = {"t": "s", "log_utime": "us"}
@@ -351,8 +351,6 @@ WRENCH = ("fx", "fy", "nz")
 @cache
 def joint_names() -> tuple[str, ...]:
     """COCO-18 joint names in skeleton_t order, from the C++ skeleton (cpp/sim/skeleton.h)."""
-    from hrc_cpp._core import sim
-
     return tuple(sim.JOINT_NAMES)
 
 
@@ -360,8 +358,6 @@ def joint_names() -> tuple[str, ...]:
 def constants(type_name: str) -> dict[int, str]:
     """The integer constants of an lcmtypes type, value to lowercase name
     (``robot_cmd_t``: ``{0: "wait", 1: "refill_blocks", ...}``)."""
-    from hrc_cpp import msg
-
     t = getattr(msg, type_name)
     return {
         getattr(t, k): k.lower() for k in vars(t) if k.isupper() and isinstance(getattr(t, k), int)
@@ -443,7 +439,7 @@ def _enum_labels(type_name: str) -> dict[str, dict[int, str]]:
 def _categorical(values: Any, labels: dict[int, str]) -> Any:
     """Integer codes as a Categorical of their labels, categories in code order; a code
     without a constant keeps its number as its label."""
-    import pandas as pd
+    import pandas as pd  # lazy: pandas takes a second to load; `import hrc_cpp` stays fast
 
     extra = sorted(set(values) - set(labels))
     names = {**labels, **{v: str(v) for v in extra}}
@@ -661,7 +657,7 @@ def export(path: str | os.PathLike, out_dir: str | os.PathLike, format: str = "c
         )
     if format == "parquet":
         try:
-            import pyarrow  # noqa: F401
+            import pyarrow  # noqa: F401  (optional: the parquet extra)
         except ImportError as e:
             raise InputError(
                 "parquet export needs pyarrow: pip install pyarrow, or use --format csv"
@@ -673,11 +669,9 @@ def export(path: str | os.PathLike, out_dir: str | os.PathLike, format: str = "c
     for name in sorted(tables):
         df = tables[name]
         if format == "csv":
-            written.append(_write_atomic(out_dir / f"{name}.csv", lambda fh, df=df: _csv(df, fh)))
+            written.append(_write_atomic(out_dir / f"{name}.csv", partial(_csv, df)))
         else:
-            written.append(
-                _write_atomic(out_dir / f"{name}.parquet", lambda fh, df=df: _parquet(df, fh))
-            )
+            written.append(_write_atomic(out_dir / f"{name}.parquet", partial(_parquet, df)))
     if format == "csv":
         units = {name: tables[name].attrs["units"] for name in sorted(tables)}
         text = json.dumps(units, indent=1) + "\n"
@@ -692,7 +686,7 @@ def _csv(df: pd.DataFrame, fh: Any) -> None:
 
 
 def _parquet(df: pd.DataFrame, fh: Any) -> None:
-    import pyarrow as pa
+    import pyarrow as pa  # optional: the parquet extra
 
     schema = pa.Schema.from_pandas(df, preserve_index=False)
     units = df.attrs.get("units", {})
@@ -705,8 +699,6 @@ def _parquet(df: pd.DataFrame, fh: Any) -> None:
 
 def _write_atomic(f: Path, write: Callable[[Any], Any]) -> Path:
     """``write(binary file)`` into a file beside ``f``, renamed to ``f`` when whole."""
-    from hrc_cpp.model import made_public
-
     fd, tmp = tempfile.mkstemp(prefix=f".{f.name}.tmp-", dir=f.parent)
     made_public(tmp)
     try:

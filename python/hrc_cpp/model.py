@@ -24,6 +24,8 @@ from typing import Any
 import numpy as np
 
 from hrc_cpp import HrcError, ModelError, __version__
+from hrc_cpp._core import estimation as _est
+from hrc_cpp._core import skt as _skt
 
 __all__ = [
     "DEFAULT_TRACKER",
@@ -129,10 +131,8 @@ class CellModel:
 
     # ---- C++ objects ---------------------------------------------------------------
 
-    def skt_set(self):
+    def skt_set(self) -> _skt.SktSet:
         """The SKTs as a C++ ``hrc_cpp._core.skt.SktSet``."""
-        from hrc_cpp._core import skt as _skt
-
         return _skt.SktSet(
             [
                 _skt.Skt(
@@ -144,26 +144,20 @@ class CellModel:
             ]
         )
 
-    def tracker_params(self):
+    def tracker_params(self) -> _skt.TrackerParams:
         """The tracker parameters as a C++ ``hrc_cpp._core.skt.TrackerParams``."""
-        from hrc_cpp._core import skt as _skt
-
         return _skt.TrackerParams(
             hysteresis=float(self.tracker["hysteresis"]),
             min_dwell_s=float(self.tracker["min_dwell_s"]),
             max_gap_s=float(self.tracker["max_gap_s"]),
         )
 
-    def work_time_classes(self):
+    def work_time_classes(self) -> _est.WorkTimeClasses:
         """The class edges as a C++ ``hrc_cpp._core.estimation.WorkTimeClasses``."""
-        from hrc_cpp._core import estimation as _est
-
         return _est.WorkTimeClasses([list(map(float, e)) for e in self.work_time_edges])
 
-    def markov(self):
+    def markov(self) -> _est.ConditionalMarkov:
         """The conditional Markov model as a C++ ``ConditionalMarkov`` built from the counts."""
-        from hrc_cpp._core import estimation as _est
-
         return _est.ConditionalMarkov(
             np.ascontiguousarray(self.markov_counts, dtype=np.float64),
             float(self.markov_smoothing),
@@ -732,7 +726,7 @@ def _hmm_from_json(h: Any, where: str) -> dict[str, Any] | None:
     if h is None:
         return None
     h = _obj(h, where)
-    out = {}
+    out: dict[str, Any] = {}
     for key in ("startprob", "means", "vars"):
         a = _array(_get(h, key, where), None, f"{where}.{key}")
         if a.ndim != 1:

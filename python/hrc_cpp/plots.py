@@ -16,10 +16,15 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
+from hrc_cpp.io import Trajectory
+from hrc_cpp.model import CellModel
+
 __all__ = ["png_bytes", "trajectory_figure", "trajectory_png", "worklog_figure", "worklog_png"]
 
 
-def _ellipsoid(mean: np.ndarray, cov: np.ndarray, radius: float, n: int = 16):
+def _ellipsoid(
+    mean: np.ndarray, cov: np.ndarray, radius: float, n: int = 16
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     w, v = np.linalg.eigh(cov)
     u = np.linspace(0, 2 * np.pi, n)
     t = np.linspace(0, np.pi, n // 2 + 1)
@@ -51,7 +56,7 @@ def png_bytes(fig: Figure, path: str | Path | None = None, dpi: int = 150) -> by
     return data
 
 
-def trajectory_figure(model, trajectories: Sequence = ()) -> Figure:
+def trajectory_figure(model: CellModel, trajectories: Sequence[Trajectory] = ()) -> Figure:
     """3D plot of wrist trajectories with the SKTs' access ellipsoids (paper 000 §III.B).
 
     Parameters
@@ -93,7 +98,9 @@ def trajectory_figure(model, trajectories: Sequence = ()) -> Figure:
     return fig
 
 
-def trajectory_png(model, trajectories: Sequence = (), path: str | Path | None = None) -> bytes:
+def trajectory_png(
+    model: CellModel, trajectories: Sequence[Trajectory] = (), path: str | Path | None = None
+) -> bytes:
     """``trajectory_figure`` as PNG bytes (also written to ``path`` when given)."""
     return png_bytes(trajectory_figure(model, trajectories), path)
 

@@ -20,7 +20,9 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+from hrc_cpp import InputError
 from hrc_cpp._core import sim
+from hrc_cpp.config import name_problem
 
 __all__ = ["WorkerProfile", "get", "load", "names", "table"]
 
@@ -55,9 +57,6 @@ def load(table: Mapping[str, Any]) -> Any:
     hrc_cpp.ModelError
         A value out of range; the message names the field and the allowed range.
     """
-    from hrc_cpp import InputError
-    from hrc_cpp.config import name_problem
-
     name = table.get("name")
     if name is not None and (problem := name_problem(str(name))):
         raise InputError(f"profile name: {problem}")

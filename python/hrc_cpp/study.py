@@ -1,26 +1,23 @@
 """The study protocol in small (paper 000 §VI): demonstrate, fit, run, measure.
 
-Two paths:
-
-- **runtime** (when ``hrc_cpp._core.runtime.EmbeddedRun`` and ``hrc_cpp._core.sim`` are
-  built): per worker profile, demonstration tasks with the robot run by the skilled
-  operator (§VI.B step (1)), the cell model fitted from those logs' skeletons, then
-  evaluation tasks in the configured mode (before learning: rule-based, §IV); access
-  accuracy and task achievement rate per profile; logs and timelines in the output dir.
-- **synthetic** (always available): a wrist visiting the cell's work stations as one task
-  of §VI.A asks (collect at WS1, assemble at WS2, place at WS3 / WS4), with camera noise,
-  written as ``skeleton_t`` LCM logs, read back, fitted; the SKTs, the work log and the
-  access accuracy against the known visits are printed.
+Per worker profile, demonstration tasks with the robot run by the skilled operator
+(§VI.B step (1)) on the C++ runtime (``hrc_cpp._core.runtime.EmbeddedRun`` with the
+simulated worker of ``hrc_cpp._core.sim``), the cell model fitted from those logs'
+skeletons, then evaluation tasks in the configured mode (before learning: rule-based,
+§IV); access accuracy and task achievement rate per profile; logs and timelines in the
+output dir.
 """
 
 from __future__ import annotations
 
 import contextlib
+import csv
 import logging
 import math
 import os
 import shutil
 import signal
+import tempfile
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -28,22 +25,19 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import lcm
 import numpy as np
 
-from hrc_cpp import InputError
+from hrc_cpp import HrcError, InputError, config, fit, io
+from hrc_cpp._core import runtime
+from hrc_cpp.model import CellModel, made_public, move_into_place, output_lock
 
-# Work positions of the stations, cell frame [m] (cpp/common/cell.h CellLayout), and the
-# height above them the wrist works at.
+# Work positions of the stations, cell frame [m] (cpp/common/cell.h CellLayout).
 STATIONS = {
     "WS1": (-0.40, 0.20, 0.80),
     "WS2": (0.00, -0.10, 0.80),
     "WS3": (0.40, 0.20, 0.80),
     "WS4": (0.30, -0.05, 0.80),
 }
-WORK_HEIGHT = 0.06  # [m]
-NUM_JOINTS = 18  # COCO-18
-RIGHT_WRIST, RIGHT_ELBOW, RIGHT_SHOULDER = 4, 3, 2
 
 # SKT fitter settings for the simulated cell (paper 000 §III.B). The fitter's defaults suit
 # the real camera recordings (1 cm areas); the simulated worker scatters a station's visits
@@ -52,7 +46,7 @@ RIGHT_WRIST, RIGHT_ELBOW, RIGHT_SHOULDER = 4, 3, 2
 # floor on every SKT axis, keep areas with >= 1 % of the work time, and an access radius
 # enclosing 99 % of an SKT's Gaussian (a 90 % one splits one long WS2 dwell into dozens
 # of accesses on noise).
-SIM_SKT_FITTER = {
+SIM_SKT_FITTER: dict[str, Any] = {
     "bandwidth_m": 0.04,
     "min_std_m": 0.012,
     "min_dwell_fraction": 0.01,
@@ -62,8 +56,6 @@ SIM_SKT_FITTER = {
 
 def sim_skt_fitter() -> Any:
     """An hrc_cpp.fit.SktFitter configured by SIM_SKT_FITTER."""
-    from hrc_cpp import fit
-
     return fit.SktFitter(**SIM_SKT_FITTER)
 
 
@@ -74,290 +66,7 @@ def _say(msg: str) -> None:
     logger.info("%s", msg)
 
 
-# -- synthetic demonstration -----------------------------------------------------------
-
-
-@dataclass
-class SyntheticWorker:
-    """A wrist doing the assembly task of paper 000 §VI.A, for fitting without the runtime.
-
-    Dwell medians follow the sim's ``average`` profile (cpp/sim/profile.h): collect 4 s at
-    WS1, assemble 25 s (7 blocks) / 42 s (13 blocks) at WS2, place 2 s at WS3 / WS4;
-    ``time_scale`` shortens every dwell for quick runs.
-
-    Attributes
-    ----------
-    fps : float
-        Camera frame rate [Hz].
-    hand_speed : float
-        Mean wrist speed of a reach [m/s].
-    tremor : float
-        sd of the wrist's small motion while dwelling [m].
-    noise : float
-        sd of the camera noise on every joint [m].
-    visit_scatter : float
-        sd of where in a station one visit works [m].
-    time_scale : float
-        Factor on every dwell time [-].
-    """
-
-    fps: float = 30.0
-    hand_speed: float = 0.7
-    tremor: float = 0.004
-    noise: float = 0.008
-    visit_scatter: float = 0.012
-    time_scale: float = 1.0
-    dwell_median_s: dict[str, float] = field(
-        default_factory=lambda: {"WS1": 4.0, "WS2_7": 25.0, "WS2_13": 42.0, "place": 2.0}
-    )
-    dwell_spread: float = 0.2
-
-    def task(
-        self, rng: np.random.Generator, t0_s: float = 0.0
-    ) -> tuple[np.ndarray, np.ndarray, list[tuple[str, float, float]]]:
-        """One task: frame times [s], wrist (N, 3) [m], and the true visits
-        (station, start [s], end [s])."""
-        if not (self.fps > 0 and self.time_scale > 0):
-            raise InputError("SyntheticWorker needs fps > 0 and time_scale > 0")
-        dt = 1.0 / self.fps
-        products = [7, 7, 13, 13]
-        rng.shuffle(products)
-        plan: list[tuple[str, float]] = []
-        for n in products:
-            plan.append(("WS1", self._dwell(rng, "WS1")))
-            plan.append(("WS2", self._dwell(rng, f"WS2_{n}")))
-            plan.append(("WS3" if n == 7 else "WS4", self._dwell(rng, "place")))
-        ts: list[np.ndarray] = []
-        xs: list[np.ndarray] = []
-        visits = []
-        t = t0_s
-        pos = np.asarray(STATIONS["WS2"]) + [0.0, -0.15, WORK_HEIGHT + 0.1]  # rest
-        for station, dwell in plan:
-            goal = np.asarray(STATIONS[station]) + [0.0, 0.0, WORK_HEIGHT]
-            goal = goal + rng.normal(0.0, self.visit_scatter, 3) * [1, 1, 0.3]
-            dist = float(np.linalg.norm(goal - pos))
-            reach = max(0.5, dist / self.hand_speed) * math.exp(rng.normal(0.0, 0.15))
-            n = max(2, round(reach / dt))
-            s = np.arange(1, n + 1) / n
-            mj = 10 * s**3 - 15 * s**4 + 6 * s**5  # minimum-jerk profile
-            path = pos + np.outer(mj, goal - pos)
-            path[:, 2] += 0.08 * np.sin(np.pi * s)  # lift over the table
-            xs.append(path)
-            ts.append(t + np.arange(1, n + 1) * dt)
-            t += n * dt
-            m = max(1, round(dwell / dt))
-            work = goal + rng.normal(0.0, self.tremor, (m, 3))
-            xs.append(work)
-            ts.append(t + np.arange(1, m + 1) * dt)
-            visits.append((station, t, t + m * dt))
-            t += m * dt
-            pos = goal
-        wrist = np.vstack(xs) + rng.normal(0.0, self.noise, (sum(len(x) for x in xs), 3))
-        return np.concatenate(ts), wrist, visits
-
-    def _dwell(self, rng: np.random.Generator, key: str) -> float:
-        med = self.dwell_median_s[key] * self.time_scale
-        return float(med * math.exp(rng.normal(0.0, self.dwell_spread)))
-
-
-def write_skeleton_log(
-    path: str | os.PathLike,
-    t_s: np.ndarray,
-    wrist: np.ndarray,
-    rng: np.random.Generator,
-    noise: float = 0.008,
-) -> Path:
-    """Write frames as ``skeleton_t`` on HRC_SKELETON, the way the camera bridge would:
-    the right arm follows the wrist, joints a camera does not see are NaN, confidence 0."""
-    from hrc_cpp.msg import skeleton_t
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    log = lcm.EventLog(str(path), "w", overwrite=True)
-    try:
-        shoulder = np.array([0.15, -0.55, 1.25])
-        for i, (t, w) in enumerate(zip(t_s, wrist, strict=False)):
-            s = skeleton_t()
-            s.utime = round(t * 1e6)
-            s.frame = i
-            s.person_id = 0
-            s.num_joints = NUM_JOINTS
-            pos = [[math.nan] * 3 for _ in range(NUM_JOINTS)]
-            conf = [0.0] * NUM_JOINTS
-            sh = shoulder + rng.normal(0.0, noise, 3)
-            pos[RIGHT_SHOULDER] = list(sh)
-            pos[RIGHT_ELBOW] = list((sh + w) / 2 + [0.05, 0.0, -0.15])
-            pos[RIGHT_WRIST] = list(w)
-            for j in (RIGHT_SHOULDER, RIGHT_ELBOW, RIGHT_WRIST):
-                conf[j] = 0.9
-            s.position = pos
-            s.confidence = conf
-            log.write_event(s.utime, "HRC_SKELETON", s.encode())
-    finally:
-        log.close()
-    return path
-
-
-def write_access_log(
-    path: str | os.PathLike,
-    work_log: Sequence[tuple[int, float, float]],
-    skeleton_log: str | os.PathLike | None = None,
-) -> Path:
-    """Write a work log as HRC_ACCESS enter / exit events (after the skeleton frames of
-    ``skeleton_log`` if given), so the timeline and lcm-spy show it."""
-    from hrc_cpp.msg import access_event_t
-
-    events = []
-    if skeleton_log is not None:
-        for ev in lcm.EventLog(str(skeleton_log), "r"):
-            events.append((ev.timestamp, ev.channel, ev.data))
-    for skt, start, end in work_log:
-        for kind, t in ((access_event_t.ENTER, start), (access_event_t.EXIT, end)):
-            e = access_event_t()
-            e.utime = round(t * 1e6)
-            e.skt = int(skt)
-            e.kind = kind
-            e.duration_s = end - start if kind == access_event_t.EXIT else 0.0
-            e.position = [math.nan] * 3
-            e.mahalanobis = math.nan
-            events.append((e.utime, "HRC_ACCESS", e.encode()))
-    events.sort(key=lambda x: x[0])
-    path = Path(path)
-    out = lcm.EventLog(str(path), "w", overwrite=True)
-    try:
-        for ts, ch, data in events:
-            out.write_event(ts, ch, data)
-    finally:
-        out.close()
-    return path
-
-
-def access_accuracy(
-    visits: Sequence[tuple[str, float, float]],
-    work_log: Sequence[tuple[int, float, float]],
-    skt_station: Sequence[str | None],
-) -> float:
-    """Share of true station visits the work log recognises (paper 000 §VI "access
-    accuracy"), by the runtime's one rule (``hrc_cpp._core.runtime.access_accuracy``): a
-    visit counts when an access of an SKT at its station overlaps it; NaN with no visits."""
-    from hrc_cpp._core import runtime
-
-    return float(runtime.access_accuracy(list(visits), list(work_log), list(skt_station)).rate)
-
-
-@dataclass
-class SyntheticResult:
-    """What the synthetic demonstration produced."""
-
-    model: Any
-    logs: list[Path]
-    work_logs: list[list[tuple[int, float, float]]]
-    accuracy: list[float]
-    pictures: list[Path]
-    model_dir: Path | None
-
-
-def synthetic_demo(
-    out_dir: str | os.PathLike,
-    *,
-    tasks: int = 3,
-    seed: int = 1,
-    worker: SyntheticWorker | None = None,
-    quiet: bool = False,
-) -> SyntheticResult:
-    """Synthetic demonstration → skeleton logs → fitted cell model → work logs.
-
-    Parameters
-    ----------
-    out_dir : path-like
-        Gets ``demonstration/task_NN.lcmlog`` (skeletons), ``…_access.lcmlog`` (skeletons
-        and the tracked accesses), ``model/`` and ``timeline_task_00.png``.
-    tasks : int
-        Demonstration tasks (paper 000 §VI.B uses 8).
-    seed : int
-        Seed of every draw.
-    """
-    from hrc_cpp import fit, io, timeline
-
-    if tasks < 1:
-        raise InputError(f"synthetic demo needs at least 1 task, got {tasks}")
-    say = (lambda s: None) if quiet else _say
-    out_dir = Path(out_dir)
-    worker = worker or SyntheticWorker()
-    rng = np.random.default_rng(seed)
-    logs_, visits_, trajs = [], [], []
-    t0 = 0.0
-    for i in range(tasks):
-        t, wrist, visits = worker.task(rng, t0_s=t0 + 1.0)
-        t0 = float(t[-1])
-        p = write_skeleton_log(
-            out_dir / "demonstration" / f"task_{i:02d}.lcmlog", t, wrist, rng, worker.noise
-        )
-        logs_.append(p)
-        visits_.append(visits)
-        trajs.append(io.read_lcm_log(p))
-        say(
-            f"demonstration task {i}: {len(t)} frames, {t[-1] - t[0]:.0f} s, "
-            f"{len(visits)} station visits -> {p}"
-        )
-    model = fit.fit_cell_model(
-        trajs,
-        skt_fitter=sim_skt_fitter(),
-        station_layout=STATIONS,
-        fps=worker.fps,
-        progress=not quiet,
-    )
-    stations = [s.station for s in model.skts]
-    say(f"\ncell model: {len(model.skts)} SKTs")
-    for k, s in enumerate(model.skts):
-        edges = model.work_time_edges[k]
-        say(
-            f"  SKT {k}: {s.station or '-':<4} mean ({s.mean[0]:+.3f}, {s.mean[1]:+.3f}, "
-            f"{s.mean[2]:+.3f}) m, sd {np.sqrt(np.diag(s.covariance)).round(3).tolist()} m, "
-            f"access radius {s.access_radius:.2f}, human-error threshold {edges[0]:.2f} s"
-        )
-    skt_set, params = model.skt_set(), model.tracker_params()
-    work_logs = [fit.track_trajectory(skt_set, params, tr) for tr in trajs]
-    acc = [access_accuracy(v, w, stations) for v, w in zip(visits_, work_logs, strict=False)]
-    say("\nwork log of demonstration task 0 (paper 000 §III.B):")
-    for skt, s, e in work_logs[0]:
-        say(f"  {s - trajs[0].t[0]:7.1f} s  SKT {skt} {stations[skt] or '-':<4} {e - s:5.1f} s")
-    for i, a in enumerate(acc):
-        say(
-            f"task {i}: access accuracy {a:.3f} ({len(work_logs[i])} accesses, "
-            f"{len(visits_[i])} visits)"
-        )
-    model_dir = None
-    if hasattr(model, "save"):
-        model_dir = out_dir / "model"
-        model.save(model_dir)
-        say(f"cell model -> {model_dir}")
-    pictures = []
-    for i in range(min(tasks, 1)):
-        alog = write_access_log(
-            out_dir / "demonstration" / f"task_{i:02d}_access.lcmlog", work_logs[i], logs_[i]
-        )
-        fig = timeline.task_figure(
-            alog,
-            title=f"synthetic demonstration task {i}",
-            skt_labels=[f"SKT {k} {s or ''}" for k, s in enumerate(stations)],
-        )
-        png = timeline.save(fig, out_dir / f"timeline_task_{i:02d}.png")
-        pictures.append(png)
-        say(f"timeline -> {png}")
-    return SyntheticResult(model, logs_, work_logs, acc, pictures, model_dir)
-
-
-# -- runtime path ----------------------------------------------------------------------
-
-
-def runtime_available() -> bool:
-    """True when the C++ runtime and simulated worker are bound in this build."""
-    try:
-        from hrc_cpp._core import runtime, sim
-    except ImportError:
-        return False
-    return hasattr(runtime, "EmbeddedRun") and hasattr(sim, "profiles")
+# -- runs on the C++ runtime --------------------------------------------------------------
 
 
 @dataclass
@@ -417,8 +126,6 @@ def run_task(
     """One task on the C++ runtime (EmbeddedRun: every component on the run's LCM URL,
     simulated clock) writing its LCM log. ``task_index`` counts within the phase;
     ``sim_task_index`` (default ``task_index``) is the sim's, which seeds the task."""
-    from hrc_cpp._core import runtime
-
     kv = spec.as_kv()
     # The sim treats task indices >= demo_tasks as after the demonstrations (§VI.B).
     kv.setdefault("demo_tasks", str(cfg.demonstration_tasks))
@@ -463,8 +170,6 @@ def run_task(
 
 def _fit_from_logs(log_paths: Sequence[Path], model_dir: Path, quiet: bool) -> Any:
     """Fit SKTs and thresholds from the demonstration logs' skeletons (§III.B-C)."""
-    from hrc_cpp import fit, io
-
     trajs = [io.read_lcm_log(p) for p in log_paths]
     model = fit.fit_cell_model(
         trajs, skt_fitter=sim_skt_fitter(), station_layout=STATIONS, fps=30.0, progress=not quiet
@@ -477,8 +182,6 @@ def _write_results(path: Path, results: Sequence[ProfileResult], status: str = "
     """results.csv: one row per finished task (``task_index`` is the NN of its log's
     ``task_NN.lcmlog``); ``status`` says whether the run finished (``complete``) or
     stopped before its last task (``partial``)."""
-    import csv
-
     cols = [
         "profile",
         "phase",
@@ -537,16 +240,7 @@ def run(
     runs on the C++ runtime (which cannot be stopped midway) takes effect when that task
     is done, so the task is kept.
     """
-    import tempfile
-
-    from hrc_cpp import HrcError
-    from hrc_cpp.model import made_public, move_into_place, output_lock
-
-    if not runtime_available():
-        raise HrcError(
-            "hrc run needs the C++ runtime (hrc_cpp._core.runtime.EmbeddedRun), "
-            "which this build does not have; `hrc demo --synthetic` runs without it"
-        )
+    # Lazy: matplotlib takes a second to load; `hrc` imports this module for every command.
     from hrc_cpp import timeline
 
     say = (lambda s: None) if quiet else _say
@@ -628,8 +322,6 @@ def run(
                     )
                 labels = None
                 if res.model_dir is not None and cfg.evaluation_tasks:
-                    from hrc_cpp.model import CellModel
-
                     skts = CellModel.load(res.model_dir).skts
                     labels = [f"SKT {k} {s.station or ''}" for k, s in enumerate(skts)]
                 for j in range(cfg.evaluation_tasks):
@@ -750,36 +442,26 @@ def _stop_signals() -> Iterator[Callable[[], contextlib.AbstractContextManager[N
             signal.signal(s, h)
 
 
-def demo(
-    out_dir: str | os.PathLike, *, seed: int = 1, tasks: int | None = None, synthetic: bool = False
-) -> Any:
-    """``hrc demo``: the runtime study in small if built, else the synthetic demonstration.
+def demo(out_dir: str | os.PathLike, *, seed: int = 1, tasks: int | None = None) -> Any:
+    """``hrc demo``: the runtime study in small.
 
-    With the runtime: profiles ``skilled``, ``average`` and ``small_skt`` (failure cause
-    1), ``tasks`` demonstration (operator) and ``tasks`` before-learning (rule-based)
-    tasks each.
+    Profiles ``skilled``, ``average`` and ``small_skt`` (failure cause 1), ``tasks``
+    demonstration (operator) and ``tasks`` before-learning (rule-based) tasks each.
     """
     t0 = time.perf_counter()
-    if synthetic or not runtime_available():
-        if not synthetic:
-            _say("hrc demo: the C++ runtime is not in this build; synthetic demonstration")
-        result = synthetic_demo(out_dir, tasks=tasks or 3, seed=seed)
-    else:
-        from hrc_cpp import config
-
-        cfg = config.from_dict(
-            {
-                "seed": seed,
-                "mode": "rule_based",
-                "out_dir": str(out_dir),
-                "task_time_limit_s": 300.0,
-                "tasks": {"demonstration": tasks or DEMO_TASKS, "evaluation": tasks or DEMO_TASKS},
-                "profiles": list(DEMO_PROFILES),
-            },
-            "hrc demo",
-        )
-        result = run(cfg)
-        _say(format_results(result, cfg.out_dir))
+    cfg = config.from_dict(
+        {
+            "seed": seed,
+            "mode": "rule_based",
+            "out_dir": str(out_dir),
+            "task_time_limit_s": 300.0,
+            "tasks": {"demonstration": tasks or DEMO_TASKS, "evaluation": tasks or DEMO_TASKS},
+            "profiles": list(DEMO_PROFILES),
+        },
+        "hrc demo",
+    )
+    result = run(cfg)
+    _say(format_results(result, cfg.out_dir))
     logger.info("hrc demo: done in %.1f s, output in %s", time.perf_counter() - t0, out_dir)
     return result
 

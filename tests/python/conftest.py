@@ -24,26 +24,6 @@ def require(ok: bool, missing: str, fix: str) -> None:
         pytest.fail(f"missing {missing}: {fix}", pytrace=False)
 
 
-def require_runtime() -> None:
-    """The C++ runtime, simulated worker and fitting layer bound in hrc_cpp._core."""
-    from hrc_cpp._core import estimation, runtime, sim, skt
-
-    bound = all(
-        hasattr(m, name)
-        for m, name in [
-            (runtime, "EmbeddedRun"),
-            (sim, "profiles"),
-            (skt, "track"),
-            (estimation, "ConditionalMarkov"),
-        ]
-    )
-    require(
-        bound,
-        "a binding of hrc_cpp._core (runtime, sim, skt or estimation)",
-        "scripts/setup.sh builds and installs the whole package into .venv",
-    )
-
-
 def require_lcm_tools() -> None:
     """Java with LCM's jar (the TCP hub) and Debian's lcm-logger."""
     gone = [
@@ -74,12 +54,6 @@ def require_shared_data() -> Path:
             pytest.fail(message, pytrace=False)
         pytest.skip(message, allow_module_level=True)
     return d
-
-
-@pytest.fixture
-def runtime_bound() -> None:
-    """Use as ``@pytest.mark.usefixtures("runtime_bound")``: see require_runtime."""
-    require_runtime()
 
 
 @pytest.hookimpl(hookwrapper=True)

@@ -6,7 +6,6 @@ import random
 from pathlib import Path
 
 import pytest
-from conftest import require_runtime
 from hrc_cpp import ModelError, config
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
@@ -238,7 +237,6 @@ def test_task_seeds_distinct_and_fixed():
 def test_shipped_profiles_match_sim_binding():
     from hrc_cpp._core import sim
 
-    require_runtime()
     assert set(sim.profiles()) == set(config.SHIPPED_PROFILES)
     keys = set(next(iter(sim.profiles().values())).to_map())
     assert keys == set(config.PROFILE_KEYS)

@@ -1,12 +1,11 @@
-"""hrc demo end to end on the synthetic path, and the pieces it is made of."""
+"""hrc run end to end on the C++ runtime, and the access accuracy it reports."""
 
 from __future__ import annotations
 
 import math
 
-import numpy as np
 import pytest
-from hrc_cpp import InputError, cli, io, logs, study
+from hrc_cpp import InputError, cli, logs, study
 from hrc_cpp._core import runtime
 
 
@@ -16,106 +15,24 @@ def test_access_accuracy_known_answers():
     visits = [("WS1", 0.0, 4.0), ("WS2", 5.0, 30.0), ("WS3", 31.0, 33.0)]
     stations = ["WS1", "WS2", "WS3"]
     perfect = [(0, 0.0, 4.0), (1, 5.0, 30.0), (2, 31.0, 33.0)]
-    assert study.access_accuracy(visits, perfect, stations) == 1.0
-    assert study.access_accuracy(visits, [], stations) == 0.0
-    assert math.isnan(study.access_accuracy([], perfect, stations))
+
+    def rate(visits, work_log, stations):
+        return runtime.access_accuracy(visits, work_log, stations).rate
+
+    assert rate(visits, perfect, stations) == 1.0
+    assert rate(visits, [], stations) == 0.0
+    assert math.isnan(rate([], perfect, stations))
     wrong = [(1, 0.0, 4.0), (0, 5.0, 30.0), (2, 31.0, 33.0)]
-    assert study.access_accuracy(visits, wrong, stations) == pytest.approx(1 / 3)
+    assert rate(visits, wrong, stations) == pytest.approx(1 / 3)
     partly = [(0, 2.0, 4.0), (1, 5.0, 6.0), (2, 33.5, 34.0)]  # overlaps, 4 %, none
-    assert study.access_accuracy(visits, partly, stations) == pytest.approx(2 / 3)
-    assert math.isnan(study.access_accuracy(visits, perfect, [None, None, None]))
+    assert rate(visits, partly, stations) == pytest.approx(2 / 3)
+    assert math.isnan(rate(visits, perfect, [None, None, None]))
     acc = runtime.access_accuracy(visits, partly + [(1, 40.0, 41.0)], stations)
     assert (acc.visits, acc.recognized, acc.accesses, acc.false_accesses) == (3, 2, 4, 2)
     with pytest.raises(InputError, match="unknown station"):
         runtime.access_accuracy([("WS9", 0.0, 1.0)], [], stations)
 
 
-def test_synthetic_task_follows_the_paper_task():
-    w = study.SyntheticWorker(time_scale=0.2)
-    t, wrist, visits = w.task(np.random.default_rng(3))
-    assert wrist.shape == (t.size, 3)
-    assert np.all(np.diff(t) > 0)
-    seq = [s for s, _, _ in visits]
-    assert len(seq) == 12  # four assemblies: WS1, WS2, then WS3 (7 blocks) or WS4 (13)
-    assert seq[0::3] == ["WS1"] * 4 and seq[1::3] == ["WS2"] * 4
-    assert sorted(seq[2::3]) == ["WS3", "WS3", "WS4", "WS4"]
-    for station, a, b in visits:
-        inside = (t > a) & (t <= b)
-        centre = np.asarray(study.STATIONS[station]) + [0, 0, study.WORK_HEIGHT]
-        assert np.linalg.norm(wrist[inside].mean(axis=0) - centre) < 0.05
-
-
-def test_synthetic_task_is_seeded():
-    w = study.SyntheticWorker(time_scale=0.2)
-    a = w.task(np.random.default_rng(11))
-    b = w.task(np.random.default_rng(11))
-    c = w.task(np.random.default_rng(12))
-    assert np.array_equal(a[1], b[1]) and a[2] == b[2]
-    assert a[1].shape != c[1].shape or not np.array_equal(a[1], c[1])
-
-
-def test_skeleton_log_round_trip(tmp_path):
-    rng = np.random.default_rng(5)
-    w = study.SyntheticWorker(time_scale=0.1)
-    t, wrist, _ = w.task(rng)
-    p = study.write_skeleton_log(tmp_path / "s.lcmlog", t, wrist, rng)
-    s = logs.summary(p)
-    (ch,) = s.channels
-    assert (ch.channel, ch.type_name, ch.count, s.decode_errors) == (
-        "HRC_SKELETON",
-        "skeleton_t",
-        t.size,
-        0,
-    )
-    assert ch.rate_hz == pytest.approx(30.0, rel=1e-6)
-    traj = io.read_lcm_log(p)
-    assert np.allclose(traj.wrist, wrist) and np.allclose(traj.t, t, atol=1e-6)
-
-
-def test_synthetic_demo_rejects_zero_tasks(tmp_path):
-    with pytest.raises(InputError, match="at least 1 task"):
-        study.synthetic_demo(tmp_path, tasks=0, quiet=True)
-
-
-needs_fit = pytest.mark.usefixtures("runtime_bound")  # the fitting layer is bound with it
-
-
-@needs_fit
-@pytest.mark.parametrize("seed", [1, 2, 3])
-def test_synthetic_demo_fits_the_stations(tmp_path, seed):
-    r = study.synthetic_demo(
-        tmp_path, tasks=2, seed=seed, quiet=True, worker=study.SyntheticWorker(time_scale=0.3)
-    )
-    stations = sorted(s.station for s in r.model.skts)
-    assert stations == ["WS1", "WS2", "WS3", "WS4"]
-    for s in r.model.skts:
-        centre = np.asarray(study.STATIONS[s.station]) + [0, 0, study.WORK_HEIGHT]
-        assert np.linalg.norm(np.asarray(s.mean) - centre) < 0.03
-    assert all(a >= 0.9 for a in r.accuracy), r.accuracy
-    assert all(len(w) >= 10 for w in r.work_logs)
-    for p in r.logs:
-        assert logs.summary(p).decode_errors == 0
-    (png,) = r.pictures
-    assert png.read_bytes()[:4] == b"\x89PNG"
-    access = logs.read(tmp_path / "demonstration" / "task_00_access.lcmlog")
-    assert len(access.messages("HRC_ACCESS")) == 2 * len(r.work_logs[0])
-
-
-@needs_fit
-def test_hrc_demo_synthetic_cli(tmp_path, capsys):
-    assert cli.main(["demo", "--synthetic", "--out", str(tmp_path), "--tasks", "1"]) == 0
-    out = capsys.readouterr().err  # the demo's report is logged
-    assert "cell model: 4 SKTs" in out
-    assert "work log of demonstration task 0" in out
-    assert "access accuracy" in out
-    assert (tmp_path / "demonstration" / "task_00.lcmlog").is_file()
-    assert (tmp_path / "timeline_task_00.png").is_file()
-
-
-needs_runtime = pytest.mark.usefixtures("runtime_bound")
-
-
-@needs_runtime
 @pytest.mark.slow
 def test_hrc_run_tiny_config(tmp_path, capsys):
     """hrc run on a tiny config: one operator task, a fit, one rule-based task."""
@@ -156,7 +73,6 @@ def test_hrc_run_tiny_config(tmp_path, capsys):
     assert 0.0 <= acc <= 1.0
 
 
-@needs_runtime
 @pytest.mark.slow
 def test_run_is_deterministic_for_a_seed(tmp_path):
     from hrc_cpp import config
@@ -171,7 +87,6 @@ def test_run_is_deterministic_for_a_seed(tmp_path):
     assert la.read_bytes() == lb.read_bytes()
 
 
-@needs_runtime
 @pytest.mark.slow
 def test_tasks_of_a_profile_differ(tmp_path):
     from hrc_cpp import config

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import os
 import signal
 import struct
@@ -22,7 +23,8 @@ import lcm
 import numpy as np
 import pytest
 from conftest import CENTRES, TEST_DATA, synth_wrist, task_order
-from hrc_cpp import config, io, lcmlog, logs, profiles, study
+from hrc_cpp import config, io, lcmlog, logs, msg, profiles, study
+from hrc_cpp._core import sim
 from hrc_cpp.cli import main
 from hrc_cpp.model import CellModel, lock_path, output_lock
 
@@ -150,8 +152,18 @@ def test_a_log_cut_at_any_byte_yields_exactly_the_whole_events(tmp_path):
 
 
 def skeleton_log(path: Path, seed: int = 0) -> tuple[Path, int]:
+    """A camera's log of a recorded wrist: skeleton_t on HRC_SKELETON, only the right wrist
+    seen (the other joints NaN, confidence 0)."""
     t, xyz = recording(seed)
-    study.write_skeleton_log(path, t + 1.0, xyz, np.random.default_rng(seed), noise=0.0)
+    log = lcm.EventLog(str(path), "w", overwrite=True)
+    for i, (ti, w) in enumerate(zip(t + 1.0, xyz, strict=True)):
+        s = msg.skeleton_t()
+        s.utime, s.frame, s.num_joints = round(ti * 1e6), i, sim.NUM_JOINTS
+        s.position = [[math.nan] * 3 for _ in range(sim.NUM_JOINTS)]
+        s.confidence = [0.0] * sim.NUM_JOINTS
+        s.position[sim.RIGHT_WRIST], s.confidence[sim.RIGHT_WRIST] = list(w), 0.9
+        log.write_event(s.utime, logs.SKELETON, s.encode())
+    log.close()
     return path, len(t)
 
 
@@ -540,7 +552,6 @@ def test_no_message_names_a_command_that_does_not_exist():
 
 # -- hrc run: a new folder moved into place; partial runs marked -----------------------
 
-needs_runtime = pytest.mark.usefixtures("runtime_bound")
 RUN_TOML = textwrap.dedent(
     """\
     mode = "operator"
@@ -563,7 +574,6 @@ def results_agree_with_logs(out: Path) -> list[dict]:
     return rows
 
 
-@needs_runtime
 @pytest.mark.slow
 def test_run_killed_over_an_earlier_run_leaves_it_whole(tmp_path):
     cfg = tmp_path / "run.toml"
@@ -601,7 +611,6 @@ def test_run_killed_over_an_earlier_run_leaves_it_whole(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "run.toml"]
 
 
-@needs_runtime
 @pytest.mark.slow
 def test_run_stopped_by_sigterm_keeps_its_finished_tasks(tmp_path):
     cfg = tmp_path / "run.toml"
@@ -629,7 +638,6 @@ def test_run_stopped_by_sigterm_keeps_its_finished_tasks(tmp_path):
     assert 1 <= len(rows) < 3 and {r["status"] for r in rows} == {"partial"}
 
 
-@needs_runtime
 def test_force_replaces_only_an_earlier_run(tmp_path):
     cfg = config.loads(RUN_TOML.format(seed=3, tasks=1))
     (tmp_path / "notes.txt").write_text("mine")
@@ -638,7 +646,6 @@ def test_force_replaces_only_an_earlier_run(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
 
 
-@needs_runtime
 @pytest.mark.slow
 def test_run_stopped_by_an_error_marks_its_partial_output(tmp_path, monkeypatch):
     cfg = config.loads(RUN_TOML.format(seed=3, tasks=2))

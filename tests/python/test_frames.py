@@ -255,12 +255,7 @@ def test_verbosity_flags(written, tmp_path, capsys):
 
 # -- hrc run: Ctrl-C, task_index ----------------------------------------------------------
 
-needs_runtime = pytest.mark.skipif(
-    not study.runtime_available(), reason="C++ runtime not bound in this build"
-)
 
-
-@needs_runtime
 def test_ctrl_c_stops_after_the_running_task(tmp_path):
     cfg = tmp_path / "run.toml"
     cfg.write_text(
@@ -296,7 +291,6 @@ def test_ctrl_c_stops_after_the_running_task(tmp_path):
     assert not (partial / "average" / "evaluation" / "task_01.lcmlog").exists()
 
 
-@needs_runtime
 def test_task_index_is_the_log_file_number(tmp_path):
     from hrc_cpp import config
 
@@ -320,7 +314,6 @@ def test_task_index_is_the_log_file_number(tmp_path):
     assert rows[1]["seed"] == str(cfg.task_seed(0, 1))  # seeded by the sim's index
 
 
-@needs_runtime
 def test_run_shows_a_progress_bar_on_a_terminal(tmp_path):
     import pexpect
 

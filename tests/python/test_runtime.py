@@ -13,13 +13,12 @@ from pathlib import Path
 
 import lcm
 import pytest
-from conftest import require, require_lcm_tools, require_runtime
+from conftest import require, require_lcm_tools
 from hrc_cpp import ModelError
 from hrc_cpp._core import runtime
 from hrc_cpp.msg import selection_decision_t
 from lcm_hub import HUBS, free_port, start_hub
 
-require_runtime()
 STATIONS = {  # default hrc::CellLayout work positions [m]
     "WS1": (-0.40, 0.20, 0.80),
     "WS2": (0.00, -0.10, 0.80),

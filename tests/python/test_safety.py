@@ -8,15 +8,12 @@ geometry; scripts/safety_sweep.py runs the same property over thousands of runs.
 
 from __future__ import annotations
 
-from conftest import require_runtime
 from hrc_cpp import profiles
 from hrc_cpp._core import robot, runtime
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from safety_check import Limits, check_log, peak_wrist_speed
 from test_runtime import station_model
-
-require_runtime()
 
 
 def test_fast_reach_peaks_over_2_mps_and_v_h_bounds_every_profile():

@@ -9,6 +9,11 @@ import argparse
 import sys
 from pathlib import Path
 
+import lcm
+
+from hrc_cpp import InputError
+from hrc_cpp.bridges.openpose import Calibration, OpenPoseBridge
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
@@ -39,11 +44,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_openpose(args: argparse.Namespace) -> int:
-    import lcm
-
-    from hrc_cpp import InputError
-    from hrc_cpp.bridges.openpose import Calibration, OpenPoseBridge
-
     cal = Calibration.load(args.calibration) if args.calibration else Calibration.identity()
     try:
         lc = lcm.LCM(args.lcm_url)

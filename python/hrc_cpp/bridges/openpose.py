@@ -28,6 +28,7 @@ import tomllib
 
 from hrc_cpp import InputError
 from hrc_cpp.io import COCO18_JOINTS
+from hrc_cpp.msg import skeleton_t
 
 CHANNEL = "HRC_SKELETON"
 NUM_JOINTS = len(COCO18_JOINTS)  # 18
@@ -257,8 +258,6 @@ def frame_number(path: Path) -> int | None:
 
 def skeleton_message(frame: Frame, utime: int, person_id: int = 0):
     """skeleton_t of a frame at ``utime`` [us]."""
-    from hrc_cpp.msg import skeleton_t
-
     m = skeleton_t()
     m.utime, m.frame, m.person_id = int(utime), int(frame.number), int(person_id)
     m.num_joints = NUM_JOINTS

@@ -6,6 +6,10 @@ import argparse
 import logging
 from pathlib import Path
 
+from hrc_cpp.experiment import report
+from hrc_cpp.experiment.protocol import Protocol
+from hrc_cpp.experiment.runner import run_study
+
 logger = logging.getLogger(__name__)
 
 
@@ -48,10 +52,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_study(args: argparse.Namespace) -> int:
-    from hrc_cpp.experiment import report
-    from hrc_cpp.experiment.protocol import Protocol
-    from hrc_cpp.experiment.runner import run_study
-
     protocol = Protocol(
         seed=args.seed,
         tasks_per_phase=args.tasks_per_phase,

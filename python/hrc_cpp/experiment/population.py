@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hrc_cpp import InputError
+from hrc_cpp._core import sim
 
 #: Temperaments and their shares of the population.
 TEMPERAMENTS = {"skilled": 0.3, "average": 0.5, "slow": 0.2}
@@ -83,8 +84,6 @@ class Subject:
 
 
 def _shipped() -> dict[str, dict[str, float]]:
-    from hrc_cpp._core import sim
-
     return {name: dict(p.to_map()) for name, p in sim.profiles().items()}
 
 

@@ -15,7 +15,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from threadpoolctl import threadpool_limits
+
 from hrc_cpp import InputError, ModelError, config, study
+from hrc_cpp._core import runtime
 from hrc_cpp.experiment.population import Subject
 
 #: Study phases and the runtime mode each runs in.
@@ -128,8 +131,6 @@ def run_task(
 ) -> TaskRow:
     """One task of one subject on the embedded C++ runtime (as study.run_task does, plus
     the learning modes' settings); ``mode`` overrides the phase's."""
-    from hrc_cpp._core import runtime
-
     phase_index = [p for p, _ in PHASES].index(phase)
     task_index = phase_index * protocol.tasks_per_phase + task
     rc = runtime.RunConfig()
@@ -183,8 +184,6 @@ def run_subject(
     model, the learning journal, the operator logs if kept). ``on_task`` is called after
     each task. A subject whose demonstrations give no valid cell model (ModelError from
     the fit) is excluded after its operator tasks, as a real study would re-record it."""
-    from threadpoolctl import threadpool_limits
-
     sdir = Path(out_dir) / "subjects" / subject.name
     sdir.mkdir(parents=True, exist_ok=True)
     (sdir / "learning.journal").unlink(missing_ok=True)  # a rerun starts untaught

@@ -54,6 +54,7 @@ FIGURES = {
 
 
 def _pyplot() -> Any:
+    # Lazy: matplotlib takes a second to load; `hrc` imports this module for every command.
     import matplotlib
 
     matplotlib.use("Agg", force=True)

@@ -12,6 +12,7 @@ import multiprocessing as mp
 import os
 import queue
 import threading
+import time
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -102,6 +103,7 @@ def _run_dask(
     scheduler: str,
     bar: tqdm,
 ) -> list[SubjectResult]:
+    # Lazy: Dask is the optional `cluster` extra, and takes a second to load.
     from dask.distributed import Client, as_completed
 
     per_subject = protocol.tasks_per_phase * len(PHASES)
@@ -131,8 +133,6 @@ def run_study(
     address, e.g. ``tcp://127.0.0.1:8786``) runs them on that cluster instead. The output
     is byte-identical however they were spread.
     """
-    import time
-
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise InputError(f"--jobs must be an integer >= 1, got {jobs!r}")
     t0 = time.perf_counter()

@@ -46,6 +46,7 @@ def group_by_achievement(before_means: Sequence[float], seed: int) -> list[str]:
         )
     if np.unique(x).size < 2:
         return ["high"] * x.size
+    # Lazy: scikit-learn takes seconds to load; `hrc` imports this module for every command.
     from sklearn.cluster import KMeans
 
     km = KMeans(n_clusters=2, n_init=KMEANS_N_INIT, random_state=seed).fit(x.reshape(-1, 1))
@@ -84,6 +85,7 @@ def paired_test(before: Sequence[float], after: Sequence[float]) -> PairedTest:
         return PairedTest(0, math.nan, math.nan, TEST_NAME, math.nan, math.nan)
     if not np.any(a != b):
         return PairedTest(n, float(b.mean()), float(a.mean()), TEST_NAME, 0.0, 1.0)
+    # Lazy: SciPy takes seconds to load; `hrc` imports this module for every command.
     from scipy import stats
 
     r = stats.wilcoxon(a, b, zero_method="wilcox", alternative="two-sided")

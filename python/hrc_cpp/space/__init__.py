@@ -7,6 +7,8 @@ Importing this package registers the Gymnasium environments ``hrc/ReplanCase1-v0
 ``-v0`` and ``hrc/PegInCorner-v0`` (cognitive).
 """
 
+import gymnasium
+
 from hrc_cpp.space import cognitive  # noqa: F401  (registers hrc/PegInCorner-v0)
 from hrc_cpp.space.replan import (
     CASES,
@@ -20,8 +22,6 @@ __all__ = ["CASES", "PAPER_PARAMS", "CaseResult", "run_case", "write_outputs"]
 
 
 def _register_environments() -> None:
-    import gymnasium
-
     for case in CASES:
         env_id = f"hrc/ReplanCase{case}-v0"
         if env_id not in gymnasium.registry:

@@ -11,11 +11,12 @@ import argparse
 import sys
 from pathlib import Path
 
+from hrc_cpp.space import replan
+from hrc_cpp.space.replan import PAPER_PARAMS
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``replan`` to the ``hrc`` parser."""
-    from hrc_cpp.space.replan import PAPER_PARAMS
-
     p = sub.add_parser(
         "replan",
         help="re-planning by Q-learning, paper 001 cases 1-3 (Table 1)",
@@ -55,8 +56,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_replan(args: argparse.Namespace) -> int:
-    from hrc_cpp.space import replan
-
     if args.seeds < 1:
         raise ValueError("--seeds must be >= 1")
     keys = ("alpha", "gamma", "epsilon", "epsilon_decay", "deterministic_epsilon",

@@ -18,10 +18,13 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium
+import lcm
 import numpy as np
 
 from hrc_cpp import InputError
 from hrc_cpp._core import space as _space
+from hrc_cpp.logs import ROBOT_STATE
+from hrc_cpp.msg import robot_state_t
 
 #: Variables of the full state (1), in order.
 STATE_VARIABLES: tuple[str, ...] = tuple(_space.STATE_VARIABLES)
@@ -101,6 +104,7 @@ def find_state_variables(
 ) -> Any:
     """Random-action experience near the corner (C++), then the decision-tree finder
     (a fitted hrc_cpp.space.cognitive_finder.StateVariableFinder)."""
+    # Lazy: scikit-learn takes seconds to load; `hrc` imports this module for every command.
     from hrc_cpp.space.cognitive_finder import StateVariableFinder
 
     e = _space.collect_experience(
@@ -183,11 +187,6 @@ def write_table(path: Path, runs: list[CognitiveRun]) -> None:
 def write_motion_log(path: Path, trace: dict[str, np.ndarray], every: int = 10) -> int:
     """The learned motion as robot_state_t on HRC_ROBOT_STATE (every ``every``-th control
     period: 100 Hz from the 1 kHz controller). Returns the number of messages."""
-    import lcm
-
-    from hrc_cpp.logs import ROBOT_STATE
-    from hrc_cpp.msg import robot_state_t
-
     log = lcm.EventLog(str(path), "w", overwrite=True)
     n = 0
     for i in range(0, len(trace["utime"]), every):
@@ -210,6 +209,7 @@ def write_motion_log(path: Path, trace: dict[str, np.ndarray], every: int = 10) 
 def plot_motion(path: Path, env: Any, rollout: dict[str, Any], title: str) -> None:
     """Fig. 8 counterpart: the component's outline in the corner at every learning step,
     and the wall forces, moment and contact subspace over the motion."""
+    # Lazy: matplotlib takes a second to load; `hrc` imports this module for every command.
     import matplotlib
 
     matplotlib.use("Agg")
@@ -260,6 +260,7 @@ def plot_motion(path: Path, env: Any, rollout: dict[str, Any], title: str) -> No
 
 def plot_subspaces(path: Path, transitions: np.ndarray) -> None:
     """Fig. 10 counterpart: how many learning steps moved from SSi to SSj."""
+    # Lazy: matplotlib takes a second to load; `hrc` imports this module for every command.
     import matplotlib
 
     matplotlib.use("Agg")

@@ -15,10 +15,14 @@ import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
+import lcm
 import numpy as np
 
 from hrc_cpp._core import learning, space
+from hrc_cpp.logs import ROBOT_STATE
+from hrc_cpp.msg import robot_state_t
 
 logger = logging.getLogger(__name__)
 
@@ -49,7 +53,7 @@ class CaseResult:
     """One learned case: its Table 1 row and what is needed to show the motion."""
 
     row: dict[str, object]
-    result: object = field(repr=False)  # hrc_cpp._core.space.ReplanResult
+    result: space.ReplanResult = field(repr=False)
 
 
 def _params(overrides: dict[str, float] | None):
@@ -129,7 +133,7 @@ def write_table(path: str | os.PathLike, rows: Sequence[dict[str, object]]) -> P
     return path
 
 
-def write_spread(path: str | os.PathLike, rows: Sequence[dict[str, object]]) -> Path:
+def write_spread(path: str | os.PathLike, rows: Sequence[dict[str, Any]]) -> Path:
     """Mean, standard deviation, min and max over seeds of steps, episodes, seconds."""
     path = Path(path)
     with path.open("w", newline="") as f:
@@ -148,11 +152,6 @@ def write_spread(path: str | os.PathLike, rows: Sequence[dict[str, object]]) -> 
 
 def write_motion_log(path: str | os.PathLike, execution) -> Path:
     """The executed motion as robot_state_t on HRC_ROBOT_STATE (lcm.EventLog)."""
-    import lcm
-
-    from hrc_cpp.logs import ROBOT_STATE
-    from hrc_cpp.msg import robot_state_t
-
     path = Path(path)
     series = {k: execution.series(k) for k in ("q", "qd", "tau", "y", "y_ref", "wrench")}
     log = lcm.EventLog(str(path), "w", overwrite=True)
@@ -177,6 +176,7 @@ def write_motion_log(path: str | os.PathLike, execution) -> Path:
 def plot_motion(path: str | os.PathLike, res, execution) -> Path:
     """Counterpart of paper 001 Figs 4-7: the arm along the learned motion among the
     scene's bodies (left) and the hand's x, y, theta over the motion (right, Fig. 6)."""
+    # Lazy: matplotlib takes a second to load; `hrc` imports this module for every command.
     import matplotlib
 
     matplotlib.use("Agg")
@@ -196,8 +196,8 @@ def plot_motion(path: str | os.PathLike, res, execution) -> Path:
     q = execution.series("q")
     picks = np.unique(np.linspace(0, len(q) - 1, 12).astype(int))
     for k, i in enumerate(picks):
-        pts = space.arm_points(q[i])
-        ax.plot(pts[:, 0], pts[:, 1], "-o", color=plt.cm.viridis(k / max(1, len(picks) - 1)),
+        arm = space.arm_points(q[i])
+        ax.plot(arm[:, 0], arm[:, 1], "-o", color=plt.cm.viridis(k / max(1, len(picks) - 1)),
                 lw=1.5, ms=3)  # fmt: skip
     y = execution.series("y")
     ax.plot(y[:, 0], y[:, 1], "k-", lw=1, label="hand")
@@ -227,7 +227,7 @@ def plot_motion(path: str | os.PathLike, res, execution) -> Path:
     return path
 
 
-def write_outputs(out: str | os.PathLike, case_result: CaseResult, stem: str) -> dict[str, Path]:
+def write_outputs(out: str | os.PathLike, case_result: CaseResult, stem: str) -> dict[str, Any]:
     """Execute the learned motion on the Bullet arm; write ``stem``.lcmlog and ``stem``.png."""
     out = Path(out)
     res = case_result.result

@@ -17,10 +17,12 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium
+import lcm
 import numpy as np
 
 from hrc_cpp import InputError
 from hrc_cpp._core import space as _space
+from hrc_cpp.msg import robot_state_t
 
 PHASES = ("reach", "berthed", "carry", "insert", "latched")
 CHANNELS = {"right": "HRC_SPACE_RIGHT_ARM", "left": "HRC_SPACE_LEFT_ARM"}
@@ -52,10 +54,6 @@ def write_csv(path: Path, s: dict[str, np.ndarray]) -> None:
 def write_lcm(path: Path, s: dict[str, np.ndarray]) -> int:
     """Both arms as robot_state_t (y: tool pose in the world frame; wrench: the member's
     contact wrench on the left arm). Returns the number of messages."""
-    import lcm
-
-    from hrc_cpp.msg import robot_state_t
-
     log = lcm.EventLog(str(path), "w", overwrite=True)
     n = 0
     for i in range(len(s["t"])):
@@ -84,6 +82,7 @@ def write_lcm(path: Path, s: dict[str, np.ndarray]) -> int:
 
 def plot(path: Path, r: dict[str, Any]) -> None:
     """Top view of the assembly at its phase changes, and the base's reaction."""
+    # Lazy: matplotlib takes a second to load; `hrc` imports this module for every command.
     import matplotlib
 
     matplotlib.use("Agg")
@@ -116,8 +115,8 @@ def plot(path: Path, r: dict[str, Any]) -> None:
                 ang += q[i]
                 p = p + links[i] * np.array([np.cos(ang), np.sin(ang)])
                 pts.append(p)
-            pts = np.array(pts)
-            ax.plot(pts[:, 0], pts[:, 1], "-o", color=c, ms=2, lw=1.5)
+            xy = np.array(pts)
+            ax.plot(xy[:, 0], xy[:, 1], "-o", color=c, ms=2, lw=1.5)
         mx, my, myaw = s["member"][k]
         hl, hw = r["member_half_extents"]
         u, n = np.array([np.cos(myaw), np.sin(myaw)]), np.array([-np.sin(myaw), np.cos(myaw)])

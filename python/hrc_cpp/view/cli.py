@@ -7,6 +7,9 @@ import sys
 import time
 from pathlib import Path
 
+from hrc_cpp import InputError
+from hrc_cpp.model import CellModel
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
@@ -35,8 +38,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _size(text: str) -> tuple[int, int]:
-    from hrc_cpp import InputError
-
     try:
         w, h = (int(v) for v in text.lower().split("x"))
     except ValueError:
@@ -45,8 +46,8 @@ def _size(text: str) -> tuple[int, int]:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
-    from hrc_cpp import InputError
-    from hrc_cpp.model import CellModel
+    # Lazy: meshcat and matplotlib take a second to load; `hrc` imports this module for every
+    # command.
     from hrc_cpp.view import CellScene, Viewer, replay, screenshot
     from hrc_cpp.view.live import LiveView
 

@@ -12,6 +12,7 @@ import io as _io
 from collections.abc import Iterable, Sequence
 
 import numpy as np
+import numpy.typing as npt
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
@@ -238,7 +239,7 @@ class CellScene:
 
     # -- state ---------------------------------------------------------------------
 
-    def link_poses(self, q: Sequence[float]) -> list[np.ndarray]:
+    def link_poses(self, q: npt.ArrayLike) -> list[np.ndarray]:
         """Pose of each link box [m] from the arm's forward kinematics (paper 001 §V.B)."""
         p = np.asarray(_robot.joint_points(self.arm, np.asarray(q, dtype=float)))
         out = []
@@ -247,7 +248,7 @@ class CellScene:
             out.append(_yaw_pose((p[i] + p[i + 1]) / 2, float(np.arctan2(d[1], d[0]))))
         return out
 
-    def show_robot(self, target, q: Sequence[float], task: int, holding: bool) -> None:
+    def show_robot(self, target, q: npt.ArrayLike, task: int, holding: bool) -> None:
         """Arm links at q [rad], the task's label, the held object at the tool."""
         poses = self.link_poses(q)
         for i, m in enumerate(poses):

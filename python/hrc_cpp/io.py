@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hrc_cpp import InputError, lcmlog, logs
+from hrc_cpp import InputError
 
 __all__ = [
     "COCO18_JOINTS",
@@ -606,6 +606,9 @@ def read_lcm_log(
     Trajectory
         Times are the messages' ``utime`` in seconds.
     """
+    # Lazy: the log reader and its lcm types would add ~25 ms to every `import hrc_cpp`.
+    from hrc_cpp import lcmlog, logs
+
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such LCM log file")

@@ -158,6 +158,9 @@ void init_robot(py::module_ m) {
       .def_readwrite("settle_s", &ExecutorParams::settle_s, "[s]")
       .def_readwrite("arrive_tol_m", &ExecutorParams::arrive_tol_m, "[m]")
       .def_readwrite("arrive_timeout_s", &ExecutorParams::arrive_timeout_s, "[s]")
+      .def_readwrite("stop_distance_m", &ExecutorParams::stop_distance_m, "[m]")
+      .def_readwrite("max_replans", &ExecutorParams::max_replans, "per motion")
+      .def_readwrite("detour_speed_mps", &ExecutorParams::detour_speed_mps, "[m/s]")
       .def_readwrite("safety", &ExecutorParams::safety)
       .def("validate", &ExecutorParams::validate)
       .def("__repr__", &ExecutorParams::to_string);
@@ -214,7 +217,10 @@ void init_robot(py::module_ m) {
       .def_readonly("status", &TaskProgress::status)
       .def_readonly("message", &TaskProgress::message)
       .def_readonly("started_s", &TaskProgress::started_s)
-      .def_readonly("elapsed_s", &TaskProgress::elapsed_s);
+      .def_readonly("elapsed_s", &TaskProgress::elapsed_s)
+      .def_readonly("replans", &TaskProgress::replans)
+      .def_readonly("replan_episodes", &TaskProgress::replan_episodes)
+      .def_readonly("replan_seconds", &TaskProgress::replan_seconds, "wall clock [s]");
 
   py::class_<Delivery>(m, "Delivery", "An object picked from or placed at a station.")
       .def_readonly("utime", &Delivery::utime, "[us]")
@@ -255,13 +261,18 @@ void init_robot(py::module_ m) {
         [] {
           const CellLayout cell;
           Eigen::Matrix<double, kNumStations, 3, Eigen::RowMajor> stations;
-          for (int s = 0; s < kNumStations; ++s) stations.row(s) = cell.station[s].transpose();
-          return py::typing::Dict<py::str, py::object>(py::dict(
-              py::arg("stations") = stations, py::arg("robot_base") = cell.robot_base,
-              py::arg("table_height") = cell.table_height));
+          py::tuple names(kNumStations);
+          for (int s = 0; s < kNumStations; ++s) {
+            stations.row(s) = cell.station[s].transpose();
+            names[s] = station_name(static_cast<Station>(s));
+          }
+          return py::typing::Dict<py::str, py::object>(
+              py::dict(py::arg("names") = names, py::arg("stations") = stations,
+                       py::arg("robot_base") = cell.robot_base,
+                       py::arg("table_height") = cell.table_height));
         },
-        "The default hrc::CellLayout: stations (5, 3) (WS1, WS2, WS3, WS4, Storage), "
-        "robot_base (3,) [m], table_height [m].");
+        "The default hrc::CellLayout: names (WS1, WS2, WS3, WS4, Storage), stations (5, 3) "
+        "in that order, robot_base (3,) [m], table_height [m].");
   m.def("home_pose", &home_pose, py::arg("arm"));
   m.def("home_joint_angles", &home_joint_angles, py::arg("arm"));
   m.def("minimum_jerk", &minimum_jerk, py::arg("phase"), "(s, ds/dτ) of the minimum-jerk profile.");
@@ -281,6 +292,12 @@ void init_robot(py::module_ m) {
            },
            py::arg("center"), py::arg("half_extents"), py::arg("yaw") = 0.0,
            "Static box [m]; returns its wall index.")
+      .def("walls_touched",
+           [](const ScaraWorld& w, const DoubleArray& q, double margin) {
+             return w.walls_touched(as_vector3(q, "q"), margin);
+           },
+           py::arg("q"), py::arg("margin") = 0.0,
+           "Indices of the walls the arm's links at q [rad], grown by margin [m], touch.")
       .def("add_box",
            [](ScaraWorld& w, ObjectKind kind, const DoubleArray& center, const DoubleArray& half_extents,
               double mass, double yaw) {
@@ -416,6 +433,13 @@ void init_robot(py::module_ m) {
            },
            py::arg("callback"), "callback(Delivery) for every pick and place; None clears it.")
       .def("state", &RobotTaskExecutor::state)
+      .def_property_readonly(
+          "detour",
+          [](const RobotTaskExecutor& e) {
+            std::vector<Eigen::Vector3d> d = e.detour();
+            return d;
+          },
+          "Waypoints (x, y, α) of the detour the current motion follows (empty: none).")
       .def("place_slots",
            [](const RobotTaskExecutor& e, int station, ObjectKind kind) {
              return e.place_slots(station_from_int(station), kind);

@@ -5,10 +5,16 @@
 #include <pybind11/stl.h>
 
 #include <optional>
+#include <sstream>
 #include <string>
+#include <type_traits>
+#include <utility>
+#include <variant>
 
-#include "model/cell_model.h"
+#include "model/bundle.h"
+#include "runs/process_run.h"
 #include "runs/run.h"
+#include "runs/run_fields.h"
 
 namespace py = pybind11;
 
@@ -35,29 +41,67 @@ void init_runtime(py::module_ m) {
                ", rejected=" + std::to_string(s.rejected) + ")";
       });
 
-  py::class_<RunConfig>(m, "RunConfig", "What one run of the cell does (cpp/runs/run.h).")
-      .def(py::init<>())
-      .def_readwrite("profile", &RunConfig::profile,
-                     "sim.parse_profile key/values: base, name, field overrides")
-      .def_readwrite("seed", &RunConfig::seed)
-      .def_readwrite("task_index", &RunConfig::task_index)
-      .def_readwrite("mode", &RunConfig::mode,
-                     "'operator', 'rule_based', 'training' or 'after_learning'")
-      .def_readwrite("learning_path", &RunConfig::learning_path,
-                     "teaching journal of the learning modes")
-      .def_readwrite("reteach", &RunConfig::reteach, "after_learning keeps learning")
-      .def_readwrite("ask_margin", &RunConfig::ask_margin,
-                     "after_learning asks when Q* margins are below it; 0 never")
-      .def_readwrite("lcm_url", &RunConfig::lcm_url)
-      .def_readwrite("duration_s", &RunConfig::duration_s, "task time limit [s]")
-      .def_readwrite("stop_when_finished", &RunConfig::stop_when_finished)
-      .def_readwrite("model_dir", &RunConfig::model_dir)
-      .def_readwrite("log_path", &RunConfig::log_path)
-      .def_readwrite("tick_us", &RunConfig::tick_us, "lockstep tick [us]")
-      .def_readwrite("control_rate_hz", &RunConfig::control_rate_hz)
-      .def_readwrite("robot_state_rate_hz", &RunConfig::robot_state_rate_hz)
-      .def_readwrite("skeleton_rate_hz", &RunConfig::skeleton_rate_hz)
-      .def_readwrite("decision_period_s", &RunConfig::decision_period_s)
+  py::class_<RunConfig> run_config(m, "RunConfig",
+                                   "What one run of the cell does (cpp/runs/run.h).");
+  run_config.def(py::init<>());
+  // One property per entry of the field table (runs/run_fields.h), which hrc_runtime's
+  // flags and the TOML keys of `hrc run` come from too.
+  for (const auto& f : run_config_fields()) {
+    std::visit(
+        [&](auto member) {
+          using T = std::decay_t<decltype(std::declval<RunConfig&>().*member)>;
+          if constexpr (std::is_same_v<T, selection::Mode>) {
+            // The run's selection.Mode, read as its name (selection.RUN_MODES); set by
+            // name or Mode.
+            run_config.def_property(
+                f.name,
+                py::cpp_function(
+                    [member](const RunConfig& c) { return selection::mode_name(c.*member); }),
+                py::cpp_function(
+                    [member](RunConfig& c, const py::object& mode) {
+                      c.*member = py::isinstance<py::str>(mode)
+                                      ? selection::mode_from_name(mode.cast<std::string>())
+                                      : mode.cast<selection::Mode>();
+                    },
+                    py::is_method(run_config)),
+                f.doc);
+          } else {
+            run_config.def_property(
+                f.name, py::cpp_function([member](const RunConfig& c) { return c.*member; }),
+                py::cpp_function([member](RunConfig& c, const T& v) { c.*member = v; },
+                                 py::is_method(run_config)),
+                f.doc);
+          }
+        },
+        f.member);
+  }
+  run_config
+      .def_static(
+          "fields",
+          [] {
+            py::dict out;
+            const RunConfig defaults;
+            for (const auto& f : run_config_fields()) {
+              py::dict d;
+              d["type"] = f.type();
+              d["flag"] = f.flag;
+              d["doc"] = f.doc;
+              std::visit(
+                  [&](auto member) {
+                    using T = std::decay_t<decltype(defaults.*member)>;
+                    if constexpr (std::is_same_v<T, selection::Mode>) {
+                      d["default"] = selection::mode_name(defaults.*member);
+                    } else {
+                      d["default"] = py::cast(defaults.*member);
+                    }
+                  },
+                  f.member);
+              out[f.name] = d;
+            }
+            return out;
+          },
+          "Every field: name -> {type ('str', 'bool', 'int', 'float', 'map'), flag (its "
+          "hrc_runtime option), doc, default}, in cpp/runs/run.h's order.")
       .def("validate", &RunConfig::validate)
       .def("__repr__", &RunConfig::to_string);
 
@@ -67,7 +111,14 @@ void init_runtime(py::module_ m) {
       .def_readonly("recognized", &AccessAccuracy::recognized)
       .def_readonly("accesses", &AccessAccuracy::accesses)
       .def_readonly("false_accesses", &AccessAccuracy::false_accesses)
-      .def_property_readonly("rate", &AccessAccuracy::rate);
+      .def_property_readonly("rate", &AccessAccuracy::rate)
+      .def("__repr__", [](const AccessAccuracy& a) {
+        std::ostringstream os;
+        os << "AccessAccuracy(rate=" << a.rate() << ", recognized=" << a.recognized
+           << ", visits=" << a.visits << ", accesses=" << a.accesses
+           << ", false_accesses=" << a.false_accesses << ")";
+        return os.str();
+      });
 
   py::class_<RecognizerCounts>(m, "RecognizerCounts", "Skeleton frames by what became of them.")
       .def_readonly("frames", &RecognizerCounts::frames)
@@ -75,10 +126,18 @@ void init_runtime(py::module_ m) {
       .def_readonly("backwards_time", &RecognizerCounts::backwards_time)
       .def_readonly("future_time", &RecognizerCounts::future_time)
       .def_readonly("malformed", &RecognizerCounts::malformed)
-      .def_readonly("events", &RecognizerCounts::events);
+      .def_readonly("events", &RecognizerCounts::events)
+      .def("__repr__", [](const RecognizerCounts& c) {
+        std::ostringstream os;
+        os << "RecognizerCounts(frames=" << c.frames << ", nan_wrist=" << c.nan_wrist
+           << ", backwards_time=" << c.backwards_time << ", future_time=" << c.future_time
+           << ", malformed=" << c.malformed << ", events=" << c.events << ")";
+        return os.str();
+      });
 
   py::class_<TaskSummary>(m, "TaskSummary", "What one task of a run produced.")
-      .def_readonly("mode", &TaskSummary::mode)
+      .def_property_readonly("mode",
+                             [](const TaskSummary& s) { return selection::mode_name(s.mode); })
       .def_readonly("seed", &TaskSummary::seed)
       .def_readonly("sim_duration_s", &TaskSummary::sim_duration_s)
       .def_readonly("wall_s", &TaskSummary::wall_s)
@@ -117,6 +176,8 @@ void init_runtime(py::module_ m) {
       .def_readonly("decode_errors", &TaskSummary::decode_errors)
       .def_readonly("rejected", &TaskSummary::rejected)
       .def_readonly("logged_events", &TaskSummary::logged_events)
+      .def("to_json", &summary_json,
+           "The summary as the JSON hrc_runtime --summary writes (the field names, once).")
       .def("__repr__", &TaskSummary::to_string);
 
   py::class_<EmbeddedRun>(m, "EmbeddedRun",
@@ -136,15 +197,28 @@ void init_runtime(py::module_ m) {
                                if (!s.station) return std::nullopt;
                                return std::string(station_name(*s.station));
                              })
-      .def_readonly("weight", &SktModel::weight);
+      .def_readonly("weight", &SktModel::weight)
+      .def("__repr__", [](const SktModel& s) {
+        // The mean and the standard deviations [m]; the covariance itself is an attribute.
+        const Eigen::Vector3d sd = s.covariance.diagonal().cwiseMax(0.0).cwiseSqrt();
+        std::ostringstream os;
+        os.precision(3);
+        os << std::fixed << "SktModel(station="
+           << (s.station ? "'" + std::string(station_name(*s.station)) + "'" : "None")
+           << ", mean=[" << s.mean.x() << ", " << s.mean.y() << ", " << s.mean.z()
+           << "] m, sd=[" << sd.x() << ", " << sd.y() << ", " << sd.z()
+           << "] m, access_radius=" << s.access_radius << ", weight=" << s.weight << ")";
+        return os.str();
+      });
 
   py::class_<CellModel>(m, "CellModel", "cell_model.json as the C++ runtime reads it.")
       .def_readonly("schema_version", &CellModel::schema_version)
       .def_readonly("hrc_version", &CellModel::hrc_version)
       .def_readonly("skts", &CellModel::skts)
-      .def_readonly("hysteresis", &CellModel::hysteresis)
-      .def_readonly("min_dwell_s", &CellModel::min_dwell_s)
-      .def_readonly("max_gap_s", &CellModel::max_gap_s)
+      .def_property_readonly("hysteresis", [](const CellModel& c) { return c.tracker.hysteresis; })
+      .def_property_readonly("min_dwell_s",
+                             [](const CellModel& c) { return c.tracker.min_dwell_s; })
+      .def_property_readonly("max_gap_s", [](const CellModel& c) { return c.tracker.max_gap_s; })
       .def_readonly("work_time_edges", &CellModel::work_time_edges)
       .def_readonly("markov_num_classes", &CellModel::markov_num_classes)
       .def_readonly("markov_smoothing", &CellModel::markov_smoothing)
@@ -154,10 +228,23 @@ void init_runtime(py::module_ m) {
            py::arg("next"))
       .def("__repr__", &CellModel::to_string);
 
-  m.attr("CELL_MODEL_SCHEMA_VERSION") = kCellModelSchemaVersion;
+  m.attr("CELL_MODEL_SCHEMA_VERSION") = kSchemaVersion;
+  // The bus's channel names (cpp/bus/bus.h), the one list Python reads them from.
+  m.attr("CHANNEL_SKELETON") = kChannelSkeleton;
+  m.attr("CHANNEL_ACCESS") = kChannelAccess;
+  m.attr("CHANNEL_TASK_ESTIMATE") = kChannelTaskEstimate;
+  m.attr("CHANNEL_DECISION") = kChannelDecision;
+  m.attr("CHANNEL_ROBOT_CMD") = kChannelRobotCmd;
+  m.attr("CHANNEL_ROBOT_STATE") = kChannelRobotState;
+  m.attr("CHANNEL_CELL") = kChannelCell;
+  m.attr("CHANNEL_FEEDBACK") = kChannelFeedback;
+  m.attr("CHANNEL_SIM_CLOCK") = kChannelSimClock;
+  m.attr("CHANNEL_SIM_ACK") = kChannelSimAck;
   m.def("load_cell_model", &load_cell_model, py::arg("dir"),
         "Read DIR/cell_model.json; ModelError names a bad field.");
   m.def("parse_cell_model", &parse_cell_model, py::arg("json_text"));
+  m.def("summary_json", &summary_json, py::arg("summary"),
+        "TaskSummary -> the JSON text hrc_runtime --summary writes.");
   m.def("component_names", &component_names, "Components hrc_runtime --component accepts.");
   m.def(
       "access_accuracy",

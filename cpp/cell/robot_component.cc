@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <cmath>
 
+#include "common/skeleton.h"
+#include "space/detour.h"
+
 namespace hrc::cell {
 namespace {
 
@@ -46,6 +49,8 @@ RobotComponent::RobotComponent(const RobotParams& params, std::string name)
   controller_->set_reference(world_->y());
   executor_ = std::make_unique<robot::RobotTaskExecutor>(*world_, *controller_, params_.executor,
                                                          params_.layout);
+  // A blocked motion re-plans around what blocks it (paper 001 §IV) before it fails.
+  executor_->set_detour_planner(space::detour_planner());
   dt_us_ = static_cast<int64_t>(std::llround(1e6 * params_.controller.dt()));
   state_period_us_ = static_cast<int64_t>(std::llround(1e6 / params_.state_rate_hz));
 }
@@ -117,7 +122,7 @@ std::optional<std::pair<std::string, int64_t>> RobotComponent::silent_since() co
 
 void RobotComponent::on_skeleton(const hrc::skeleton_t& s) {
   // paper 000 §III.A: joint 4 is the wrist the worker reaches with, joint 3 its elbow.
-  constexpr int kElbow = 3, kWrist = 4;
+  constexpr int kElbow = kRightElbowIndex, kWrist = kRightWristIndex;
   if (s.person_id != 0 || s.num_joints <= kWrist || s.position.size() <= kWrist ||
       s.confidence.size() <= kWrist) {
     return;
@@ -193,6 +198,7 @@ void RobotComponent::after_executor() {
   const bool busy = executor_->busy();
   if (was_busy_ && !busy) {
     const robot::TaskProgress& p = executor_->progress();
+    replans_ += p.replans;
     if (p.status == robot::ExecStatus::kDone) {
       ++tasks_done_;
     } else if (p.status == robot::ExecStatus::kFailed) {

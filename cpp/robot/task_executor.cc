@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <exception>
 #include <sstream>
 
 #include "common/error.h"
@@ -45,6 +46,11 @@ void ExecutorParams::validate() const {
   require(std::isfinite(settle_s) && settle_s >= 0.0, "ExecutorParams.settle_s must be >= 0 s");
   require(positive(arrive_tol_m), "ExecutorParams.arrive_tol_m must be > 0 m");
   require(positive(arrive_timeout_s), "ExecutorParams.arrive_timeout_s must be > 0 s");
+  require(std::isfinite(stop_distance_m) && stop_distance_m >= 0.0 && stop_distance_m <= 0.05,
+          "ExecutorParams.stop_distance_m must be in [0, 0.05] m");
+  require(max_replans >= 0, "ExecutorParams.max_replans must be >= 0");
+  require(positive(detour_speed_mps) && detour_speed_mps <= 2.0,
+          "ExecutorParams.detour_speed_mps must be in (0, 2] m/s");
   safety.validate();
 }
 
@@ -53,6 +59,8 @@ std::string ExecutorParams::to_string() const {
   os << "ExecutorParams(cruise_speed_mps=" << cruise_speed_mps << ", min_motion_s=" << min_motion_s
      << ", stroke_s=" << stroke_s << ", lift_m=" << lift_m << ", settle_s=" << settle_s
      << ", arrive_tol_m=" << arrive_tol_m << ", arrive_timeout_s=" << arrive_timeout_s
+     << ", stop_distance_m=" << stop_distance_m << ", max_replans=" << max_replans
+     << ", detour_speed_mps=" << detour_speed_mps
      << ", safety=" << safety.to_string() << ")";
   return os.str();
 }
@@ -107,10 +115,33 @@ std::vector<Eigen::Vector2d> RobotTaskExecutor::place_slots(Station s, ObjectKin
   const Eigen::Vector2d to_robot = (world_.params().base_position.head<2>() - c).normalized();
   const Eigen::Vector2d side(-to_robot.y(), to_robot.x());
   for (const Eigen::Vector2d& o : {Eigen::Vector2d(0.0, 0.0), Eigen::Vector2d(0.0, 0.11),
-                                   Eigen::Vector2d(0.0, -0.11), Eigen::Vector2d(0.10, 0.0)}) {
+                                   Eigen::Vector2d(0.0, -0.11), Eigen::Vector2d(0.11, 0.0)}) {
     slots.push_back(c + o(0) * to_robot + o(1) * side);
   }
   return slots;
+}
+
+Eigen::Vector3d RobotTaskExecutor::square_place_pose(const Eigen::Vector2d& xy,
+                                                     double object_yaw) const {
+  // The gripper holds the object rigidly, so the object's yaw turns with the tool angle α.
+  // Set down square to the station's slot grid, it is aligned with its neighbours, and
+  // slots 0.11 m apart leave a gap beside objects up to 0.10 m wide. Set down as it happens
+  // to be turned (15° makes a 0.10 m box 0.12 m wide), it is lowered into its neighbour,
+  // and through the grasp that contact kicks the light last link.
+  const Eigen::Vector3d natural = pose_over(xy);
+  const Station s = place_station_;
+  const Eigen::Vector2d c = cell_.position(s).head<2>();
+  const Eigen::Vector2d to_robot = world_.params().base_position.head<2>() - c;
+  const double grid_yaw = s == Station::kStorage ? 0.0 : std::atan2(to_robot.y(), to_robot.x());
+  const double yaw_there = object_yaw + natural(2) - pick_pose_(2);
+  const double turn = std::remainder(grid_yaw - yaw_there, 0.5 * M_PI);  // within ±45°
+  const Eigen::Vector3d square(xy.x(), xy.y(), natural(2) + turn);
+  try {
+    inverse_kinematics(world_.params(), square);
+  } catch (const InputError&) {
+    return natural;  // turned, the slot is out of reach: set down as it is
+  }
+  return square;
 }
 
 std::optional<Eigen::Vector2d> RobotTaskExecutor::free_slot(Station s, ObjectKind kind) const {
@@ -201,8 +232,9 @@ void RobotTaskExecutor::start(Task task) {
     finish(ExecStatus::kFailed, std::string("no free place at ") + station_name(place_station_));
     return;
   }
-  pick_pose_ = pose_over(world_.object(object_).position.head<2>());
-  place_pose_ = pose_over(*place);
+  const ObjectInfo picked = world_.object(object_);
+  pick_pose_ = pose_over(picked.position.head<2>());
+  place_pose_ = square_place_pose(*place, picked.yaw);
   begin_motion(Motion::kApproach);
 }
 
@@ -218,6 +250,10 @@ void RobotTaskExecutor::begin_motion(Motion m) {
   stroke_phase_ = 0.0;
   grasped_ = released_ = false;
   settle_left_s_ = params_.settle_s;
+  detour_.clear();
+  detour_next_ = 0;
+  motion_replans_ = 0;
+  leaving_wall_ = false;
   const Eigen::Vector3d from = controller_.y_ref();
   switch (m) {
     case Motion::kApproach:
@@ -275,6 +311,71 @@ bool RobotTaskExecutor::arrived(const Eigen::Vector3d& target) const {
          world_.qd().norm() < 0.05;
 }
 
+std::optional<ToolLoad> RobotTaskExecutor::held_load() const {
+  const int id = world_.held_object();
+  if (id < 0) return std::nullopt;
+  // The object's box in the tool frame: its centre, and the tool-frame bounding box of its
+  // footprint (it turns with the tool, so the relative yaw stays as grasped).
+  const ObjectInfo o = world_.object(id);
+  const Eigen::Vector3d y = world_.y();
+  const double c = std::cos(y.z()), s = std::sin(y.z());
+  const Eigen::Vector2d d = o.position.head<2>() - y.head<2>();
+  const double a = o.yaw - y.z(), ca = std::abs(std::cos(a)), sa = std::abs(std::sin(a));
+  ToolLoad load;
+  load.offset = {c * d.x() + s * d.y(), -s * d.x() + c * d.y(),
+                 o.position.z() - world_.params().base_position.z()};
+  load.half_extents = {ca * o.half_extents.x() + sa * o.half_extents.y(),
+                       sa * o.half_extents.x() + ca * o.half_extents.y(), o.half_extents.z()};
+  return load;
+}
+
+bool RobotTaskExecutor::near_wall() const {
+  return !world_.walls_touched(world_.q(), params_.stop_distance_m, held_load()).empty();
+}
+
+void RobotTaskExecutor::blocked(Motion m, const Eigen::Vector3d& target, const char* why) {
+  std::ostringstream os;
+  os << motion_name(m) << " blocked: " << why << ", the tool "
+     << (world_.y() - target).head<2>().norm() << " m from its target";
+  if (!planner_) return finish(ExecStatus::kFailed, os.str());
+  if (motion_replans_ >= params_.max_replans) {
+    os << "; re-planned " << motion_replans_ << "x and still blocked";
+    return finish(ExecStatus::kFailed, os.str());
+  }
+  ++motion_replans_;
+  ++progress_.replans;
+  BlockedMotion b;
+  b.motion = m;
+  b.pose = world_.y();
+  b.target = target;
+  b.load = held_load();
+  b.elbow_sign = world_.q()(1) >= 0.0 ? 1 : -1;
+  b.attempt = progress_.replans;
+  // The plan is computed within this control period: the simulated clock does not move
+  // while it runs (in the lockstep cell the other components wait for this tick, for the
+  // wall-clock time the planner's episode budget bounds), and the arm holds still where
+  // it stopped.
+  Detour d;
+  try {
+    d = planner_(world_, b);
+  } catch (const std::exception& e) {
+    os << "; re-planning failed: " << e.what();
+    return finish(ExecStatus::kFailed, os.str());
+  }
+  progress_.replan_episodes += d.episodes;
+  progress_.replan_seconds += d.seconds;
+  if (d.waypoints.empty()) {
+    os << "; re-planned (" << d.episodes << " episodes): " << d.summary;
+    return finish(ExecStatus::kFailed, os.str());
+  }
+  detour_ = d.waypoints;
+  detour_next_ = 0;
+  wait_s_ = 0.0;
+  leaving_wall_ = true;
+  // From where the arm stopped, not from the target the reference already reached.
+  controller_.set_reference(world_.y());
+}
+
 void RobotTaskExecutor::step(const Eigen::Vector3d* wrist) {
   if (wrist == nullptr) return step(nullptr, false);
   const HumanPose hand{*wrist, *wrist};
@@ -301,21 +402,45 @@ void RobotTaskExecutor::step(const HumanPose* human, bool present) {
     case Motion::kReturn: {
       const Eigen::Vector3d& target =
           m == Motion::kApproach ? pick_pose_ : m == Motion::kCarry ? place_pose_ : home_;
+      const int64_t fast_steps = world_.fast_step_count();
       controller_.step(world_, scale);
-      if (arrived(target)) {
+      // No wall near the arm when the step took the contact-free fast path; otherwise
+      // an obstacle in the way stops the motion before the arm touches it (safety first).
+      if (world_.num_walls() > 0 && world_.fast_step_count() == fast_steps) {
+        const bool near = near_wall();
+        if (near && !leaving_wall_) {
+          blocked(m, target, "an obstacle in the way");
+          break;
+        }
+        leaving_wall_ = leaving_wall_ && near;
+      }
+      if (detour_next_ < detour_.size()) {
+        // Following a detour: the next waypoint once the reference reached the last one.
+        if (!controller_.motion_active()) {
+          const Eigen::Vector3d from = controller_.y_ref(), to = detour_[detour_next_++];
+          const double length =
+              (to - from).head<2>().norm() +
+              world_.params().link_length(2) * std::abs(wrap_angle(to.z() - from.z()));
+          controller_.move_to(to, std::max(0.3, length / params_.detour_speed_mps),
+                              PathShape::kLinear);
+          // Only the first leg, from where the arm stopped, may start near the wall.
+          if (detour_next_ > 1) leaving_wall_ = false;
+        }
+      } else if (arrived(target)) {
         if (m == Motion::kReturn) {
-          finish(ExecStatus::kDone, std::string(task_name(progress_.task)) + " done");
+          std::ostringstream os;
+          os << task_name(progress_.task) << " done";
+          if (progress_.replans > 0) {
+            os << " (re-planned " << progress_.replans << "x, " << progress_.replan_episodes
+               << " episodes)";
+          }
+          finish(ExecStatus::kDone, os.str());
         } else {
           begin_motion(m == Motion::kApproach ? Motion::kGrasp : Motion::kPlace);
         }
       } else if (!controller_.motion_active() && scale > 0.0) {
         wait_s_ += dt;
-        if (wait_s_ > params_.arrive_timeout_s) {
-          std::ostringstream os;
-          os << motion_name(m) << " blocked: the tool is "
-             << (world_.y() - target).head<2>().norm() << " m from its target";
-          finish(ExecStatus::kFailed, os.str());
-        }
+        if (wait_s_ > params_.arrive_timeout_s) blocked(m, target, "the arm stopped short");
       }
       break;
     }

@@ -39,7 +39,7 @@ nlohmann::json to_json(const TaskSummary& s) {
              {"decode_errors", st.decode_errors}, {"rejected", st.rejected}, {"lost", st.lost}};
   }
   const auto& lat = s.command_latency_ms;
-  return {{"mode", s.mode},
+  return {{"mode", selection::mode_name(s.mode)},
           {"seed", s.seed},
           {"ended", s.ended},
           {"partial", s.partial},
@@ -75,6 +75,7 @@ nlohmann::json to_json(const TaskSummary& s) {
           {"future_frames", s.recognizer.future_time},
           {"decode_errors", s.decode_errors},
           {"rejected", s.rejected},
+          {"logged_events", s.logged_events},
           {"messages_lost", s.messages_lost},
           {"hub_reconnects", s.hub_reconnects},
           {"command_latency_ms",

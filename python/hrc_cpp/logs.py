@@ -34,22 +34,24 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from hrc_cpp import InputError, lcmlog, msg
+from hrc_cpp._core import runtime as _runtime
 from hrc_cpp._core import sim
+from hrc_cpp._repr import short_repr
 from hrc_cpp.model import made_public
 
 if TYPE_CHECKING:
     import pandas as pd  # lazy: pandas takes a second to load; `import hrc_cpp` stays fast
 
-# Channel names the runtime publishes on (DESIGN.md, data flow).
-SKELETON = "HRC_SKELETON"
-ACCESS = "HRC_ACCESS"
-TASK_ESTIMATE = "HRC_TASK_ESTIMATE"
-DECISION = "HRC_DECISION"
-ROBOT_CMD = "HRC_ROBOT_CMD"
-ROBOT_STATE = "HRC_ROBOT_STATE"
-FEEDBACK = "HRC_FEEDBACK"
-CELL = "HRC_CELL"
-SIM_CLOCK = "HRC_SIM_CLOCK"
+# Channel names the runtime publishes on (DESIGN.md, data flow), as cpp/bus/bus.h names them.
+SKELETON = _runtime.CHANNEL_SKELETON
+ACCESS = _runtime.CHANNEL_ACCESS
+TASK_ESTIMATE = _runtime.CHANNEL_TASK_ESTIMATE
+DECISION = _runtime.CHANNEL_DECISION
+ROBOT_CMD = _runtime.CHANNEL_ROBOT_CMD
+ROBOT_STATE = _runtime.CHANNEL_ROBOT_STATE
+FEEDBACK = _runtime.CHANNEL_FEEDBACK
+CELL = _runtime.CHANNEL_CELL
+SIM_CLOCK = _runtime.CHANNEL_SIM_CLOCK
 
 EXPORT_FORMATS = ("csv", "parquet")
 
@@ -146,6 +148,8 @@ class ChannelData:
         Events that did not decode (unknown fingerprint or malformed payload).
     """
 
+    __repr__ = short_repr
+
     name: str
     type_name: str = ""
     log_utime: list[int] = field(default_factory=list)
@@ -196,6 +200,8 @@ class ChannelData:
 @dataclass
 class Log:
     """A whole log read into memory, one ChannelData per channel in first-seen order."""
+
+    __repr__ = short_repr
 
     path: Path
     channels: dict[str, ChannelData]

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import json
 import logging
 import math
 import os
@@ -27,36 +28,22 @@ from typing import Any
 
 import numpy as np
 
-from hrc_cpp import HrcError, InputError, config, fit, io
+from hrc_cpp import HrcError, InputError, config, io
+from hrc_cpp._core import robot as _robot
 from hrc_cpp._core import runtime
-from hrc_cpp.model import CellModel, made_public, move_into_place, output_lock
+from hrc_cpp._core import selection as _selection
+from hrc_cpp._repr import short_repr
+from hrc_cpp.model import CellModel, add_file, made_public, move_into_place, output_lock
 
-# Work positions of the stations, cell frame [m] (cpp/common/cell.h CellLayout).
+# Work positions of the work stations, cell frame [m] (cpp/common/cell.h CellLayout), and
+# the height above them the wrist works at.
+_LAYOUT = _robot.cell_layout()
 STATIONS = {
-    "WS1": (-0.40, 0.20, 0.80),
-    "WS2": (0.00, -0.10, 0.80),
-    "WS3": (0.40, 0.20, 0.80),
-    "WS4": (0.30, -0.05, 0.80),
+    name: tuple(float(x) for x in pos)
+    for name, pos in zip(_LAYOUT["names"], _LAYOUT["stations"], strict=True)
+    if name != "Storage"
 }
-
-# SKT fitter settings for the simulated cell (paper 000 §III.B). The fitter's defaults suit
-# the real camera recordings (1 cm areas); the simulated worker scatters a station's visits
-# by 1-2 cm with 1 cm camera noise, and places products at WS3 / WS4 for only ~2 s of a
-# ~160 s task. So: a mean-shift bandwidth of 4 cm (stations are >= 30 cm apart), a 1.2 cm
-# floor on every SKT axis, keep areas with >= 1 % of the work time, and an access radius
-# enclosing 99 % of an SKT's Gaussian (a 90 % one splits one long WS2 dwell into dozens
-# of accesses on noise).
-SIM_SKT_FITTER: dict[str, Any] = {
-    "bandwidth_m": 0.04,
-    "min_std_m": 0.012,
-    "min_dwell_fraction": 0.01,
-    "access_probability": 0.99,
-}
-
-
-def sim_skt_fitter() -> Any:
-    """An hrc_cpp.fit.SktFitter configured by SIM_SKT_FITTER."""
-    return fit.SktFitter(**SIM_SKT_FITTER)
+WORK_HEIGHT = 0.06  # [m]
 
 
 logger = logging.getLogger(__name__)
@@ -72,6 +59,8 @@ def _say(msg: str) -> None:
 @dataclass
 class TaskResult:
     """One task of a run: where its log is and what its summary said."""
+
+    __repr__ = short_repr
 
     profile: str
     phase: str  # "demonstration" or "evaluation"
@@ -97,6 +86,8 @@ class TaskResult:
 class ProfileResult:
     """Per profile: its tasks and the model it ran with."""
 
+    __repr__ = short_repr
+
     name: str
     model_dir: Path | None
     tasks: list[TaskResult] = field(default_factory=list)
@@ -107,9 +98,66 @@ class ProfileResult:
         return float(np.mean(vals)) if vals else math.nan
 
 
-def _rate(acc: Any) -> float:
-    r = acc.rate() if callable(getattr(acc, "rate", None)) else getattr(acc, "rate", math.nan)
-    return float(r)
+#: The results.csv columns that come from a task's summary: column -> field of the C++
+#: summary JSON (cpp/runs/process_run.cc, the one place its names are written).
+SUMMARY_COLUMNS = {
+    "achievement_rate": "achievement_rate",
+    "access_accuracy": "access_accuracy",
+    "visits": "access_visits",
+    "decisions": "decisions",
+    "wrong_decisions": "wrong_decisions",
+    "feedback": "feedback",
+    "sim_duration_s": "sim_duration_s",
+    "wall_s": "wall_s",
+    "decode_errors": "decode_errors",
+    "logged_events": "logged_events",
+}
+
+
+def summary_fields(summary: Any) -> dict[str, Any]:
+    """A TaskSummary as the JSON hrc_runtime --summary writes (TaskSummary.to_json), parsed;
+    a null (no value, e.g. access accuracy without visits) is NaN."""
+
+    def value(v: Any) -> Any:
+        if v is None:
+            return math.nan
+        return {k: value(x) for k, x in v.items()} if isinstance(v, dict) else v
+
+    return value(json.loads(summary.to_json()))
+
+
+def task_run_config(
+    cfg: Any,
+    spec: Any,
+    profile_index: int,
+    task_index: int,
+    mode: str,
+    model_dir: Path | None,
+    log_path: Path,
+    sim_task_index: int | None = None,
+) -> Any:
+    """The C++ RunConfig of one task (config.STUDY_RUN_FIELDS says where each field comes
+    from; the others are the TOML's own keys, ``cfg.runtime``)."""
+    kv = spec.as_kv()
+    # The sim treats task indices >= demo_tasks as after the demonstrations (§VI.B).
+    kv.setdefault("demo_tasks", str(cfg.demonstration_tasks))
+    sim_index = task_index if sim_task_index is None else sim_task_index
+    rc = runtime.RunConfig()
+    for k, v in getattr(cfg, "runtime", {}).items():  # set by their TOML keys
+        setattr(rc, k, v)
+    rc.profile = kv
+    rc.seed = cfg.task_seed(profile_index, sim_index)
+    rc.task_index = sim_index
+    rc.mode = mode
+    rc.lcm_url = cfg.lcm_url
+    rc.duration_s = cfg.task_time_limit_s
+    rc.model_dir = str(model_dir) if model_dir is not None else ""
+    rc.log_path = str(log_path)
+    if mode in _selection.LEARNING_MODES:
+        rc.learning_path = str(cfg.journal(spec.name, log_path.parents[2]))
+        rc.reteach = cfg.reteach
+        rc.ask_margin = cfg.ask_margin
+    return rc
 
 
 def run_task(
@@ -126,27 +174,14 @@ def run_task(
     """One task on the C++ runtime (EmbeddedRun: every component on the run's LCM URL,
     simulated clock) writing its LCM log. ``task_index`` counts within the phase;
     ``sim_task_index`` (default ``task_index``) is the sim's, which seeds the task."""
-    kv = spec.as_kv()
-    # The sim treats task indices >= demo_tasks as after the demonstrations (§VI.B).
-    kv.setdefault("demo_tasks", str(cfg.demonstration_tasks))
     log_path.parent.mkdir(parents=True, exist_ok=True)
-    sim_index = task_index if sim_task_index is None else sim_task_index
-    rc = runtime.RunConfig()
-    rc.profile = kv
-    rc.seed = cfg.task_seed(profile_index, sim_index)
-    rc.task_index = sim_index
-    rc.mode = mode
-    rc.lcm_url = cfg.lcm_url
-    rc.duration_s = cfg.task_time_limit_s
-    rc.model_dir = str(model_dir) if model_dir is not None else ""
-    rc.log_path = str(log_path)
-    if mode in ("training", "after_learning"):
-        journal = cfg.journal(spec.name, log_path.parents[2])
-        journal.parent.mkdir(parents=True, exist_ok=True)
-        rc.learning_path = str(journal)
-        rc.reteach = cfg.reteach
-        rc.ask_margin = cfg.ask_margin
-    s = runtime.EmbeddedRun(rc).run()
+    rc = task_run_config(
+        cfg, spec, profile_index, task_index, mode, model_dir, log_path, sim_task_index
+    )
+    sim_index = rc.task_index
+    if rc.learning_path:
+        Path(rc.learning_path).parent.mkdir(parents=True, exist_ok=True)
+    summary = summary_fields(runtime.EmbeddedRun(rc).run())
     return TaskResult(
         profile=spec.name,
         phase=phase,
@@ -155,27 +190,30 @@ def run_task(
         sim_task_index=sim_index,
         seed=rc.seed,
         log=log_path,
-        achievement_rate=float(s.achievement_rate),
-        access_accuracy=_rate(s.access),
-        visits=int(s.access.visits),
-        decisions=int(s.decisions),
-        wrong_decisions=int(s.wrong_decisions),
-        feedback=int(s.feedback),
-        sim_duration_s=float(s.sim_duration_s),
-        wall_s=float(s.wall_s),
-        decode_errors=int(s.decode_errors),
-        logged_events=int(s.logged_events),
+        **{col: summary[key] for col, key in SUMMARY_COLUMNS.items()},
     )
 
 
 def _fit_from_logs(log_paths: Sequence[Path], model_dir: Path, quiet: bool) -> Any:
     """Fit SKTs and thresholds from the demonstration logs' skeletons (§III.B-C)."""
+    # Lazy: hrc_cpp.fit imports scikit-learn (seconds); `hrc` imports this module for every
+    # command.
+    from hrc_cpp import fit
+
     trajs = [io.read_lcm_log(p) for p in log_paths]
-    model = fit.fit_cell_model(
-        trajs, skt_fitter=sim_skt_fitter(), station_layout=STATIONS, fps=30.0, progress=not quiet
-    )
+    model = fit.fit_cell_model(trajs, station_layout=STATIONS, fps=30.0, progress=not quiet)
     model.save(model_dir)
     return model
+
+
+def _add_trajectory_picture(model: Any, log_paths: Sequence[Path], model_dir: Path) -> Path:
+    """The bundle's trajectory.png (docs/cell_model.md): the demonstrations' wrist paths and
+    the fitted SKTs, added after the bundle is saved."""
+    # Lazy: matplotlib takes a second to load; `hrc` imports this module for every command.
+    from hrc_cpp import plots
+
+    trajs = [io.read_lcm_log(p) for p in log_paths]
+    return add_file(model_dir, "trajectory.png", plots.trajectory_png(model, trajs))
 
 
 def _write_results(path: Path, results: Sequence[ProfileResult], status: str = "complete") -> Path:
@@ -316,6 +354,8 @@ def run(
                 if cfg.model_dir is None and demo_logs:
                     res.model_dir = pdir / "model"
                     model = _fit_from_logs(demo_logs, res.model_dir, quiet)
+                    if pictures:
+                        _add_trajectory_picture(model, demo_logs, res.model_dir)
                     say(
                         f"{spec.name}: cell model of {len(model.skts)} SKTs at "
                         f"{', '.join(s.station or '-' for s in model.skts)}"

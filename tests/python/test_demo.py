@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 from hrc_cpp import InputError, cli, logs, study
 from hrc_cpp._core import runtime
+from hrc_cpp.model import CellModel
 
 
 def test_access_accuracy_known_answers():
@@ -33,6 +35,17 @@ def test_access_accuracy_known_answers():
         runtime.access_accuracy([("WS9", 0.0, 1.0)], [], stations)
 
 
+def assert_trajectory_picture(png, num_skts):
+    """The bundle's trajectory.png (docs/cell_model.md) shows each SKT in its tab10 colour."""
+    from matplotlib import colormaps
+    from matplotlib.image import imread
+
+    rgb = (imread(png)[..., :3] * 255).round()
+    for k in range(num_skts):
+        want = np.array(colormaps["tab10"](k)[:3]) * 255
+        assert (np.abs(rgb - want).max(axis=-1) < 3).sum() > 50, f"SKT {k} not drawn in {png}"
+
+
 @pytest.mark.slow
 def test_hrc_run_tiny_config(tmp_path, capsys):
     """hrc run on a tiny config: one operator task, a fit, one rule-based task."""
@@ -52,6 +65,8 @@ def test_hrc_run_tiny_config(tmp_path, capsys):
     demo_log = out / "skilled" / "demonstration" / "task_00.lcmlog"
     eval_log = out / "skilled" / "evaluation" / "task_00.lcmlog"
     assert (out / "skilled" / "model" / "cell_model.json").is_file()
+    model = CellModel.load(out / "skilled" / "model")
+    assert_trajectory_picture(out / "skilled" / "model" / "trajectory.png", model.num_skts)
     assert eval_log.with_suffix(".png").is_file()
     with open(out / "results.csv") as fh:
         rows = list(csv.DictReader(fh))

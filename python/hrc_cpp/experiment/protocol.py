@@ -10,6 +10,7 @@ that journal). Each task lasts ``duration_s`` of simulated time (about 5 minutes
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -19,6 +20,7 @@ from threadpoolctl import threadpool_limits
 
 from hrc_cpp import InputError, ModelError, config, study
 from hrc_cpp._core import runtime
+from hrc_cpp._repr import short_repr
 from hrc_cpp.experiment.population import Subject
 
 #: Study phases and the runtime mode each runs in.
@@ -96,6 +98,21 @@ class Protocol:
         return config.RunConfig(profiles=(), seed=self.seed).task_seed(subject.index, task_index)
 
 
+#: The TaskRow fields that come from a task's summary, by the C++ summary JSON's names.
+SUMMARY_FIELDS = (
+    "achievement_rate",
+    "access_accuracy",
+    "feedback_should",
+    "feedback_given",
+    "revisions",
+    "wall_s",
+    "false_accesses",
+    "asks",
+    "journal_steps",
+    "cpu_s",
+)
+
+
 @dataclass
 class TaskRow:
     """One task of one subject: a row of tasks.csv (group set after grouping) plus its
@@ -145,29 +162,22 @@ def run_task(
     rc.duration_s = protocol.duration_s
     rc.model_dir = str(model_dir) if model_dir is not None else ""
     rc.log_path = str(log_path) if log_path is not None else ""
-    s = runtime.EmbeddedRun(rc).run()
+    summary = study.summary_fields(runtime.EmbeddedRun(rc).run())
     return TaskRow(
         subject=subject.name,
         phase=phase,
         task=task,
         seed=int(rc.seed),
-        achievement_rate=float(s.achievement_rate),
-        access_accuracy=study._rate(s.access),
-        feedback_should=int(s.feedback_should),
-        feedback_given=int(s.feedback_given),
-        revisions=int(s.revisions),
-        wall_s=float(s.wall_s),
         mode=rc.mode,
-        false_accesses=int(s.access.false_accesses),
-        asks=int(s.asks),
-        journal_steps=int(s.journal_steps),
-        cpu_s=float(s.cpu_s),
+        **{k: summary[k] for k in SUMMARY_FIELDS},
     )
 
 
 @dataclass
 class SubjectResult:
     """One subject's tasks, or why the subject is out of the study."""
+
+    __repr__ = short_repr
 
     name: str
     rows: list[TaskRow]
@@ -178,12 +188,15 @@ def run_subject(
     protocol: Protocol,
     subject: Subject,
     out_dir: Path,
-    on_task: Callable[[], None] | None = None,
+    on_task: Callable[[TaskRow], None] | None = None,
+    hold: Callable[[], contextlib.AbstractContextManager[None]] = contextlib.nullcontext,
 ) -> SubjectResult:
     """Every phase of one subject, in order; writes ``OUT/subjects/NAME/`` (the fitted
-    model, the learning journal, the operator logs if kept). ``on_task`` is called after
-    each task. A subject whose demonstrations give no valid cell model (ModelError from
-    the fit) is excluded after its operator tasks, as a real study would re-record it."""
+    model, the learning journal, the operator logs if kept). ``on_task`` is called with
+    each finished task's row; each task runs within ``hold()`` (a signal waits for the
+    task's end, see hrc_cpp.study). A subject whose demonstrations give no valid cell
+    model (ModelError from the fit) is excluded after its operator tasks, as a real study
+    would re-record it."""
     sdir = Path(out_dir) / "subjects" / subject.name
     sdir.mkdir(parents=True, exist_ok=True)
     (sdir / "learning.journal").unlink(missing_ok=True)  # a rerun starts untaught
@@ -202,9 +215,10 @@ def run_subject(
                 if log is not None:
                     log.parent.mkdir(parents=True, exist_ok=True)
                     logs.append(log)
-                rows.append(run_task(protocol, subject, phase, j, sdir, model_dir, log, mode))
-                if on_task is not None:
-                    on_task()
+                with hold():
+                    rows.append(run_task(protocol, subject, phase, j, sdir, model_dir, log, mode))
+                    if on_task is not None:
+                        on_task(rows[-1])
             if phase == "operator":
                 model_dir = sdir / "model"
                 try:

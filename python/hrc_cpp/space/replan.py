@@ -21,6 +21,7 @@ import lcm
 import numpy as np
 
 from hrc_cpp._core import learning, space
+from hrc_cpp._repr import short_repr
 from hrc_cpp.logs import ROBOT_STATE
 from hrc_cpp.msg import robot_state_t
 
@@ -51,6 +52,8 @@ TABLE_COLUMNS = [
 @dataclass
 class CaseResult:
     """One learned case: its Table 1 row and what is needed to show the motion."""
+
+    __repr__ = short_repr
 
     row: dict[str, object]
     result: space.ReplanResult = field(repr=False)

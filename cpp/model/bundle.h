@@ -9,11 +9,24 @@
 #include <vector>
 
 #include "common/cell.h"
+#include "skt/access_tracker.h"
 
 namespace hrc::model {
 
 /// The newest cell_model.json schema this reader understands.
-inline constexpr int kCellModelSchemaVersion = 1;
+inline constexpr int kSchemaVersion = 1;
+
+// Plausibility bounds of a cell in a room: a bundle outside them is damaged or not in
+// metres and seconds, whatever its types say. The one validator of the bundle (Python's
+// reader calls it through hrc_cpp._core.model.validate_cell_model).
+inline constexpr double kMinSktSdM = 1e-3;        ///< smallest SKT standard deviation [m]
+inline constexpr double kMaxSktSdM = 2.0;         ///< largest SKT standard deviation [m]
+inline constexpr double kMaxSktCentreM = 10.0;    ///< largest |SKT mean| [m]
+inline constexpr double kMaxAccessRadius = 10.0;  ///< Mahalanobis; 99.99 % of a 3D Gaussian is 4.4
+inline constexpr double kMaxHysteresis = 1.0;     ///< exit radius at most twice the access one
+inline constexpr double kMaxTrackerS = 3600.0;    ///< tracker times are below an hour [s]
+inline constexpr double kMaxWorkTimeS = 86400.0;  ///< a work-time class edge is below a day [s]
+inline constexpr double kProbabilityTolerance = 1e-6;  ///< |sum of a distribution - 1|
 
 /// One Spatial-Knowledge-Tag: a 3D Gaussian ellipsoid (paper 000 §III.B).
 struct SktModel {
@@ -34,12 +47,10 @@ struct WorkTimeHmm {
 
 /// The contents of cell_model.json.
 struct CellModel {
-  int schema_version = kCellModelSchemaVersion;
+  int schema_version = kSchemaVersion;
   std::string hrc_version;
   std::vector<SktModel> skts;
-  double hysteresis = 0.15;  ///< tracker.hysteresis: exit radius = (1 + h) * access [-]
-  double min_dwell_s = 0.2;  ///< tracker.min_dwell_s [s]
-  double max_gap_s = 0.5;    ///< tracker.max_gap_s [s]
+  skt::TrackerParams tracker;  ///< the "tracker" section
   /// work_time.edges[k]: ascending class edges of SKT k [s]; the first is the
   /// human-error threshold (paper 000 §III.C).
   std::vector<std::vector<double>> work_time_edges;
@@ -60,11 +71,15 @@ struct CellModel {
 };
 
 /// Reads DIR/cell_model.json. Throws ModelError naming the missing, mistyped, misshapen
-/// or out-of-range field, or a schema_version newer than kCellModelSchemaVersion; and
+/// or out-of-range field, or a schema_version newer than kSchemaVersion; and
 /// InputError if the file cannot be read.
 CellModel load_cell_model(const std::string& dir);
 
 /// Parses the text of a cell_model.json (same checks as load_cell_model).
 CellModel parse_cell_model(const std::string& json_text);
+
+/// Checks the text of a cell_model.json without keeping the model; throws as
+/// parse_cell_model does.
+void validate_cell_model(const std::string& json_text);
 
 }  // namespace hrc::model

@@ -4,7 +4,9 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <optional>
 #include <sstream>
+#include <string>
 #include <type_traits>
 #include <utility>
 #include <variant>
@@ -193,9 +195,9 @@ void init_runtime(py::module_ m) {
       .def_readonly("covariance", &SktModel::covariance)
       .def_readonly("access_radius", &SktModel::access_radius)
       .def_property_readonly("station",
-                             [](const SktModel& s) -> py::object {
-                               if (!s.station) return py::none();
-                               return py::str(station_name(*s.station));
+                             [](const SktModel& s) -> std::optional<std::string> {
+                               if (!s.station) return std::nullopt;
+                               return std::string(station_name(*s.station));
                              })
       .def_readonly("weight", &SktModel::weight)
       .def("__repr__", [](const SktModel& s) {

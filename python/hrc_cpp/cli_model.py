@@ -9,6 +9,12 @@ import os
 import sys
 import tempfile
 from pathlib import Path
+from typing import Any
+
+from hrc_cpp import InputError
+from hrc_cpp.io import Trajectory, read_any
+from hrc_cpp.model import CellModel, add_file, check_replaceable, made_public, output_lock
+from hrc_cpp.register import MAX_RESIDUAL_M, register_trajectory
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -76,7 +82,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 #: The fitter settings ``hrc fit`` exposes: name -> (estimator, option type, help).
-FITTER_OPTIONS = {
+FITTER_OPTIONS: dict[str, tuple[str, Any, str]] = {
     "work_speed_quantile": (
         "SktFitter",
         float,
@@ -116,6 +122,8 @@ class _FitterDefault:
         self.estimator, self.name = estimator, name
 
     def __str__(self) -> str:
+        # Lazy: hrc_cpp.fit imports scikit-learn (seconds); `hrc` imports this module for every
+        # command.
         from hrc_cpp import fit
 
         value = getattr(fit, self.estimator)().get_params()[self.name]
@@ -174,8 +182,6 @@ MAX_DRAWN_POINTS = 20_000
 
 
 def _thinned(tr):
-    from hrc_cpp.io import Trajectory
-
     step = -(-len(tr) // MAX_DRAWN_POINTS)
     if step <= 1:
         return tr
@@ -183,10 +189,11 @@ def _thinned(tr):
 
 
 def cmd_fit(args: argparse.Namespace) -> int:
-    from hrc_cpp.cli import progress_bar
+    from hrc_cpp.cli import progress_bar  # Lazy: hrc_cpp.cli imports this module.
+
+    # Lazy: scikit-learn and matplotlib take seconds to load; `hrc` imports this module for
+    # every command.
     from hrc_cpp.fit import SktFitter, WorkTimeFitter, fit_cell_model
-    from hrc_cpp.io import read_any
-    from hrc_cpp.model import add_file, check_replaceable, output_lock
     from hrc_cpp.plots import trajectory_png
 
     # The lock and --out are checked first: a second fit to the same --out, or an --out
@@ -256,8 +263,6 @@ def _skt_table(model, accesses: list[int] | None = None) -> str:
 
 
 def cmd_show(args: argparse.Namespace) -> int:
-    from hrc_cpp.model import CellModel
-
     model = CellModel.load(args.bundle)
     src = model.source
     print(
@@ -275,12 +280,10 @@ def cmd_show(args: argparse.Namespace) -> int:
 
 
 def cmd_worklog(args: argparse.Namespace) -> int:
-    from hrc_cpp import InputError
+    # Lazy: scikit-learn and matplotlib take seconds to load; `hrc` imports this module for
+    # every command.
     from hrc_cpp.fit import track_trajectory
-    from hrc_cpp.io import read_any
-    from hrc_cpp.model import CellModel
     from hrc_cpp.plots import png_bytes, worklog_figure
-    from hrc_cpp.register import MAX_RESIDUAL_M, register_trajectory
 
     model = CellModel.load(args.model)
     traj = read_any(args.input, fps=args.fps, units=args.units)
@@ -314,8 +317,6 @@ def cmd_worklog(args: argparse.Namespace) -> int:
 
 
 def _atomic_write(path: Path, data: bytes) -> None:
-    from hrc_cpp.model import made_public
-
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
     made_public(tmp)
     try:

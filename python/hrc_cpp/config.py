@@ -50,6 +50,7 @@ from typing import Any
 import tomllib
 
 from hrc_cpp import ModelError
+from hrc_cpp._core import runtime as _runtime
 from hrc_cpp._core import selection as _selection
 from hrc_cpp._core import sim as _sim
 
@@ -217,13 +218,8 @@ STUDY_RUN_FIELDS = {
 
 
 def run_fields() -> dict[str, dict[str, Any]]:
-    """The C++ RunConfig's fields: name -> type, flag, doc, default ({} without the
-    runtime binding in this build)."""
-    try:
-        from hrc_cpp._core import runtime
-    except ImportError:
-        return {}
-    return dict(runtime.RunConfig.fields())
+    """The C++ RunConfig's fields: name -> type, flag, doc, default."""
+    return dict(_runtime.RunConfig.fields())
 
 
 def passthrough_keys() -> tuple[str, ...]:
@@ -253,9 +249,7 @@ def _passthrough(source: str, data: dict[str, Any]) -> dict[str, Any]:
             )
         out[k] = float(v) if want == "float" else v
     if out:
-        from hrc_cpp._core import runtime
-
-        rc = runtime.RunConfig()
+        rc = _runtime.RunConfig()
         rc.mode = "operator"
         for k, v in out.items():
             setattr(rc, k, v)

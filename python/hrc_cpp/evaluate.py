@@ -21,7 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
+from hrc_cpp.fit import fit_cell_model, track_trajectory, wrist_speed
 from hrc_cpp.io import Trajectory, read_any
+from hrc_cpp.model import CellModel
 
 __all__ = [
     "DWELL_QUANTILE",
@@ -76,19 +78,15 @@ def dwell_transit_shares(
     """(dwell share, transit share) of ``traj``'s frames inside the access intervals of
     ``log``. The speed is by central differences on the frame times; ``smooth_s`` > 0
     averages it over a centred window of that length [s] first (as the fitter does)."""
-    from hrc_cpp.fit import wrist_speed
-
     speed = wrist_speed(traj, smooth_s)
     lo, hi = np.quantile(speed, [DWELL_QUANTILE, TRANSIT_QUANTILE])
     inside = access_mask(traj.t, log)
     return float(inside[speed <= lo].mean()), float(inside[speed >= hi].mean())
 
 
-def coverage(model, traj: Trajectory, smooth_s: float = 0.0) -> tuple[float, float, int]:
+def coverage(model: CellModel, traj: Trajectory, smooth_s: float = 0.0) -> tuple[float, float, int]:
     """(dwell share, transit share, accesses) of ``traj`` under ``model``'s SKTs
     (:func:`dwell_transit_shares` of its work log)."""
-    from hrc_cpp.fit import track_trajectory
-
     log = track_trajectory(model.skt_set(), model.tracker_params(), traj)
     return (*dwell_transit_shares(traj, log, smooth_s), len(log))
 
@@ -120,8 +118,6 @@ def fit_quality(data_dir: str | Path, fps: float = 30.0, **fit_kw) -> list[FitQu
     -------
     list of FitQualityRow
     """
-    from hrc_cpp.fit import fit_cell_model
-
     data_dir = Path(data_dir)
     rows = []
     for person, files in _trials(data_dir).items():

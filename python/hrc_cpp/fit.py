@@ -18,14 +18,18 @@ import logging
 import math
 import time
 from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 from sklearn.base import BaseEstimator
-from sklearn.utils.validation import check_is_fitted
+from sklearn.utils.validation import check_is_fitted, validate_data
 
 from hrc_cpp import InputError, ModelError
+from hrc_cpp._core import estimation as _est
 from hrc_cpp._core import model as _model
+from hrc_cpp._core import skt as _skt
 from hrc_cpp.io import Trajectory
+from hrc_cpp.model import DEFAULT_TRACKER, CellModel, SktParams
 
 __all__ = [
     "SktFitter",
@@ -290,7 +294,9 @@ class SktFitter(BaseEstimator):
         self.random_state = random_state
 
     def _validate(self) -> None:
-        def positive(name: str, lo: float = 0.0, hi: float = math.inf, closed: bool = False):
+        def positive(
+            name: str, lo: float = 0.0, hi: float = math.inf, closed: bool = False
+        ) -> None:
             v = getattr(self, name)
             ok = (
                 isinstance(v, (int, float, np.integer, np.floating))
@@ -335,6 +341,7 @@ class SktFitter(BaseEstimator):
         -------
         self
         """
+        # Lazy: scikit-learn and SciPy take seconds to load; `import hrc_cpp` stays fast.
         from scipy.special import gammaincinv
         from sklearn.cluster import MeanShift
         from sklearn.mixture import GaussianMixture
@@ -444,8 +451,6 @@ class SktFitter(BaseEstimator):
 
     def skt_set(self):
         """The fitted SKTs as a C++ ``hrc_cpp._core.skt.SktSet``."""
-        from hrc_cpp._core import skt as _skt
-
         check_is_fitted(self)
         return _skt.SktSet(
             [
@@ -458,9 +463,6 @@ class SktFitter(BaseEstimator):
         """Work logs of ``X`` (as in :meth:`fit`) under the fitted SKTs: one list of
         (skt, start_s, end_s) per trajectory (the C++ access tracker, ``DEFAULT_TRACKER``
         parameters unless ``tracker`` is given)."""
-        from hrc_cpp._core import skt as _skt
-        from hrc_cpp.model import DEFAULT_TRACKER
-
         cfg = {**DEFAULT_TRACKER, **(tracker or {})}
         params = _skt.TrackerParams(**{k: float(v) for k, v in cfg.items()})
         skts = self.skt_set()
@@ -522,8 +524,6 @@ def as_trajectories(X, t=None, estimator=None, reset: bool = True) -> list[Traje
     an array (N, 3) of wrist positions [m] with frame times ``t`` [s] (default
     ``DEFAULT_FPS`` frames a second). An array is checked by scikit-learn's
     ``validate_data`` against ``estimator`` (``reset``: set its ``n_features_in_``)."""
-    from sklearn.utils.validation import validate_data
-
     if isinstance(X, Trajectory):
         return [X]
     if _is_trajectories(X):
@@ -559,7 +559,7 @@ def access_score(estimator, X, y=None) -> float:
     interval" as a classifier of dwell frames against transit frames,
     ``(dwell_in + 1 - transit_in) / 2`` averaged over the trajectories, with dwell and
     transit by the wrist-speed quantiles of :mod:`hrc_cpp.evaluate`."""
-    from hrc_cpp.evaluate import dwell_transit_shares
+    from hrc_cpp.evaluate import dwell_transit_shares  # Lazy: hrc_cpp.evaluate imports this.
 
     fitter = estimator[0] if hasattr(estimator, "steps") else estimator
     trajs = as_trajectories(X)
@@ -655,6 +655,7 @@ class WorkTimeFitter(BaseEstimator):
         -------
         self
         """
+        # Lazy: hmmlearn loads scikit-learn (seconds); `import hrc_cpp` stays fast.
         from hmmlearn.hmm import GaussianHMM
 
         work_logs = _as_work_logs(X, self)
@@ -677,13 +678,13 @@ class WorkTimeFitter(BaseEstimator):
         per_skt: list[list[list[float]]] = [[] for _ in range(num_skts)]
         for log in work_logs:
             seqs: list[list[float]] = [[] for _ in range(num_skts)]
-            for skt, d in log:
-                skt, d = int(skt), float(d)
+            for skt, dur in log:
+                skt, dur = int(skt), float(dur)
                 if not (0 <= skt < num_skts):
                     raise InputError(f"work log names SKT {skt}, the model has {num_skts}")
-                if not (math.isfinite(d) and d > 0):
-                    raise InputError(f"work time must be a positive number of seconds, got {d!r}")
-                seqs[skt].append(float(d))
+                if not (math.isfinite(dur) and dur > 0):
+                    raise InputError(f"work time must be a positive number of seconds, got {dur!r}")
+                seqs[skt].append(float(dur))
             for k in range(num_skts):
                 if seqs[k]:
                     per_skt[k].append(seqs[k])
@@ -694,7 +695,8 @@ class WorkTimeFitter(BaseEstimator):
                 "check the SKTs (too small?) and the tracker parameters"
             )
         self.durations_ = [np.array([d for s in seqs for d in s]) for seqs in per_skt]
-        self.edges_, self.hmms_ = [], []
+        self.edges_: list[list[float]] = []
+        self.hmms_: list[dict[str, Any] | None] = []
         levels = np.arange(1, self.num_classes - 1) / (self.num_classes - 1)
         for k in range(num_skts):
             d = self.durations_[k] if self.durations_[k].size else pooled
@@ -738,8 +740,6 @@ def _as_work_logs(X, estimator=None) -> list[list[tuple[int, float]]]:
     """Work logs as lists of (skt, duration_s): ``X`` a sequence of them, or one array
     (N, 2) of rows (skt, duration_s) (checked by scikit-learn's ``validate_data`` against
     ``estimator``)."""
-    from sklearn.utils.validation import validate_data
-
     if isinstance(X, np.ndarray) and X.dtype != object or hasattr(X, "tocsr"):
         if estimator is not None:
             X = validate_data(estimator, X, dtype=np.float64)
@@ -760,7 +760,9 @@ def _as_work_logs(X, estimator=None) -> list[list[tuple[int, float]]]:
         ) from None
 
 
-def track_trajectory(skt_set, tracker_params, traj: Trajectory) -> list[tuple[int, float, float]]:
+def track_trajectory(
+    skt_set: _skt.SktSet, tracker_params: _skt.TrackerParams, traj: Trajectory
+) -> list[tuple[int, float, float]]:
     """Run the C++ access tracker over a trajectory.
 
     Returns
@@ -768,8 +770,6 @@ def track_trajectory(skt_set, tracker_params, traj: Trajectory) -> list[tuple[in
     list of (skt, start_s, end_s)
         The work log (paper 000 §III.B), start and end in the trajectory's time [s].
     """
-    from hrc_cpp._core import skt as _skt
-
     out = _skt.track(skt_set, tracker_params, traj.utime, traj.wrist)
     return [
         (int(k), int(s) * 1e-6, int(e) * 1e-6)
@@ -787,7 +787,7 @@ def fit_cell_model(
     station_layout: Mapping[str, Sequence[float]] | None = None,
     fps: float | None = None,
     progress: bool = True,
-):
+) -> CellModel:
     """Fit a whole cell model from demonstrations (paper 000 §III.B-C).
 
     Parameters
@@ -811,9 +811,6 @@ def fit_cell_model(
     -------
     hrc_cpp.model.CellModel
     """
-    from hrc_cpp._core import estimation as _est
-    from hrc_cpp.model import DEFAULT_TRACKER, CellModel, SktParams
-
     trajectories = list(trajectories)
     if not trajectories:
         raise InputError("fit_cell_model needs at least one trajectory")

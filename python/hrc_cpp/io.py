@@ -462,7 +462,7 @@ def _csv_rows_slow(path: Path, lineno: int, block: bytes, ncols: int) -> np.ndar
 
 
 def _csv_rows(path: Path, lineno: int, block: bytes, ncols: int) -> np.ndarray:
-    import pandas as pd
+    import pandas as pd  # lazy: pandas takes a second to load; `import hrc_cpp` stays fast
 
     try:
         rows = pd.read_csv(
@@ -590,6 +590,7 @@ def read_lcm_log(
     Trajectory
         Times are the messages' ``utime`` in seconds.
     """
+    # Lazy: the log reader and its lcm types would add ~25 ms to every `import hrc_cpp`.
     from hrc_cpp import lcmlog, logs
 
     path = Path(path)

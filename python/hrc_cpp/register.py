@@ -222,6 +222,8 @@ def register_trajectory(
     ModelError
         When the best transform's residual exceeds ``max_residual_m``.
     """
+    # Lazy: hrc_cpp.fit imports scikit-learn (seconds); `hrc` imports this module for every
+    # command.
     from hrc_cpp.fit import SktFitter
 
     if not (math.isfinite(max_residual_m) and max_residual_m > 0):

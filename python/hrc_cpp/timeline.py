@@ -18,6 +18,7 @@ from __future__ import annotations
 import os
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from matplotlib.artist import Artist
@@ -46,7 +47,7 @@ _INVENTORY = (
 # Decision lines by task number (1..4): colours that stay apart from the inventory's.
 _TASK_COLORS = {1: "#1b9e77", 2: "#d95f02", 3: "#7570b3", 4: "#e7298a"}
 _HUMAN_ERROR_COLOR = "#d62728"
-_HUMAN_ERROR_BAND = dict(color=_HUMAN_ERROR_COLOR, alpha=0.15)
+_HUMAN_ERROR_BAND: dict[str, Any] = dict(color=_HUMAN_ERROR_COLOR, alpha=0.15)
 #: Waits for a human error less than this apart are one band: the selector re-decides
 #: every few tenths of a second while the error lasts [s].
 HUMAN_ERROR_GAP_S = 2.0

@@ -6,7 +6,6 @@ import random
 from pathlib import Path
 
 import pytest
-from conftest import require_runtime
 from hrc_cpp import ModelError, config
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
@@ -269,7 +268,6 @@ def test_every_run_config_field_is_reachable_from_toml(tmp_path):
     from hrc_cpp import study
     from hrc_cpp._core import runtime
 
-    require_runtime()
     fields = runtime.RunConfig.fields()
     assert set(config.STUDY_RUN_FIELDS) <= set(fields)
     lines = [
@@ -316,7 +314,6 @@ def test_every_run_config_field_is_reachable_from_toml(tmp_path):
     ],
 )
 def test_runtime_keys_are_checked_by_type_and_by_the_cpp_validate(line, words):
-    require_runtime()
     with pytest.raises(config.ConfigError) as e:
         config.loads(f'profiles = ["skilled"]\n{line}', "r.toml")
     assert words in str(e.value) and str(e.value).startswith("r.toml: ")

@@ -325,21 +325,38 @@ def test_hrc_worklog_register(tmp_path, capsys):
 
 
 def test_hrc_fit_on_simulated_demonstration_logs_finds_every_station(tmp_path):
-    """One set of fitter defaults: ``hrc fit`` on the study's demonstration logs finds the
-    study's four stations (it used to find 3 SKTs at 2 places with camera settings)."""
-    from hrc_cpp import cli, study
+    """One set of fitter defaults: ``hrc fit`` on the study's demonstration logs (the C++
+    runtime's simulated worker) finds the study's four stations, one SKT each (it used to
+    find 3 SKTs at 2 places with camera settings)."""
+    from hrc_cpp import cli, config, study
     from hrc_cpp.model import CellModel
 
-    r = study.synthetic_demo(
-        tmp_path / "d", tasks=2, seed=1, quiet=True, worker=study.SyntheticWorker(time_scale=0.3)
+    cfg = config.loads(
+        'profiles = ["average"]\nseed = 1\n[tasks]\ndemonstration = 2\nevaluation = 1\n', "d.toml"
     )
-    assert cli.main(["fit", *map(str, r.logs), "--out", str(tmp_path / "m"), "--quiet"]) == 0
+    logs = [
+        study.run_task(
+            cfg,
+            cfg.profiles[0],
+            0,
+            "demonstration",
+            j,
+            "operator",
+            None,
+            tmp_path / "d" / f"task_{j:02d}.lcmlog",
+        ).log
+        for j in range(2)
+    ]
+    assert cli.main(["fit", *map(str, logs), "--out", str(tmp_path / "m"), "--quiet"]) == 0
     m = CellModel.load(tmp_path / "m")
-    assert m.num_skts == r.model.num_skts == 4
+    nearest = {}
     for name, pos in study.STATIONS.items():
         work = np.asarray(pos) + [0, 0, study.WORK_HEIGHT]
-        d = min(np.linalg.norm(np.asarray(s.mean) - work) for s in m.skts)
-        assert d < 0.03, (name, d)
+        d = [np.linalg.norm(np.asarray(s.mean) - work) for s in m.skts]
+        nearest[name] = int(np.argmin(d))
+        assert d[nearest[name]] < 0.03, (name, d)
+    assert len(set(nearest.values())) == 4  # one SKT per station
+    assert m.num_skts <= 5  # besides them at most the wrist's rest pose between tasks
 
 
 def test_fitter_options_name_every_setting_and_hrc_starts_without_sklearn():

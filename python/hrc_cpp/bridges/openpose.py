@@ -31,6 +31,7 @@ from hrc_cpp import InputError
 from hrc_cpp._core import runtime as _runtime
 from hrc_cpp._core import sim
 from hrc_cpp._repr import short_repr
+from hrc_cpp.msg import skeleton_t
 
 CHANNEL = _runtime.CHANNEL_SKELETON
 NUM_JOINTS = sim.NUM_JOINTS  # 18
@@ -276,8 +277,6 @@ def frame_number(path: Path) -> int | None:
 
 def skeleton_message(frame: Frame, utime: int, person_id: int = 0):
     """skeleton_t of a frame at ``utime`` [us]."""
-    from hrc_cpp.msg import skeleton_t
-
     m = skeleton_t()
     m.utime, m.frame, m.person_id = int(utime), int(frame.number), int(person_id)
     m.num_joints = NUM_JOINTS

@@ -16,7 +16,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from threadpoolctl import threadpool_limits
+
 from hrc_cpp import InputError, ModelError, config, study
+from hrc_cpp._core import runtime
 from hrc_cpp._repr import short_repr
 from hrc_cpp.experiment.population import Subject
 
@@ -145,8 +148,6 @@ def run_task(
 ) -> TaskRow:
     """One task of one subject on the embedded C++ runtime (as study.run_task does, plus
     the learning modes' settings); ``mode`` overrides the phase's."""
-    from hrc_cpp._core import runtime
-
     phase_index = [p for p, _ in PHASES].index(phase)
     task_index = phase_index * protocol.tasks_per_phase + task
     rc = runtime.RunConfig()
@@ -196,8 +197,6 @@ def run_subject(
     task's end, see hrc_cpp.study). A subject whose demonstrations give no valid cell
     model (ModelError from the fit) is excluded after its operator tasks, as a real study
     would re-record it."""
-    from threadpoolctl import threadpool_limits
-
     sdir = Path(out_dir) / "subjects" / subject.name
     sdir.mkdir(parents=True, exist_ok=True)
     (sdir / "learning.journal").unlink(missing_ok=True)  # a rerun starts untaught

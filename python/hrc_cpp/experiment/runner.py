@@ -15,6 +15,7 @@ import os
 import queue
 import signal
 import threading
+import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -145,6 +146,7 @@ def _run_dask(
     scheduler: str,
     bar: tqdm,
 ) -> list[SubjectResult]:
+    # Lazy: Dask is the optional `cluster` extra, and takes a second to load.
     from dask.distributed import Client, as_completed
 
     per_subject = protocol.tasks_per_phase * len(PHASES)
@@ -179,8 +181,6 @@ def run_study(
     so far (group empty), ``OUT/PARTIAL`` marks the study partial, and the outputs of a
     whole study (tests, subjects, report) are not written; KeyboardInterrupt is raised.
     """
-    import time
-
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise InputError(f"--jobs must be an integer >= 1, got {jobs!r}")
     t0 = time.perf_counter()

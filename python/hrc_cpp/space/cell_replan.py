@@ -103,6 +103,7 @@ def run_cell_detour(
 def plot_cell_detour(path: str | os.PathLike, run: CellDetourRun) -> Path:
     """Top view: the box, the nominal and the re-planned tool paths, each detour's
     waypoints and the arm where it stopped."""
+    # Lazy: matplotlib takes a second to load; `hrc` imports this module for every command.
     import matplotlib
 
     matplotlib.use("Agg")

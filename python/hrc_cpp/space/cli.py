@@ -13,11 +13,12 @@ import argparse
 import sys
 from pathlib import Path
 
+from hrc_cpp.space import cell_replan, replan
+from hrc_cpp.space.replan import PAPER_PARAMS
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``replan`` to the ``hrc`` parser."""
-    from hrc_cpp.space.replan import PAPER_PARAMS
-
     p = sub.add_parser(
         "replan",
         help="re-planning by Q-learning, paper 001 cases 1-3 (Table 1)",
@@ -57,8 +58,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_replan(args: argparse.Namespace) -> int:
-    from hrc_cpp.space import replan
-
     if args.seeds < 1:
         raise ValueError("--seeds must be >= 1")
     keys = ("alpha", "gamma", "epsilon", "epsilon_decay", "deterministic_epsilon",
@@ -95,8 +94,6 @@ def cmd_replan(args: argparse.Namespace) -> int:
 
 
 def _cell(args: argparse.Namespace) -> None:
-    from hrc_cpp.space import cell_replan
-
     run = cell_replan.run_cell_detour(args.seed)
     print(f"cell seed {args.seed}: {run.status}, {run.replans} re-plans, {run.episodes} "
           f"episodes, {run.replan_seconds:.3f} s re-planning (wall), task {run.elapsed_s:.2f} s "

@@ -120,9 +120,10 @@ def replay(
     scene.build(vis)
     n = int(np.floor(duration * fps)) + 1
     anim = Animation(default_framerate=fps) if animate else None
-    for i in range(n if animate else 0):
-        with anim.at_frame(vis, i) as frame:
-            state.draw(scene, frame, t0 + round(i / fps * 1e6))
+    if anim is not None:
+        for i in range(n):
+            with anim.at_frame(vis, i) as frame:
+                state.draw(scene, frame, t0 + round(i / fps * 1e6))
     state.draw(scene, vis, t0 + round(at * 1e6))
     if anim is not None:
         _compact(anim)

@@ -138,7 +138,7 @@ def test_hostile_messages_into_lockstep_processes_leave_the_clean_decisions(tmp_
             for n in names
         }
         procs.extend(followers.values())
-        injector = _inject_at_step(url, 300, stop)  # 3 s into the 20 s run
+        injector = _inject_at_step(url, 100, stop)  # 1 s into the 20 s run: time to spare
         time.sleep(1.0)  # lcm-logger subscribes once connected; the owner's handshake waits
         owner = subprocess.run(
             [exe, "--clock-owner", "--component", "none", "--expect", ",".join(names), *common],

@@ -465,7 +465,9 @@ TEST(HumanBodies, AHandStrikingAStoppedArmIsStoppedByItAndTheArmYieldsWithoutSpr
                 up ? "from under" : "from the side", v, s.peak_n, s.pressed_n, s.toward);
     // Against a link that cannot rise, hand and forearm bear their drive's push; a link
     // shoved sideways gives way (the reference follows it), so the push is less.
-    if (up) EXPECT_NEAR(s.pressed_n, hb.max_push_n, 0.1 * hb.max_push_n);
+    if (up) {
+      EXPECT_NEAR(s.pressed_n, hb.max_push_n, 0.1 * hb.max_push_n);
+    }
     EXPECT_LE(s.pressed_n, sp.hand_quasi_static_force_n * 1.05);
     // The impact: at most the limb's mass (hand and forearm) on the contact spring,
     // pushed by its drive, F = F0 + sqrt(F0² + m k v²); a kinematic hand gave kilonewtons.

@@ -166,8 +166,8 @@ void init_runtime(py::module_ m) {
       .def_readonly("robot_tasks_done", &TaskSummary::robot_tasks_done)
       .def_readonly("robot_tasks_failed", &TaskSummary::robot_tasks_failed)
       .def_readonly("max_hand_force_n", &TaskSummary::max_hand_force_n, "[N]")
-      .def_readonly("max_hand_force_moving_n", &TaskSummary::max_hand_force_moving_n,
-                    "largest hand contact while the arm was let move [N]")
+      .def_readonly("max_hand_force_approaching_n", &TaskSummary::max_hand_force_approaching_n,
+                    "largest hand contact while the arm closed on the hand [N]")
       .def_readonly("robot_tasks_refused", &TaskSummary::robot_tasks_refused)
       .def_readonly("commands_lost", &TaskSummary::commands_lost)
       .def_readonly("recognizer", &TaskSummary::recognizer)

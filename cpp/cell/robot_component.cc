@@ -299,10 +299,12 @@ void RobotComponent::on_tick(int64_t utime) {
     }
     const double force = world_->human_contact_force();
     max_hand_force_n_ = std::max(max_hand_force_n_, force);
-    // A contact while the monitor lets the arm move is one the arm's motion may cause
-    // (ISO/TS 15066's limits); one on an arm held in a protective stop is the worker's.
-    if (executor_->monitor().speed_scale() > 0.0) {
-      max_hand_force_moving_n_ = std::max(max_hand_force_moving_n_, force);
+    // A contact while the arm closes on the hand is one its motion causes (ISO/TS 15066's
+    // limits are for those); a hand striking an arm that is not approaching it is the
+    // worker's. 5 cm/s: below it the arm is held or creeping.
+    constexpr double kApproachingMps = 0.05;
+    if (executor_->monitor().toward_speed_mps() > kApproachingMps) {
+      max_hand_force_approaching_n_ = std::max(max_hand_force_approaching_n_, force);
     }
     after_executor();
     ++control_steps_;

@@ -112,8 +112,8 @@ struct TaskSummary {
   int64_t robot_tasks_done = 0;   ///< tasks the arm completed
   int64_t robot_tasks_failed = 0; ///< tasks the arm failed (not applied to the cell)
   double max_hand_force_n = 0.0;  ///< largest arm–hand contact force in Bullet [N]
-  /// ... while the monitor let the arm move (the contacts its motion may cause) [N]
-  double max_hand_force_moving_n = 0.0;
+  /// ... while the arm closed on the hand (the contacts its motion causes) [N]
+  double max_hand_force_approaching_n = 0.0;
   int64_t robot_tasks_refused = 0;  ///< finished robot tasks the cell could not apply
   int64_t commands_lost = 0;
   cell::RecognizerCounts recognizer;  ///< frames skipped by reason

@@ -3,8 +3,9 @@
 1. Lockstep round trip through LCM's Java TCP hub (tcpq://). Peer: a plain LCM client
    (PyPI ``lcm``) ping-pong through the same hub, what each lockstep tick costs without
    our socket options. Ours: ``hrc_runtime`` processes in lockstep (worker + operator,
-   robot; a clock owner), wall time per tick, each tick one owner -> followers -> owner
-   round trip. Also our tick with TCP_QUICKACK off (HRC_NO_QUICKACK=1) for reference.
+   robot; a clock owner), wall time per tick; each tick is two owner -> followers ->
+   owner round trips (PREPARE, then RUN: cpp/bus/clock.h), compared per round trip.
+   Also our tick with TCP_QUICKACK off (HRC_NO_QUICKACK=1) for reference.
 2. The embedded run: one task, every component in one process, 1 kHz Bullet control.
    Peer: pybullet stepping a 3-link SCARA arm at 1 kHz under the same Jacobian-transpose
    PD law (paper 001 §V.B eq. (2)) from a Python loop, for the same simulated time.
@@ -253,11 +254,12 @@ def main() -> None:
     finally:
         hub.kill()
         hub.wait()
-    print("lockstep tick through the LCM TCP hub [ms per round trip]")
-    print(f"  ours (hrc_runtime lockstep, NODELAY+QUICKACK): {1e3 * ours:8.2f}")
-    print(f"  ours without QUICKACK:                         {1e3 * ours_plain:8.2f}")
+    print("lockstep through the LCM TCP hub [ms per round trip; a tick is two]")
+    print(f"  ours (hrc_runtime lockstep, NODELAY+QUICKACK): {1e3 * ours / 2:8.2f}")
+    print(f"  ours without QUICKACK:                         {1e3 * ours_plain / 2:8.2f}")
     print(f"  peer (plain lcm ping-pong):                    {1e3 * peer:8.2f}")
-    print(f"  ratio peer / ours:                             {peer / ours:8.1f}x")
+    print(f"  ratio peer / ours:                             {peer / (ours / 2):8.1f}x")
+    print(f"  ours per tick:                                 {1e3 * ours:8.2f}")
 
     wall, s = ours_embedded(args.sim_s)
     moves = [(-0.40, 0.20, -2.36), (0.0, 1.0, 1.57), (0.40, 0.20, -0.79), (0.0, 0.9, 1.57)]

@@ -70,14 +70,23 @@ void no_op(const lcm_recv_buf_t*, const char*, void*) {}
 
 struct LcmBus::Sub {
   RawHandler handler;
-  std::exception_ptr* error;  ///< the bus's; set by the first handler that throws
+  LcmBus* bus;
+  static void dispatch(const lcm::ReceiveBuffer* rbuf, const std::string& channel, Sub* self) {
+    LcmBus& b = *self->bus;
+    if (b.holding_ && !b.hold_except_.count(channel)) {
+      const auto* bytes = static_cast<const uint8_t*>(rbuf->data);
+      b.held_.push_back({self, channel, {bytes, bytes + rbuf->data_size}});
+      return;
+    }
+    self->call(channel, rbuf->data, static_cast<int>(rbuf->data_size));
+  }
   // A C++ exception must not unwind through liblcm's C dispatch loop (it leaks and skips
   // its clean-up): keep it and let handle_pending rethrow it once LCM has returned.
-  static void dispatch(const lcm::ReceiveBuffer* rbuf, const std::string& channel, Sub* self) {
+  void call(const std::string& channel, const void* data, int size) {
     try {
-      self->handler(channel, rbuf->data, static_cast<int>(rbuf->data_size));
+      handler(channel, data, size);
     } catch (...) {
-      if (!*self->error) *self->error = std::current_exception();
+      if (!bus->handler_error_) bus->handler_error_ = std::current_exception();
     }
   }
 };
@@ -200,7 +209,7 @@ void LcmBus::publish(const std::string& channel, const void* data, int size) {
 void LcmBus::subscribe(const std::string& channel_regex, RawHandler handler) {
   auto sub = std::make_unique<Sub>();
   sub->handler = std::move(handler);
-  sub->error = &handler_error_;
+  sub->bus = this;
   if (lcm_->subscribeFunction(channel_regex, &Sub::dispatch, sub.get()) == nullptr) {
     throw InputError("LCM refused the subscription '" + channel_regex +
                      "': is it a valid POSIX regular expression?");
@@ -233,6 +242,18 @@ int LcmBus::handle_pending(int timeout_ms) {
     wait = 0;
   }
   return handled;
+}
+
+void LcmBus::hold_arrivals(std::set<std::string> except_channels) {
+  holding_ = true;
+  hold_except_ = std::move(except_channels);
+}
+
+void LcmBus::release_arrivals() {
+  holding_ = false;
+  std::vector<Held> held;
+  held.swap(held_);
+  for (const Held& h : held) h.sub->call(h.channel, h.data.data(), static_cast<int>(h.data.size()));
 }
 
 std::map<std::string, ChannelStats> LcmBus::stats() const { return stats_; }

@@ -9,6 +9,7 @@
 #include <exception>
 #include <map>
 #include <memory>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -69,6 +70,13 @@ class Bus {
   /// Dispatches the messages that have arrived; waits up to @p timeout_ms [ms] for the
   /// first one. Returns the number of messages dispatched.
   virtual int handle_pending(int timeout_ms = 0) = 0;
+
+  /// From now on, keeps what arrives (on every channel but @p except_channels) instead of
+  /// dispatching it, until release_arrivals() dispatches it in arrival order: a lockstep
+  /// follower holds another process's output of a tick until it has run that tick itself.
+  virtual void hold_arrivals(std::set<std::string> except_channels) = 0;
+  /// Dispatches what hold_arrivals() kept and dispatches at once again.
+  virtual void release_arrivals() = 0;
 
   /// Counters per channel, for channels that saw any traffic.
   virtual std::map<std::string, ChannelStats> stats() const = 0;
@@ -136,6 +144,8 @@ class LcmBus final : public Bus {
   void publish(const std::string& channel, const void* data, int size) override;
   void subscribe(const std::string& channel_regex, RawHandler handler) override;
   int handle_pending(int timeout_ms = 0) override;
+  void hold_arrivals(std::set<std::string> except_channels) override;
+  void release_arrivals() override;
   std::map<std::string, ChannelStats> stats() const override;
   void count_decode_error(const std::string& channel, const char* why) override;
   void count_rejected(const std::string& channel, const std::string& why) override;
@@ -168,6 +178,16 @@ class LcmBus final : public Bus {
   std::unique_ptr<lcm::LogFile> log_;
   std::vector<std::unique_ptr<Sub>> subs_;
   std::exception_ptr handler_error_;  ///< thrown by a handler during handle_pending
+  /// While holding: the channel still dispatched, and what arrived on the others (a copy
+  /// per subscription a message matched, in dispatch order).
+  bool holding_ = false;
+  std::set<std::string> hold_except_;
+  struct Held {
+    Sub* sub;
+    std::string channel;
+    std::vector<uint8_t> data;
+  };
+  std::vector<Held> held_;
   std::map<std::string, ChannelStats> stats_;
   /// Per channel, the received count when the last decode error was counted: the typed
   /// handlers of one message count it once (on_any runs first for every message).

@@ -50,7 +50,9 @@ LockstepOwner::LockstepOwner(Bus& bus, std::vector<std::string> followers, int a
           bus_.count_rejected(channel, "an ack of another run");
           return;
         }
-        if (ack.step == waiting_step_) acked_.insert(ack.component);
+        if (ack.step == waiting_step_ && ack.phase == waiting_phase_) {
+          acked_.insert(ack.component);
+        }
         last_ack_[ack.component] = std::chrono::steady_clock::now();
       });
 }
@@ -60,6 +62,7 @@ void LockstepOwner::publish_tick(int64_t step, int64_t utime, const std::string&
   tick.utime = utime;
   tick.step = step;
   tick.run_id = run_id_;
+  tick.phase = waiting_phase_;
   tick.component = component;
   bus_.publish_msg(kChannelSimClock, tick);
 }
@@ -76,6 +79,7 @@ void LockstepOwner::pump_once(int timeout_ms) {
 void LockstepOwner::abort(int64_t utime, const std::string& who) {
   const std::string why = who + " stopped answering";
   // Repeated, as a tick: one copy may be lost while the hub restarts.
+  waiting_phase_ = hrc::sim_clock_t::RUN;
   for (int i = 0; i < 3; ++i) {
     publish_tick(-2, utime, who);
     pump_once(20);
@@ -85,8 +89,12 @@ void LockstepOwner::abort(int64_t utime, const std::string& who) {
                             "the hub");
 }
 
-void LockstepOwner::wait_acks(int64_t step, int timeout_ms, int64_t utime) {
+void LockstepOwner::phase(int8_t phase, int64_t step, int64_t utime, int timeout_ms) {
   using Steady = std::chrono::steady_clock;
+  waiting_step_ = step;
+  waiting_phase_ = phase;
+  acked_.clear();
+  publish_tick(step, utime);
   const auto start = Steady::now();
   const auto deadline = start + std::chrono::milliseconds(timeout_ms);
   auto next_repeat = start + std::chrono::milliseconds(100);
@@ -103,7 +111,7 @@ void LockstepOwner::wait_acks(int64_t step, int timeout_ms, int64_t utime) {
       for (const auto& f : followers_) {
         if (!acked_.count(f)) missing += (missing.empty() ? "" : ", ") + f;
       }
-      if (step == 0) {
+      if (step == 0 && phase == hrc::sim_clock_t::PREPARE) {
         throw Error("lockstep: no ack for the handshake from " + missing + " within " +
                     std::to_string(timeout_ms) +
                     " ms: check those components run on the same LCM URL");
@@ -121,12 +129,10 @@ void LockstepOwner::wait_acks(int64_t step, int timeout_ms, int64_t utime) {
 }
 
 void LockstepOwner::handshake(int64_t utime, int timeout_ms) {
-  waiting_step_ = 0;
-  acked_.clear();
-  publish_tick(0, utime);
-  wait_acks(0, timeout_ms, utime);
+  phase(hrc::sim_clock_t::PREPARE, 0, utime, timeout_ms);
   const auto now = std::chrono::steady_clock::now();
   for (const auto& f : followers_) last_ack_[f] = now;
+  phase(hrc::sim_clock_t::RUN, 0, utime, ack_timeout_ms_);
 }
 
 void LockstepOwner::tick(int64_t step, int64_t utime) {
@@ -134,10 +140,8 @@ void LockstepOwner::tick(int64_t step, int64_t utime) {
     throw InputError("lockstep steps must increase: " + std::to_string(step) + " after " +
                      std::to_string(waiting_step_));
   }
-  waiting_step_ = step;
-  acked_.clear();
-  publish_tick(step, utime);
-  wait_acks(step, ack_timeout_ms_, utime);
+  phase(hrc::sim_clock_t::PREPARE, step, utime, ack_timeout_ms_);
+  phase(hrc::sim_clock_t::RUN, step, utime, ack_timeout_ms_);
 }
 
 void LockstepOwner::tick_paced(int64_t step, int64_t utime,
@@ -147,6 +151,7 @@ void LockstepOwner::tick_paced(int64_t step, int64_t utime,
                      std::to_string(waiting_step_));
   }
   waiting_step_ = step;
+  waiting_phase_ = hrc::sim_clock_t::RUN;
   publish_tick(step, utime);
   for (;;) {
     const auto now = std::chrono::steady_clock::now();
@@ -165,6 +170,7 @@ void LockstepOwner::tick_paced(int64_t step, int64_t utime,
 
 void LockstepOwner::finish(int64_t utime) {
   waiting_step_ = -1;
+  waiting_phase_ = hrc::sim_clock_t::RUN;
   publish_tick(-1, utime);
   bus_.handle_pending(0);
 }
@@ -194,19 +200,26 @@ void LockstepFollower::on_clock(const hrc::sim_clock_t& tick) {
     finished_ = true;
     return;
   }
-  if (tick.step > last_step_) {
-    if (tick.utime < utime_) {
-      throw InputError("lockstep tick " + std::to_string(tick.step) +
-                       " goes back in time: check only one clock owner runs");
+  if (tick.step > last_step_ && tick.utime < utime_) {
+    throw InputError("lockstep tick " + std::to_string(tick.step) +
+                     " goes back in time: check only one clock owner runs");
+  }
+  if (tick.phase == hrc::sim_clock_t::PREPARE) {
+    if (tick.step > last_step_ && tick.step != prepared_step_) {
+      bus_.hold_arrivals({kChannelSimClock, kChannelSimAck});  // the protocol's own
+      prepared_step_ = tick.step;
     }
+  } else if (tick.step > last_step_) {
     utime_ = tick.utime;
     on_tick_(tick.step, tick.utime);
     last_step_ = tick.step;
+    bus_.release_arrivals();
   }
   hrc::sim_clock_t ack;
   ack.utime = tick.utime;
   ack.step = tick.step;
   ack.run_id = run_id_;
+  ack.phase = tick.phase;
   ack.component = name_;
   bus_.publish_msg(kChannelSimAck, ack);
 }

@@ -2,13 +2,19 @@
 /// @file Clocks: simulated (stepped, deterministic) and wall; the lockstep protocol that
 /// steps several processes on one simulated clock over the bus.
 ///
-/// Lockstep: the clock owner publishes a sim_clock_t tick (step k, utime t_k, empty
-/// component) on HRC_SIM_CLOCK. A follower, on the tick, has already handled every
-/// message published before the tick (LCM delivers in order through one hub); it runs
-/// its components' on_tick(t_k), publishes their output, and acks with a sim_clock_t
-/// (step k, utime t_k, its name) on HRC_SIM_ACK. The owner waits for every expected
-/// ack before tick k + 1. Step 0 is the handshake: the owner repeats it until every
-/// follower has acked it. A tick with step < 0 ends the run.
+/// Lockstep: every tick k (utime t_k) is published by the clock owner on HRC_SIM_CLOCK
+/// in two phases, and each follower acks each on HRC_SIM_ACK (step, phase, its name):
+///  - PREPARE k: the follower has now heard everything published before tick k (LCM
+///    keeps one publisher's order through one hub, and every output of tick k-1 was
+///    published before its publisher's ack of RUN k-1); from here on it holds what
+///    arrives (Bus::hold_arrivals), but for ticks and acks.
+///  - RUN k, sent once every follower acked PREPARE k: the follower runs its components'
+///    on_tick(t_k), publishes their output, releases what it held, and acks.
+/// So a follower's tick k sees exactly the output of ticks before k, as in the embedded
+/// run, whatever order the hub delivers different publishers' messages in. With one
+/// phase, a process whose tick arrived late heard a faster one's output of the same tick
+/// first and acted on it a tick early. Step 0 is the handshake: the owner repeats
+/// PREPARE 0 until every follower has acked it. A tick with step < 0 ends the run.
 ///
 /// Every tick and ack carries the run's id, which the owner draws (or is given) and
 /// announces in the handshake; a follower takes the id of the first handshake it hears
@@ -24,7 +30,7 @@
 /// followers end on it with RunAborted too, and a follower that hears no tick for its
 /// idle timeout throws RunAborted naming the owner.
 ///
-/// Paced (wall-clock) mode: the owner publishes tick k at wall time start + k·tick and
+/// Paced (wall-clock) mode: the owner publishes RUN k at wall time start + k·tick and
 /// does not wait for acks, which then serve as heartbeats: a follower whose last ack is
 /// older than the ack timeout ends the run as above. Such a run is not reproducible.
 
@@ -93,11 +99,12 @@ class LockstepOwner {
   LockstepOwner(Bus& bus, std::vector<std::string> followers, int ack_timeout_ms = 10000,
                 int64_t run_id = 0);
 
-  /// Repeats the step-0 tick at @p utime [us] until every follower acked it, for up to
-  /// @p timeout_ms [ms]; throws Error naming the followers that never answered.
+  /// Repeats PREPARE 0 at @p utime [us] until every follower acked it, for up to
+  /// @p timeout_ms [ms] (throws Error naming the followers that never answered), then
+  /// runs tick 0.
   void handshake(int64_t utime, int timeout_ms = 30000);
-  /// Publishes tick @p step at @p utime [us] and waits for every ack. Messages that
-  /// arrive meanwhile are dispatched to this bus's other handlers.
+  /// Publishes PREPARE @p step at @p utime [us], waits for every ack, then RUN and waits
+  /// again. Messages that arrive meanwhile are dispatched to this bus's other handlers.
   void tick(int64_t step, int64_t utime);
   /// Paced mode: publishes tick @p step at @p utime [us], then handles messages until
   /// the wall time @p until; throws RunAborted when a follower has not acked any tick for
@@ -118,7 +125,8 @@ class LockstepOwner {
   void set_pump(std::function<void()> pump) { pump_ = std::move(pump); }
 
  private:
-  void wait_acks(int64_t step, int timeout_ms, int64_t utime);
+  /// Publishes @p phase of tick @p step and waits up to @p timeout_ms for every ack.
+  void phase(int8_t phase, int64_t step, int64_t utime, int timeout_ms);
   void publish_tick(int64_t step, int64_t utime, const std::string& component = "");
   void pump_once(int timeout_ms);
 
@@ -127,14 +135,16 @@ class LockstepOwner {
   int ack_timeout_ms_;
   int64_t run_id_ = 0;
   int64_t waiting_step_ = -2;
+  int8_t waiting_phase_ = 0;
   std::set<std::string> acked_;
   std::map<std::string, std::chrono::steady_clock::time_point> last_ack_;  // paced mode
   double wait_s_ = 0.0;
   std::function<void()> pump_;
 };
 
-/// A follower's side of lockstep: calls @p on_tick(step, utime) once per tick (a repeated
-/// handshake tick is acked again but not re-run), then acks as @p name. @p run_id: the
+/// A follower's side of lockstep: on PREPARE holds what arrives on @p bus, on RUN calls
+/// @p on_tick(step, utime) once per tick (a repeated tick is acked again but not re-run)
+/// and releases it; acks both as @p name. @p run_id: the
 /// run to follow; 0 follows the first handshake heard.
 class LockstepFollower {
  public:
@@ -162,6 +172,7 @@ class LockstepFollower {
   TickFn on_tick_;
   int64_t run_id_;
   int64_t last_step_ = -1;
+  int64_t prepared_step_ = -1;
   int64_t utime_ = 0;
   bool finished_ = false;
 };

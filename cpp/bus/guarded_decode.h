@@ -152,8 +152,8 @@ struct WireLayout<hrc::selection_decision_t> {
 template <>
 struct WireLayout<hrc::sim_clock_t> {
   static void walk(WireWalk& w) {
-    w.fixed(8 + 8 + 8);  // utime, step, run_id
-    w.string();          // component
+    w.fixed(8 + 8 + 8 + 1);  // utime, step, run_id, phase
+    w.string();              // component
   }
 };
 

@@ -33,8 +33,11 @@ def wait_port(port: int, timeout_s: float = 10.0) -> None:
     raise TimeoutError(f"LCM TCP hub did not listen on {port}")
 
 
-def hub_command(kind: str, port: int, *extra: str) -> list[str]:
-    """The command line of a hub of ``kind`` ("java" or "hrc") on ``port``."""
+def hub_command(kind: str | list[str], port: int, *extra: str) -> list[str]:
+    """The command line of a hub of ``kind`` ("java" or "hrc", or the command of a hub that
+    takes ``--port`` and prints hrc hub's ready line) on ``port``."""
+    if isinstance(kind, list):
+        return [*kind, "--port", str(port), *extra]
     if kind == "java":
         return ["java", "-cp", str(LCM_JAR), "lcm.lcm.TCPService", str(port)]
     if kind == "hrc":
@@ -54,7 +57,7 @@ def read_ready_line(proc: subprocess.Popen, timeout_s: float = 10.0) -> str:
     return line.strip()
 
 
-def start_hub(kind: str, port: int, stderr=subprocess.DEVNULL) -> subprocess.Popen:
+def start_hub(kind: str | list[str], port: int, stderr=subprocess.DEVNULL) -> subprocess.Popen:
     """Starts a hub of ``kind`` on 127.0.0.1:``port`` and returns once it listens. ``stderr``
     takes a file for ``hrc hub``'s log (a pipe nobody reads would stall it)."""
     if kind == "java":

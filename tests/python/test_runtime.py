@@ -9,6 +9,7 @@ import os
 import re
 import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -17,7 +18,7 @@ import pytest
 from conftest import require, require_lcm_tools
 from hrc_cpp import ModelError
 from hrc_cpp._core import runtime, selection
-from hrc_cpp.msg import selection_decision_t
+from hrc_cpp.msg import robot_cmd_t, selection_decision_t
 from lcm_hub import HUBS, free_port, start_hub
 
 STATIONS = {  # default hrc::CellLayout work positions [m]
@@ -145,23 +146,33 @@ def _runtime_binary() -> Path:
     return p
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("hub_kind", HUBS)  # LCM's Java TCPService, and hrc hub
-def test_lockstep_processes_through_tcp_hub_match_embedded(tmp_path, hub_kind):
-    require_lcm_tools()
-    model = station_model(tmp_path / "m")
-    seed, duration = 9, 20.0
-    embedded_log = tmp_path / "embedded.lcmlog"
-    runtime.EmbeddedRun(config(model, seed, duration, embedded_log)).run()
-    want = decisions(embedded_log)
-    assert len(want) > 5
+def traffic(log: Path) -> dict[str, list[bytes]]:
+    """Every message of the cell in a log, per channel, in order; the clock's own ticks and
+    acks left out (their number depends on how long processes wait), and the run id of the
+    robot's commands set to 0 (drawn anew by every run)."""
+    out: dict[str, list[bytes]] = {}
+    for ev in lcm.EventLog(str(log), "r"):
+        data = bytes(ev.data)
+        if ev.channel in ("HRC_SIM_CLOCK", "HRC_SIM_ACK"):
+            continue
+        if ev.channel == "HRC_ROBOT_CMD":
+            cmd = robot_cmd_t.decode(data)
+            cmd.run_id = 0
+            data = cmd.encode()
+        out.setdefault(ev.channel, []).append(data)
+    return out
 
+
+def run_lockstep_cell(tmp_path: Path, hub: list[str], model: Path, seed: int, duration: float):
+    """The five-component cell as hrc_runtime processes in lockstep through the hub started
+    by the command ``hub`` (which prints hrc hub's ready line, or is LCM's Java hub),
+    recorded by lcm-logger. Returns the log and the owner's wall time [s]."""
     exe = str(_runtime_binary())
     port = free_port()
     url = f"tcpq://127.0.0.1:{port}"
     procs: list[subprocess.Popen] = []
     try:
-        procs.append(start_hub(hub_kind, port))
+        procs.append(start_hub(hub, port))
         hub_log = tmp_path / "hub.lcmlog"
         logger = subprocess.Popen(
             ["lcm-logger", f"--lcm-url={url}", "-f", str(hub_log)],
@@ -169,19 +180,8 @@ def test_lockstep_processes_through_tcp_hub_match_embedded(tmp_path, hub_kind):
             stderr=subprocess.DEVNULL,
         )
         procs.append(logger)
-        common = [
-            "--lcm",
-            url,
-            "--model",
-            str(model),
-            "--seed",
-            str(seed),
-            "--duration",
-            str(duration),
-            "--no-early-stop",
-            "--profile",
-            "average",
-        ]
+        common = ["--lcm", url, "--model", str(model), "--seed", str(seed)]
+        common += ["--duration", str(duration), "--no-early-stop", "--profile", "average"]
         names = ["worker", "recognizer", "estimator", "selector", "robot"]
         followers = []
         for n in names:
@@ -217,8 +217,23 @@ def test_lockstep_processes_through_tcp_hub_match_embedded(tmp_path, hub_kind):
                     p.wait(timeout=5)
                 except subprocess.TimeoutExpired:
                     p.kill()
-    got = decisions(hub_log)
-    assert got == want
+    assert os.path.getsize(hub_log) > 0
+    return hub_log, wall
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("hub_kind", HUBS)  # LCM's Java TCPService, and hrc hub
+def test_lockstep_processes_through_tcp_hub_match_embedded(tmp_path, hub_kind):
+    require_lcm_tools()
+    model = station_model(tmp_path / "m")
+    seed, duration = 9, 20.0
+    embedded_log = tmp_path / "embedded.lcmlog"
+    runtime.EmbeddedRun(config(model, seed, duration, embedded_log)).run()
+    want = decisions(embedded_log)
+    assert len(want) > 5
+    hub_log, wall = run_lockstep_cell(tmp_path, hub_kind, model, seed, duration)
+    assert decisions(hub_log) == want
+    assert traffic(hub_log) == traffic(embedded_log)  # every message, byte for byte
     worker = json.loads((tmp_path / "worker.json").read_text())
     assert worker["decode_errors"] == 0
     ticks = duration / 0.01
@@ -226,7 +241,22 @@ def test_lockstep_processes_through_tcp_hub_match_embedded(tmp_path, hub_kind):
         f"lockstep through the {hub_kind} hub: {ticks:.0f} ticks in {wall:.2f} s "
         f"({1e3 * wall / ticks:.2f} ms per tick)"
     )
-    assert os.path.getsize(hub_log) > 0
+
+
+@pytest.mark.slow
+def test_lockstep_holds_when_the_hub_delivers_ticks_late_to_some_processes(tmp_path):
+    # Seen: under load, the lockstep cell's decisions differed from the embedded run's
+    # (a process heard another's output of tick k before tick k itself). The jitter hub
+    # makes that happen on most ticks.
+    require_lcm_tools()
+    model = station_model(tmp_path / "m")
+    seed, duration = 9, 20.0
+    embedded_log = tmp_path / "embedded.lcmlog"
+    runtime.EmbeddedRun(config(model, seed, duration, embedded_log)).run()
+    hub = [sys.executable, str(Path(__file__).with_name("jitter_hub.py")), "--seed", "3"]
+    hub_log, _ = run_lockstep_cell(tmp_path, hub, model, seed, duration)
+    assert decisions(hub_log) == decisions(embedded_log)
+    assert traffic(hub_log) == traffic(embedded_log)
 
 
 def _non_default(field: dict) -> object:

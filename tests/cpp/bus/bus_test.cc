@@ -127,6 +127,7 @@ TEST(LcmBusTest, EveryTypeRoundTripsByteForByte) {
   hrc::sim_clock_t k{};
   k.utime = 15;
   k.step = 2;
+  k.phase = hrc::sim_clock_t::PREPARE;
   k.component = "worker";
   expect_same_bytes(k, round_trip(k).at(0));
 
@@ -264,6 +265,42 @@ TEST(LcmBusTest, LogHoldsEveryMessageStampedByTheTimeSource) {
   EXPECT_EQ(stamps, (std::vector<int64_t>{1000, 1500, 2000, 2500}));
   EXPECT_EQ(channels.back(), "RAW");
   EXPECT_EQ(channels.front(), kChannelRobotCmd);
+  std::remove(path.c_str());
+}
+
+TEST(LcmBusTest, HeldArrivalsAreDispatchedLaterInArrivalOrderAndLoggedThen) {
+  const std::string path = ::testing::TempDir() + "/bus_hold_test.lcmlog";
+  int64_t now = 10;
+  std::vector<std::string> got;
+  {
+    LcmBus dut("memq://", path, [&] { return now; });
+    dut.subscribe("A", [&](const std::string& ch, const void*, int) { got.push_back(ch); });
+    dut.subscribe("A|B", [&](const std::string& ch, const void* d, int n) {
+      got.push_back(ch + "+" + std::string(static_cast<const char*>(d), static_cast<size_t>(n)));
+    });
+    dut.subscribe("KEEP", [&](const std::string& ch, const void*, int) { got.push_back(ch); });
+    dut.hold_arrivals({"KEEP"});
+    dut.publish("B", "1", 1);
+    dut.publish("KEEP", "", 0);
+    dut.publish("A", "2", 1);
+    EXPECT_EQ(dut.handle_pending(), 3);
+    EXPECT_EQ(got, (std::vector<std::string>{"KEEP"}));  // only the exempt channel, at once
+    EXPECT_EQ(dut.stats()["B"].received, 0);  // counted when dispatched
+    now = 20;
+    dut.release_arrivals();
+    EXPECT_EQ(got, (std::vector<std::string>{"KEEP", "B+1", "A", "A+2"}));
+    EXPECT_EQ(dut.stats()["B"].received, 1);
+    dut.publish("B", "3", 1);
+    dut.handle_pending();  // released: at once again
+    EXPECT_EQ(got.back(), "B+3");
+  }
+  lcm::LogFile log(path, "r");
+  std::vector<std::pair<std::string, int64_t>> events;
+  while (const lcm::LogEvent* ev = log.readNextEvent()) events.emplace_back(ev->channel, ev->timestamp);
+  // Logged when dispatched: a lockstep follower stamps a held message with the tick it
+  // acts on, not the instant it happened to arrive.
+  EXPECT_EQ(events, (std::vector<std::pair<std::string, int64_t>>{
+                        {"KEEP", 10}, {"B", 20}, {"A", 20}, {"B", 20}}));
   std::remove(path.c_str());
 }
 

@@ -31,6 +31,11 @@ TEST(WallClockTest, IsUnixMicroseconds) {
 
 TEST(LockstepTest, FollowersRunEachTickOnceAndInOrder) {
   LcmBus bus("memq://");
+  std::vector<std::pair<int64_t, int>> published;  // (step, phase) of the owner's ticks
+  bus.subscribe_msg<hrc::sim_clock_t>(kChannelSimClock,
+                                      [&](const std::string&, const hrc::sim_clock_t& t) {
+                                        published.emplace_back(t.step, t.phase);
+                                      });
   std::vector<std::pair<int64_t, int64_t>> a_ticks, b_ticks;
   LockstepFollower a(bus, "a", [&](int64_t s, int64_t t) { a_ticks.emplace_back(s, t); });
   LockstepFollower b(bus, "b", [&](int64_t s, int64_t t) { b_ticks.emplace_back(s, t); });
@@ -45,6 +50,44 @@ TEST(LockstepTest, FollowersRunEachTickOnceAndInOrder) {
   EXPECT_EQ(b_ticks, want);
   EXPECT_TRUE(a.finished());
   EXPECT_TRUE(b.finished());
+  constexpr int P = hrc::sim_clock_t::PREPARE, R = hrc::sim_clock_t::RUN;
+  EXPECT_EQ(published, (std::vector<std::pair<int64_t, int>>{
+                           {0, P}, {0, R}, {1, P}, {1, R}, {2, P}, {2, R}, {3, P}, {3, R},
+                           {4, P}, {4, R}, {5, P}, {5, R}, {-1, R}}));
+}
+
+// What arrives between PREPARE k and RUN k is another process's output of tick k, which
+// reached this one before its own tick (a hub orders one publisher's messages only): the
+// tick must not see it, the next one must. Seen: under load the lockstep cell's decisions
+// differed from the embedded run's.
+TEST(LockstepTest, ATickSeesOnlyWhatArrivedBeforeItsPrepare) {
+  LcmBus bus("memq://");
+  std::vector<std::string> inbox;
+  bus.subscribe("DATA", [&](const std::string&, const void* d, int n) {
+    inbox.emplace_back(static_cast<const char*>(d), static_cast<size_t>(n));
+  });
+  std::vector<std::vector<std::string>> seen;  // the inbox at each tick
+  LockstepFollower f(bus, "f", [&](int64_t, int64_t) { seen.push_back(inbox); }, 9);
+  hrc::sim_clock_t tick{};
+  tick.run_id = 9;
+  auto send = [&](int64_t step, int8_t phase) {
+    tick.step = step;
+    tick.utime = 10 * step;
+    tick.phase = phase;
+    bus.publish_msg(kChannelSimClock, tick);
+  };
+  constexpr int8_t P = hrc::sim_clock_t::PREPARE, R = hrc::sim_clock_t::RUN;
+  bus.publish("DATA", "before", 6);
+  send(1, P);
+  bus.publish("DATA", "early", 5);  // another process's output of tick 1
+  send(1, P);                       // repeated while the owner waits: still held
+  send(1, R);
+  send(1, R);  // repeated: acked again, not run again
+  send(2, P);
+  send(2, R);
+  bus.handle_pending();
+  EXPECT_EQ(seen, (std::vector<std::vector<std::string>>{{"before"}, {"before", "early"}}));
+  EXPECT_EQ(bus.stats()[kChannelSimAck].published, 6);
 }
 
 TEST(LockstepTest, FollowerTakesTheFirstHandshakesRunAndRejectsOthers) {

@@ -131,7 +131,8 @@ void TaskSpaceController::step(ScaraWorld& world, double speed_scale) {
     y_ref_ = next;
     if (phase_ >= 1.0) motion_active_ = false;
   } else if (idle_skip_) {
-    if (resting_ && rest_revision_ != world.revision()) resting_ = false;
+    // The worker's hand moves without changing the revision: checked every step.
+    if (resting_ && (rest_revision_ != world.revision() || !world.human_clear())) resting_ = false;
     if (!resting_) {
       const Eigen::Vector3d err = world.y() - y_ref_;
       resting_ = err.cwiseAbs().maxCoeff() <= rest_y_tol && world.at_rest(rest_qd_tol);

@@ -90,23 +90,35 @@ struct ScaraWorld::Impl {
   std::array<btTransform, 2> human_target, human_last_target;
   std::array<double, 2> human_dv_max{0.0, 0.0}, human_dw_max{0.0, 0.0};  // per step
 
-  // Drives each human body toward its target within its force cap (a deadbeat velocity
-  // command, its change per step clamped to F dt / m and τ dt / I).
+  // Drives each human body toward its target within its force cap: the target's own
+  // velocity plus the speed from which the body can still stop on the target, each
+  // step's change clamped to F dt / m and τ dt / I (time-optimal pursuit; a deadbeat
+  // command overshot by v² / 2a after a large error).
   void drive_human(double dt) {
+    const auto pursue = [dt](const btVector3& err, const btVector3& target_v, const btVector3& v,
+                             double dv_max) {
+      const double d = err.length();
+      const double to_go = std::min(d / dt, std::sqrt(2.0 * (dv_max / dt) * d));
+      btVector3 dv = target_v + (d > 0.0 ? err * (to_go / d) : btVector3(0, 0, 0)) - v;
+      if (dv.length() > dv_max) dv *= dv_max / dv.length();
+      return v + dv;
+    };
+    const auto rotation = [](const btQuaternion& to, const btQuaternion& from) {
+      const btQuaternion q = to * from.inverse();
+      btScalar angle = q.getAngle();
+      if (angle > SIMD_PI) angle -= SIMD_2_PI;
+      return q.getW() > 1.0 - 1e-12 ? btVector3(0, 0, 0) : q.getAxis() * angle;
+    };
     for (int h = 0; h < 2; ++h) {
       btRigidBody& b = *human[h];
       const btTransform& now = b.getWorldTransform();
-      const btVector3 v = b.getLinearVelocity(), w = b.getAngularVelocity();
-      btVector3 dv = (human_target[h].getOrigin() - now.getOrigin()) / dt - v;
-      if (dv.length() > human_dv_max[h]) dv *= human_dv_max[h] / dv.length();
-      const btQuaternion err = human_target[h].getRotation() * now.getRotation().inverse();
-      btVector3 axis = err.getAxis();
-      btScalar angle = err.getAngle();
-      if (angle > SIMD_PI) angle -= SIMD_2_PI;
-      btVector3 dw = (err.getW() > 1.0 - 1e-12 ? btVector3(0, 0, 0) : axis * (angle / dt)) - w;
-      if (dw.length() > human_dw_max[h]) dw *= human_dw_max[h] / dw.length();
-      b.setLinearVelocity(v + dv);
-      b.setAngularVelocity(w + dw);
+      const btTransform &target = human_target[h], &last = human_last_target[h];
+      b.setLinearVelocity(pursue(target.getOrigin() - now.getOrigin(),
+                                 (target.getOrigin() - last.getOrigin()) / dt,
+                                 b.getLinearVelocity(), human_dv_max[h]));
+      b.setAngularVelocity(pursue(rotation(target.getRotation(), now.getRotation()),
+                                  rotation(target.getRotation(), last.getRotation()) / dt,
+                                  b.getAngularVelocity(), human_dw_max[h]));
     }
   }
   // Places each human body at its target moving as the targets do (no contact possible).
@@ -347,14 +359,10 @@ void ScaraWorld::set_joint_torque(const Eigen::Vector3d& tau) {
   tau_ = tau;
 }
 
-bool ScaraWorld::contact_free() const {
-  const Impl& w = *impl_;
-  if (w.held >= 0 || w.arm_touching) return false;
-  if (w.asleep_revision != revision_) return false;
-  if (w.wall_aabbs.empty() && !w.human[0]) return true;
+std::pair<Eigen::Vector3d, Eigen::Vector3d> ScaraWorld::arm_box() const {
   // The arm's box grown by how far it can move in a step plus a 2 cm margin.
   const auto pts = joint_points(arm_, q());
-  const btMultiBody& mb = *w.arm;
+  const btMultiBody& mb = *impl_->arm;
   const double reach = arm_.link_length.sum();
   double speed = 0.0;
   for (int i = 0; i < kNumJoints; ++i) speed += std::abs(mb.getJointVel(i));
@@ -367,17 +375,37 @@ bool ScaraWorld::contact_free() const {
   }
   lo.array() -= grow;
   hi.array() += grow;
-  const auto overlaps = [&](const btVector3& blo, const btVector3& bhi) {
-    return lo.x() <= bhi.x() && hi.x() >= blo.x() && lo.y() <= bhi.y() && hi.y() >= blo.y() &&
-           lo.z() <= bhi.z() && hi.z() >= blo.z();
-  };
-  for (const auto& [wlo, whi] : w.wall_aabbs) {
-    if (overlaps(wlo, whi)) return false;
-  }
-  for (int h = 0; h < 2; ++h) {
-    if (w.human[h] && overlaps(w.human_aabbs[h].first, w.human_aabbs[h].second)) return false;
+  return {lo, hi};
+}
+
+namespace {
+bool overlap(const std::pair<Eigen::Vector3d, Eigen::Vector3d>& a, const btVector3& lo,
+             const btVector3& hi) {
+  return a.first.x() <= hi.x() && a.second.x() >= lo.x() && a.first.y() <= hi.y() &&
+         a.second.y() >= lo.y() && a.first.z() <= hi.z() && a.second.z() >= lo.z();
+}
+}  // namespace
+
+bool ScaraWorld::human_clear() const {
+  const Impl& w = *impl_;
+  if (!w.human[0]) return true;
+  const auto box = arm_box();
+  for (const auto& [lo, hi] : w.human_aabbs) {
+    if (overlap(box, lo, hi)) return false;
   }
   return true;
+}
+
+bool ScaraWorld::contact_free() const {
+  const Impl& w = *impl_;
+  if (w.held >= 0 || w.arm_touching) return false;
+  if (w.asleep_revision != revision_) return false;
+  if (w.wall_aabbs.empty() && !w.human[0]) return true;
+  const auto box = arm_box();
+  for (const auto& [lo, hi] : w.wall_aabbs) {
+    if (overlap(box, lo, hi)) return false;
+  }
+  return human_clear();
 }
 
 void ScaraWorld::sync_colliders() const {
@@ -469,6 +497,8 @@ void ScaraWorld::step(int n) {
 void ScaraWorld::advance_idle(int n) {
   if (n < 0) throw InputError("idle step count " + std::to_string(n) + " must be >= 0");
   steps_ += n;
+  // The worker goes on moving: the hand is where it is put (at_rest: it cannot touch).
+  if (n > 0 && impl_->human[0]) impl_->place_human(dt_);
 }
 
 bool ScaraWorld::at_rest(double qd_tol) const {
@@ -479,6 +509,7 @@ bool ScaraWorld::at_rest(double qd_tol) const {
   if (end_effector_contacts() > 0) return false;
   // A held object moves with the gripper stroke, which the physics must follow.
   if (impl_->held >= 0) return false;
+  if (!human_clear()) return false;
   for (const auto& [id, o] : impl_->objects) {
     if (o.body->isActive()) return false;
   }
@@ -631,6 +662,11 @@ void ScaraWorld::add_human(const HumanBodyParams& params) {
 }
 
 bool ScaraWorld::has_human() const { return impl_->human[0] != nullptr; }
+
+Eigen::Vector3d ScaraWorld::hand_position() const {
+  if (!impl_->human[0]) throw InputError("hand_position: call add_human first");
+  return eig(impl_->human[0]->getWorldTransform().getOrigin());
+}
 
 void ScaraWorld::move_human(const Eigen::Vector3d& elbow, const Eigen::Vector3d& wrist,
                             bool teleport) {

@@ -9,6 +9,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "robot/params.h"
@@ -122,12 +123,17 @@ class ScaraWorld {
   bool fast_path() const { return fast_path_; }
   /// Physics steps that took the contact-free fast path.
   int64_t fast_step_count() const { return fast_steps_; }
-  /// Advances the clock by n steps without stepping the physics. Only exact when the
-  /// world is at rest (see at_rest); the controller uses it while the arm idles.
+  /// Advances the clock by n steps without stepping the physics; the worker's hand and
+  /// forearm are placed where move_human put them. Only exact when the world is at rest
+  /// (see at_rest); the controller uses it while the arm idles.
   void advance_idle(int n);
   /// True when every joint rate is below `qd_tol` [rad/s], the end effector touches
-  /// nothing, nothing is held and every object is asleep.
+  /// nothing, nothing is held, every object is asleep and the worker's hand and forearm
+  /// cannot reach the arm within a step (human_clear).
   bool at_rest(double qd_tol) const;
+  /// True when the worker's hand and forearm (where they are and where they are put) are
+  /// outside the arm's box grown by a step's motion and 2 cm, or there is no worker.
+  bool human_clear() const;
 
   /// Sets the joint state (q [rad], q̇ [rad/s]) and updates the link transforms.
   void set_joint_state(const Eigen::Vector3d& q, const Eigen::Vector3d& qd);
@@ -173,6 +179,8 @@ class ScaraWorld {
                   bool teleport = false);
   /// True once add_human was called.
   bool has_human() const;
+  /// Where the Bullet hand is [m]: move_human's wrist, unless the arm holds it back.
+  Eigen::Vector3d hand_position() const;
   /// Normal force between the arm and the hand/forearm over the last physics step: the
   /// sum of the contact points' normal impulses / dt [N] (0 after a contact-free step).
   double human_contact_force() const { return human_force_; }
@@ -215,6 +223,8 @@ class ScaraWorld {
   bool fast_path_ = true;
   double human_force_ = 0.0;
   bool contact_free() const;
+  /// The arm's bounding box [m] grown by a step's motion and a 2 cm margin.
+  std::pair<Eigen::Vector3d, Eigen::Vector3d> arm_box() const;
   void sync_colliders() const;
   std::unique_ptr<Impl> impl_;
 };

@@ -8,6 +8,7 @@ geometry; scripts/safety_sweep.py runs the same property over thousands of runs.
 
 from __future__ import annotations
 
+import pytest
 from hrc_cpp import profiles
 from hrc_cpp._core import robot, runtime
 from hypothesis import HealthCheck, given, settings
@@ -64,6 +65,21 @@ def test_separation_or_pfl_while_moving_and_no_unsafe_decision(tmp_path, profile
     assert force <= lim.p.hand_transient_force_n, f"{label}: hand contact {force:.1f} N"
     assert rep.states > 0
     assert rep.decisions_run > 0, label  # the property is about runs where the robot acts
+
+
+@pytest.mark.parametrize("seed,task_index", [(1672722676, 1), (1779150356, 8)])
+def test_the_hand_in_bullet_stays_where_the_worker_is_while_the_arm_idles(
+    tmp_path, seed, task_index
+):
+    # Seen in scripts/safety_sweep.py --runs 2000 --duration 25 --seed 2031: 691.7 N and
+    # 430.6 N while the arm approached, the monitor seeing the wrist 0.47-0.50 m away. The
+    # Bullet hand was 1 m from the worker's: it froze mid-reach while the idle arm skipped
+    # its physics steps, then chased the wrist at 54 m/s^2 with a drive that could not
+    # brake, overshot by 0.4 m and struck the arm leaving WS3.
+    summary, lim, rep, label = embedded_run(tmp_path, "fast_reach", seed, task_index, 25.0)
+    assert not rep.violations, f"{label}: {rep.violations[0]}"
+    force = summary.max_hand_force_approaching_n
+    assert force <= lim.p.hand_transient_force_n, f"{label}: hand contact {force:.1f} N"
 
 
 def test_the_fast_worker_is_near_the_moving_arm_and_the_arm_stays_useful(tmp_path):

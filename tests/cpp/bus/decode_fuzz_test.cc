@@ -23,8 +23,8 @@ DecodeStatus check(const std::vector<uint8_t>& b) {
 TEST(WireLayoutTest, KnownSizesByHand) {
   hrc::sim_clock_t k{};
   k.component = "ab";
-  // fingerprint 8, utime 8, step 8, run_id 8, length 4, "ab\0" 3
-  ASSERT_EQ(encode(k).size(), 39u);
+  // fingerprint 8, utime 8, step 8, run_id 8, phase 1, length 4, "ab\0" 3
+  ASSERT_EQ(encode(k).size(), 40u);
   EXPECT_EQ(check<hrc::sim_clock_t>(encode(k)), DecodeStatus::kOk);
   hrc::skeleton_t s{};
   s.num_joints = 18;

@@ -480,6 +480,71 @@ TEST(HumanBodies, AHandStrikingAStoppedArmIsStoppedByItAndTheArmYieldsWithoutSpr
   }
 }
 
+// The drive moves hand and forearm at most at F/m (140 N on 2.6 kg, 54 m/s²). Seen: a
+// hand left 0.5–1 m behind its wrist (frozen while the arm idled) chased it at full push,
+// could not brake, overshot by 0.4 m and struck the arm. Time-optimal pursuit arrives in
+// 2 sqrt(d / a) and stops there.
+TEST(HumanBodies, AHandFarFromItsWristReachesItWithoutOvershoot) {
+  const ScaraParams arm;
+  ScaraWorld world(arm);
+  const HumanBodyParams hb;
+  world.add_human(hb);
+  world.set_fast_path(false);  // the drive, not a placement, moves the hand
+  const Eigen::Vector3d from(-0.6, 0.3, 1.5), to(-0.1, 0.3, 1.5), up(0.0, 0.0, 0.27);
+  const Eigen::Vector3d along = (to - from).normalized();
+  world.move_human(from + up, from, true);
+  double overshoot = -1.0, arrived_s = -1.0;
+  for (int k = 1; k <= 1000; ++k) {
+    world.move_human(to + up, to);
+    world.step(1);
+    const Eigen::Vector3d p = world.hand_position();
+    overshoot = std::max(overshoot, (p - to).dot(along));
+    if (arrived_s < 0.0 && (p - to).norm() < 0.01) arrived_s = k * kDt;
+  }
+  const double a = hb.max_push_n / (hb.hand_mass_kg + hb.forearm_mass_kg);
+  EXPECT_LE(overshoot, 0.01);
+  EXPECT_GT(arrived_s, 0.0);
+  EXPECT_LE(arrived_s, 1.2 * 2.0 * std::sqrt((to - from).norm() / a));
+  EXPECT_LT((world.hand_position() - to).norm(), 0.002);
+}
+
+// While the arm idles the controller skips its physics steps; the worker's hand goes on
+// moving: where it cannot touch the arm it is where the worker puts it, and reaching into
+// the idle arm it meets a link (the physics runs again).
+TEST(HumanBodies, AnIdleArmNeitherFreezesTheHandNorLetsItThrough) {
+  const ScaraParams arm;
+  ScaraWorld world(arm);
+  TaskSpaceController ctrl(arm, ControllerParams{});
+  const HumanBodyParams hb;
+  world.add_human(hb);
+  const Eigen::Vector3d up(0.0, 0.0, 0.27);
+  Eigen::Vector3d wrist(-0.6, 0.2, 1.4);  // far above the arm at home
+  world.move_human(wrist + up, wrist, true);
+  for (int k = 0; k < 500; ++k) {
+    wrist.x() += kDt * 1.0;  // 0.5 m at 1 m/s
+    world.move_human(wrist + up, wrist);
+    ctrl.step(world, 1.0);
+  }
+  EXPECT_GT(ctrl.skipped_steps(), 400);  // still idling
+  EXPECT_LT((world.hand_position() - wrist).norm(), 0.001);
+  // Down onto the last link (tool at (0, 0.9), the link ~0.11 m above the base plane).
+  const Eigen::Vector3d y = world.y();
+  const double top = arm.base_position.z() + 0.5 * arm.link_height;
+  wrist = Eigen::Vector3d(y.x(), y.y() - 0.1, top + hb.hand_radius_m + 0.1);
+  world.move_human(wrist + up, wrist, true);
+  const int64_t skipped = ctrl.skipped_steps();
+  double peak = 0.0;
+  for (int k = 0; k < 400; ++k) {
+    if (k < 200) wrist.z() -= kDt * 1.0;  // 0.2 m down at 1 m/s: 0.1 m into the link
+    world.move_human(wrist + up, wrist);
+    ctrl.step(world, 1.0);
+    peak = std::max(peak, world.human_contact_force());
+  }
+  EXPECT_GT(peak, 0.0);
+  EXPECT_GE(world.hand_position().z(), top + 0.9 * hb.hand_radius_m);  // held on top
+  EXPECT_LT(ctrl.skipped_steps() - skipped, 100);
+}
+
 // Property over seeded random hand paths at up to v_h (hand and forearm as the monitor
 // sees them): while the arm moves, it is at least S_p from the hand or approaches it no
 // faster than the PFL limit.

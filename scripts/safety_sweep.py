@@ -5,8 +5,10 @@ Each run draws a profile (every shipped one, fast_reach included), a worker seed
 index from --seed, runs the cell embedded (rule_based, memq://, LCM log in a temporary
 directory) and checks the claim of tests/python/safety_check.py on its log: separation at
 least S_p or approach under the PFL speed while the arm moves, a protective stop while the
-worker is unseen, no Bullet hand contact over 280 N, no decision at the worker's current or
-next SKT. Prints the violation count, each failing run's seed, and the figures.
+worker is unseen, no Bullet hand contact over 280 N while the arm approaches the hand, no
+decision at the worker's current or next SKT. Prints the violation count, each failing
+run's seed, and the figures; contacts while the arm did not approach (the worker striking
+it) are counted apart.
 
     PYTHONPATH=build/dev/stage .venv/bin/python scripts/safety_sweep.py --runs 2000 --jobs 2
 """
@@ -49,8 +51,10 @@ def one_run(args: tuple[str, int, int, float]) -> dict:
         label = f"profile={profile} seed={seed} task_index={task_index}"
         rep = check_log(cfg.log_path, lim, cfg.tick_us, label)
     violations = list(rep.violations)
-    if s.max_hand_force_n > lim.p.hand_transient_force_n:
-        violations.append(f"{label}: hand contact {s.max_hand_force_n:.1f} N")
+    if s.max_hand_force_approaching_n > lim.p.hand_transient_force_n:
+        violations.append(
+            f"{label}: hand contact {s.max_hand_force_approaching_n:.1f} N, arm approaching"
+        )
     return {
         "label": label,
         "violations": violations,
@@ -60,6 +64,7 @@ def one_run(args: tuple[str, int, int, float]) -> dict:
         "min_sep": rep.min_separation_moving,
         "max_toward": rep.max_toward_inside_sp,
         "force": s.max_hand_force_n,
+        "force_approaching": s.max_hand_force_approaching_n,
         "achievement": s.achievement_rate,
         "done": s.robot_tasks_done,
         "decisions": rep.decisions_run,
@@ -113,7 +118,12 @@ def main() -> int:
     print(f"max approach speed inside S_p {toward:.3f} m/s (PFL limit {v_pfl:.3f} m/s)")
     forces = [r["force"] for r in results]
     touched = sum(f > 0.0 for f in forces)
-    print(f"hand contacts in Bullet: {touched} runs, max {max(forces):.1f} N (limit 280 N)")
+    approaching = [r["force_approaching"] for r in results]
+    print(
+        f"hand contacts in Bullet: {touched} runs, max {max(forces):.1f} N; while the arm "
+        f"approached: {sum(f > 0.0 for f in approaching)} runs, max {max(approaching):.1f} N "
+        "(limit 280 N)"
+    )
     print(f"decisions that ran a task {sum(r['decisions'] for r in results)}")
     ach = statistics.mean(r["achievement"] for r in results)
     print(f"mean achievement rate {ach:.3f} (runs of {a.duration:.0f} s)")

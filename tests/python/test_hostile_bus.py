@@ -5,25 +5,15 @@ clean embedded run, every process counts what it refused and exits with status 3
 from __future__ import annotations
 
 import json
-import signal
 import struct
-import subprocess
 import threading
-import time
 from pathlib import Path
 
 import lcm
 import pytest
 from conftest import require_lcm_tools
 from hrc_cpp.msg import selection_decision_t, sim_clock_t, skeleton_t
-from lcm_hub import LCM_JAR, free_port, wait_port
-from test_runtime import (
-    _runtime_binary,
-    config,
-    decisions,
-    runtime,
-    station_model,
-)
+from test_runtime import config, decisions, run_lockstep_cell, runtime, station_model
 
 EXIT_REFUSED = 3  # hrc_runtime: completed, but messages were refused (docs/hostile_messages.md)
 
@@ -106,65 +96,28 @@ def test_hostile_messages_into_lockstep_processes_leave_the_clean_decisions(tmp_
     want = decisions(embedded_log)
     assert len(want) > 5
 
-    exe = str(_runtime_binary())
-    port = free_port()
-    url = f"tcpq://127.0.0.1:{port}"
-    procs: list[subprocess.Popen] = []
     stop = threading.Event()
-    try:
-        hub = subprocess.Popen(
-            ["java", "-cp", str(LCM_JAR), "lcm.lcm.TCPService", str(port)],
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
-        )
-        procs.append(hub)
-        wait_port(port)
-        hub_log = tmp_path / "hub.lcmlog"
-        logger = subprocess.Popen(
-            ["lcm-logger", f"--lcm-url={url}", "-f", str(hub_log)],
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
-        )
-        procs.append(logger)
-        common = ["--lcm", url, "--model", str(model), "--seed", str(seed)]
-        common += ["--duration", str(duration), "--no-early-stop", "--profile", "average"]
-        names = ["worker", "recognizer", "estimator", "selector", "robot"]
-        followers = {
-            n: subprocess.Popen(
-                [exe, "--component", n, *common, "--summary", str(tmp_path / f"{n}.json")],
-                stderr=subprocess.PIPE,
-                text=True,
-            )
-            for n in names
-        }
-        procs.extend(followers.values())
+
+    def inject(url: str):
         injector = _inject_at_step(url, 100, stop)  # 1 s into the 20 s run: time to spare
-        time.sleep(1.0)  # lcm-logger subscribes once connected; the owner's handshake waits
-        owner = subprocess.run(
-            [exe, "--clock-owner", "--component", "none", "--expect", ",".join(names), *common],
-            capture_output=True,
-            text=True,
-            timeout=300,
-        )
-        injector.join(timeout=5)
-        assert not injector.is_alive()
-        assert owner.returncode == EXIT_REFUSED, owner.stderr
-        assert "refused" in owner.stderr
-        for n, f in followers.items():
-            _, err = f.communicate(timeout=30)
-            assert f.returncode == EXIT_REFUSED, (n, err)
-            assert "HRC_SIM_CLOCK" in err and "another run" in err, (n, err)
-        logger.send_signal(signal.SIGINT)
-        logger.wait(timeout=10)
+
+        def joined() -> None:
+            injector.join(timeout=5)
+            assert not injector.is_alive()
+
+        return joined
+
+    try:
+        run = run_lockstep_cell(tmp_path, "java", model, seed, duration, during=inject)
     finally:
         stop.set()
-        for p in reversed(procs):
-            if p.poll() is None:
-                p.terminate()
-                try:
-                    p.wait(timeout=5)
-                except subprocess.TimeoutExpired:
-                    p.kill()
+    assert run.owner.returncode == EXIT_REFUSED, run.owner.stderr
+    assert "refused" in run.owner.stderr
+    for n, (status, err) in run.followers.items():
+        assert status == EXIT_REFUSED, (n, err)
+        assert "HRC_SIM_CLOCK" in err and "another run" in err, (n, err)
+    names = list(run.followers)
+    hub_log = run.log
 
     hostile = {data for _, data in _hostile_messages()}
     assert decisions(_without(hub_log, hostile)) == want  # the whole run, the same decisions

@@ -11,6 +11,8 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import lcm
@@ -163,10 +165,26 @@ def traffic(log: Path) -> dict[str, list[bytes]]:
     return out
 
 
-def run_lockstep_cell(tmp_path: Path, hub: list[str], model: Path, seed: int, duration: float):
+@dataclass
+class LockstepRun:
+    log: Path  # what lcm-logger recorded from the hub
+    wall_s: float  # the clock owner's wall time [s]
+    owner: subprocess.CompletedProcess
+    followers: dict[str, tuple[int, str]]  # component -> (exit status, stderr)
+
+
+def run_lockstep_cell(
+    tmp_path: Path,
+    hub: str | list[str],
+    model: Path,
+    seed: int,
+    duration: float,
+    during: Callable[[str], Callable[[], None]] | None = None,
+) -> LockstepRun:
     """The five-component cell as hrc_runtime processes in lockstep through the hub started
-    by the command ``hub`` (which prints hrc hub's ready line, or is LCM's Java hub),
-    recorded by lcm-logger. Returns the log and the owner's wall time [s]."""
+    by ``hub`` (lcm_hub.start_hub's kind or command), recorded by lcm-logger, each follower
+    writing ``tmp_path/<component>.json``. ``during(url)`` is called once the followers are
+    up, before the owner starts; what it returns is called when the owner has ended."""
     exe = str(_runtime_binary())
     port = free_port()
     url = f"tcpq://127.0.0.1:{port}"
@@ -183,16 +201,16 @@ def run_lockstep_cell(tmp_path: Path, hub: list[str], model: Path, seed: int, du
         common = ["--lcm", url, "--model", str(model), "--seed", str(seed)]
         common += ["--duration", str(duration), "--no-early-stop", "--profile", "average"]
         names = ["worker", "recognizer", "estimator", "selector", "robot"]
-        followers = []
-        for n in names:
-            followers.append(
-                subprocess.Popen(
-                    [exe, "--component", n, *common, "--summary", str(tmp_path / f"{n}.json")],
-                    stderr=subprocess.PIPE,
-                    text=True,
-                )
+        followers = {
+            n: subprocess.Popen(
+                [exe, "--component", n, *common, "--summary", str(tmp_path / f"{n}.json")],
+                stderr=subprocess.PIPE,
+                text=True,
             )
-        procs.extend(followers)
+            for n in names
+        }
+        procs.extend(followers.values())
+        after = during(url) if during else None
         time.sleep(1.0)  # lcm-logger subscribes once connected; the owner's handshake waits
         t0 = time.monotonic()
         owner = subprocess.run(
@@ -202,10 +220,12 @@ def run_lockstep_cell(tmp_path: Path, hub: list[str], model: Path, seed: int, du
             timeout=300,
         )
         wall = time.monotonic() - t0
-        assert owner.returncode == 0, owner.stderr
-        for f in followers:
+        if after:
+            after()
+        ended = {}
+        for n, f in followers.items():
             _, err = f.communicate(timeout=30)
-            assert f.returncode == 0, err
+            ended[n] = (f.returncode, err)
         time.sleep(0.5)
         logger.send_signal(signal.SIGINT)
         logger.wait(timeout=10)
@@ -218,7 +238,13 @@ def run_lockstep_cell(tmp_path: Path, hub: list[str], model: Path, seed: int, du
                 except subprocess.TimeoutExpired:
                     p.kill()
     assert os.path.getsize(hub_log) > 0
-    return hub_log, wall
+    return LockstepRun(hub_log, wall, owner, ended)
+
+
+def assert_completed(run: LockstepRun) -> None:
+    assert run.owner.returncode == 0, run.owner.stderr
+    for n, (status, err) in run.followers.items():
+        assert status == 0, (n, err)
 
 
 @pytest.mark.slow
@@ -231,15 +257,16 @@ def test_lockstep_processes_through_tcp_hub_match_embedded(tmp_path, hub_kind):
     runtime.EmbeddedRun(config(model, seed, duration, embedded_log)).run()
     want = decisions(embedded_log)
     assert len(want) > 5
-    hub_log, wall = run_lockstep_cell(tmp_path, hub_kind, model, seed, duration)
-    assert decisions(hub_log) == want
-    assert traffic(hub_log) == traffic(embedded_log)  # every message, byte for byte
+    run = run_lockstep_cell(tmp_path, hub_kind, model, seed, duration)
+    assert_completed(run)
+    assert decisions(run.log) == want
+    assert traffic(run.log) == traffic(embedded_log)  # every message, byte for byte
     worker = json.loads((tmp_path / "worker.json").read_text())
     assert worker["decode_errors"] == 0
     ticks = duration / 0.01
     print(
-        f"lockstep through the {hub_kind} hub: {ticks:.0f} ticks in {wall:.2f} s "
-        f"({1e3 * wall / ticks:.2f} ms per tick)"
+        f"lockstep through the {hub_kind} hub: {ticks:.0f} ticks in {run.wall_s:.2f} s "
+        f"({1e3 * run.wall_s / ticks:.2f} ms per tick)"
     )
 
 
@@ -254,9 +281,10 @@ def test_lockstep_holds_when_the_hub_delivers_ticks_late_to_some_processes(tmp_p
     embedded_log = tmp_path / "embedded.lcmlog"
     runtime.EmbeddedRun(config(model, seed, duration, embedded_log)).run()
     hub = [sys.executable, str(Path(__file__).with_name("jitter_hub.py")), "--seed", "3"]
-    hub_log, _ = run_lockstep_cell(tmp_path, hub, model, seed, duration)
-    assert decisions(hub_log) == decisions(embedded_log)
-    assert traffic(hub_log) == traffic(embedded_log)
+    run = run_lockstep_cell(tmp_path, hub, model, seed, duration)
+    assert_completed(run)
+    assert decisions(run.log) == decisions(embedded_log)
+    assert traffic(run.log) == traffic(embedded_log)
 
 
 def _non_default(field: dict) -> object:

@@ -36,9 +36,12 @@ RUN_ID = 424242
 class Cell:
     """The hub and the processes of one run, all stopped at the end."""
 
-    def __init__(self, tmp: Path, port: int, common: list[str]):
-        self.tmp, self.port, self.common = tmp, port, common
-        self.url = f"tcpq://127.0.0.1:{port}"
+    def __init__(self, tmp: Path, *flags: str):
+        """``flags``: hrc_runtime's options for every process, beside the URL and model."""
+        self.tmp, self.port = tmp, free_port()
+        self.url = f"tcpq://127.0.0.1:{self.port}"
+        model = station_model(tmp / "m")
+        self.common = ["--lcm", self.url, "--model", str(model), *flags]
         self.hub: subprocess.Popen | None = None
         self.procs: dict[str, subprocess.Popen] = {}
         self.exe = str(_runtime_binary())
@@ -63,6 +66,16 @@ class Cell:
             p = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=err, text=True)
         self.procs[name + tag] = p
         return p
+
+    def start_owner(self) -> subprocess.Popen:
+        return self.start("owner", "--clock-owner", "--expect", ",".join(NAMES))
+
+    def start_all(self) -> subprocess.Popen:
+        """The hub, every component, then the clock owner (returned)."""
+        self.start_hub()
+        for n in NAMES:
+            self.start(n)
+        return self.start_owner()
 
     def stderr(self, key: str) -> str:
         return (self.tmp / f"{key}.err").read_text()
@@ -100,15 +113,12 @@ def journal_steps(path: Path) -> list[tuple]:
 
 
 def test_fault_script_run_ends_by_itself_and_loses_nothing(tmp_path):
-    model = station_model(tmp_path / "m")
     journal = tmp_path / "teaching.journal"
-    port = free_port()
-    common = [
-        "--lcm", f"tcpq://127.0.0.1:{port}", "--model", str(model), "--mode", "training",
-        "--learning", str(journal), "--seed", "5", "--profile", "skilled", "--task-index", "8",
-        "--duration", "40", "--no-early-stop", "--run-id", str(RUN_ID),
-    ]  # fmt: skip
-    cell = Cell(tmp_path, port, common)
+    cell = Cell(
+        tmp_path, "--mode", "training", "--learning", str(journal), "--seed", "5",
+        "--profile", "skilled", "--task-index", "8", "--duration", "40", "--no-early-stop",
+        "--run-id", str(RUN_ID),
+    )  # fmt: skip
     try:
         # Followers before their hub: they wait for it (they used to abort in select()).
         for n in NAMES:
@@ -116,7 +126,7 @@ def test_fault_script_run_ends_by_itself_and_loses_nothing(tmp_path):
         time.sleep(1.0)
         assert all(p.poll() is None for p in cell.procs.values()), "a follower gave up"
         cell.start_hub()
-        owner = cell.start("owner", "--clock-owner", "--expect", ",".join(NAMES))
+        owner = cell.start_owner()
 
         cell.wait_step(1500)
         cell.procs["selector"].send_signal(signal.SIGKILL)
@@ -169,18 +179,11 @@ def test_fault_script_run_ends_by_itself_and_loses_nothing(tmp_path):
 
 
 def test_follower_killed_for_good_ends_the_run_for_everyone(tmp_path):
-    model = station_model(tmp_path / "m")
-    port = free_port()
-    common = [
-        "--lcm", f"tcpq://127.0.0.1:{port}", "--model", str(model), "--seed", "3",
-        "--duration", "120", "--no-early-stop", "--ack-timeout", "2",
-    ]  # fmt: skip
-    cell = Cell(tmp_path, port, common)
+    cell = Cell(
+        tmp_path, "--seed", "3", "--duration", "120", "--no-early-stop", "--ack-timeout", "2"
+    )
     try:
-        cell.start_hub()
-        for n in NAMES:
-            cell.start(n)
-        owner = cell.start("owner", "--clock-owner", "--expect", ",".join(NAMES))
+        owner = cell.start_all()
         cell.wait_step(300)
         killed_at = time.monotonic()
         cell.procs["robot"].send_signal(signal.SIGKILL)
@@ -199,19 +202,10 @@ def test_follower_killed_for_good_ends_the_run_for_everyone(tmp_path):
 
 
 def test_wall_clock_run_measures_latency_and_says_it_is_not_reproducible(tmp_path):
-    model = station_model(tmp_path / "m")
-    port = free_port()
-    common = [
-        "--lcm", f"tcpq://127.0.0.1:{port}", "--model", str(model), "--seed", "2",
-        "--duration", "8", "--no-early-stop", "--clock", "wall",
-    ]  # fmt: skip
-    cell = Cell(tmp_path, port, common)
+    cell = Cell(tmp_path, "--seed", "2", "--duration", "8", "--no-early-stop", "--clock", "wall")
     try:
-        cell.start_hub()
-        for n in NAMES:
-            cell.start(n)
         t0 = time.monotonic()
-        owner = cell.start("owner", "--clock-owner", "--expect", ",".join(NAMES))
+        owner = cell.start_all()
         assert owner.wait(timeout=60) == 0, cell.stderr("owner")
         wall = time.monotonic() - t0
         for n in NAMES:

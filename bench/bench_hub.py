@@ -21,46 +21,24 @@ import json
 import math
 import select
 import signal
-import socket
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import lcm
 import numpy as np
 from hrc_cpp.msg import skeleton_t
 
-LCM_JAR = "/usr/share/java/lcm.jar"
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests" / "python"))
+from lcm_hub import free_port, start_hub  # noqa: E402  (the tests' hub helpers)
+
 SUBSCRIBERS = 3
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def start(kind: str) -> tuple[subprocess.Popen, int]:
     port = free_port()
-    if kind == "java":
-        cmd = ["java", "-cp", LCM_JAR, "lcm.lcm.TCPService", str(port)]
-        hub = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        end = time.monotonic() + 10
-        while time.monotonic() < end:
-            try:
-                with socket.create_connection(("127.0.0.1", port), timeout=0.2):
-                    return hub, port
-            except OSError:
-                time.sleep(0.05)
-        hub.kill()
-        raise RuntimeError("the Java hub did not listen")
-    cmd = [sys.executable, "-m", "hrc_cpp.hub", "--port", str(port)]
-    hub = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
-    if not select.select([hub.stdout], [], [], 20)[0] or "listening" not in hub.stdout.readline():
-        hub.kill()
-        raise RuntimeError("hrc hub did not listen")
-    hub.stdout.close()
-    return hub, port
+    return start_hub(kind, port), port
 
 
 RECEIVER = r"""

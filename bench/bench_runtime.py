@@ -19,37 +19,18 @@ import argparse
 import math
 import os
 import re
-import socket
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-LCM_JAR = "/usr/share/java/lcm.jar"
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests" / "python"))
+from lcm_hub import free_port, start_hub  # noqa: E402  (the tests' hub helpers)
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def start_hub() -> tuple[subprocess.Popen, int]:
+def start_java_hub() -> tuple[subprocess.Popen, int]:
     port = free_port()
-    hub = subprocess.Popen(
-        ["java", "-cp", LCM_JAR, "lcm.lcm.TCPService", str(port)],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    end = time.monotonic() + 10
-    while time.monotonic() < end:
-        try:
-            with socket.create_connection(("127.0.0.1", port), timeout=0.2):
-                return hub, port
-        except OSError:
-            time.sleep(0.05)
-    hub.kill()
-    raise RuntimeError("hub did not start")
+    return start_hub("java", port), port
 
 
 ECHO = """
@@ -245,7 +226,7 @@ def main() -> None:
 
     exe = str(Path(hrc_cpp.__file__).parent / "bin" / "hrc_runtime")
 
-    hub, port = start_hub()
+    hub, port = start_java_hub()
     url = f"tcpq://127.0.0.1:{port}"
     try:
         peer = peer_ping_pong(url, args.pings)

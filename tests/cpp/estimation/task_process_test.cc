@@ -227,8 +227,9 @@ TEST_F(TaskProcessTest, RandomEventStreams) {
     EXPECT_EQ(e.human_error, d < 1.0);
     if (e.human_error) {
       EXPECT_EQ(e.estimated_next_skt, k);
+    } else {
+      EXPECT_EQ(e.previous_skt, k);
     }
-    else EXPECT_EQ(e.previous_skt, k);
     EXPECT_NEAR(e.next_skt_prob.sum(), 1.0, 1e-12);
     // Completed accesses: exits at or over the threshold, a repeat of one SKT once.
     error_at = e.human_error ? k : -1;

@@ -32,6 +32,19 @@ double pose_distance(const robot::ScaraParams& arm, const Eigen::Vector3d& a,
   return (a - b).head<2>().norm() + arm.link_length(2) * std::abs(robot::wrap_angle(a.z() - b.z()));
 }
 
+// The joints at tool pose @p y on the elbow branch, θ1 + θ2 + θ3 = α exactly (not modulo
+// 2π); nullopt where the arm cannot reach.
+std::optional<Eigen::Vector3d> joints_at(const robot::ScaraParams& arm, const Eigen::Vector3d& y,
+                                         int elbow_sign) {
+  try {
+    Eigen::Vector3d q = robot::inverse_kinematics(arm, y, elbow_sign);
+    q(2) = y.z() - q(0) - q(1);
+    return q;
+  } catch (const InputError&) {
+    return std::nullopt;
+  }
+}
+
 }  // namespace
 
 void DetourParams::validate() const {
@@ -135,18 +148,13 @@ robot::Detour plan_detour(const robot::ScaraWorld& world, const robot::BlockedMo
     bool left = false;
     for (int i = 1; i <= n; ++i) {
       const Eigen::Vector3d y = blocked.pose + (table.pose[s] - blocked.pose) * (double(i) / n);
-      Eigen::Vector3d q;
-      try {
-        q = robot::inverse_kinematics(arm, y, blocked.elbow_sign);
-      } catch (const InputError&) {
-        return false;
-      }
-      q(2) = y.z() - q(0) - q(1);
-      const bool free = world.walls_touched(q, 0.0, blocked.load).empty();
+      const auto q = joints_at(arm, y, blocked.elbow_sign);
+      if (!q) return false;
+      const bool free = world.walls_touched(*q, 0.0, blocked.load).empty();
       if (free) {
         left = true;
       } else if (left || i * kStep > kLeave ||
-                 !world.walls_touched(q, -kPressed, blocked.load).empty()) {
+                 !world.walls_touched(*q, -kPressed, blocked.load).empty()) {
         return false;
       }
     }
@@ -186,16 +194,11 @@ robot::Detour plan_detour(const robot::ScaraWorld& world, const robot::BlockedMo
     for (int i = 0; i <= n; ++i) {
       const Eigen::Vector3d y = a + (b - a) * (double(i) / n);
       if (!well_conditioned(arm, y)) return false;
-      Eigen::Vector3d q;
-      try {
-        q = robot::inverse_kinematics(arm, y, blocked.elbow_sign);
-      } catch (const InputError&) {
-        return false;
-      }
-      q(2) = y.z() - q(0) - q(1);
-      if (q_last.allFinite() && (q - q_last).head<2>().cwiseAbs().maxCoeff() > 0.1) return false;
-      if (collides(q)) return false;
-      q_last = q;
+      const auto q = joints_at(arm, y, blocked.elbow_sign);
+      if (!q) return false;
+      if (q_last.allFinite() && (*q - q_last).head<2>().cwiseAbs().maxCoeff() > 0.1) return false;
+      if (collides(*q)) return false;
+      q_last = *q;
     }
     return true;
   };

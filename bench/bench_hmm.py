@@ -19,7 +19,7 @@ from collections.abc import Callable
 
 import numpy as np
 from hmmlearn import hmm as hl
-from hrc_cpp.hmm import GaussianHmm
+from hrc_cpp.fitting.hmm import GaussianHmm
 
 
 def _model(seed: int, n: int = 4, d: int = 1) -> hl.GaussianHMM:

@@ -54,7 +54,7 @@ def start(kind: str) -> tuple[subprocess.Popen, int]:
                 time.sleep(0.05)
         hub.kill()
         raise RuntimeError("the Java hub did not listen")
-    cmd = [sys.executable, "-m", "hrc_cpp.hub", "--port", str(port)]
+    cmd = [sys.executable, "-m", "hrc_cpp.runs.hub", "--port", str(port)]
     hub = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     if not select.select([hub.stdout], [], [], 20)[0] or "listening" not in hub.stdout.readline():
         hub.kill()

@@ -4,7 +4,7 @@ Writes a CSV recording of ROWS frames (a wrist visiting four work areas, seeded 
 noise), then measures with ``/usr/bin/time -v``:
 
 - ``hrc fit REC --out DIR``: the whole fit (read, SKTs, work logs, HMMs, bundle, picture);
-- reading only, ``hrc_cpp.io.read_csv`` against ``pandas.read_csv`` of the whole file
+- reading only, ``hrc_cpp.recordings.io.read_csv`` against ``pandas.read_csv`` of the whole file
   (what one would write without hrc), and prints the ratio of their peaks.
 
     PYTHONPATH=build/dev/stage .venv/bin/python bench/fit_memory.py --rows 10000000
@@ -81,11 +81,11 @@ def main() -> None:
     ours, ours_s, _ = measured([py, "-c", READ_OURS, str(rec)])
     peer, peer_s, _ = measured([py, "-c", READ_PANDAS, str(rec)])
     print(
-        f"read only: hrc_cpp.io.read_csv {ours:.0f} MB peak, {ours_s:.0f} s; "
+        f"read only: hrc_cpp.recordings.io.read_csv {ours:.0f} MB peak, {ours_s:.0f} s; "
         f"pandas.read_csv {peer:.0f} MB peak, {peer_s:.0f} s; ratio {ours / peer:.2f}",
         flush=True,
     )
-    cmd = [py, "-m", "hrc_cpp.cli", "fit", str(rec), "--out", str(work / "model")]
+    cmd = [py, "-m", "hrc_cpp.cli.main", "fit", str(rec), "--out", str(work / "model")]
     peak, wall, err = measured(cmd)
     stages = [ln for ln in err.splitlines() if ln.startswith("hrc fit: [")]
     print("\n".join(stages))

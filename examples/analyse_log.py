@@ -9,7 +9,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from hrc_cpp import logs, timeline
+from hrc_cpp.analysis import logs, timeline
 
 
 def main(log_path: str, out_dir: str) -> int:

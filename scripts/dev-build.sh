@@ -21,5 +21,6 @@ if [ ! -f "$dir/CMakeCache.txt" ]; then
 fi
 cmake --build "$dir" -j2 "$@"
 if [ $# -eq 0 ]; then
+  rm -rf "$dir/stage"  # a module moved or deleted in python/ must not linger in the stage
   cmake --install "$dir" --prefix "$dir/stage" > /dev/null
 fi

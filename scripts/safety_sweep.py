@@ -26,8 +26,8 @@ from tqdm import tqdm
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests" / "python"))
 
-from hrc_cpp import profiles  # noqa: E402
 from hrc_cpp._core import runtime  # noqa: E402
+from hrc_cpp.runs import profiles  # noqa: E402
 from safety_check import Limits, check_log, peak_wrist_speed  # noqa: E402
 from test_runtime import station_model  # noqa: E402
 

@@ -2,7 +2,7 @@
 that person's other trial (paper 000 §III.B, §VI.C failure cause 1).
 
 For every person of ``<data>/<person>/trialN.txt`` and both directions, print the share of
-the other trial's dwell and transit frames (hrc_cpp.evaluate's speed quantiles) inside
+the other trial's dwell and transit frames (hrc_cpp.fitting.evaluate's speed quantiles) inside
 access intervals of the model's work log, without and with registration, and the mean.
 Goal: mean dwell >= 70 %, transit <= 40 %, registration included.
 
@@ -38,10 +38,10 @@ class TransferRow:
 def transfer_rows(data_dir: str | Path, fps: float = 30.0, **fitter_kw) -> list[TransferRow]:
     """Both directions for every person with two or more trials."""
     from hrc_cpp import ModelError
-    from hrc_cpp.evaluate import _trials, coverage
-    from hrc_cpp.fit import SktFitter, fit_cell_model
-    from hrc_cpp.io import read_any
-    from hrc_cpp.register import register_trajectory
+    from hrc_cpp.fitting.evaluate import _trials, coverage
+    from hrc_cpp.fitting.fit import SktFitter, fit_cell_model
+    from hrc_cpp.recordings.io import read_any
+    from hrc_cpp.recordings.register import register_trajectory
 
     rows = []
     for person, files in _trials(Path(data_dir)).items():

@@ -9,16 +9,16 @@ bundle with :class:`CellModel`.
 """
 
 from hrc_cpp._core import HrcError, InputError, ModelError, __version__
-from hrc_cpp.io import Trajectory, read_any
-from hrc_cpp.model import CellModel
+from hrc_cpp.bundle.model import CellModel
+from hrc_cpp.recordings.io import Trajectory, read_any
 
-#: Imported on first use: hrc_cpp.fit needs scikit-learn, seconds to import.
+#: Imported on first use: hrc_cpp.fitting.fit needs scikit-learn, seconds to import.
 _FROM_FIT = ("SktFitter", "WorkTimeFitter", "fit_cell_model")
 
 
 def __getattr__(name: str):
     if name in _FROM_FIT:
-        from hrc_cpp import fit
+        from hrc_cpp.fitting import fit  # Lazy: it imports scikit-learn (seconds)
 
         return getattr(fit, name)
     raise AttributeError(f"module 'hrc_cpp' has no attribute {name!r}")

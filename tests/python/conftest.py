@@ -139,8 +139,8 @@ def task_order(rng: np.random.Generator, n_cycles: int) -> list[int]:
 
 @pytest.fixture
 def demo_trajectories():
-    """Three seeded demonstrations of a 4-area task as hrc_cpp.io.Trajectory."""
-    from hrc_cpp.io import ReadReport, Trajectory
+    """Three seeded demonstrations of a 4-area task as hrc_cpp.recordings.io.Trajectory."""
+    from hrc_cpp.recordings.io import ReadReport, Trajectory
 
     out = []
     for seed in range(3):

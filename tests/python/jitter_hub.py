@@ -15,7 +15,7 @@ import asyncio
 import random
 import sys
 
-from hrc_cpp import hub
+from hrc_cpp.runs import hub
 
 CLOCK = "HRC_SIM_CLOCK"
 

@@ -41,7 +41,7 @@ def hub_command(kind: str | list[str], port: int, *extra: str) -> list[str]:
     if kind == "java":
         return ["java", "-cp", str(LCM_JAR), "lcm.lcm.TCPService", str(port)]
     if kind == "hrc":
-        return [sys.executable, "-m", "hrc_cpp.hub", "--port", str(port), *extra]
+        return [sys.executable, "-m", "hrc_cpp.runs.hub", "--port", str(port), *extra]
     raise ValueError(f"hub kind {kind!r}: give one of {HUBS}")
 
 

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hrc_cpp import ModelError, cli
+from hrc_cpp import ModelError
 from hrc_cpp._core import robot, space
+from hrc_cpp.cli import main as cli
 from hrc_cpp.space import cell_replan
 
 

@@ -10,7 +10,8 @@ import time
 from pathlib import Path
 
 import pytest
-from hrc_cpp import cli, cli_cell
+from hrc_cpp.cli import cell as cli_cell
+from hrc_cpp.cli import main as cli
 from lcm_hub import free_port
 
 DATA = Path(__file__).resolve().parents[1] / "data"
@@ -94,7 +95,7 @@ def test_hrc_types_jar_has_our_classes():
 
 
 def _hrc(*args: str, env: dict[str, str], timeout: float) -> subprocess.CompletedProcess:
-    code = "import sys; from hrc_cpp.cli import main; sys.exit(main(sys.argv[1:]))"
+    code = "import sys; from hrc_cpp.cli.main import main; sys.exit(main(sys.argv[1:]))"
     return subprocess.run(
         [sys.executable, "-c", code, *args],
         env=env,
@@ -150,7 +151,8 @@ def test_spy_without_display_or_xvfb_says_what_to_do(monkeypatch, capsys):
 
 def test_timeline_access_intervals_known_answer(tmp_path):
     import lcm
-    from hrc_cpp import InputError, logs, msg, timeline
+    from hrc_cpp import InputError, msg
+    from hrc_cpp.analysis import logs, timeline
 
     log = logs.read(FIXTURE)
     assert timeline.access_intervals(log) == [(1, 1_200_000, 1_500_000), (0, 1_800_000, 2_100_000)]

@@ -7,8 +7,8 @@ import csv
 import numpy as np
 import pytest
 from conftest import CENTRES, synth_wrist, task_order
-from hrc_cpp.cli import main
-from hrc_cpp.model import CellModel
+from hrc_cpp.bundle.model import CellModel
+from hrc_cpp.cli.main import main
 
 
 def write_csv(path, t, xyz):

@@ -4,7 +4,7 @@ value, and hand-written defaults replaced by the shared formatter."""
 import argparse
 import re
 
-from hrc_cpp import cli
+from hrc_cpp.cli import main as cli
 
 
 def _options(parser):

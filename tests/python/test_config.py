@@ -6,7 +6,8 @@ import random
 from pathlib import Path
 
 import pytest
-from hrc_cpp import ModelError, config
+from hrc_cpp import ModelError
+from hrc_cpp.runs import config
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
@@ -265,8 +266,8 @@ def test_random_unknown_keys_always_rejected():
 def test_every_run_config_field_is_reachable_from_toml(tmp_path):
     """Each C++ RunConfig field gets a non-default value from some TOML key: the study's
     own keys (config.STUDY_RUN_FIELDS) or a key of the field's name."""
-    from hrc_cpp import study
     from hrc_cpp._core import runtime
+    from hrc_cpp.runs import study
 
     fields = runtime.RunConfig.fields()
     assert set(config.STUDY_RUN_FIELDS) <= set(fields)

@@ -21,7 +21,7 @@ from hrc_cpp.msg import feedback_t, robot_state_t, selection_decision_t
 from lcm_hub import free_port, wait_port
 
 LCM_JAR = Path("/usr/share/java/lcm.jar")
-HRC = [sys.executable, "-c", "import sys; from hrc_cpp.cli import main; sys.exit(main())"]
+HRC = [sys.executable, "-c", "import sys; from hrc_cpp.cli.main import main; sys.exit(main())"]
 # What the worker may type, as the core words it (cpp/common/cell.h task_from_number).
 CORE_ALLOWED = (
     "enter 0 (wait), 1 (refill blocks), 2 (supply container), "

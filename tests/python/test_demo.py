@@ -6,9 +6,12 @@ import math
 
 import numpy as np
 import pytest
-from hrc_cpp import InputError, cli, logs, study
+from hrc_cpp import InputError
 from hrc_cpp._core import runtime
-from hrc_cpp.model import CellModel
+from hrc_cpp.analysis import logs
+from hrc_cpp.bundle.model import CellModel
+from hrc_cpp.cli import main as cli
+from hrc_cpp.runs import study
 
 
 def test_access_accuracy_known_answers():
@@ -90,7 +93,7 @@ def test_hrc_run_tiny_config(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_run_is_deterministic_for_a_seed(tmp_path):
-    from hrc_cpp import config
+    from hrc_cpp.runs import config
 
     cfg = config.loads(
         'mode = "operator"\nseed = 5\ntask_time_limit_s = 20.0\nprofiles = ["average"]\n'
@@ -104,7 +107,7 @@ def test_run_is_deterministic_for_a_seed(tmp_path):
 
 @pytest.mark.slow
 def test_tasks_of_a_profile_differ(tmp_path):
-    from hrc_cpp import config
+    from hrc_cpp.runs import config
 
     cfg = config.loads(
         'mode = "operator"\nseed = 5\ntask_time_limit_s = 20.0\nprofiles = ["average"]\n'

@@ -15,7 +15,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hrc_cpp import InputError, cli
+from hrc_cpp import InputError
+from hrc_cpp.cli import main as cli
 from hrc_cpp.experiment import Protocol, population, report, run_study
 from hrc_cpp.experiment.protocol import PHASES, TASK_COLUMNS
 from hrc_cpp.experiment.runner import TEST_COLUMNS
@@ -179,7 +180,8 @@ def test_reteach_and_ask_margin_reach_the_after_learning_robot(tmp_path):
 
 @pytest.mark.slow
 def test_a_subject_without_a_cell_model_is_excluded_and_named(tmp_path, monkeypatch):
-    from hrc_cpp import ModelError, study
+    from hrc_cpp import ModelError
+    from hrc_cpp.runs import study
 
     real_fit = study._fit_from_logs
 
@@ -236,7 +238,7 @@ def _interrupted_study(tmp_path, jobs: int) -> tuple[subprocess.CompletedProcess
     (out / "report.md").write_text("an earlier, whole study\n")
     args = ["--subjects", "2", "--seed", "5", "--tasks-per-phase", "2", "--duration", "300"]
     child = subprocess.Popen(
-        [sys.executable, "-m", "hrc_cpp.cli", "study", *args, "--jobs", str(jobs)]
+        [sys.executable, "-m", "hrc_cpp.cli.main", "study", *args, "--jobs", str(jobs)]
         + ["--keep-logs", "--no-screenshot", "--out", str(out)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,

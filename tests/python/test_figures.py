@@ -3,8 +3,8 @@ lines), and trajectory.png keeps few ticks per axis at equal aspect."""
 
 import lcm
 import numpy as np
-from hrc_cpp import plots, timeline
-from hrc_cpp.model import CellModel, SktParams
+from hrc_cpp.analysis import plots, timeline
+from hrc_cpp.bundle.model import CellModel, SktParams
 from hrc_cpp.msg import selection_decision_t
 from matplotlib.patches import Patch, Polygon, Rectangle
 

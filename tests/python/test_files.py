@@ -23,10 +23,13 @@ import lcm
 import numpy as np
 import pytest
 from conftest import CENTRES, TEST_DATA, synth_wrist, task_order
-from hrc_cpp import config, io, lcmlog, logs, msg, profiles, study
+from hrc_cpp import msg
 from hrc_cpp._core import sim
-from hrc_cpp.cli import main
-from hrc_cpp.model import CellModel, lock_path, output_lock
+from hrc_cpp.analysis import logs
+from hrc_cpp.bundle.model import CellModel, lock_path, output_lock
+from hrc_cpp.cli.main import main
+from hrc_cpp.recordings import io, lcmlog
+from hrc_cpp.runs import config, profiles, study
 
 FIXTURE = TEST_DATA / "cell_small.lcmlog"
 HEADER = struct.Struct(">Iqqii")
@@ -36,7 +39,7 @@ ENV = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
 def hrc(*args: str, timeout: float = 60.0) -> subprocess.CompletedProcess:
     """``hrc ARGS`` in a child process: a crash shows as a negative return code."""
     return subprocess.run(
-        [sys.executable, "-m", "hrc_cpp.cli", *args],
+        [sys.executable, "-m", "hrc_cpp.cli.main", *args],
         capture_output=True,
         text=True,
         timeout=timeout,
@@ -318,7 +321,7 @@ def test_millimetres_are_detected_and_converted(tmp_path):
 
 
 def test_bundle_is_saved_before_the_picture(tmp_path, monkeypatch):
-    from hrc_cpp import plots
+    from hrc_cpp.analysis import plots
 
     t, xyz = recording(2)
     rec = write_csv(tmp_path / "r.csv", t, xyz)
@@ -337,7 +340,7 @@ def test_bundle_is_saved_before_the_picture(tmp_path, monkeypatch):
 
 
 def test_long_trajectories_are_thinned_for_the_picture():
-    from hrc_cpp.cli_model import MAX_DRAWN_POINTS, _thinned
+    from hrc_cpp.cli.model import MAX_DRAWN_POINTS, _thinned
 
     n = 3 * MAX_DRAWN_POINTS + 7
     tr = io.Trajectory(np.arange(n) / 30.0, np.zeros((n, 3)))
@@ -381,7 +384,7 @@ def test_deeply_nested_json_is_a_clear_error(tmp_path):
 
 HOLD = """
 import sys, time
-from hrc_cpp.model import output_lock
+from hrc_cpp.bundle.model import output_lock
 with output_lock(sys.argv[1]):
     print("held", flush=True)
     time.sleep(60)
@@ -426,7 +429,7 @@ def test_stale_temporaries_of_a_killed_writer_are_removed(tmp_path):
 
 
 def test_fit_to_a_folder_of_other_files_fails_before_fitting(tmp_path, monkeypatch, capsys):
-    from hrc_cpp import fit
+    from hrc_cpp.fitting import fit
 
     rec = write_csv(tmp_path / "r.csv", *recording(0))
     (tmp_path / "notes").mkdir()
@@ -551,7 +554,7 @@ def test_run_killed_over_an_earlier_run_leaves_it_whole(tmp_path):
     cfg.write_text(RUN_TOML.format(seed=2, tasks=3))
     assert main(["run", "--config", str(cfg), "--out", str(out)]) == 1  # not empty
     child = subprocess.Popen(
-        [sys.executable, "-m", "hrc_cpp.cli", "run", "--config", str(cfg), "--out", str(out)]
+        [sys.executable, "-m", "hrc_cpp.cli.main", "run", "--config", str(cfg), "--out", str(out)]
         + ["--force"],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
@@ -582,7 +585,7 @@ def test_run_stopped_by_sigterm_keeps_its_finished_tasks(tmp_path):
     cfg.write_text(RUN_TOML.format(seed=4, tasks=3))
     out = tmp_path / "out"
     child = subprocess.Popen(
-        [sys.executable, "-m", "hrc_cpp.cli", "run", "--config", str(cfg), "--out", str(out)],
+        [sys.executable, "-m", "hrc_cpp.cli.main", "run", "--config", str(cfg), "--out", str(out)],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,

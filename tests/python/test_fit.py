@@ -9,8 +9,8 @@ import hrc_cpp
 import numpy as np
 import pytest
 from conftest import CENTRES, synth_wrist, task_order
-from hrc_cpp.fit import SktFitter, WorkTimeFitter, fit_cell_model, wrist_speed
-from hrc_cpp.io import ReadReport, Trajectory
+from hrc_cpp.fitting.fit import SktFitter, WorkTimeFitter, fit_cell_model, wrist_speed
+from hrc_cpp.recordings.io import ReadReport, Trajectory
 
 
 def traj(t, xyz, name="synthetic"):
@@ -173,7 +173,7 @@ def test_fit_cell_model_end_to_end(demo_trajectories):
 
 
 def test_fit_cell_model_logs_progress(demo_trajectories, caplog):
-    with caplog.at_level(logging.INFO, logger="hrc_cpp.fit"):
+    with caplog.at_level(logging.INFO, logger="hrc_cpp.fitting.fit"):
         fit_cell_model(demo_trajectories[:1], progress=True)
     assert "[1/4]" in caplog.text and "[4/4]" in caplog.text
 
@@ -186,7 +186,7 @@ def test_one_area_is_not_enough():
 
 
 def test_access_mask_known_answer():
-    from hrc_cpp.evaluate import access_mask
+    from hrc_cpp.fitting.evaluate import access_mask
 
     t = np.arange(10) * 0.1
     inside = access_mask(t, [(0, 0.2, 0.5), (1, 0.7, 0.8)])
@@ -195,8 +195,8 @@ def test_access_mask_known_answer():
 
 def test_coverage_on_synthetic_demonstrations(demo_trajectories):
     """True stays of a synthetic task are in accesses, the moves between them are not."""
-    from hrc_cpp.evaluate import access_mask
-    from hrc_cpp.fit import track_trajectory
+    from hrc_cpp.fitting.evaluate import access_mask
+    from hrc_cpp.fitting.fit import track_trajectory
 
     m = fit_cell_model(demo_trajectories[:2], progress=False)
     t, xyz, stays = synth_wrist(CENTRES, task_order(np.random.default_rng(102), 4), seed=2)

@@ -1,4 +1,4 @@
-"""Logs as pandas DataFrames (hrc_cpp.logs.frames), their export, and the ``hrc`` command
+"""Logs as pandas DataFrames (hrc_cpp.analysis.logs.frames), their export, and the ``hrc`` command
 line around them: help texts, -v / -q, Ctrl-C in ``hrc run``, results.csv's task_index."""
 
 from __future__ import annotations
@@ -19,7 +19,10 @@ import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 import pytest
-from hrc_cpp import cli, logs, msg, study
+from hrc_cpp import msg
+from hrc_cpp.analysis import logs
+from hrc_cpp.cli import main as cli
+from hrc_cpp.runs import study
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -264,7 +267,7 @@ def test_ctrl_c_stops_after_the_running_task(tmp_path):
     )
     out = tmp_path / "out"
     child = subprocess.Popen(
-        [sys.executable, "-m", "hrc_cpp.cli", "run", "--config", str(cfg), "--out", str(out)],
+        [sys.executable, "-m", "hrc_cpp.cli.main", "run", "--config", str(cfg), "--out", str(out)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -292,7 +295,7 @@ def test_ctrl_c_stops_after_the_running_task(tmp_path):
 
 
 def test_task_index_is_the_log_file_number(tmp_path):
-    from hrc_cpp import config
+    from hrc_cpp.runs import config
 
     cfg = config.loads(
         'mode = "rule_based"\nseed = 3\ntask_time_limit_s = 20.0\nprofiles = ["average"]\n'
@@ -322,7 +325,7 @@ def test_run_shows_a_progress_bar_on_a_terminal(tmp_path):
         'mode = "operator"\nseed = 6\ntask_time_limit_s = 20.0\nprofiles = ["average"]\n'
         "[tasks]\ndemonstration = 0\nevaluation = 2\n"
     )
-    argv = ["-m", "hrc_cpp.cli", "run", "--config", str(cfg), "--out", str(tmp_path / "out")]
+    argv = ["-m", "hrc_cpp.cli.main", "run", "--config", str(cfg), "--out", str(tmp_path / "out")]
     child = pexpect.spawn(sys.executable, argv, env=ENV, encoding="utf-8", timeout=60)
     child.expect(pexpect.EOF)
     child.close()

@@ -1,4 +1,4 @@
-"""hrc_cpp.hmm against hmmlearn on seeded random models, plus property tests."""
+"""hrc_cpp.fitting.hmm against hmmlearn on seeded random models, plus property tests."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from hmmlearn import hmm as hl
 from hrc_cpp._core import estimation as est
-from hrc_cpp.hmm import CategoricalHmm, GaussianHmm
+from hrc_cpp.fitting.hmm import CategoricalHmm, GaussianHmm
 from hypothesis import given, settings
 from hypothesis import strategies as st
 

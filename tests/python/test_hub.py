@@ -18,7 +18,7 @@ import lcm
 import numpy as np
 import pytest
 from hrc_cpp import InputError
-from hrc_cpp.hub import remote_addresses
+from hrc_cpp.runs.hub import remote_addresses
 from lcm_hub import HUBS, LCM_JAR, free_port, hub_command, read_ready_line, start_hub
 
 # lcm/lcm_tcpq.c: MAGIC_SERVER 0x287617fa, MAGIC_CLIENT 0x287617fb, PROTOCOL_VERSION 0x0100,

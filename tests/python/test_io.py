@@ -8,7 +8,7 @@ import hrc_cpp
 import numpy as np
 import pytest
 from conftest import TEST_DATA
-from hrc_cpp import io
+from hrc_cpp.recordings import io
 
 
 def test_right_wrist_is_joint_4_of_the_one_joint_list():

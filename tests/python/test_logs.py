@@ -9,7 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hrc_cpp import InputError, logs, msg
+from hrc_cpp import InputError, msg
+from hrc_cpp.analysis import logs
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 FIXTURE = DATA / "cell_small.lcmlog"

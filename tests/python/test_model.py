@@ -10,7 +10,7 @@ from pathlib import Path
 import hrc_cpp
 import numpy as np
 import pytest
-from hrc_cpp.model import SCHEMA_VERSION, CellModel, SktParams
+from hrc_cpp.bundle.model import SCHEMA_VERSION, CellModel, SktParams
 
 
 def random_model(seed: int, k: int = 3, c: int = 3) -> CellModel:
@@ -203,7 +203,7 @@ def test_failing_save_leaves_the_old_bundle_intact(tmp_path, monkeypatch):
     assert (d / "cell_model.json").read_bytes() == before
 
     # a crash while writing the new files: the old bundle stays
-    import hrc_cpp.model as model_mod
+    import hrc_cpp.bundle.model as model_mod
 
     real_write = model_mod._write_synced
 
@@ -238,7 +238,7 @@ def test_failing_save_leaves_the_old_bundle_intact(tmp_path, monkeypatch):
 
 
 def test_save_without_renameat2_also_replaces_whole(tmp_path, monkeypatch):
-    import hrc_cpp.model as model_mod
+    import hrc_cpp.bundle.model as model_mod
 
     monkeypatch.setattr(model_mod, "_exchange", lambda a, b: False)
     d = tmp_path / "b"

@@ -15,7 +15,7 @@ from pathlib import Path
 import lcm
 import numpy as np
 import pytest
-from hrc_cpp import InputError, cli
+from hrc_cpp import InputError
 from hrc_cpp._core import sim
 from hrc_cpp.bridges.openpose import (
     KEYPOINT_ORDER,
@@ -23,8 +23,9 @@ from hrc_cpp.bridges.openpose import (
     OpenPoseBridge,
     read_frame,
 )
-from hrc_cpp.io import RIGHT_WRIST
+from hrc_cpp.cli import main as cli
 from hrc_cpp.msg import skeleton_t
+from hrc_cpp.recordings.io import RIGHT_WRIST
 from lcm_hub import free_port, wait_port
 
 LCM_JAR = Path("/usr/share/java/lcm.jar")

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import pytest
 from conftest import require_shared_data
-from hrc_cpp import evaluate
-from hrc_cpp.io import read_human_assembly
+from hrc_cpp.fitting import evaluate
+from hrc_cpp.recordings.io import read_human_assembly
 
 
 @pytest.fixture(scope="module")

@@ -3,10 +3,10 @@ bound C++ types with their fields, never whole arrays."""
 
 import numpy as np
 import pytest
-from hrc_cpp import io
 from hrc_cpp._core import runtime
 from hrc_cpp._repr import short
-from hrc_cpp.model import CellModel, SktParams
+from hrc_cpp.bundle.model import CellModel, SktParams
+from hrc_cpp.recordings import io
 
 
 def _model(n_points=2984):
@@ -81,7 +81,7 @@ def test_bound_types_have_field_reprs(tmp_path):
 
 @pytest.mark.parametrize("n", [0, 1, 5])
 def test_lists_of_results_are_counted(n):
-    from hrc_cpp.study import ProfileResult
+    from hrc_cpp.runs.study import ProfileResult
 
     r = ProfileResult("average", None)
     r.tasks.extend([object()] * n)

@@ -301,7 +301,7 @@ def test_every_run_config_field_has_an_hrc_runtime_flag():
 
 
 def test_the_summary_json_is_defined_once(tmp_path):
-    from hrc_cpp import study
+    from hrc_cpp.runs import study
 
     d = station_model(tmp_path / "m")
     s = runtime.EmbeddedRun(config(d, 5, 10.0)).run()

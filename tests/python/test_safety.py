@@ -8,8 +8,8 @@ geometry; scripts/safety_sweep.py runs the same property over thousands of runs.
 
 from __future__ import annotations
 
-from hrc_cpp import profiles
 from hrc_cpp._core import robot, runtime
+from hrc_cpp.runs import profiles
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from safety_check import Limits, check_log, peak_wrist_speed

@@ -13,7 +13,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 from hrc_cpp import InputError
 from hrc_cpp._core import space as core
-from hrc_cpp.cli import main
+from hrc_cpp.cli.main import main
 from hrc_cpp.space.cognitive import REPRESENTATIONS, TABLE_COLUMNS
 from hrc_cpp.space.cognitive_finder import StateVariableFinder
 from hypothesis import given, settings

@@ -10,8 +10,9 @@ import lcm
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
-from hrc_cpp import InputError, cli
+from hrc_cpp import InputError
 from hrc_cpp._core import space
+from hrc_cpp.cli import main as cli
 from hrc_cpp.msg import robot_state_t
 from hrc_cpp.space import replan
 

@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hrc_cpp import logs, plots, timeline
 from hrc_cpp._core import runtime
-from hrc_cpp.model import CellModel
+from hrc_cpp.analysis import logs, plots, timeline
+from hrc_cpp.bundle.model import CellModel
 from lcm_hub import free_port, wait_port
 from matplotlib.text import Text
 from test_view import station_cell_model

@@ -8,8 +8,8 @@ import sys
 import numpy as np
 import pytest
 from conftest import CENTRES, REPO, shared_data_dir, synth_wrist, task_order
-from hrc_cpp import ModelError, register
-from hrc_cpp.fit import (
+from hrc_cpp import ModelError
+from hrc_cpp.fitting.fit import (
     BANDWIDTH_PER_NOISE,
     FLOOR_PER_NOISE,
     SktFitter,
@@ -18,7 +18,8 @@ from hrc_cpp.fit import (
     fit_cell_model,
     noise_std,
 )
-from hrc_cpp.io import ReadReport, Trajectory
+from hrc_cpp.recordings import register
+from hrc_cpp.recordings.io import ReadReport, Trajectory
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
 
@@ -111,7 +112,7 @@ def test_register_trajectory_undoes_a_moved_camera():
     assert reg.angle_deg == pytest.approx(25.0, abs=2.0)
     np.testing.assert_allclose(reg.apply((CENTRES - t_true) @ r_true), CENTRES, atol=0.01)
     assert reg.residual_m < 0.01
-    from hrc_cpp.evaluate import coverage
+    from hrc_cpp.fitting.evaluate import coverage
 
     raw, _, _ = coverage(model, rec)
     fixed, transit, _ = coverage(model, reg.apply_trajectory(rec))
@@ -282,8 +283,8 @@ def _csv(path, tr):
 
 
 def test_hrc_fit_settings_and_degenerate_fit_warning(tmp_path, capsys):
-    from hrc_cpp import cli
-    from hrc_cpp.model import CellModel
+    from hrc_cpp.bundle.model import CellModel
+    from hrc_cpp.cli import main as cli
 
     demo = _csv(tmp_path / "demo.csv", _moved_demo(1, CENTRES))
     assert cli.main(["fit", demo, "--out", str(tmp_path / "a"), "--quiet"]) == 0
@@ -305,7 +306,7 @@ def test_hrc_fit_settings_and_degenerate_fit_warning(tmp_path, capsys):
 
 
 def test_hrc_worklog_register(tmp_path, capsys):
-    from hrc_cpp import cli
+    from hrc_cpp.cli import main as cli
 
     demo = _csv(tmp_path / "demo.csv", _moved_demo(1, CENTRES))
     assert cli.main(["fit", demo, "--out", str(tmp_path / "m"), "--quiet"]) == 0
@@ -328,8 +329,9 @@ def test_hrc_fit_on_simulated_demonstration_logs_finds_every_station(tmp_path):
     """One set of fitter defaults: ``hrc fit`` on the study's demonstration logs (the C++
     runtime's simulated worker) finds the study's four stations, one SKT each (it used to
     find 3 SKTs at 2 places with camera settings)."""
-    from hrc_cpp import cli, config, study
-    from hrc_cpp.model import CellModel
+    from hrc_cpp.bundle.model import CellModel
+    from hrc_cpp.cli import main as cli
+    from hrc_cpp.runs import config, study
 
     cfg = config.loads(
         'profiles = ["average"]\nseed = 1\n[tasks]\ndemonstration = 2\nevaluation = 1\n', "d.toml"
@@ -362,7 +364,7 @@ def test_hrc_fit_on_simulated_demonstration_logs_finds_every_station(tmp_path):
 def test_fitter_options_name_every_setting_and_hrc_starts_without_sklearn():
     import subprocess
 
-    from hrc_cpp.cli_model import FITTER_OPTIONS
+    from hrc_cpp.cli.model import FITTER_OPTIONS
 
     seeds_and_loops = {"random_state", "n_iter"}
     names = set(SktFitter().get_params()) | set(WorkTimeFitter().get_params())
@@ -372,9 +374,9 @@ def test_fitter_options_name_every_setting_and_hrc_starts_without_sklearn():
             name
             in {"SktFitter": SktFitter, "WorkTimeFitter": WorkTimeFitter}[estimator]().get_params()
         )
-    # hrc_cpp.fit (scikit-learn, seconds to import) loads on first use, not with hrc.
+    # hrc_cpp.fitting.fit (scikit-learn, seconds to import) loads on first use, not with hrc.
     code = (
-        "import sys, hrc_cpp, hrc_cpp.cli; hrc_cpp.cli.build_parser();"
+        "import sys, hrc_cpp, hrc_cpp.cli.main; hrc_cpp.cli.main.build_parser();"
         " assert 'sklearn' not in sys.modules; assert hrc_cpp.SktFitter.__name__ == 'SktFitter'"
     )
     subprocess.run([sys.executable, "-c", code], check=True)

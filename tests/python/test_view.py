@@ -14,9 +14,11 @@ from pathlib import Path
 import lcm
 import numpy as np
 import pytest
-from hrc_cpp import InputError, cli, logs, msg
+from hrc_cpp import InputError, msg
 from hrc_cpp._core import robot, runtime
-from hrc_cpp.model import CellModel, SktParams
+from hrc_cpp.analysis import logs
+from hrc_cpp.bundle.model import CellModel, SktParams
+from hrc_cpp.cli import main as cli
 from hrc_cpp.view import CellScene, LiveView, Viewer, replay, screenshot
 from hrc_cpp.view import scene as sc
 from hrc_cpp.view.server import page_dom

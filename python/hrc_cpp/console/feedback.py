@@ -25,8 +25,9 @@ import lcm
 from rich.console import Console
 from rich.markup import escape
 
-from hrc_cpp import InputError, logs
+from hrc_cpp import InputError
 from hrc_cpp._core import selection
+from hrc_cpp.analysis import logs
 from hrc_cpp.msg import feedback_t, robot_state_t, selection_decision_t
 
 QUIT = ("q", "quit", "exit")

@@ -18,10 +18,11 @@ from pathlib import Path
 
 from threadpoolctl import threadpool_limits
 
-from hrc_cpp import InputError, ModelError, config, study
+from hrc_cpp import InputError, ModelError
 from hrc_cpp._core import runtime
 from hrc_cpp._repr import short_repr
 from hrc_cpp.experiment.population import Subject
+from hrc_cpp.runs import config, study
 
 #: Study phases and the runtime mode each runs in.
 PHASES = (
@@ -194,7 +195,7 @@ def run_subject(
     """Every phase of one subject, in order; writes ``OUT/subjects/NAME/`` (the fitted
     model, the learning journal, the operator logs if kept). ``on_task`` is called with
     each finished task's row; each task runs within ``hold()`` (a signal waits for the
-    task's end, see hrc_cpp.study). A subject whose demonstrations give no valid cell
+    task's end, see hrc_cpp.runs.study). A subject whose demonstrations give no valid cell
     model (ModelError from the fit) is excluded after its operator tasks, as a real study
     would re-record it."""
     sdir = Path(out_dir) / "subjects" / subject.name

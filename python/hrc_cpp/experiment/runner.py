@@ -24,7 +24,7 @@ from typing import Any
 
 from tqdm import tqdm
 
-from hrc_cpp import HrcError, InputError, study
+from hrc_cpp import HrcError, InputError
 from hrc_cpp._repr import short_repr
 from hrc_cpp.experiment import population, stats
 from hrc_cpp.experiment.protocol import (
@@ -35,6 +35,7 @@ from hrc_cpp.experiment.protocol import (
     TaskRow,
     run_subject,
 )
+from hrc_cpp.runs import study
 
 logger = logging.getLogger(__name__)
 #: The marker of a study that stopped before its last task.

@@ -24,7 +24,7 @@ import numpy as np
 from hrc_cpp import InputError
 from hrc_cpp._core import space as _space
 from hrc_cpp._repr import short_repr
-from hrc_cpp.logs import ROBOT_STATE
+from hrc_cpp.analysis.logs import ROBOT_STATE
 from hrc_cpp.msg import robot_state_t
 
 #: Variables of the full state (1), in order.

@@ -22,7 +22,7 @@ import numpy as np
 
 from hrc_cpp._core import learning, space
 from hrc_cpp._repr import short_repr
-from hrc_cpp.logs import ROBOT_STATE
+from hrc_cpp.analysis.logs import ROBOT_STATE
 from hrc_cpp.msg import robot_state_t
 
 logger = logging.getLogger(__name__)

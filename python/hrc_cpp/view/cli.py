@@ -7,8 +7,9 @@ import sys
 import time
 from pathlib import Path
 
-from hrc_cpp import InputError, logs
-from hrc_cpp.model import CellModel
+from hrc_cpp import InputError
+from hrc_cpp.analysis import logs
+from hrc_cpp.bundle.model import CellModel
 
 
 def register(sub: argparse._SubParsersAction) -> None:

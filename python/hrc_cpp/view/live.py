@@ -8,7 +8,8 @@ from typing import Any
 
 import lcm
 
-from hrc_cpp import InputError, logs
+from hrc_cpp import InputError
+from hrc_cpp.analysis import logs
 from hrc_cpp.view.scene import CellScene
 
 CHANNELS = (

@@ -9,8 +9,9 @@ from typing import Any
 
 import numpy as np
 
-from hrc_cpp import InputError, logs, timeline
+from hrc_cpp import InputError
 from hrc_cpp._repr import short_repr
+from hrc_cpp.analysis import logs, timeline
 from hrc_cpp.view._meshcat import meshcat
 from hrc_cpp.view.scene import CellScene
 

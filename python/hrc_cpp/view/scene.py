@@ -18,7 +18,7 @@ from matplotlib.figure import Figure
 
 from hrc_cpp._core import robot as _robot
 from hrc_cpp._core import sim as _sim
-from hrc_cpp.timeline import TASK_NAMES
+from hrc_cpp.analysis.timeline import TASK_NAMES
 from hrc_cpp.view._meshcat import meshcat
 
 g = meshcat.geometry
@@ -109,7 +109,7 @@ class CellScene:
 
     Parameters
     ----------
-    model : hrc_cpp.model.CellModel or None
+    model : hrc_cpp.bundle.model.CellModel or None
         Its SKTs are drawn as ellipsoids (mean, covariance, access radius: the surface
         where the Mahalanobis distance equals the access radius, paper 000 §III.B).
     arm : hrc_cpp._core.robot.ScaraParams, optional

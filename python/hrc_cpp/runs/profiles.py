@@ -22,7 +22,7 @@ from typing import Any
 
 from hrc_cpp import InputError
 from hrc_cpp._core import sim
-from hrc_cpp.config import name_problem
+from hrc_cpp.runs.config import name_problem
 
 __all__ = ["WorkerProfile", "get", "load", "names", "table"]
 
@@ -53,7 +53,7 @@ def load(table: Mapping[str, Any]) -> Any:
     ------
     hrc_cpp.InputError
         An unknown key, a value that is not a number, or a ``name`` that is not a plain
-        folder name (see hrc_cpp.config.name_problem); the message names the key.
+        folder name (see hrc_cpp.runs.config.name_problem); the message names the key.
     hrc_cpp.ModelError
         A value out of range; the message names the field and the allowed range.
     """

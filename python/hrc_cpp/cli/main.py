@@ -4,17 +4,15 @@ its logs, and run paper 001's learning space robot."""
 from __future__ import annotations
 
 import argparse
-import contextlib
 import logging
 import sys
 from collections.abc import Iterator
 from typing import Any
 
-from tqdm import tqdm
-from tqdm.contrib.logging import logging_redirect_tqdm
-
-from hrc_cpp import HrcError, __version__, bridges, cli_cell, cli_model, console, hub
+from hrc_cpp import HrcError, __version__, bridges, console
+from hrc_cpp.cli import cell, model
 from hrc_cpp.experiment import cli as experiment_cli
+from hrc_cpp.runs import hub
 from hrc_cpp.space import cli as space_cli
 from hrc_cpp.space import cognitive, truss
 from hrc_cpp.view import cli as view_cli
@@ -84,8 +82,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_verbosity(parser, 0)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     # Each group of subcommands lives beside the code it drives and registers itself here.
-    cli_model.register(sub)  # fit, show, worklog
-    cli_cell.register(sub)  # demo, run, log, spy
+    model.register(sub)  # fit, show, worklog
+    cell.register(sub)  # demo, run, log, spy
     console.register(sub)  # feedback
     hub.register(sub)  # hub
     view_cli.register(sub)  # view
@@ -147,37 +145,6 @@ def setup_logging(verbose: int = 0, quiet: int = 0) -> int:
     log.addHandler(handler)
     log.setLevel(level)
     return level
-
-
-class _BarHandler(logging.Handler):
-    """Moves a progress bar by the records logged with ``extra={"progress": (done, total)}``."""
-
-    def __init__(self, bar: Any) -> None:
-        super().__init__()
-        self.bar = bar
-
-    def emit(self, record: logging.LogRecord) -> None:
-        done_total = getattr(record, "progress", None)
-        if done_total is not None:
-            self.bar.total = done_total[1]
-            self.bar.n = done_total[0]
-            self.bar.refresh()
-
-
-@contextlib.contextmanager
-def progress_bar(quiet: int = 0, **tqdm_args: Any) -> Iterator[Any]:
-    """A tqdm progress bar with ETA on stderr, on a terminal only and not with ``-q``; the
-    hrc_cpp log lines are printed above it, and those logged with ``extra={"progress":
-    (done, total)}`` (hrc_cpp.fit.Progress) move it. Yields the bar."""
-    log = logging.getLogger("hrc_cpp")
-    with tqdm(disable=True if quiet else None, **tqdm_args) as bar, logging_redirect_tqdm([log]):
-        mover = _BarHandler(bar)
-        log.addHandler(mover)
-        try:
-            yield bar
-            bar.n = bar.total or bar.n  # the last stage is done too
-        finally:
-            log.removeHandler(mover)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -17,8 +17,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator
 
-from hrc_cpp.io import Trajectory
-from hrc_cpp.model import CellModel
+from hrc_cpp.bundle.model import CellModel
+from hrc_cpp.recordings.io import Trajectory
 
 __all__ = ["png_bytes", "trajectory_figure", "trajectory_png", "worklog_figure", "worklog_png"]
 
@@ -62,8 +62,8 @@ def trajectory_figure(model: CellModel, trajectories: Sequence[Trajectory] = ())
 
     Parameters
     ----------
-    model : hrc_cpp.model.CellModel
-    trajectories : sequence of hrc_cpp.io.Trajectory
+    model : hrc_cpp.bundle.model.CellModel
+    trajectories : sequence of hrc_cpp.recordings.io.Trajectory
         Drawn as thin lines; when empty, the model's fitted points are drawn.
 
     Returns

@@ -2,7 +2,7 @@
 
 The paper's first failure cause is work done away from where the SKTs were generated; a
 camera or table moved between the demonstration and the work is that cause for every
-SKT at once. The recording's own work areas (the means of an :class:`~hrc_cpp.fit.SktFitter`
+SKT at once. The recording's own work areas (the means of an :class:`~hrc_cpp.fitting.fit.SktFitter`
 fitted to it) are matched to the model's SKT means and the rigid transform between them
 (rotation and translation, no scale: the camera measures metres) is estimated by the
 Kabsch / Umeyama SVD; the correspondence is searched over every assignment of the
@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hrc_cpp import InputError, ModelError
-from hrc_cpp.io import Trajectory
+from hrc_cpp.recordings.io import Trajectory
 
 __all__ = [
     "MAX_AREAS",
@@ -210,7 +210,7 @@ def register_trajectory(
     ----------
     traj : Trajectory
         The recording.
-    model : hrc_cpp.model.CellModel
+    model : hrc_cpp.bundle.model.CellModel
         The fitted model (its SKT means and weights).
     fitter : SktFitter, optional
         Finds the recording's work areas (default settings otherwise).
@@ -222,9 +222,9 @@ def register_trajectory(
     ModelError
         When the best transform's residual exceeds ``max_residual_m``.
     """
-    # Lazy: hrc_cpp.fit imports scikit-learn (seconds); `hrc` imports this module for every
+    # Lazy: hrc_cpp.fitting.fit imports scikit-learn (seconds); `hrc` imports this module for every
     # command.
-    from hrc_cpp.fit import SktFitter
+    from hrc_cpp.fitting.fit import SktFitter
 
     if not (math.isfinite(max_residual_m) and max_residual_m > 0):
         raise InputError(f"max_residual_m must be a positive length in m, got {max_residual_m!r}")

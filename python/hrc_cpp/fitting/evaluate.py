@@ -9,7 +9,7 @@ leaves the transit frames out. Targets, averaged over trials fitted and evaluate
 dwell ≥ 80 %, transit ≤ 40 %. The same is reported for a model fitted on one trial of a
 person and applied to that person's other trials (no target: the camera may have moved).
 
-Run ``python -m hrc_cpp.evaluate data/human_assembly`` for the markdown table.
+Run ``python -m hrc_cpp.fitting.evaluate data/human_assembly`` for the markdown table.
 """
 
 from __future__ import annotations
@@ -21,9 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
-from hrc_cpp.fit import fit_cell_model, track_trajectory, wrist_speed
-from hrc_cpp.io import Trajectory, read_any
-from hrc_cpp.model import CellModel
+from hrc_cpp.bundle.model import CellModel
+from hrc_cpp.fitting.fit import fit_cell_model, track_trajectory, wrist_speed
+from hrc_cpp.recordings.io import Trajectory, read_any
 
 __all__ = [
     "DWELL_QUANTILE",
@@ -112,7 +112,7 @@ def fit_quality(data_dir: str | Path, fps: float = 30.0, **fit_kw) -> list[FitQu
     fps : float
         Frame rate of the recordings [Hz].
     **fit_kw
-        Passed to :func:`hrc_cpp.fit.fit_cell_model`.
+        Passed to :func:`hrc_cpp.fitting.fit.fit_cell_model`.
 
     Returns
     -------
@@ -184,9 +184,9 @@ def to_markdown(rows: list[FitQualityRow]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m hrc_cpp.evaluate DATA_DIR [--fps 30]``: print the table."""
+    """``python -m hrc_cpp.fitting.evaluate DATA_DIR [--fps 30]``: print the table."""
     p = argparse.ArgumentParser(
-        prog="python -m hrc_cpp.evaluate",
+        prog="python -m hrc_cpp.fitting.evaluate",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

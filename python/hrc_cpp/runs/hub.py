@@ -352,7 +352,7 @@ def cmd_hub(args: argparse.Namespace) -> int:
     return 0
 
 
-if __name__ == "__main__":  # python -m hrc_cpp.hub ARGS is hrc hub ARGS
-    from hrc_cpp.cli import main
+if __name__ == "__main__":  # python -m hrc_cpp.runs.hub ARGS is hrc hub ARGS
+    from hrc_cpp.cli.main import main  # Lazy: hrc_cpp.cli.main imports this module.
 
     sys.exit(main(["hub", *sys.argv[1:]]))

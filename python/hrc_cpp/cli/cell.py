@@ -1,7 +1,7 @@
-"""Subcommands of ``hrc`` that run the cell and read its logs (registered by hrc_cpp.cli).
+"""Subcommands of ``hrc`` that run the cell and read its logs (registered by hrc_cpp.cli.main).
 
-- ``hrc demo --out DIR``: the study in small (hrc_cpp.study.demo);
-- ``hrc run --config FILE --out DIR``: what a run configuration says (hrc_cpp.config);
+- ``hrc demo --out DIR``: the study in small (hrc_cpp.runs.study.demo);
+- ``hrc run --config FILE --out DIR``: what a run configuration says (hrc_cpp.runs.config);
 - ``hrc log summary FILE`` / ``hrc log export FILE --out DIR --format csv|parquet``;
 - ``hrc spy --lcm-url URL``: the real lcm-spy, decoding hrc's channels.
 """
@@ -18,8 +18,11 @@ import subprocess
 from pathlib import Path
 
 import hrc_cpp
-from hrc_cpp import HrcError, InputError, config, logs, study
-from hrc_cpp.config import check_lcm_url
+from hrc_cpp import HrcError, InputError
+from hrc_cpp.analysis import logs
+from hrc_cpp.cli.progress import progress_bar
+from hrc_cpp.runs import config, study
+from hrc_cpp.runs.config import check_lcm_url
 
 logger = logging.getLogger(__name__)
 
@@ -54,7 +57,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "run",
         help="run the cell as a TOML configuration says",
         description="Run the demonstration and evaluation phases a run configuration "
-        "describes (see hrc_cpp.config), with a progress bar on a terminal. The run is "
+        "describes (see hrc_cpp.runs.config), with a progress bar on a terminal. The run is "
         "written beside --out and moved into place when every task is done; Ctrl-C (or "
         "SIGTERM) stops it after the task that is running and leaves the finished tasks "
         "in OUT.partial, marked PARTIAL.",
@@ -81,7 +84,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="read LCM logs: summary, export, timeline",
         description="Read the cell's LCM logs. Actions: summary (channels, counts, rates, "
         "times, decode errors), export (one CSV or Parquet table per channel, from "
-        "hrc_cpp.logs.frames), timeline (a PNG of the task). hrc log ACTION -h for each.",
+        "hrc_cpp.analysis.logs.frames), timeline (a PNG of the task). hrc log ACTION -h for each.",
     )
     lsub = p.add_subparsers(dest="log_command", required=True, metavar="ACTION")
     q = lsub.add_parser(
@@ -158,7 +161,7 @@ def cmd_log_export(args: argparse.Namespace) -> int:
 
 def cmd_log_timeline(args: argparse.Namespace) -> int:
     # Lazy: matplotlib takes a second to load; `hrc` imports this module for every command.
-    from hrc_cpp import timeline
+    from hrc_cpp.analysis import timeline
 
     fig = timeline.task_figure(args.file, profile=args.profile, task=args.task)
     print(timeline.save(fig, args.out))
@@ -267,7 +270,6 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from hrc_cpp.cli import progress_bar  # Lazy: hrc_cpp.cli imports this module.
 
     cfg = config.load(args.config)
     with progress_bar(args.quiet, total=study.task_count(cfg), unit="task", desc="hrc run") as bar:

@@ -1,4 +1,4 @@
-"""Subcommands of ``hrc`` (registered by hrc_cpp.cli): ``fit``, ``show``, ``worklog``."""
+"""Subcommands of ``hrc`` (registered by hrc_cpp.cli.main): ``fit``, ``show``, ``worklog``."""
 
 from __future__ import annotations
 
@@ -12,9 +12,10 @@ from pathlib import Path
 from typing import Any
 
 from hrc_cpp import InputError
-from hrc_cpp.io import Trajectory, read_any
-from hrc_cpp.model import CellModel, add_file, check_replaceable, made_public, output_lock
-from hrc_cpp.register import MAX_RESIDUAL_M, register_trajectory
+from hrc_cpp.bundle.model import CellModel, add_file, check_replaceable, made_public, output_lock
+from hrc_cpp.cli.progress import progress_bar
+from hrc_cpp.recordings.io import Trajectory, read_any
+from hrc_cpp.recordings.register import MAX_RESIDUAL_M, register_trajectory
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -115,16 +116,16 @@ FITTER_OPTIONS: dict[str, tuple[str, Any, str]] = {
 
 
 class _FitterDefault:
-    """A fitter setting's default, looked up only when shown: hrc_cpp.fit imports
+    """A fitter setting's default, looked up only when shown: hrc_cpp.fitting.fit imports
     scikit-learn, which would slow every ``hrc`` command down by seconds."""
 
     def __init__(self, estimator: str, name: str) -> None:
         self.estimator, self.name = estimator, name
 
     def __str__(self) -> str:
-        # Lazy: hrc_cpp.fit imports scikit-learn (seconds); `hrc` imports this module for every
-        # command.
-        from hrc_cpp import fit
+        # Lazy: hrc_cpp.fitting.fit imports scikit-learn (seconds); `hrc` imports this module
+        # for every command.
+        from hrc_cpp.fitting import fit
 
         value = getattr(fit, self.estimator)().get_params()[self.name]
         if self.name in ("bandwidth_m", "min_std_m") and value == "auto":
@@ -135,7 +136,7 @@ class _FitterDefault:
 
 def _add_fitter_options(p: argparse.ArgumentParser) -> None:
     """One option per SktFitter / WorkTimeFitter setting, its default shown."""
-    g = p.add_argument_group("fitter settings (hrc_cpp.fit.SktFitter / WorkTimeFitter)")
+    g = p.add_argument_group("fitter settings (hrc_cpp.fitting.fit.SktFitter / WorkTimeFitter)")
     for name, (estimator, kind, text) in FITTER_OPTIONS.items():
         g.add_argument(
             "--" + name.replace("_", "-"),
@@ -189,12 +190,11 @@ def _thinned(tr):
 
 
 def cmd_fit(args: argparse.Namespace) -> int:
-    from hrc_cpp.cli import progress_bar  # Lazy: hrc_cpp.cli imports this module.
 
     # Lazy: scikit-learn and matplotlib take seconds to load; `hrc` imports this module for
     # every command.
-    from hrc_cpp.fit import SktFitter, WorkTimeFitter, fit_cell_model
-    from hrc_cpp.plots import trajectory_png
+    from hrc_cpp.analysis.plots import trajectory_png
+    from hrc_cpp.fitting.fit import SktFitter, WorkTimeFitter, fit_cell_model
 
     # The lock and --out are checked first: a second fit to the same --out, or an --out
     # that is not a bundle, fails now, not after the fit.
@@ -282,8 +282,8 @@ def cmd_show(args: argparse.Namespace) -> int:
 def cmd_worklog(args: argparse.Namespace) -> int:
     # Lazy: scikit-learn and matplotlib take seconds to load; `hrc` imports this module for
     # every command.
-    from hrc_cpp.fit import track_trajectory
-    from hrc_cpp.plots import png_bytes, worklog_figure
+    from hrc_cpp.analysis.plots import png_bytes, worklog_figure
+    from hrc_cpp.fitting.fit import track_trajectory
 
     model = CellModel.load(args.model)
     traj = read_any(args.input, fps=args.fps, units=args.units)

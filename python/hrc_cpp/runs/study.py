@@ -28,12 +28,14 @@ from typing import Any
 
 import numpy as np
 
-from hrc_cpp import HrcError, InputError, config, io
+from hrc_cpp import HrcError, InputError
 from hrc_cpp._core import robot as _robot
 from hrc_cpp._core import runtime
 from hrc_cpp._core import selection as _selection
 from hrc_cpp._repr import short_repr
-from hrc_cpp.model import CellModel, add_file, made_public, move_into_place, output_lock
+from hrc_cpp.bundle.model import CellModel, add_file, made_public, move_into_place, output_lock
+from hrc_cpp.recordings import io
+from hrc_cpp.runs import config
 
 # Work positions of the work stations, cell frame [m] (cpp/common/cell.h CellLayout), and
 # the height above them the wrist works at.
@@ -196,9 +198,9 @@ def run_task(
 
 def _fit_from_logs(log_paths: Sequence[Path], model_dir: Path, quiet: bool) -> Any:
     """Fit SKTs and thresholds from the demonstration logs' skeletons (§III.B-C)."""
-    # Lazy: hrc_cpp.fit imports scikit-learn (seconds); `hrc` imports this module for every
+    # Lazy: hrc_cpp.fitting.fit imports scikit-learn (seconds); `hrc` imports this module for every
     # command.
-    from hrc_cpp import fit
+    from hrc_cpp.fitting import fit
 
     trajs = [io.read_lcm_log(p) for p in log_paths]
     model = fit.fit_cell_model(trajs, station_layout=STATIONS, fps=30.0, progress=not quiet)
@@ -210,7 +212,7 @@ def _add_trajectory_picture(model: Any, log_paths: Sequence[Path], model_dir: Pa
     """The bundle's trajectory.png (docs/cell_model.md): the demonstrations' wrist paths and
     the fitted SKTs, added after the bundle is saved."""
     # Lazy: matplotlib takes a second to load; `hrc` imports this module for every command.
-    from hrc_cpp import plots
+    from hrc_cpp.analysis import plots
 
     trajs = [io.read_lcm_log(p) for p in log_paths]
     return add_file(model_dir, "trajectory.png", plots.trajectory_png(model, trajs))
@@ -259,13 +261,13 @@ def run(
     force: bool = False,
     on_task: Callable[[TaskResult], None] | None = None,
 ) -> list[ProfileResult]:
-    """``hrc run``: the phases a RunConfig describes (hrc_cpp.config), per profile.
+    """``hrc run``: the phases a RunConfig describes (hrc_cpp.runs.config), per profile.
 
     Per profile: the demonstration phase (mode operator) unless ``model_dir`` is set,
     a cell model fitted from its skeleton logs into ``OUT/PROFILE/model``, then the
     evaluation phase in ``cfg.mode``. Writes ``OUT/PROFILE/PHASE/task_NN.lcmlog``,
     a timeline picture per evaluation task and ``OUT/results.csv``; logs (logger
-    ``hrc_cpp.study``, INFO, unless ``quiet``) a line per task; calls ``on_task`` with
+    ``hrc_cpp.runs.study``, INFO, unless ``quiet``) a line per task; calls ``on_task`` with
     each finished task (of :func:`task_count`). :func:`format_results` gives the access
     accuracy and task achievement rate per profile (paper 000 §VI.C).
 
@@ -279,7 +281,7 @@ def run(
     is done, so the task is kept.
     """
     # Lazy: matplotlib takes a second to load; `hrc` imports this module for every command.
-    from hrc_cpp import timeline
+    from hrc_cpp.analysis import timeline
 
     say = (lambda s: None) if quiet else _say
     final = Path(out_dir) if out_dir is not None else cfg.out_dir

@@ -27,8 +27,9 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-from hrc_cpp import InputError, logs
+from hrc_cpp import InputError
 from hrc_cpp._core import selection as _selection
+from hrc_cpp.analysis import logs
 
 # Labels of the lcmtypes constants: task numbers (robot_cmd_t); decision modes
 # (selection::Mode, whose numbers selection_decision_t.mode carries).
@@ -125,7 +126,7 @@ def task_figure(
     Parameters
     ----------
     log : Log or path-like
-        A log read by hrc_cpp.logs.read, or its path.
+        A log read by hrc_cpp.analysis.logs.read, or its path.
     profile, mode, task : str
         Name the worker profile, the selection mode (read from the decisions when empty)
         and the task in the title.

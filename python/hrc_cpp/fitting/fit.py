@@ -28,8 +28,8 @@ from hrc_cpp import InputError, ModelError
 from hrc_cpp._core import estimation as _est
 from hrc_cpp._core import model as _model
 from hrc_cpp._core import skt as _skt
-from hrc_cpp.io import Trajectory
-from hrc_cpp.model import DEFAULT_TRACKER, CellModel, SktParams
+from hrc_cpp.bundle.model import DEFAULT_TRACKER, CellModel, SktParams
+from hrc_cpp.recordings.io import Trajectory
 
 __all__ = [
     "SktFitter",
@@ -261,7 +261,7 @@ class SktFitter(BaseEstimator):
     Examples
     --------
     >>> import numpy as np
-    >>> from hrc_cpp.io import Trajectory
+    >>> from hrc_cpp.recordings.io import Trajectory
     >>> rng = np.random.default_rng(0)
     >>> centres = np.array([[0.0, 0.0, 0.7], [0.2, 0.0, 0.7]])
     >>> stays = [c + 0.005 * rng.standard_normal((60, 3)) for c in centres for _ in range(3)]
@@ -558,8 +558,9 @@ def access_score(estimator, X, y=None) -> float:
     ``GridSearchCV(scoring=access_score)``): the balanced accuracy of "in an access
     interval" as a classifier of dwell frames against transit frames,
     ``(dwell_in + 1 - transit_in) / 2`` averaged over the trajectories, with dwell and
-    transit by the wrist-speed quantiles of :mod:`hrc_cpp.evaluate`."""
-    from hrc_cpp.evaluate import dwell_transit_shares  # Lazy: hrc_cpp.evaluate imports this.
+    transit by the wrist-speed quantiles of :mod:`hrc_cpp.fitting.evaluate`."""
+    # Lazy: hrc_cpp.fitting.evaluate imports this module.
+    from hrc_cpp.fitting.evaluate import dwell_transit_shares
 
     fitter = estimator[0] if hasattr(estimator, "steps") else estimator
     trajs = as_trajectories(X)
@@ -805,11 +806,11 @@ def fit_cell_model(
     fps : float, optional
         Recorded in the bundle's source metadata.
     progress : bool
-        Log a progress line per stage (logger ``hrc_cpp.fit``, INFO).
+        Log a progress line per stage (logger ``hrc_cpp.fitting.fit``, INFO).
 
     Returns
     -------
-    hrc_cpp.model.CellModel
+    hrc_cpp.bundle.model.CellModel
     """
     trajectories = list(trajectories)
     if not trajectories:

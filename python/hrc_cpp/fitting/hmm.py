@@ -8,7 +8,7 @@ in O(N²) — with results equal to hmmlearn's on the same model.
 Examples
 --------
 >>> import numpy as np
->>> from hrc_cpp.hmm import CategoricalHmm
+>>> from hrc_cpp.fitting.hmm import CategoricalHmm
 >>> model = CategoricalHmm(
 ...     startprob=[0.6, 0.4],
 ...     transmat=[[0.7, 0.3], [0.4, 0.6]],
@@ -156,7 +156,7 @@ class GaussianHmm(_BaseHmm):
     Examples
     --------
     >>> import numpy as np
-    >>> from hrc_cpp.hmm import GaussianHmm
+    >>> from hrc_cpp.fitting.hmm import GaussianHmm
     >>> model = GaussianHmm([0.5, 0.5], [[0.9, 0.1], [0.1, 0.9]],
     ...                     means=[[0.0], [5.0]], covars=[[1.0], [1.0]])
     >>> model.predict(np.array([[0.1], [4.8], [5.2]])).tolist()
@@ -230,7 +230,7 @@ class CategoricalHmm(_BaseHmm):
     Examples
     --------
     >>> import numpy as np
-    >>> from hrc_cpp.hmm import CategoricalHmm
+    >>> from hrc_cpp.fitting.hmm import CategoricalHmm
     >>> model = CategoricalHmm([0.6, 0.4], [[0.7, 0.3], [0.4, 0.6]],
     ...                        [[0.5, 0.4, 0.1], [0.1, 0.3, 0.6]])
     >>> f = model.online()

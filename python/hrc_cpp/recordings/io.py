@@ -134,7 +134,7 @@ class Trajectory:
         if not (np.all(np.isfinite(self.t)) and np.all(np.isfinite(self.wrist))):
             raise InputError(
                 f"Trajectory from {self.source or 'input'} has NaN/inf values: "
-                "clean it with hrc_cpp.io.clean_wrist first"
+                "clean it with hrc_cpp.recordings.io.clean_wrist first"
             )
         if self.t.shape[0] > 1 and np.any(np.diff(self.t) <= 0):
             i = int(np.argmax(np.diff(self.t) <= 0))
@@ -462,7 +462,7 @@ def _csv_rows_slow(path: Path, lineno: int, block: bytes, ncols: int) -> np.ndar
 
 
 def _csv_rows(path: Path, lineno: int, block: bytes, ncols: int) -> np.ndarray:
-    import pandas as pd  # lazy: pandas takes a second to load; `import hrc_cpp` stays fast
+    import pandas as pd  # Lazy: pandas takes a second to load; `import hrc_cpp` stays fast
 
     try:
         rows = pd.read_csv(
@@ -566,7 +566,7 @@ def read_lcm_log(
 ) -> Trajectory:
     """Read the right wrist from ``skeleton_t`` messages in an LCM log file.
 
-    The log is read by :mod:`hrc_cpp.lcmlog`, which checks every event header: at a
+    The log is read by :mod:`hrc_cpp.recordings.lcmlog`, which checks every event header: at a
     corrupt or cut-off event reading stops, the frames before it are used, and the
     report says where (``report.damage``, one more decode error).
 
@@ -591,7 +591,8 @@ def read_lcm_log(
         Times are the messages' ``utime`` in seconds.
     """
     # Lazy: the log reader and its lcm types would add ~25 ms to every `import hrc_cpp`.
-    from hrc_cpp import lcmlog, logs
+    from hrc_cpp.analysis import logs
+    from hrc_cpp.recordings import lcmlog
 
     path = Path(path)
     if not path.is_file():

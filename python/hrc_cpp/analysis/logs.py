@@ -33,14 +33,15 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from hrc_cpp import InputError, lcmlog, msg
+from hrc_cpp import InputError, msg
 from hrc_cpp._core import runtime as _runtime
 from hrc_cpp._core import sim
 from hrc_cpp._repr import short_repr
-from hrc_cpp.model import made_public
+from hrc_cpp.bundle.model import made_public
+from hrc_cpp.recordings import lcmlog
 
 if TYPE_CHECKING:
-    import pandas as pd  # lazy: pandas takes a second to load; `import hrc_cpp` stays fast
+    import pandas as pd  # Lazy: pandas takes a second to load; `import hrc_cpp` stays fast
 
 # Channel names the runtime publishes on (DESIGN.md, data flow), as cpp/bus/bus.h names them.
 SKELETON = _runtime.CHANNEL_SKELETON
@@ -176,7 +177,7 @@ class ChannelData:
     def frame(self, t0_utime: int = 0) -> pd.DataFrame:
         """The decoded messages as a DataFrame (see :func:`frames`); ``t`` is counted from
         ``t0_utime`` [us]."""
-        import pandas as pd  # lazy: pandas takes a second to load; `import hrc_cpp` stays fast
+        import pandas as pd  # Lazy: pandas takes a second to load; `import hrc_cpp` stays fast
 
         type_name = type(self.messages[0]).__name__ if self.messages else ""
         units = {"t": "s", "log_utime": "us"}
@@ -240,7 +241,7 @@ class Log:
 def _events(path: Path) -> Iterator[tuple[int, str, bytes] | lcmlog.Damage]:
     """(timestamp [us], channel, data) per event, then a final lcmlog.Damage if the file
     does not end after a whole event (cut short while written, or corrupt): the headers
-    are checked by hrc_cpp.lcmlog before any length in them is trusted."""
+    are checked by hrc_cpp.recordings.lcmlog before any length in them is trusted."""
     for ev in lcmlog.events(path):
         if isinstance(ev, lcmlog.Damage):
             yield ev
@@ -445,7 +446,7 @@ def _enum_labels(type_name: str) -> dict[str, dict[int, str]]:
 def _categorical(values: Any, labels: dict[int, str]) -> Any:
     """Integer codes as a Categorical of their labels, categories in code order; a code
     without a constant keeps its number as its label."""
-    import pandas as pd  # lazy: pandas takes a second to load; `import hrc_cpp` stays fast
+    import pandas as pd  # Lazy: pandas takes a second to load; `import hrc_cpp` stays fast
 
     extra = sorted(set(values) - set(labels))
     names = {**labels, **{v: str(v) for v in extra}}
@@ -663,7 +664,7 @@ def export(path: str | os.PathLike, out_dir: str | os.PathLike, format: str = "c
         )
     if format == "parquet":
         try:
-            import pyarrow  # noqa: F401  (optional: the parquet extra)
+            import pyarrow  # noqa: F401  (Lazy: pyarrow is the optional parquet extra)
         except ImportError as e:
             raise InputError(
                 "parquet export needs pyarrow: pip install pyarrow, or use --format csv"
@@ -692,7 +693,7 @@ def _csv(df: pd.DataFrame, fh: Any) -> None:
 
 
 def _parquet(df: pd.DataFrame, fh: Any) -> None:
-    import pyarrow as pa  # optional: the parquet extra
+    import pyarrow as pa  # Lazy: pyarrow is the optional parquet extra
 
     schema = pa.Schema.from_pandas(df, preserve_index=False)
     units = df.attrs.get("units", {})

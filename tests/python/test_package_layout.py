@@ -9,10 +9,9 @@ import pkgutil
 import re
 from pathlib import Path
 
+import hrc_cpp
 import pytest
 from conftest import REPO
-
-import hrc_cpp
 
 SOURCE = REPO / "python" / "hrc_cpp"
 INSTALLED = Path(hrc_cpp.__file__).parent

@@ -26,7 +26,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "tests" / "python"))
 from conftest import CENTRES, synth_wrist, task_order  # noqa: E402
 
-READ_OURS = "import sys; from hrc_cpp import io; print(len(io.read_csv(sys.argv[1])))"
+READ_OURS = "import sys; from hrc_cpp.recordings import io; print(len(io.read_csv(sys.argv[1])))"
 READ_PANDAS = (
     "import sys, pandas as pd; d = pd.read_csv(sys.argv[1]); "
     "print(len(d[['t', 'x', 'y', 'z']].to_numpy()))"

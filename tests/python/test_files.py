@@ -263,7 +263,7 @@ def test_csv_errors_name_the_line_in_a_later_block(tmp_path, monkeypatch, line, 
 
 PEAK_RSS = """
 import resource, sys
-from hrc_cpp import io
+from hrc_cpp.recordings import io
 before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 tr = io.read_human_assembly(sys.argv[1], spike_m=10.0)
 after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss

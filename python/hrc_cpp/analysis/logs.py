@@ -11,7 +11,7 @@ message, array fields as named columns (``r_wrist_x``, ``executable_refill_block
 fields as pandas Categoricals labelled by the lcmtypes constants, and the unit of each
 column in ``df.attrs["units"]``.
 
->>> from hrc_cpp import logs
+>>> from hrc_cpp.analysis import logs
 >>> s = logs.summary("tests/data/cell_small.lcmlog")  # doctest: +SKIP
 >>> print(logs.format_summary(s))  # doctest: +SKIP
 >>> sk = logs.frames("tests/data/cell_small.lcmlog")["HRC_SKELETON"]  # doctest: +SKIP

@@ -16,7 +16,7 @@ against what is left of the file before reading, and at the first event that is 
 or not sane it stops and says where (:attr:`EventReader.damage`): the events before it are
 all delivered, nothing after it is guessed at.
 
->>> from hrc_cpp import lcmlog
+>>> from hrc_cpp.recordings import lcmlog
 >>> with lcmlog.EventReader("tests/data/cell_small.lcmlog") as r:  # doctest: +SKIP
 ...     n = sum(1 for _ in r)
 """

@@ -7,7 +7,7 @@ failure causes of §VI.B: ``small_skt`` (cause 1), ``close_skts`` (cause 2), ``l
 
 Examples
 --------
->>> from hrc_cpp import profiles
+>>> from hrc_cpp.runs import profiles
 >>> p = profiles.load({"base": "slow", "name": "subject_3", "hand_speed": 0.5})
 >>> (p.name, p.hand_speed)
 ('subject_3', 0.5)

@@ -84,13 +84,14 @@ class Cell:
         return json.loads((self.tmp / f"{key}.json").read_text())
 
     def wait_step(self, step: int, timeout_s: float = 120.0) -> None:
-        """Returns once the owner's tick ``step`` (or a later one) is seen on the hub."""
+        """Returns once the owner runs tick ``step`` (or a later one): its RUN phase is seen
+        on the hub (PREPARE comes first, and a follower killed then has run only step - 1)."""
         lc = lcm.LCM(self.url)
         seen = []
 
         def on_tick(_channel, data):
             tick = sim_clock_t.decode(data)
-            if tick.step >= step and not tick.component:
+            if tick.step >= step and not tick.component and tick.phase == sim_clock_t.RUN:
                 seen.append(tick.step)
 
         lc.subscribe("HRC_SIM_CLOCK", on_tick)

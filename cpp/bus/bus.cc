@@ -73,7 +73,17 @@ struct LcmBus::Sub {
   LcmBus* bus;
   static void dispatch(const lcm::ReceiveBuffer* rbuf, const std::string& channel, Sub* self) {
     LcmBus& b = *self->bus;
-    if (b.holding_ && !b.hold_except_.count(channel)) {
+    if (b.holds_ > 0 && !b.hold_except_.count(channel)) {
+      // Bounded: a flood while the owner waits out a dead follower must not exhaust memory.
+      constexpr int64_t kMaxHeldBytes = int64_t{64} << 20;
+      b.held_bytes_ += rbuf->data_size;
+      if (b.held_bytes_ > kMaxHeldBytes) {
+        if (b.stats_[channel].lost++ == 0) {
+          std::fprintf(stderr, "hrc: over 64 MiB arrived while the bus held messages for a "
+                               "lockstep tick; messages on %s are counted lost\n", channel.c_str());
+        }
+        return;
+      }
       const auto* bytes = static_cast<const uint8_t*>(rbuf->data);
       b.held_.push_back({self, channel, {bytes, bytes + rbuf->data_size}});
       return;
@@ -245,12 +255,13 @@ int LcmBus::handle_pending(int timeout_ms) {
 }
 
 void LcmBus::hold_arrivals(std::set<std::string> except_channels) {
-  holding_ = true;
+  ++holds_;
   hold_except_ = std::move(except_channels);
 }
 
 void LcmBus::release_arrivals() {
-  holding_ = false;
+  if (holds_ == 0 || --holds_ > 0) return;
+  held_bytes_ = 0;
   std::vector<Held> held;
   held.swap(held_);
   for (const Held& h : held) h.sub->call(h.channel, h.data.data(), static_cast<int>(h.data.size()));

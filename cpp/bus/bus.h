@@ -74,8 +74,9 @@ class Bus {
   /// From now on, keeps what arrives (on every channel but @p except_channels) instead of
   /// dispatching it, until release_arrivals() dispatches it in arrival order: a lockstep
   /// follower holds another process's output of a tick until it has run that tick itself.
+  /// Holds nest (followers sharing a bus): what was kept goes out at the last release.
   virtual void hold_arrivals(std::set<std::string> except_channels) = 0;
-  /// Dispatches what hold_arrivals() kept and dispatches at once again.
+  /// Ends one hold_arrivals(); the last one dispatches what was kept.
   virtual void release_arrivals() = 0;
 
   /// Counters per channel, for channels that saw any traffic.
@@ -123,7 +124,8 @@ using TimeSource = std::function<int64_t()>;
 /// Bus on lcm::LCM. If a log path is given, every message it receives (it subscribes to
 /// every channel for that) is written to an LCM log (lcm-logger format, readable by
 /// lcm-logplayer, lcm-spy and lcm.EventLog) stamped by @p log_time, so a run on the
-/// simulated clock writes the same bytes for the same seed.
+/// simulated clock writes the same bytes for the same seed (an embedded run; a lockstep
+/// follower logs another process's messages of one tick in their order of arrival).
 class LcmBus final : public Bus {
  public:
   /// Opens LCM on @p url ("memq://", "tcpq://127.0.0.1:PORT", "file://PATH?mode=r",
@@ -180,8 +182,9 @@ class LcmBus final : public Bus {
   std::exception_ptr handler_error_;  ///< thrown by a handler during handle_pending
   /// While holding: the channel still dispatched, and what arrived on the others (a copy
   /// per subscription a message matched, in dispatch order).
-  bool holding_ = false;
+  int holds_ = 0;
   std::set<std::string> hold_except_;
+  int64_t held_bytes_ = 0;  ///< beyond kMaxHeldBytes a message is counted lost, not kept
   struct Held {
     Sub* sub;
     std::string channel;

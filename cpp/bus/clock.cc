@@ -57,12 +57,13 @@ LockstepOwner::LockstepOwner(Bus& bus, std::vector<std::string> followers, int a
       });
 }
 
-void LockstepOwner::publish_tick(int64_t step, int64_t utime, const std::string& component) {
+void LockstepOwner::publish_tick(int64_t step, int64_t utime, int8_t phase,
+                                 const std::string& component) {
   hrc::sim_clock_t tick;
   tick.utime = utime;
   tick.step = step;
   tick.run_id = run_id_;
-  tick.phase = waiting_phase_;
+  tick.phase = phase;
   tick.component = component;
   bus_.publish_msg(kChannelSimClock, tick);
 }
@@ -79,9 +80,8 @@ void LockstepOwner::pump_once(int timeout_ms) {
 void LockstepOwner::abort(int64_t utime, const std::string& who) {
   const std::string why = who + " stopped answering";
   // Repeated, as a tick: one copy may be lost while the hub restarts.
-  waiting_phase_ = hrc::sim_clock_t::RUN;
   for (int i = 0; i < 3; ++i) {
-    publish_tick(-2, utime, who);
+    publish_tick(-2, utime, hrc::sim_clock_t::RUN, who);
     pump_once(20);
   }
   throw RunAborted(who, "lockstep: " + why + " (no ack for " + std::to_string(ack_timeout_ms_) +
@@ -94,7 +94,7 @@ void LockstepOwner::phase(int8_t phase, int64_t step, int64_t utime, int timeout
   waiting_step_ = step;
   waiting_phase_ = phase;
   acked_.clear();
-  publish_tick(step, utime);
+  publish_tick(step, utime, phase);
   const auto start = Steady::now();
   const auto deadline = start + std::chrono::milliseconds(timeout_ms);
   auto next_repeat = start + std::chrono::milliseconds(100);
@@ -120,7 +120,7 @@ void LockstepOwner::phase(int8_t phase, int64_t step, int64_t utime, int timeout
     }
     // Repeated: a tick lost while the hub restarted, or a follower that was restarted.
     if (now > next_repeat) {
-      publish_tick(step, utime);
+      publish_tick(step, utime, phase);
       next_repeat = now + std::chrono::milliseconds(100);
     }
     pump_once(10);
@@ -132,7 +132,7 @@ void LockstepOwner::handshake(int64_t utime, int timeout_ms) {
   phase(hrc::sim_clock_t::PREPARE, 0, utime, timeout_ms);
   const auto now = std::chrono::steady_clock::now();
   for (const auto& f : followers_) last_ack_[f] = now;
-  phase(hrc::sim_clock_t::RUN, 0, utime, ack_timeout_ms_);
+  phase(hrc::sim_clock_t::RUN, 0, utime, std::max(timeout_ms, ack_timeout_ms_));
 }
 
 void LockstepOwner::tick(int64_t step, int64_t utime) {
@@ -152,7 +152,7 @@ void LockstepOwner::tick_paced(int64_t step, int64_t utime,
   }
   waiting_step_ = step;
   waiting_phase_ = hrc::sim_clock_t::RUN;
-  publish_tick(step, utime);
+  publish_tick(step, utime, hrc::sim_clock_t::RUN);
   for (;;) {
     const auto now = std::chrono::steady_clock::now();
     std::string missing;
@@ -170,8 +170,7 @@ void LockstepOwner::tick_paced(int64_t step, int64_t utime,
 
 void LockstepOwner::finish(int64_t utime) {
   waiting_step_ = -1;
-  waiting_phase_ = hrc::sim_clock_t::RUN;
-  publish_tick(-1, utime);
+  publish_tick(-1, utime, hrc::sim_clock_t::RUN);
   bus_.handle_pending(0);
 }
 
@@ -205,15 +204,15 @@ void LockstepFollower::on_clock(const hrc::sim_clock_t& tick) {
                      " goes back in time: check only one clock owner runs");
   }
   if (tick.phase == hrc::sim_clock_t::PREPARE) {
-    if (tick.step > last_step_ && tick.step != prepared_step_) {
+    if (tick.step > last_step_ && !holding_) {
       bus_.hold_arrivals({kChannelSimClock, kChannelSimAck});  // the protocol's own
-      prepared_step_ = tick.step;
+      holding_ = true;
     }
   } else if (tick.step > last_step_) {
     utime_ = tick.utime;
     on_tick_(tick.step, tick.utime);
     last_step_ = tick.step;
-    bus_.release_arrivals();
+    release();
   }
   hrc::sim_clock_t ack;
   ack.utime = tick.utime;
@@ -224,12 +223,18 @@ void LockstepFollower::on_clock(const hrc::sim_clock_t& tick) {
   bus_.publish_msg(kChannelSimAck, ack);
 }
 
+void LockstepFollower::release() {
+  if (holding_) bus_.release_arrivals();
+  holding_ = false;
+}
+
 void LockstepFollower::run(int idle_timeout_ms) {
   using Steady = std::chrono::steady_clock;
   last_tick_ = Steady::now();
   while (!finished_) {
     bus_.handle_pending(100);
     if (!finished_ && Steady::now() - last_tick_ > std::chrono::milliseconds(idle_timeout_ms)) {
+      release();  // what arrived last is logged and counted
       throw RunAborted("the clock owner",
                        "lockstep follower " + name_ + ": no tick for " +
                            std::to_string(idle_timeout_ms) +
@@ -237,6 +242,7 @@ void LockstepFollower::run(int idle_timeout_ms) {
                            "same LCM URL?)");
     }
   }
+  release();  // an abort can come between PREPARE and RUN
   if (!aborted_by_.empty()) {
     throw RunAborted(aborted_by_, "lockstep follower " + name_ +
                                       ": the clock owner ended the run: " + aborted_by_ +

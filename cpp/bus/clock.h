@@ -11,9 +11,11 @@
 ///  - RUN k, sent once every follower acked PREPARE k: the follower runs its components'
 ///    on_tick(t_k), publishes their output, releases what it held, and acks.
 /// So a follower's tick k sees exactly the output of ticks before k, as in the embedded
-/// run, whatever order the hub delivers different publishers' messages in. With one
-/// phase, a process whose tick arrived late heard a faster one's output of the same tick
-/// first and acted on it a tick early. Step 0 is the handshake: the owner repeats
+/// run, on any hub that relays a message to every subscriber before it relays the next
+/// message of the same publisher (LCM's Java TCPService, hrc hub): the order between
+/// different publishers may be anything. With one phase, a process whose tick arrived
+/// late (TCPService relays each publisher from its own thread) heard a faster one's
+/// output of the same tick first and acted on it a tick early. Step 0 is the handshake: the owner repeats
 /// PREPARE 0 until every follower has acked it. A tick with step < 0 ends the run.
 ///
 /// Every tick and ack carries the run's id, which the owner draws (or is given) and
@@ -127,7 +129,7 @@ class LockstepOwner {
  private:
   /// Publishes @p phase of tick @p step and waits up to @p timeout_ms for every ack.
   void phase(int8_t phase, int64_t step, int64_t utime, int timeout_ms);
-  void publish_tick(int64_t step, int64_t utime, const std::string& component = "");
+  void publish_tick(int64_t step, int64_t utime, int8_t phase, const std::string& component = "");
   void pump_once(int timeout_ms);
 
   Bus& bus_;
@@ -135,7 +137,7 @@ class LockstepOwner {
   int ack_timeout_ms_;
   int64_t run_id_ = 0;
   int64_t waiting_step_ = -2;
-  int8_t waiting_phase_ = 0;
+  int8_t waiting_phase_ = 0;  // of the acks that count
   std::set<std::string> acked_;
   std::map<std::string, std::chrono::steady_clock::time_point> last_ack_;  // paced mode
   double wait_s_ = 0.0;
@@ -164,6 +166,8 @@ class LockstepFollower {
 
  private:
   void on_clock(const hrc::sim_clock_t& tick);
+  /// Ends this follower's hold on the bus, if it holds.
+  void release();
 
   Bus& bus_;
   std::chrono::steady_clock::time_point last_tick_ = std::chrono::steady_clock::now();
@@ -172,7 +176,7 @@ class LockstepFollower {
   TickFn on_tick_;
   int64_t run_id_;
   int64_t last_step_ = -1;
-  int64_t prepared_step_ = -1;
+  bool holding_ = false;  // between PREPARE and RUN
   int64_t utime_ = 0;
   bool finished_ = false;
 };

@@ -44,6 +44,7 @@ RobotComponent::RobotComponent(const RobotParams& params, std::string name)
   body.hand_radius_m = sp.hand_radius_m;
   body.forearm_radius_m = sp.forearm_radius_m;
   body.stiffness_n_per_m = sp.hand_stiffness_n_per_m;
+  body.max_speed_mps = sp.human_speed_mps;
   world_->add_human(body);
   controller_ = std::make_unique<robot::TaskSpaceController>(params_.arm, params_.controller);
   controller_->set_reference(world_->y());

@@ -89,6 +89,7 @@ struct ScaraWorld::Impl {
   std::array<std::pair<btVector3, btVector3>, 2> human_aabbs;  // of the target and the body
   std::array<btTransform, 2> human_target, human_last_target;
   std::array<double, 2> human_dv_max{0.0, 0.0}, human_dw_max{0.0, 0.0};  // per step
+  double human_v_max = 0.0;  // [m/s]
 
   // Drives each human body toward its target within its force cap: the target's own
   // velocity plus the speed from which the body can still stop on the target, each
@@ -96,10 +97,12 @@ struct ScaraWorld::Impl {
   // command overshot by v² / 2a after a large error).
   void drive_human(double dt) {
     const auto pursue = [dt](const btVector3& err, const btVector3& target_v, const btVector3& v,
-                             double dv_max) {
+                             double dv_max, double v_max) {
       const double d = err.length();
       const double to_go = std::min(d / dt, std::sqrt(2.0 * (dv_max / dt) * d));
-      btVector3 dv = target_v + (d > 0.0 ? err * (to_go / d) : btVector3(0, 0, 0)) - v;
+      btVector3 v_cmd = target_v + (d > 0.0 ? err * (to_go / d) : btVector3(0, 0, 0));
+      if (v_cmd.length() > v_max) v_cmd *= v_max / v_cmd.length();
+      btVector3 dv = v_cmd - v;
       if (dv.length() > dv_max) dv *= dv_max / dv.length();
       return v + dv;
     };
@@ -115,10 +118,10 @@ struct ScaraWorld::Impl {
       const btTransform &target = human_target[h], &last = human_last_target[h];
       b.setLinearVelocity(pursue(target.getOrigin() - now.getOrigin(),
                                  (target.getOrigin() - last.getOrigin()) / dt,
-                                 b.getLinearVelocity(), human_dv_max[h]));
+                                 b.getLinearVelocity(), human_dv_max[h], human_v_max));
       b.setAngularVelocity(pursue(rotation(target.getRotation(), now.getRotation()),
                                   rotation(target.getRotation(), last.getRotation()) / dt,
-                                  b.getAngularVelocity(), human_dw_max[h]));
+                                  b.getAngularVelocity(), human_dw_max[h], BT_LARGE_FLOAT));
     }
   }
   // Places each human body at its target moving as the targets do (no contact possible).
@@ -615,7 +618,8 @@ void HumanBodyParams::validate() const {
       {"hand_radius_m", hand_radius_m},       {"forearm_radius_m", forearm_radius_m},
       {"forearm_length_m", forearm_length_m}, {"stiffness_n_per_m", stiffness_n_per_m},
       {"damping_n_s_per_m", damping_n_s_per_m}, {"hand_mass_kg", hand_mass_kg},
-      {"forearm_mass_kg", forearm_mass_kg},     {"max_push_n", max_push_n}};
+      {"forearm_mass_kg", forearm_mass_kg},     {"max_push_n", max_push_n},
+      {"max_speed_mps", max_speed_mps}};
   for (const auto& [key, v] : fields) {
     if (!(std::isfinite(v) && v > 0.0)) {
       throw ModelError(std::string("HumanBodyParams.") + key + " = " + std::to_string(v) +
@@ -654,6 +658,7 @@ void ScaraWorld::add_human(const HumanBodyParams& params) {
     const double push = params.max_push_n * mass[h] / (mass[0] + mass[1]);
     const double lever = h == 0 ? params.hand_radius_m : 0.5 * params.forearm_length_m;
     w.human_dv_max[h] = push * dt_ / mass[h];
+    w.human_v_max = params.max_speed_mps;
     w.human_dw_max[h] = push * lever * dt_ / inertia[inertia.maxAxis()];
     w.human[h]->setContactStiffnessAndDamping(params.stiffness_n_per_m, params.damping_n_s_per_m);
     w.world->addRigidBody(w.human[h].get(), kGroupHuman, kMaskHuman);
@@ -675,10 +680,14 @@ void ScaraWorld::move_human(const Eigen::Vector3d& elbow, const Eigen::Vector3d&
   require_finite(elbow, "elbow position [m]");
   require_finite(wrist, "wrist position [m]");
   const Eigen::Vector3d along = wrist - elbow;
-  // btCapsuleShape lies along its local y axis.
+  // btCapsuleShape lies along its local y axis. Turned from where it was by the least
+  // rotation: turned from y each time, its twist flipped as the forearm passed −y.
+  const btQuaternion last = teleport ? btQuaternion::getIdentity()
+                                     : w.human_target[1].getRotation();
+  const btVector3 from = quatRotate(last, btVector3(0, 1, 0));
   const btQuaternion turn = along.norm() > 1e-9
-                                ? shortestArcQuat(btVector3(0, 1, 0), bt(along.normalized()))
-                                : btQuaternion::getIdentity();
+                                ? shortestArcQuat(from, bt(along.normalized())) * last
+                                : last;
   const btTransform poses[2] = {btTransform(btQuaternion::getIdentity(), bt(wrist)),
                                 btTransform(turn, bt(0.5 * (elbow + wrist)))};
   for (int h = 0; h < 2; ++h) {

@@ -60,6 +60,9 @@ struct HumanBodyParams {
   /// mass [N]: Annex A's quasi-static hand limit, the onset of pain, past which a worker
   /// does not press a hand on an edge.
   double max_push_n = 140.0;
+  /// Fastest the drive moves the hand [m/s], catching up included: a worker's hand is
+  /// no faster than v_h (SafetyParams::human_speed_mps, which the robot passes in).
+  double max_speed_mps = 3.2;
 
   /// Throws ModelError naming the first invalid field.
   void validate() const;

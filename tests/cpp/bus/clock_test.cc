@@ -90,6 +90,47 @@ TEST(LockstepTest, ATickSeesOnlyWhatArrivedBeforeItsPrepare) {
   EXPECT_EQ(bus.stats()[kChannelSimAck].published, 6);
 }
 
+// Followers sharing one bus hold together: the first to run its tick must not release
+// what the second's tick must not see yet (seen: the second follower's tick 1 saw it).
+TEST(LockstepTest, FollowersSharingABusAllRunBeforeWhatTheyHeldIsReleased) {
+  LcmBus bus("memq://");
+  int inbox = 0;
+  bus.subscribe("DATA", [&](const std::string&, const void*, int) { ++inbox; });
+  std::vector<int> seen_a, seen_b;
+  LockstepFollower a(bus, "a", [&](int64_t, int64_t) { seen_a.push_back(inbox); }, 9);
+  LockstepFollower b(bus, "b", [&](int64_t, int64_t) { seen_b.push_back(inbox); }, 9);
+  hrc::sim_clock_t tick{};
+  tick.run_id = 9;
+  tick.step = 1;
+  tick.phase = hrc::sim_clock_t::PREPARE;
+  bus.publish_msg(kChannelSimClock, tick);
+  bus.publish("DATA", "x", 1);
+  tick.phase = hrc::sim_clock_t::RUN;
+  bus.publish_msg(kChannelSimClock, tick);
+  bus.handle_pending();
+  EXPECT_EQ(seen_a, std::vector<int>{0});
+  EXPECT_EQ(seen_b, std::vector<int>{0});
+  EXPECT_EQ(inbox, 1);  // released once both ran
+}
+
+// An abort between PREPARE and RUN: what arrived is still counted (and logged).
+TEST(LockstepFaultTest, WhatArrivedBeforeAnAbortIsCountedNotLost) {
+  LcmBus bus("memq://");
+  LockstepFollower f(bus, "f", [](int64_t, int64_t) {}, 9);
+  hrc::sim_clock_t tick{};
+  tick.run_id = 9;
+  tick.step = 1;
+  tick.phase = hrc::sim_clock_t::PREPARE;
+  bus.publish_msg(kChannelSimClock, tick);
+  bus.publish("DATA", "x", 1);
+  tick.step = -2;
+  tick.phase = hrc::sim_clock_t::RUN;
+  tick.component = "robot";
+  bus.publish_msg(kChannelSimClock, tick);
+  EXPECT_THROW(f.run(1000), RunAborted);
+  EXPECT_EQ(bus.stats()["DATA"].received, 1);
+}
+
 TEST(LockstepTest, FollowerTakesTheFirstHandshakesRunAndRejectsOthers) {
   LcmBus bus("memq://");
   std::vector<int64_t> steps;

@@ -493,18 +493,24 @@ TEST(HumanBodies, AHandFarFromItsWristReachesItWithoutOvershoot) {
   const Eigen::Vector3d from(-0.6, 0.3, 1.5), to(-0.1, 0.3, 1.5), up(0.0, 0.0, 0.27);
   const Eigen::Vector3d along = (to - from).normalized();
   world.move_human(from + up, from, true);
-  double overshoot = -1.0, arrived_s = -1.0;
+  double overshoot = -1.0, arrived_s = -1.0, fastest = 0.0;
+  Eigen::Vector3d last = from;
   for (int k = 1; k <= 1000; ++k) {
     world.move_human(to + up, to);
     world.step(1);
     const Eigen::Vector3d p = world.hand_position();
     overshoot = std::max(overshoot, (p - to).dot(along));
+    fastest = std::max(fastest, (p - last).norm() / kDt);
+    last = p;
     if (arrived_s < 0.0 && (p - to).norm() < 0.01) arrived_s = k * kDt;
   }
+  // Bang-bang at a = F / m, but no faster than a hand: 0.5 m would peak at 5.2 m/s.
   const double a = hb.max_push_n / (hb.hand_mass_kg + hb.forearm_mass_kg);
+  const double d = (to - from).norm(), v = hb.max_speed_mps;
+  EXPECT_LE(fastest, v * 1.001);
   EXPECT_LE(overshoot, 0.01);
   EXPECT_GT(arrived_s, 0.0);
-  EXPECT_LE(arrived_s, 1.2 * 2.0 * std::sqrt((to - from).norm() / a));
+  EXPECT_LE(arrived_s, 1.1 * (d / v + v / a));  // accelerate, cruise at v, brake
   EXPECT_LT((world.hand_position() - to).norm(), 0.002);
 }
 

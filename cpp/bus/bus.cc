@@ -10,6 +10,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -243,6 +244,8 @@ int LcmBus::handle_pending(int timeout_ms) {
     const int r = lcm_->handleTimeout(wait);
     if (handler_error_) std::rethrow_exception(std::exchange(handler_error_, nullptr));
     if (r < 0) {
+      // A signal while waiting (Ctrl-C during a Python study): not a lost connection.
+      if (errno == EINTR) continue;
       if (!tcpq_) throw Error("LCM handle failed on " + url_ + ": the connection was lost");
       lost_hub();
       continue;

@@ -2,6 +2,8 @@
 #include "bus/bus.h"
 
 #include <arpa/inet.h>
+#include <csignal>
+#include <sys/time.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
 #include <unistd.h>
@@ -302,6 +304,26 @@ TEST(LcmBusTest, HeldArrivalsAreDispatchedLaterInArrivalOrderAndLoggedThen) {
   EXPECT_EQ(events, (std::vector<std::pair<std::string, int64_t>>{
                         {"KEEP", 10}, {"B", 20}, {"A", 20}, {"B", 20}}));
   std::remove(path.c_str());
+}
+
+// Seen: Ctrl-C during `hrc study` under load ended the running task with "LCM handle
+// failed on memq://: the connection was lost" (select() returned EINTR) instead of
+// letting it finish.
+TEST(LcmBusTest, ASignalWhileWaitingIsNotALostConnection) {
+  struct sigaction quiet {};
+  quiet.sa_handler = [](int) {};
+  sigemptyset(&quiet.sa_mask);
+  quiet.sa_flags = 0;  // no SA_RESTART: the wait is interrupted, as under Python's handler
+  struct sigaction previous {};
+  ASSERT_EQ(sigaction(SIGALRM, &quiet, &previous), 0);
+  LcmBus dut("memq://");
+  itimerval in50ms{};
+  in50ms.it_value.tv_usec = 50000;
+  setitimer(ITIMER_REAL, &in50ms, nullptr);
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_EQ(dut.handle_pending(200), 0);
+  EXPECT_GE(std::chrono::steady_clock::now() - t0, std::chrono::milliseconds(45));
+  sigaction(SIGALRM, &previous, nullptr);
 }
 
 TEST(LcmBusTest, UnwritableLogIsAnError) {

@@ -113,16 +113,42 @@ LearningRun run_episodes(Env& env, QLearning& learner, const EpisodeRunnerParams
     int64_t n = 0;
     bool done = false;
     bool changed = false;
+    // max_a Q(s, a), carried from step to step (lattice): each row's max is taken once.
+    double best = 0.0;
+    if constexpr (kActions > 0) {
+      q.check_state(s);
+      best = q.template row_max<kActions>(s);
+    }
     // paper 001 §IV.A: ε-greedy action, observe s′ and r, update Q by eq. (1).
     while (!done && n < params.max_steps_per_episode) {
-      const int a = learner.template select_action_of<kActions>(s);
-      const StepResult r = env.step(a);
-      const double td = learner.template update_of<kActions>(s, a, r.reward, r.next_state, r.done);
+      int a = 0;
+      double td = 0.0;
+      StepResult r;
+      double next_best = 0.0, old = 0.0;
+      if constexpr (kActions > 0) {
+        a = learner.template select_action_given_max<kActions>(s, best);
+        old = q.row(s)[a];
+        r = env.step(a);
+        q.check_state(r.next_state);
+        next_best = q.template row_max<kActions>(r.next_state);  // Q(s′, ·) before the update
+        td = learner.update_given_max(s, a, r.reward, r.next_state, r.done, next_best);
+      } else {
+        a = learner.template select_action_of<kActions>(s);
+        r = env.step(a);
+        td = learner.template update_of<kActions>(s, a, r.reward, r.next_state, r.done);
+      }
       // policy[s] was argmax Q(s, ·) (lowest index on ties) before this update of Q(s, a).
       const int p = policy[s];
       int greedy = p;
       if constexpr (kActions > 0) {
-        greedy = q.template greedy_action_of<kActions>(s);  // branch-free: no guess to miss
+        // Only Q(s, a) changed, from old to u; best was the row's max, at p (lowest index).
+        const double u = q.row(s)[a];
+        greedy = a != p ? (u > best || (u == best && a < p) ? a : p)
+                        : (u >= best ? p : q.template greedy_action_of<kActions>(s));
+        // The next step's row max: row s′ is unchanged unless s′ = s.
+        double after = u > best ? u : best;
+        if (u < old && old == best) after = q.template row_max<kActions>(s);  // a max fell
+        best = r.next_state == s ? after : next_best;
       } else {
         greedy = a == p ? (td >= 0.0 ? p : q.greedy_action(s))
                         : (q.values()(s, a) > q.values()(s, p) ||

@@ -140,6 +140,10 @@ class QLearning {
   template <int kActions>
   inline double update_of(int state, int action, double reward, int next_state,
                           bool terminal = false);
+  /// update() given `next_max` = max_a Q(next_state, a) (unused when terminal), which the
+  /// caller may already know: the episode loop computes each row's max once.
+  inline double update_given_max(int state, int action, double reward, int next_state,
+                                 bool terminal, double next_max);
 
   /// ε-greedy choice (paper 001 §IV.A): with probability ε a uniformly random action,
   /// otherwise a greedy action with ties broken uniformly at random. One draw of the
@@ -150,6 +154,12 @@ class QLearning {
   int select_action_of(int state) {
     q_.check_state(state);
     return choose<kActions>(state, nullptr);
+  }
+  /// select_action_of given `best` = max_a Q(state, a) (QTable::row_max), as above.
+  template <int kActions>
+  int select_action_given_max(int state, double best) {
+    q_.check_state(state);
+    return choose<kActions>(state, nullptr, &best);
   }
   /// The same restricted to the actions with `allowed[a]` true (size num_actions).
   int select_action(int state, const std::vector<bool>& allowed);
@@ -178,7 +188,8 @@ class QLearning {
 
  private:
   template <int kActions>
-  inline int choose(int state, const std::vector<bool>* allowed);
+  inline int choose(int state, const std::vector<bool>* allowed,
+                    const double* known_best = nullptr);
   // Out of line, so that update() stays small enough to inline.
   [[noreturn]] static void non_finite_reward();
   [[noreturn]] static void non_finite_q(int state, int action);
@@ -197,6 +208,13 @@ class QLearning {
 template <int kActions>
 inline double QLearning::update_of(int state, int action, double reward, int next_state,
                                    bool terminal) {
+  q_.check_state(next_state);
+  return update_given_max(state, action, reward, next_state, terminal,
+                          terminal ? 0.0 : q_.row_max<kActions>(next_state));
+}
+
+inline double QLearning::update_given_max(int state, int action, double reward,
+                                          int next_state, bool terminal, double next_max) {
   q_.check_state(state);
   q_.check_action(action);
   q_.check_state(next_state);
@@ -204,7 +222,7 @@ inline double QLearning::update_of(int state, int action, double reward, int nex
     non_finite_reward();
   }
   // paper 000 eq. (3); paper 001 §IV.A
-  const double bootstrap = terminal ? 0.0 : params_.gamma * q_.row_max<kActions>(next_state);
+  const double bootstrap = terminal ? 0.0 : params_.gamma * next_max;
   double& q = q_.q_(state, action);  // indices checked above
   const double td_error = reward + bootstrap - q;
   const double updated = q + params_.alpha * td_error;
@@ -217,7 +235,8 @@ inline double QLearning::update_of(int state, int action, double reward, int nex
 }
 
 template <int kActions>
-inline int QLearning::choose(int state, const std::vector<bool>* allowed) {
+inline int QLearning::choose(int state, const std::vector<bool>* allowed,
+                             const double* known_best) {
   const int n = kActions > 0 ? kActions : q_.num_actions();
   const double* row = q_.q_.data() + static_cast<size_t>(state) * n;
   const auto ok = [allowed](int a) { return allowed == nullptr || (*allowed)[a]; };
@@ -230,7 +249,9 @@ inline int QLearning::choose(int state, const std::vector<bool>* allowed) {
   const uint64_t low = draw & 0xffffffffULL;
   constexpr double kNone = -std::numeric_limits<double>::infinity();
   double best = kNone;
-  if (kActions > 0 && allowed == nullptr) {
+  if (known_best != nullptr) {
+    best = *known_best;
+  } else if (kActions > 0 && allowed == nullptr) {
     best = q_.row_max<kActions>(state);
   } else {
     for (int a = 0; a < n; ++a) {

@@ -36,14 +36,13 @@ std::string LearningRun::to_string() const {
   return os.str();
 }
 
-int greedy_reaching_starts(Environment& env, const QTable& q) {
+namespace {
+
+/// The start states from which following `greedy` (a state's greedy action) reaches the
+/// goal; for any environment type (the lattice's step inline).
+template <typename Env, typename Greedy>
+int reaching_starts(Env& env, const Greedy& greedy) {
   const int n = env.num_states();
-  if (q.num_states() != n || q.num_actions() != env.num_actions()) {
-    throw InputError("Q-table is " + std::to_string(q.num_states()) + " x " +
-                     std::to_string(q.num_actions()) + " but the environment has " +
-                     std::to_string(n) + " states and " + std::to_string(env.num_actions()) +
-                     " actions");
-  }
   const bool memo = env.deterministic();
   enum : char { kUnknown = 0, kReaches = 1, kFails = 2, kOnPath = 3 };
   std::vector<char> fate(n, kUnknown);
@@ -63,7 +62,7 @@ int greedy_reaching_starts(Environment& env, const QTable& q) {
       if (fate[s] == kOnPath) break;  // a cycle: never reaches the goal
       fate[s] = kOnPath;
       path.push_back(s);
-      const StepResult r = env.step(q.greedy_action(s));
+      const StepResult r = env.step(greedy(s));
       if (r.done) {
         result = kReaches;
         break;
@@ -74,6 +73,19 @@ int greedy_reaching_starts(Environment& env, const QTable& q) {
     if (result == kReaches) ++reaching;
   }
   return reaching;
+}
+
+}  // namespace
+
+int greedy_reaching_starts(Environment& env, const QTable& q) {
+  const int n = env.num_states();
+  if (q.num_states() != n || q.num_actions() != env.num_actions()) {
+    throw InputError("Q-table is " + std::to_string(q.num_states()) + " x " +
+                     std::to_string(q.num_actions()) + " but the environment has " +
+                     std::to_string(n) + " states and " + std::to_string(env.num_actions()) +
+                     " actions");
+  }
+  return reaching_starts(env, [&q](int s) { return q.greedy_action(s); });
 }
 
 std::vector<int> greedy_path(Environment& env, const QTable& q, int start, int max_steps) {
@@ -107,49 +119,42 @@ LearningRun run_episodes(Env& env, QLearning& learner, const EpisodeRunnerParams
   run.num_starts = static_cast<int>(env.start_states().size());
   // Only Q(s, ·) changes in an update, so only policy[s] can: tracked per step.
   std::vector<int> policy = q.greedy_policy();
+  const auto greedy_of = [&policy](int s) { return policy[s]; };  // = q.greedy_action(s)
+  bool checked_this_policy = false;  // run.goal_from_starts is of the current policy
   int unchanged = 0;
   while (run.episodes < params.max_episodes) {
     int s = env.reset(rng);
     int64_t n = 0;
     bool done = false;
     bool changed = false;
-    // max_a Q(s, a), carried from step to step (lattice): each row's max is taken once.
-    double best = 0.0;
-    if constexpr (kActions > 0) {
-      q.check_state(s);
-      best = q.template row_max<kActions>(s);
-    }
     // paper 001 §IV.A: ε-greedy action, observe s′ and r, update Q by eq. (1).
     while (!done && n < params.max_steps_per_episode) {
-      int a = 0;
-      double td = 0.0;
+      int a = 0, p = 0, greedy = 0;
       StepResult r;
-      double next_best = 0.0, old = 0.0;
       if constexpr (kActions > 0) {
+        // policy[s] is argmax Q(s, ·) (lowest index on ties), kept exact for every row, so
+        // a row's max is one load: Q at its greedy action.
+        q.check_state(s);
+        p = policy[s];
+        const double best = q.row(s)[p];
         a = learner.template select_action_given_max<kActions>(s, best);
-        old = q.row(s)[a];
         r = env.step(a);
         q.check_state(r.next_state);
-        next_best = q.template row_max<kActions>(r.next_state);  // Q(s′, ·) before the update
-        td = learner.update_given_max(s, a, r.reward, r.next_state, r.done, next_best);
+        const double next_best = q.row(r.next_state)[policy[r.next_state]];  // before the update
+        learner.update_given_max(s, a, r.reward, r.next_state, r.done, next_best);
+        // Only Q(s, a) changed, to u: a is greedy now if it beats the old best, or ties it
+        // at a lower index; p stays greedy unless it was a and fell (then look again).
+        const double u = q.row(s)[a];
+        const bool takes = (u > best) | ((u == best) & (a < p));
+        greedy = takes ? a : p;
+        if (a == p && u < best) greedy = q.template greedy_action_of<kActions>(s);
       } else {
         a = learner.template select_action_of<kActions>(s);
         r = env.step(a);
-        td = learner.template update_of<kActions>(s, a, r.reward, r.next_state, r.done);
-      }
-      // policy[s] was argmax Q(s, ·) (lowest index on ties) before this update of Q(s, a).
-      const int p = policy[s];
-      int greedy = p;
-      if constexpr (kActions > 0) {
-        // Only Q(s, a) changed, from old to u; best was the row's max, at p (lowest index).
-        const double u = q.row(s)[a];
-        greedy = a != p ? (u > best || (u == best && a < p) ? a : p)
-                        : (u >= best ? p : q.template greedy_action_of<kActions>(s));
-        // The next step's row max: row s′ is unchanged unless s′ = s.
-        double after = u > best ? u : best;
-        if (u < old && old == best) after = q.template row_max<kActions>(s);  // a max fell
-        best = r.next_state == s ? after : next_best;
-      } else {
+        const double td =
+            learner.template update_of<kActions>(s, a, r.reward, r.next_state, r.done);
+        // policy[s] was argmax Q(s, ·) (lowest index on ties) before this update of Q(s, a).
+        p = policy[s];
         greedy = a == p ? (td >= 0.0 ? p : q.greedy_action(s))
                         : (q.values()(s, a) > q.values()(s, p) ||
                                    (q.values()(s, a) == q.values()(s, p) && a < p)
@@ -168,10 +173,15 @@ LearningRun run_episodes(Env& env, QLearning& learner, const EpisodeRunnerParams
     run.episode_steps.push_back(n);
     ++run.episodes;
     unchanged = changed ? 0 : unchanged + 1;
-    if (learner.epsilon() <= params.deterministic_epsilon &&
-        unchanged >= params.stable_episodes && unchanged % params.stable_episodes == 0 &&
-        !run.converged) {
-      run.goal_from_starts = greedy_reaching_starts(env, q);
+    checked_this_policy &= !changed;
+    if (unchanged >= params.stable_episodes && unchanged % params.stable_episodes == 0 &&
+        !run.converged && learner.epsilon() <= params.deterministic_epsilon) {
+      // A deterministic environment gives the same answer for the same policy: the check
+      // runs again only once the policy has changed.
+      if (!(checked_this_policy && env.deterministic())) {
+        run.goal_from_starts = reaching_starts(env, greedy_of);
+        checked_this_policy = true;
+      }
       run.converged = run.goal_from_all_starts();
       if (run.converged && params.stop_on_convergence) break;
     }
@@ -180,7 +190,9 @@ LearningRun run_episodes(Env& env, QLearning& learner, const EpisodeRunnerParams
       progress(run);
     }
   }
-  run.goal_from_starts = greedy_reaching_starts(env, q);
+  run.goal_from_starts =
+      checked_this_policy && env.deterministic() ? run.goal_from_starts
+                                                 : reaching_starts(env, greedy_of);
   run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return run;
 }

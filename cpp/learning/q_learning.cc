@@ -174,9 +174,16 @@ void QLearning::set_episodes(int64_t episodes) {
     throw InputError("episode count " + std::to_string(episodes) +
                      " is negative; pass 0 or more");
   }
+  // Once ε < 2⁻³³ no later episode explores: ε never grows (decay ≤ 1, the floor fixed) and
+  // pow's error (≤ 1 ulp) is far below the margin to 2⁻³², so ⌊ε · 2³²⌋ stays 0. Then ε
+  // itself is computed only when asked (epsilon()), not with a pow every episode.
+  const bool stays_greedy = explore_below_ == 0 && epsilon_episodes_ >= 0 &&
+                            episodes >= epsilon_episodes_ && epsilon_ < 0x1p-33;
   episodes_ = episodes;
+  if (stays_greedy) return;
   epsilon_ = params_.epsilon_at(episodes_);
-  explore_below_ = static_cast<uint64_t>(std::ldexp(epsilon_, 32));
+  epsilon_episodes_ = episodes_;
+  explore_below_ = static_cast<uint64_t>(epsilon_ * 0x1p32);  // exact: a power of two
 }
 
 void QLearning::set_num_updates(int64_t updates) {

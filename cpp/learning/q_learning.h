@@ -11,6 +11,10 @@
 
 #include "learning/xoshiro.h"
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace hrc::learning {
 
 /// max of x[0..N), as a pairwise tree (a short dependency chain for a fixed small N).
@@ -23,6 +27,44 @@ inline double max_of(const double* x) {
     return left > right ? left : right;
   }
 }
+
+/// Bit a set where x[a] == v, for a in [0, N) (compared as doubles: NaN equals nothing).
+template <int N>
+inline uint64_t equal_mask(const double* x, double v) {
+  static_assert(N > 0 && N <= 64, "a fixed count of 1..64");
+  uint64_t mask = 0;
+#if defined(__SSE2__)
+  if constexpr (N % 2 == 0) {  // two lanes per compare
+    const __m128d value = _mm_set1_pd(v);
+    for (int a = 0; a < N; a += 2) {
+      const int lanes = _mm_movemask_pd(_mm_cmpeq_pd(_mm_loadu_pd(x + a), value));
+      mask |= static_cast<uint64_t>(lanes) << a;
+    }
+    return mask;
+  }
+#endif
+  for (int a = 0; a < N; ++a) mask |= static_cast<uint64_t>(x[a] == v) << a;
+  return mask;
+}
+
+/// For each mask m of N bits: index[m][k], the k-th lowest set bit (k below count[m]),
+/// and count[m], the number of set bits; built at compile time.
+template <int N>
+struct SetBits {
+  signed char index[1 << N][N] = {};
+  signed char count[1 << N] = {};
+  constexpr SetBits() {
+    for (int m = 0; m < (1 << N); ++m) {
+      for (int bit = 0; bit < N; ++bit) {
+        if ((m >> bit) & 1) index[m][count[m]++] = static_cast<signed char>(bit);
+      }
+    }
+  }
+};
+/// Fixed action counts up to this choose through a SetBits table (2.3 KiB at most).
+inline constexpr int kMaxTabledActions = 8;
+template <int N>
+inline constexpr SetBits<N> kSetBits{};
 
 /// A table of action values Q(s, a): num_states rows × num_actions columns, stored row
 /// by row (a state's actions contiguous: one step reads one row).
@@ -175,7 +217,9 @@ class QLearning {
   /// Sets the number of completed episodes (e.g. after loading a saved table).
   void set_episodes(int64_t episodes);
   /// The current exploration rate [-].
-  double epsilon() const { return epsilon_; }
+  double epsilon() const {
+    return episodes_ == epsilon_episodes_ ? epsilon_ : params_.epsilon_at(episodes_);
+  }
   /// Updates done so far.
   int64_t num_updates() const { return updates_; }
   /// Sets the update count (e.g. after loading a saved table).
@@ -198,7 +242,8 @@ class QLearning {
   QTable q_;
   Xoshiro256pp rng_;
   int64_t episodes_ = 0;
-  double epsilon_ = 0.0;            // params_.epsilon_at(episodes_), kept with episodes_
+  double epsilon_ = 0.0;            // params_.epsilon_at(epsilon_episodes_)
+  int64_t epsilon_episodes_ = -1;   // the episode count epsilon_ is of (-1: none yet)
   uint64_t explore_below_ = 0;      // ⌊ε · 2³²⌋: explore when a draw's high half is below
   int64_t updates_ = 0;
 };
@@ -247,6 +292,17 @@ inline int QLearning::choose(int state, const std::vector<bool>* allowed,
   const uint64_t draw = rng_();
   const bool explore = (draw >> 32) < explore_below_;
   const uint64_t low = draw & 0xffffffffULL;
+  if constexpr (kActions > 0 && kActions <= kMaxTabledActions) {
+    if (allowed == nullptr) {  // the episode loop's case: a few compares and two loads
+      const double best = known_best != nullptr ? *known_best : q_.row_max<kActions>(state);
+      // A branch, not a select: ε falls fast, so it is well predicted, and the choice need
+      // not wait for ε (computed with a pow at each episode's end).
+      if (__builtin_expect(explore, 0)) return static_cast<int>((low * kActions) >> 32);
+      const uint64_t tied = equal_mask<kActions>(row, best);
+      const uint64_t count = static_cast<uint64_t>(kSetBits<kActions>.count[tied]);
+      return kSetBits<kActions>.index[tied][(low * count) >> 32];
+    }
+  }
   constexpr double kNone = -std::numeric_limits<double>::infinity();
   double best = kNone;
   if (known_best != nullptr) {

@@ -84,6 +84,24 @@ TEST(QLearningParams, EpsilonScheduleDecaysGeometricallyToTheFloor) {
   EXPECT_EQ(learner.episodes(), 1);
 }
 
+// Past ε < 2^-33 the learner stops computing ε every episode; what it reports is still
+// exactly epsilon_at, it never explores, and setting the count back explores again.
+TEST(QLearning, EpsilonStaysExactOnceTooSmallToExplore) {
+  const QLearningParams paper;  // 0.1 · 0.99^n < 2^-33 from n = 2047
+  QLearning learner(1, 6, paper, 3);
+  learner.set_q_table(QTable(Eigen::MatrixXd{{0.0, 0.0, 5.0, 0.0, 0.0, 0.0}}));
+  for (int64_t n = 1; n <= 4000; ++n) {
+    learner.end_episode();
+    ASSERT_EQ(learner.epsilon(), paper.epsilon_at(n)) << "after " << n << " episodes";
+  }
+  for (int k = 0; k < 20000; ++k) ASSERT_EQ(learner.select_action(0), 2);
+  learner.set_episodes(0);
+  EXPECT_EQ(learner.epsilon(), 0.1);
+  int explored = 0;
+  for (int k = 0; k < 20000; ++k) explored += learner.select_action(0) != 2;
+  EXPECT_NEAR(explored / 20000.0, 0.1 * 5.0 / 6.0, 0.01);  // ε · (5 of 6 actions not greedy)
+}
+
 TEST(QLearning, UpdateFollowsEquationThree) {
   QLearningParams p;
   p.alpha = 0.5;

@@ -137,7 +137,7 @@ LearningRun run_episodes(Env& env, QLearning& learner, const EpisodeRunnerParams
         q.check_state(s);
         p = policy[s];
         const double best = q.row(s)[p];
-        a = learner.template select_action_given_max<kActions>(s, best);
+        a = learner.template select_action_given_greedy<kActions>(s, p);
         r = env.step(a);
         q.check_state(r.next_state);
         const double next_best = q.row(r.next_state)[policy[r.next_state]];  // before the update

@@ -197,11 +197,13 @@ class QLearning {
     q_.check_state(state);
     return choose<kActions>(state, nullptr);
   }
-  /// select_action_of given `best` = max_a Q(state, a) (QTable::row_max), as above.
+  /// select_action_of given `greedy` = greedy_action(state), which the caller tracks (the
+  /// episode loop): the same choice and draw, without a max over the row.
   template <int kActions>
-  int select_action_given_max(int state, double best) {
+  int select_action_given_greedy(int state, int greedy) {
     q_.check_state(state);
-    return choose<kActions>(state, nullptr, &best);
+    q_.check_action(greedy);
+    return choose<kActions>(state, nullptr, greedy);
   }
   /// The same restricted to the actions with `allowed[a]` true (size num_actions).
   int select_action(int state, const std::vector<bool>& allowed);
@@ -233,7 +235,7 @@ class QLearning {
  private:
   template <int kActions>
   inline int choose(int state, const std::vector<bool>* allowed,
-                    const double* known_best = nullptr);
+                    int known_greedy = -1);
   // Out of line, so that update() stays small enough to inline.
   [[noreturn]] static void non_finite_reward();
   [[noreturn]] static void non_finite_q(int state, int action);
@@ -281,7 +283,7 @@ inline double QLearning::update_given_max(int state, int action, double reward,
 
 template <int kActions>
 inline int QLearning::choose(int state, const std::vector<bool>* allowed,
-                             const double* known_best) {
+                             int known_greedy) {
   const int n = kActions > 0 ? kActions : q_.num_actions();
   const double* row = q_.q_.data() + static_cast<size_t>(state) * n;
   const auto ok = [allowed](int a) { return allowed == nullptr || (*allowed)[a]; };
@@ -294,19 +296,23 @@ inline int QLearning::choose(int state, const std::vector<bool>* allowed,
   const uint64_t low = draw & 0xffffffffULL;
   if constexpr (kActions > 0 && kActions <= kMaxTabledActions) {
     if (allowed == nullptr) {  // the episode loop's case: a few compares and two loads
-      const double best = known_best != nullptr ? *known_best : q_.row_max<kActions>(state);
-      // A branch, not a select: ε falls fast, so it is well predicted, and the choice need
-      // not wait for ε (computed with a pow at each episode's end).
+      // Branches, not selects: ε falls fast and the greedy action soon stands alone, so
+      // both are well predicted, and the common case (the greedy action) needs no compare.
       if (__builtin_expect(explore, 0)) return static_cast<int>((low * kActions) >> 32);
+      const double best = known_greedy >= 0 ? row[known_greedy] : q_.row_max<kActions>(state);
       const uint64_t tied = equal_mask<kActions>(row, best);
+      // One candidate: the lowest-index greedy action (pick 0 of 1, whatever the draw).
+      if (known_greedy >= 0 && __builtin_expect((tied & (tied - 1)) == 0, 1)) {
+        return known_greedy;
+      }
       const uint64_t count = static_cast<uint64_t>(kSetBits<kActions>.count[tied]);
       return kSetBits<kActions>.index[tied][(low * count) >> 32];
     }
   }
   constexpr double kNone = -std::numeric_limits<double>::infinity();
   double best = kNone;
-  if (known_best != nullptr) {
-    best = *known_best;
+  if (known_greedy >= 0 && allowed == nullptr) {
+    best = row[known_greedy];
   } else if (kActions > 0 && allowed == nullptr) {
     best = q_.row_max<kActions>(state);
   } else {

@@ -127,45 +127,55 @@ LearningRun run_episodes(Env& env, QLearning& learner, const EpisodeRunnerParams
     int64_t n = 0;
     bool done = false;
     bool changed = false;
-    // paper 001 §IV.A: ε-greedy action, observe s′ and r, update Q by eq. (1).
-    while (!done && n < params.max_steps_per_episode) {
-      int a = 0, p = 0, greedy = 0;
-      StepResult r;
-      if constexpr (kActions > 0) {
-        // policy[s] is argmax Q(s, ·) (lowest index on ties), kept exact for every row, so
-        // a row's max is one load: Q at its greedy action.
-        q.check_state(s);
-        p = policy[s];
-        const double best = q.row(s)[p];
-        a = learner.template select_action_given_greedy<kActions>(s, p);
-        r = env.step(a);
-        q.check_state(r.next_state);
-        const double next_best = q.row(r.next_state)[policy[r.next_state]];  // before the update
-        learner.update_given_max(s, a, r.reward, r.next_state, r.done, next_best);
-        // Only Q(s, a) changed, to u: a is greedy now if it beats the old best, or ties it
-        // at a lower index; p stays greedy unless it was a and fell (then look again).
-        const double u = q.row(s)[a];
-        const bool takes = (u > best) | ((u == best) & (a < p));
-        greedy = takes ? a : p;
-        if (a == p && u < best) greedy = q.template greedy_action_of<kActions>(s);
-      } else {
-        a = learner.template select_action_of<kActions>(s);
-        r = env.step(a);
-        const double td =
-            learner.template update_of<kActions>(s, a, r.reward, r.next_state, r.done);
-        // policy[s] was argmax Q(s, ·) (lowest index on ties) before this update of Q(s, a).
-        p = policy[s];
-        greedy = a == p ? (td >= 0.0 ? p : q.greedy_action(s))
-                        : (q.values()(s, a) > q.values()(s, p) ||
-                                   (q.values()(s, a) == q.values()(s, p) && a < p)
-                               ? a
-                               : p);
+    {
+      // The engine as a local (held in registers, not reloaded after every store), put back
+      // when the episode ends, by an exception too.
+      Xoshiro256pp draws = learner.engine();
+      struct PutBack {
+        QLearning& learner;
+        const Xoshiro256pp& draws;
+        ~PutBack() { learner.engine() = draws; }
+      } put_back{learner, draws};
+      // paper 001 §IV.A: ε-greedy action, observe s′ and r, update Q by eq. (1).
+      while (!done && n < params.max_steps_per_episode) {
+        int a = 0, p = 0, greedy = 0;
+        StepResult r;
+        if constexpr (kActions > 0) {
+          // policy[s] is argmax Q(s, ·) (lowest index on ties), kept exact for every row, so
+          // a row's max is one load: Q at its greedy action.
+          q.check_state(s);
+          p = policy[s];
+          const double best = q.row(s)[p];
+          a = learner.template select_action_given_greedy<kActions>(s, p, draws);
+          r = env.step(a);
+          q.check_state(r.next_state);
+          const double next_best = q.row(r.next_state)[policy[r.next_state]];  // before the update
+          learner.update_given_max(s, a, r.reward, r.next_state, r.done, next_best);
+          // Only Q(s, a) changed, to u: a is greedy now if it beats the old best, or ties it
+          // at a lower index; p stays greedy unless it was a and fell (then look again).
+          const double u = q.row(s)[a];
+          const bool takes = (u > best) | ((u == best) & (a < p));
+          greedy = takes ? a : p;
+          if (a == p && u < best) greedy = q.template greedy_action_of<kActions>(s);
+        } else {
+          a = learner.template select_action_of<kActions>(s);
+          r = env.step(a);
+          const double td =
+              learner.template update_of<kActions>(s, a, r.reward, r.next_state, r.done);
+          // policy[s] was argmax Q(s, ·) (lowest index on ties) before this update of Q(s, a).
+          p = policy[s];
+          greedy = a == p ? (td >= 0.0 ? p : q.greedy_action(s))
+                          : (q.values()(s, a) > q.values()(s, p) ||
+                                     (q.values()(s, a) == q.values()(s, p) && a < p)
+                                 ? a
+                                 : p);
+        }
+        changed |= greedy != p;
+        policy[s] = greedy;
+        s = r.next_state;
+        done = r.done;
+        ++n;
       }
-      changed |= greedy != p;
-      policy[s] = greedy;
-      s = r.next_state;
-      done = r.done;
-      ++n;
     }
     learner.end_episode();
     run.steps += n;

@@ -199,12 +199,16 @@ class QLearning {
   }
   /// select_action_of given `greedy` = greedy_action(state), which the caller tracks (the
   /// episode loop): the same choice and draw, without a max over the row.
+  /// `draws` is the engine to draw from: engine() itself, or a copy the caller holds (in
+  /// registers, across a loop) and puts back.
   template <int kActions>
-  int select_action_given_greedy(int state, int greedy) {
+  int select_action_given_greedy(int state, int greedy, Xoshiro256pp& draws) {
     q_.check_state(state);
     q_.check_action(greedy);
-    return choose<kActions>(state, nullptr, greedy);
+    return choose<kActions>(state, nullptr, greedy, &draws);
   }
+  /// The engine of the ε-greedy draws.
+  Xoshiro256pp& engine() { return rng_; }
   /// The same restricted to the actions with `allowed[a]` true (size num_actions).
   int select_action(int state, const std::vector<bool>& allowed);
 
@@ -235,7 +239,7 @@ class QLearning {
  private:
   template <int kActions>
   inline int choose(int state, const std::vector<bool>* allowed,
-                    int known_greedy = -1);
+                    int known_greedy = -1, Xoshiro256pp* draws = nullptr);
   // Out of line, so that update() stays small enough to inline.
   [[noreturn]] static void non_finite_reward();
   [[noreturn]] static void non_finite_q(int state, int action);
@@ -283,7 +287,7 @@ inline double QLearning::update_given_max(int state, int action, double reward,
 
 template <int kActions>
 inline int QLearning::choose(int state, const std::vector<bool>* allowed,
-                             int known_greedy) {
+                             int known_greedy, Xoshiro256pp* draws) {
   const int n = kActions > 0 ? kActions : q_.num_actions();
   const double* row = q_.q_.data() + static_cast<size_t>(state) * n;
   const auto ok = [allowed](int a) { return allowed == nullptr || (*allowed)[a]; };
@@ -291,7 +295,7 @@ inline int QLearning::choose(int state, const std::vector<bool>* allowed,
   // candidates are the allowed actions, or those of them with the greatest Q(s, ·). One
   // draw: its high 32 bits decide exploration, its low 32 bits pick the candidate
   // (⌊low · count / 2³²⌋, Lemire's multiply-shift), so no branch waits on a second draw.
-  const uint64_t draw = rng_();
+  const uint64_t draw = draws != nullptr ? (*draws)() : rng_();
   const bool explore = (draw >> 32) < explore_below_;
   const uint64_t low = draw & 0xffffffffULL;
   if constexpr (kActions > 0 && kActions <= kMaxTabledActions) {

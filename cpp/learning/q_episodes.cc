@@ -155,7 +155,7 @@ LearningRun run_episodes(Env& env, QLearning& learner, const EpisodeRunnerParams
           // at a lower index; p stays greedy unless it was a and fell (then look again).
           const double u = q.row(s)[a];
           const bool takes = (u > best) | ((u == best) & (a < p));
-          greedy = takes ? a : p;
+          greedy = p ^ ((a ^ p) & -static_cast<int>(takes));  // takes ? a : p, without a jump
           if (a == p && u < best) greedy = q.template greedy_action_of<kActions>(s);
         } else {
           a = learner.template select_action_of<kActions>(s);

@@ -259,6 +259,8 @@ class QLearning {
 template <int kActions>
 inline double QLearning::update_of(int state, int action, double reward, int next_state,
                                    bool terminal) {
+  q_.check_state(state);  // all three before the row max reads row next_state
+  q_.check_action(action);
   q_.check_state(next_state);
   return update_given_max(state, action, reward, next_state, terminal,
                           terminal ? 0.0 : q_.row_max<kActions>(next_state));

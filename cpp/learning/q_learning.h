@@ -11,6 +11,10 @@
 
 #include "learning/xoshiro.h"
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace hrc::learning {
 
 /// max of x[0..N), as a pairwise tree (a short dependency chain for a fixed small N).
@@ -23,6 +27,44 @@ inline double max_of(const double* x) {
     return left > right ? left : right;
   }
 }
+
+/// Bit a set where x[a] == v, for a in [0, N) (compared as doubles: NaN equals nothing).
+template <int N>
+inline uint64_t equal_mask(const double* x, double v) {
+  static_assert(N > 0 && N <= 64, "a fixed count of 1..64");
+  uint64_t mask = 0;
+#if defined(__SSE2__)
+  if constexpr (N % 2 == 0) {  // two lanes per compare
+    const __m128d value = _mm_set1_pd(v);
+    for (int a = 0; a < N; a += 2) {
+      const int lanes = _mm_movemask_pd(_mm_cmpeq_pd(_mm_loadu_pd(x + a), value));
+      mask |= static_cast<uint64_t>(lanes) << a;
+    }
+    return mask;
+  }
+#endif
+  for (int a = 0; a < N; ++a) mask |= static_cast<uint64_t>(x[a] == v) << a;
+  return mask;
+}
+
+/// For each mask m of N bits: index[m][k], the k-th lowest set bit (k below count[m]),
+/// and count[m], the number of set bits; built at compile time.
+template <int N>
+struct SetBits {
+  signed char index[1 << N][N] = {};
+  signed char count[1 << N] = {};
+  constexpr SetBits() {
+    for (int m = 0; m < (1 << N); ++m) {
+      for (int bit = 0; bit < N; ++bit) {
+        if ((m >> bit) & 1) index[m][count[m]++] = static_cast<signed char>(bit);
+      }
+    }
+  }
+};
+/// Fixed action counts up to this choose through a SetBits table (2.3 KiB at most).
+inline constexpr int kMaxTabledActions = 8;
+template <int N>
+inline constexpr SetBits<N> kSetBits{};
 
 /// A table of action values Q(s, a): num_states rows × num_actions columns, stored row
 /// by row (a state's actions contiguous: one step reads one row).
@@ -140,6 +182,10 @@ class QLearning {
   template <int kActions>
   inline double update_of(int state, int action, double reward, int next_state,
                           bool terminal = false);
+  /// update() given `next_max` = max_a Q(next_state, a) (unused when terminal), which the
+  /// caller may already know: the episode loop computes each row's max once.
+  inline double update_given_max(int state, int action, double reward, int next_state,
+                                 bool terminal, double next_max);
 
   /// ε-greedy choice (paper 001 §IV.A): with probability ε a uniformly random action,
   /// otherwise a greedy action with ties broken uniformly at random. One draw of the
@@ -151,6 +197,18 @@ class QLearning {
     q_.check_state(state);
     return choose<kActions>(state, nullptr);
   }
+  /// select_action_of given `greedy` = greedy_action(state), which the caller tracks (the
+  /// episode loop): the same choice and draw, without a max over the row.
+  /// `draws` is the engine to draw from: engine() itself, or a copy the caller holds (in
+  /// registers, across a loop) and puts back.
+  template <int kActions>
+  int select_action_given_greedy(int state, int greedy, Xoshiro256pp& draws) {
+    q_.check_state(state);
+    q_.check_action(greedy);
+    return choose<kActions>(state, nullptr, greedy, &draws);
+  }
+  /// The engine of the ε-greedy draws.
+  Xoshiro256pp& engine() { return rng_; }
   /// The same restricted to the actions with `allowed[a]` true (size num_actions).
   int select_action(int state, const std::vector<bool>& allowed);
 
@@ -165,7 +223,9 @@ class QLearning {
   /// Sets the number of completed episodes (e.g. after loading a saved table).
   void set_episodes(int64_t episodes);
   /// The current exploration rate [-].
-  double epsilon() const { return epsilon_; }
+  double epsilon() const {
+    return episodes_ == epsilon_episodes_ ? epsilon_ : params_.epsilon_at(episodes_);
+  }
   /// Updates done so far.
   int64_t num_updates() const { return updates_; }
   /// Sets the update count (e.g. after loading a saved table).
@@ -178,7 +238,8 @@ class QLearning {
 
  private:
   template <int kActions>
-  inline int choose(int state, const std::vector<bool>* allowed);
+  inline int choose(int state, const std::vector<bool>* allowed,
+                    int known_greedy = -1, Xoshiro256pp* draws = nullptr);
   // Out of line, so that update() stays small enough to inline.
   [[noreturn]] static void non_finite_reward();
   [[noreturn]] static void non_finite_q(int state, int action);
@@ -187,7 +248,8 @@ class QLearning {
   QTable q_;
   Xoshiro256pp rng_;
   int64_t episodes_ = 0;
-  double epsilon_ = 0.0;            // params_.epsilon_at(episodes_), kept with episodes_
+  double epsilon_ = 0.0;            // params_.epsilon_at(epsilon_episodes_)
+  int64_t epsilon_episodes_ = -1;   // the episode count epsilon_ is of (-1: none yet)
   uint64_t explore_below_ = 0;      // ⌊ε · 2³²⌋: explore when a draw's high half is below
   int64_t updates_ = 0;
 };
@@ -197,6 +259,15 @@ class QLearning {
 template <int kActions>
 inline double QLearning::update_of(int state, int action, double reward, int next_state,
                                    bool terminal) {
+  q_.check_state(state);  // all three before the row max reads row next_state
+  q_.check_action(action);
+  q_.check_state(next_state);
+  return update_given_max(state, action, reward, next_state, terminal,
+                          terminal ? 0.0 : q_.row_max<kActions>(next_state));
+}
+
+inline double QLearning::update_given_max(int state, int action, double reward,
+                                          int next_state, bool terminal, double next_max) {
   q_.check_state(state);
   q_.check_action(action);
   q_.check_state(next_state);
@@ -204,7 +275,7 @@ inline double QLearning::update_of(int state, int action, double reward, int nex
     non_finite_reward();
   }
   // paper 000 eq. (3); paper 001 §IV.A
-  const double bootstrap = terminal ? 0.0 : params_.gamma * q_.row_max<kActions>(next_state);
+  const double bootstrap = terminal ? 0.0 : params_.gamma * next_max;
   double& q = q_.q_(state, action);  // indices checked above
   const double td_error = reward + bootstrap - q;
   const double updated = q + params_.alpha * td_error;
@@ -217,7 +288,8 @@ inline double QLearning::update_of(int state, int action, double reward, int nex
 }
 
 template <int kActions>
-inline int QLearning::choose(int state, const std::vector<bool>* allowed) {
+inline int QLearning::choose(int state, const std::vector<bool>* allowed,
+                             int known_greedy, Xoshiro256pp* draws) {
   const int n = kActions > 0 ? kActions : q_.num_actions();
   const double* row = q_.q_.data() + static_cast<size_t>(state) * n;
   const auto ok = [allowed](int a) { return allowed == nullptr || (*allowed)[a]; };
@@ -225,12 +297,29 @@ inline int QLearning::choose(int state, const std::vector<bool>* allowed) {
   // candidates are the allowed actions, or those of them with the greatest Q(s, ·). One
   // draw: its high 32 bits decide exploration, its low 32 bits pick the candidate
   // (⌊low · count / 2³²⌋, Lemire's multiply-shift), so no branch waits on a second draw.
-  const uint64_t draw = rng_();
+  const uint64_t draw = draws != nullptr ? (*draws)() : rng_();
   const bool explore = (draw >> 32) < explore_below_;
   const uint64_t low = draw & 0xffffffffULL;
+  if constexpr (kActions > 0 && kActions <= kMaxTabledActions) {
+    if (allowed == nullptr) {  // the episode loop's case: a few compares and two loads
+      // Branches, not selects: ε falls fast and the greedy action soon stands alone, so
+      // both are well predicted, and the common case (the greedy action) needs no compare.
+      if (__builtin_expect(explore, 0)) return static_cast<int>((low * kActions) >> 32);
+      const double best = known_greedy >= 0 ? row[known_greedy] : q_.row_max<kActions>(state);
+      const uint64_t tied = equal_mask<kActions>(row, best);
+      // One candidate: the lowest-index greedy action (pick 0 of 1, whatever the draw).
+      if (known_greedy >= 0 && __builtin_expect((tied & (tied - 1)) == 0, 1)) {
+        return known_greedy;
+      }
+      const uint64_t count = static_cast<uint64_t>(kSetBits<kActions>.count[tied]);
+      return kSetBits<kActions>.index[tied][(low * count) >> 32];
+    }
+  }
   constexpr double kNone = -std::numeric_limits<double>::infinity();
   double best = kNone;
-  if (kActions > 0 && allowed == nullptr) {
+  if (known_greedy >= 0 && allowed == nullptr) {
+    best = row[known_greedy];
+  } else if (kActions > 0 && allowed == nullptr) {
     best = q_.row_max<kActions>(state);
   } else {
     for (int a = 0; a < n; ++a) {

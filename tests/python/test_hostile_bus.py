@@ -68,6 +68,10 @@ def _inject_at_step(url: str, step: int, stop: threading.Event) -> threading.Thr
         if seen.is_set():
             for channel, data in _hostile_messages():
                 lc.publish(channel, data)
+        # Reading on until the run is over: closed with ticks unread, the socket is reset
+        # (RST), and the hub may drop what it had not read yet, the messages above included.
+        while not stop.is_set():
+            lc.handle_timeout(50)
 
     t = threading.Thread(target=loop, daemon=True)
     t.start()
@@ -102,6 +106,7 @@ def test_hostile_messages_into_lockstep_processes_leave_the_clean_decisions(tmp_
         injector = _inject_at_step(url, 100, stop)  # 1 s into the 20 s run: time to spare
 
         def joined() -> None:
+            stop.set()
             injector.join(timeout=5)
             assert not injector.is_alive()
 

@@ -82,6 +82,22 @@ def test_the_hand_in_bullet_stays_where_the_worker_is_while_the_arm_idles(
     assert force <= lim.p.hand_transient_force_n, f"{label}: hand contact {force:.1f} N"
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason="open: a worker's strike on the arm in a protective stop spins the last link, and "
+    "the link's rebound counts as the arm approaching the hand (docs/safety.md)",
+)
+def test_a_strike_on_the_stopped_arm_is_not_counted_as_the_arm_approaching(tmp_path):
+    # Seen in scripts/safety_sweep.py --runs 1000 --jobs 2 --duration 60 --seed 2032: 335.5 N
+    # at t = 56.907 s with the speed scale 0 (a protective stop) and the perceived wrist
+    # 7.5 cm inside the last link at WS1; the strike spun joint 3 at up to 9.8 rad/s, and
+    # that rebound moved the link toward the hand at 0.15-0.18 m/s (> 5 cm/s).
+    summary, lim, rep, label = embedded_run(tmp_path, "fast_reach", 109683140, 3, 60.0)
+    assert not rep.violations, f"{label}: {rep.violations[0]}"
+    force = summary.max_hand_force_approaching_n
+    assert force <= lim.p.hand_transient_force_n, f"{label}: hand contact {force:.1f} N"
+
+
 def test_the_fast_worker_is_near_the_moving_arm_and_the_arm_stays_useful(tmp_path):
     # fast_reach near the moving arm: the property is not vacuous, and the arm still works.
     summary, lim, rep, label = embedded_run(tmp_path, "fast_reach", 7, 10, 300.0)

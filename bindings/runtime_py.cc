@@ -166,8 +166,11 @@ void init_runtime(py::module_ m) {
       .def_readonly("robot_tasks_done", &TaskSummary::robot_tasks_done)
       .def_readonly("robot_tasks_failed", &TaskSummary::robot_tasks_failed)
       .def_readonly("max_hand_force_n", &TaskSummary::max_hand_force_n, "[N]")
-      .def_readonly("max_hand_force_approaching_n", &TaskSummary::max_hand_force_approaching_n,
-                    "largest hand contact while the arm closed on the hand [N]")
+      .def_readonly("max_hand_force_by_arm_n", &TaskSummary::max_hand_force_by_arm_n,
+                    "the arm's share of the largest hand contact: what its own motion "
+                    "pressed into the hand (ISO/TS 15066 Annex A, docs/safety.md) [N]")
+      .def_readonly("max_contact_approach_mps", &TaskSummary::max_contact_approach_mps,
+                    "the arm's fastest approach toward the hand at a contact's onset [m/s]")
       .def_readonly("robot_tasks_refused", &TaskSummary::robot_tasks_refused)
       .def_readonly("commands_lost", &TaskSummary::commands_lost)
       .def_readonly("recognizer", &TaskSummary::recognizer)

@@ -51,9 +51,12 @@ def one_run(args: tuple[str, int, int, float]) -> dict:
         label = f"profile={profile} seed={seed} task_index={task_index}"
         rep = check_log(cfg.log_path, lim, cfg.tick_us, label)
     violations = list(rep.violations)
-    if s.max_hand_force_approaching_n > lim.p.hand_transient_force_n:
+    if s.max_hand_force_by_arm_n > lim.p.hand_transient_force_n:
+        force = s.max_hand_force_by_arm_n
+        violations.append(f"{label}: hand contact, the arm's share {force:.1f} N")
+    if s.max_contact_approach_mps > lim.v_pfl:
         violations.append(
-            f"{label}: hand contact {s.max_hand_force_approaching_n:.1f} N, arm approaching"
+            f"{label}: the arm met the hand at {s.max_contact_approach_mps:.3f} m/s > v_pfl"
         )
     return {
         "label": label,
@@ -64,7 +67,8 @@ def one_run(args: tuple[str, int, int, float]) -> dict:
         "min_sep": rep.min_separation_moving,
         "max_toward": rep.max_toward_inside_sp,
         "force": s.max_hand_force_n,
-        "force_approaching": s.max_hand_force_approaching_n,
+        "force_by_arm": s.max_hand_force_by_arm_n,
+        "contact_approach": s.max_contact_approach_mps,
         "achievement": s.achievement_rate,
         "done": s.robot_tasks_done,
         "decisions": rep.decisions_run,
@@ -118,11 +122,12 @@ def main() -> int:
     print(f"max approach speed inside S_p {toward:.3f} m/s (PFL limit {v_pfl:.3f} m/s)")
     forces = [r["force"] for r in results]
     touched = sum(f > 0.0 for f in forces)
-    approaching = [r["force_approaching"] for r in results]
+    by_arm = [r["force_by_arm"] for r in results]
+    onset = max(r["contact_approach"] for r in results)
     print(
-        f"hand contacts in Bullet: {touched} runs, max {max(forces):.1f} N; while the arm "
-        f"approached: {sum(f > 0.0 for f in approaching)} runs, max {max(approaching):.1f} N "
-        "(limit 280 N)"
+        f"hand contacts in Bullet: {touched} runs, max {max(forces):.1f} N; the arm's share: "
+        f"{sum(f > 0.0 for f in by_arm)} runs, max {max(by_arm):.1f} N (limit 280 N); "
+        f"fastest arm approach at a contact's onset {onset:.3f} m/s"
     )
     print(f"decisions that ran a task {sum(r['decisions'] for r in results)}")
     ach = statistics.mean(r["achievement"] for r in results)

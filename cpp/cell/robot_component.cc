@@ -272,7 +272,8 @@ void RobotComponent::on_tick(int64_t utime) {
   const double t_r = params_.executor.safety.reaction_time_s(params_.controller.dt());
   while (now_ + dt_us_ <= utime) {
     const int64_t t = now_ + dt_us_;
-    if (const auto body = human_at(t)) {
+    const std::optional<robot::HumanPose> body = human_at(t);
+    if (body) {
       world_->move_human(body->elbow, body->wrist, !body_placed_);  // first: placed at rest
       body_placed_ = true;
     }
@@ -300,13 +301,18 @@ void RobotComponent::on_tick(int64_t utime) {
     }
     const double force = world_->human_contact_force();
     max_hand_force_n_ = std::max(max_hand_force_n_, force);
-    // A contact while the arm closes on the hand is one its motion causes (ISO/TS 15066's
-    // limits are for those); a hand striking an arm that is not approaching it is the
-    // worker's. 5 cm/s: below it the arm is held or creeping.
-    constexpr double kApproachingMps = 0.05;
-    if (executor_->monitor().toward_speed_mps() > kApproachingMps) {
-      max_hand_force_approaching_n_ = std::max(max_hand_force_approaching_n_, force);
+    // Against the Bullet hand, not the perceived one: whose contact it is, not what the
+    // monitor knew. Cheap to skip while the hand cannot reach the arm within a step.
+    double toward = 0.0, distance = INFINITY;
+    if (body && !world_->human_clear()) {
+      const robot::HumanPose truth{world_->hand_position(), body->elbow};
+      const auto near = robot::arm_proximity(params_.arm, params_.executor.safety, world_->q(),
+                                             world_->qd(), truth, world_->held_object() >= 0);
+      toward = near.toward_speed_mps;
+      distance = near.distance_m;
     }
+    contacts_.update(force, toward, distance, executor_->monitor().speed_scale() > 0.0,
+                     params_.controller.dt());
     after_executor();
     ++control_steps_;
     now_ += dt_us_;

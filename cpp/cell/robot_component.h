@@ -103,10 +103,12 @@ class RobotComponent final : public bus::Component {
   /// Largest normal force between the arm and the worker's hand/forearm bodies in any
   /// physics step so far [N].
   double max_hand_force_n() const { return max_hand_force_n_; }
-  /// The same, over the physics steps in which the arm closed on the hand (its speed
-  /// toward it above 5 cm/s): the contacts its motion causes. A worker striking an arm
-  /// that is not approaching counts only in max_hand_force_n [N].
-  double max_hand_force_approaching_n() const { return max_hand_force_approaching_n_; }
+  /// The arm's share of those forces (robot::ContactAttribution): what its own motion
+  /// presses into the hand. A worker striking an arm that is held counts only in
+  /// max_hand_force_n [N].
+  double max_hand_force_by_arm_n() const { return contacts_.max_force_n(); }
+  /// Fastest approach of the arm toward the hand at the onset of a contact [m/s].
+  double max_contact_approach_mps() const { return contacts_.max_onset_approach_mps(); }
   /// Control periods spent in a protective stop (worker unseen).
   int64_t protective_stop_steps() const { return executor_->monitor().protective_stop_steps(); }
   /// Tasks ended by task_timeout_s; tasks ended because the selector or recognizer went
@@ -166,7 +168,7 @@ class RobotComponent final : public bus::Component {
   int64_t body_start_us_ = 0;
   bool body_placed_ = false;
   double max_hand_force_n_ = 0.0;
-  double max_hand_force_approaching_n_ = 0.0;
+  robot::ContactAttribution contacts_;
   std::optional<hrc::cell_state_t> last_cell_;
   bool was_busy_ = false;
   Task failed_report_ = Task::kWait;  // a failed task to report once as −T

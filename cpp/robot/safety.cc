@@ -267,6 +267,33 @@ std::optional<HumanPose> HumanGate::current(int64_t utime, double max_age_s) con
   return last_;
 }
 
+// ISO/TS 15066 Annex A eq. (A.6): F grows with v_rel, so the arm's share is v_arm / v_close.
+double ContactAttribution::update(double force_n, double toward_mps, double distance_m,
+                                  bool driven, double dt) {
+  if (!std::isfinite(dt) || dt <= 0.0) {
+    throw InputError("contact step dt " + std::to_string(dt) + " s must be finite and > 0");
+  }
+  if (!(force_n > 0.0)) {
+    in_contact_ = false;
+    share_ = 0.0;
+  } else if (!in_contact_) {
+    in_contact_ = true;
+    ++contacts_;
+    const double arm = std::isfinite(toward_) ? toward_ : 0.0;
+    max_onset_ = std::max(max_onset_, arm);
+    share_ = arm > kApproachingMps ? std::min(1.0, arm / std::max(closing_, arm)) : 0.0;
+  } else if (driven && toward_mps > kApproachingMps) {
+    share_ = 1.0;
+  }
+  closing_ = std::isfinite(distance_) && std::isfinite(distance_m) ? (distance_ - distance_m) / dt
+                                                                   : 0.0;
+  toward_ = toward_mps;
+  distance_ = distance_m;
+  const double mine = share_ * (force_n > 0.0 ? force_n : 0.0);
+  max_force_ = std::max(max_force_, mine);
+  return mine;
+}
+
 SpeedSeparationMonitor::SpeedSeparationMonitor(const ScaraParams& arm, const SafetyParams& params)
     : arm_(arm), params_(params) {
   arm_.validate();

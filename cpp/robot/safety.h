@@ -116,6 +116,45 @@ ArmProximity arm_proximity(const ScaraParams& arm, const SafetyParams& safety,
                            const Eigen::Vector3d& q, const Eigen::Vector3d& qd,
                            const Eigen::Vector3d& point, bool holding);
 
+/// The arm's share of its contacts with the worker's hand and forearm, for checking them
+/// against ISO/TS 15066 Annex A's limits, which are for contacts the robot's motion causes.
+/// Annex A's transient force grows with the relative speed, F = v_rel sqrt(μ k) (eq. A.6),
+/// so of a contact whose surfaces closed at v_close with the arm approaching at v_arm, the
+/// arm's own motion accounts for F v_arm / v_close: what it would press into a still hand.
+/// Both speeds are taken in the step before the contact began (the strike's impulse then
+/// moves the arm too). The share holds for the contact's duration, and becomes 1 when the
+/// arm is driven toward the hand during it; an arm held or creeping (≤ 5 cm/s) at onset
+/// has no share. Only the physics can say what a worker's strike does; this says whose.
+class ContactAttribution {
+ public:
+  /// Below it an arm is held or creeping [m/s].
+  static constexpr double kApproachingMps = 0.05;
+
+  /// One physics step: `force_n` the contact force over it [N]; after it, the arm's
+  /// approach speed toward the true hand and forearm [m/s] and the surfaces' distance [m]
+  /// (distance ∞ when they cannot touch within a step), and whether the arm's reference
+  /// moves it (speed scale > 0). Returns the arm's share of `force_n` [N].
+  double update(double force_n, double toward_mps, double distance_m, bool driven, double dt);
+
+  /// The arm's share of the current contact in [0, 1] (0 without contact).
+  double share() const { return share_; }
+  /// Largest arm share of a contact force so far [N].
+  double max_force_n() const { return max_force_; }
+  /// Fastest approach of the arm at the onset of a contact so far [m/s]; contacts begun.
+  double max_onset_approach_mps() const { return max_onset_; }
+  int64_t contacts() const { return contacts_; }
+
+ private:
+  bool in_contact_ = false;
+  double share_ = 0.0;
+  double toward_ = 0.0;  // after the previous step
+  double distance_ = INFINITY;
+  double closing_ = 0.0;  // surface closing speed over the previous step [m/s]
+  double max_force_ = 0.0;
+  double max_onset_ = 0.0;
+  int64_t contacts_ = 0;
+};
+
 /// Why a skeleton frame was not believed.
 struct HumanGateCounts {
   int64_t accepted = 0;

@@ -299,7 +299,8 @@ TaskSummary summarize(const RunConfig& config, const ComponentSet& set, const bu
     s.robot_tasks_done = set.robot->tasks_done();
     s.robot_tasks_failed = set.robot->tasks_failed();
     s.max_hand_force_n = set.robot->max_hand_force_n();
-    s.max_hand_force_approaching_n = set.robot->max_hand_force_approaching_n();
+    s.max_hand_force_by_arm_n = set.robot->max_hand_force_by_arm_n();
+    s.max_contact_approach_mps = set.robot->max_contact_approach_mps();
     s.physics_steps = set.robot->physics_steps();
     s.control_steps = set.robot->control_steps();
     s.robot_tasks_timed_out = set.robot->tasks_timed_out();

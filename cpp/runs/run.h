@@ -112,8 +112,9 @@ struct TaskSummary {
   int64_t robot_tasks_done = 0;   ///< tasks the arm completed
   int64_t robot_tasks_failed = 0; ///< tasks the arm failed (not applied to the cell)
   double max_hand_force_n = 0.0;  ///< largest arm–hand contact force in Bullet [N]
-  /// ... while the arm closed on the hand (the contacts its motion causes) [N]
-  double max_hand_force_approaching_n = 0.0;
+  /// The arm's share of those forces: what its own motion pressed into the hand [N]
+  double max_hand_force_by_arm_n = 0.0;
+  double max_contact_approach_mps = 0.0;  ///< arm's fastest approach at a contact's onset [m/s]
   int64_t robot_tasks_refused = 0;  ///< finished robot tasks the cell could not apply
   int64_t commands_lost = 0;
   cell::RecognizerCounts recognizer;  ///< frames skipped by reason

@@ -27,6 +27,13 @@ def test_fast_reach_peaks_over_2_mps_and_v_h_bounds_every_profile():
         assert peak_wrist_speed(name, (3,), 0.01) <= v_h, name
 
 
+def assert_the_arm_s_contacts_within_limits(summary, lim, label: str) -> None:
+    force = summary.max_hand_force_by_arm_n
+    assert force <= lim.p.hand_transient_force_n, f"{label}: the arm's contact {force:.1f} N"
+    onset = summary.max_contact_approach_mps
+    assert onset <= lim.v_pfl, f"{label}: the arm met the hand at {onset:.3f} m/s > v_pfl"
+
+
 def embedded_run(tmp_path, profile: str, seed: int, task_index: int, duration_s: float):
     log = tmp_path / f"{profile}_{seed}_{task_index}.lcmlog"
     cfg = runtime.RunConfig()
@@ -57,12 +64,11 @@ def test_separation_or_pfl_while_moving_and_no_unsafe_decision(tmp_path, profile
     summary, lim, rep, label = embedded_run(tmp_path, profile, seed, task_index, 60.0)
     n = len(rep.violations)
     assert not rep.violations, f"{label}: {n} violations, first: {rep.violations[0]}"
-    # ISO/TS 15066's limits are for contacts the arm's motion causes: those while it closes
-    # on the hand. A worker striking an arm that is not approaching is stopped by a rigid
-    # link (hypothesis seed 2: fast_reach seed 22682371 task 0, a ~1.8 m/s strike from
-    # below, 374 N = v sqrt(m_H k), Annex A's free hand; while the arm approached: 266 N).
-    force = summary.max_hand_force_approaching_n
-    assert force <= lim.p.hand_transient_force_n, f"{label}: hand contact {force:.1f} N"
+    # ISO/TS 15066's limits are for contacts the arm's motion causes: its share of each
+    # contact (robot::ContactAttribution). A worker striking an arm that is held is stopped
+    # by a rigid link (hypothesis seed 2: fast_reach seed 22682371 task 0, a ~1.8 m/s
+    # strike from below, 374 N = v sqrt(m_H k), Annex A's free hand).
+    assert_the_arm_s_contacts_within_limits(summary, lim, label)
     assert rep.states > 0
     assert rep.decisions_run > 0, label  # the property is about runs where the robot acts
 
@@ -78,24 +84,21 @@ def test_the_hand_in_bullet_stays_where_the_worker_is_while_the_arm_idles(
     # brake, overshot by 0.4 m and struck the arm leaving WS3.
     summary, lim, rep, label = embedded_run(tmp_path, "fast_reach", seed, task_index, 25.0)
     assert not rep.violations, f"{label}: {rep.violations[0]}"
-    force = summary.max_hand_force_approaching_n
-    assert force <= lim.p.hand_transient_force_n, f"{label}: hand contact {force:.1f} N"
+    assert_the_arm_s_contacts_within_limits(summary, lim, label)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="open: a worker's strike on the arm in a protective stop spins the last link, and "
-    "the link's rebound counts as the arm approaching the hand (docs/safety.md)",
-)
-def test_a_strike_on_the_stopped_arm_is_not_counted_as_the_arm_approaching(tmp_path):
+def test_a_strike_on_the_braking_arm_counts_only_the_arm_s_share(tmp_path):
     # Seen in scripts/safety_sweep.py --runs 1000 --jobs 2 --duration 60 --seed 2032: 335.5 N
-    # at t = 56.907 s with the speed scale 0 (a protective stop) and the perceived wrist
-    # 7.5 cm inside the last link at WS1; the strike spun joint 3 at up to 9.8 rad/s, and
-    # that rebound moved the link toward the hand at 0.15-0.18 m/s (> 5 cm/s).
-    summary, lim, rep, label = embedded_run(tmp_path, "fast_reach", 109683140, 3, 60.0)
+    # at t = 56.907 s, counted as the arm's because the link then moved toward the hand at
+    # 0.15-0.18 m/s. The arm, stopped at t = 56.871 s, was braking toward the Bullet hand at
+    # 0.22 m/s when they met; the hand closed at 2.4 m/s. The arm's share (F v_arm / v_close,
+    # Annex A's F = v_rel sqrt(mu k)) is about 30 N; the strike spun joint 3 at 9.8 rad/s.
+    summary, lim, rep, label = embedded_run(tmp_path, "fast_reach", 109683140, 3, 57.0)
     assert not rep.violations, f"{label}: {rep.violations[0]}"
-    force = summary.max_hand_force_approaching_n
-    assert force <= lim.p.hand_transient_force_n, f"{label}: hand contact {force:.1f} N"
+    assert summary.max_hand_force_n > 300.0, label  # the strike itself is in the log
+    assert_the_arm_s_contacts_within_limits(summary, lim, label)
+    assert 0.1 < summary.max_contact_approach_mps < 0.3, label  # braking, not held
+    assert summary.max_hand_force_by_arm_n < 0.2 * summary.max_hand_force_n, label
 
 
 def test_the_fast_worker_is_near_the_moving_arm_and_the_arm_stays_useful(tmp_path):

@@ -192,6 +192,57 @@ TEST(SpeedSeparationMonitor, UnseenIsAProtectiveStopAndFarIsFullSpeed) {
   EXPECT_EQ(dut.protective_stop_steps(), 1);
 }
 
+// Feeds ContactAttribution steps of (force, arm approach, distance) with the arm not driven.
+double attribute(ContactAttribution& c, const std::vector<std::array<double, 3>>& steps,
+                 bool driven = false) {
+  double last = 0.0;
+  for (const auto& [f, toward, d] : steps) last = c.update(f, toward, d, driven, kDt);
+  return last;
+}
+
+TEST(ContactAttribution, AHandStrikingAHeldArmIsTheWorkersAndTheArmPressingIsTheArms) {
+  ContactAttribution strike;  // the hand closes at 2 m/s on an arm that does not move
+  EXPECT_EQ(attribute(strike, {{0, 0, 0.004}, {0, 0, 0.002}, {300, 0.2, -0.001}}), 0.0);
+  EXPECT_EQ(strike.max_force_n(), 0.0);
+  EXPECT_EQ(strike.contacts(), 1);
+  // The strike then moves the link toward the hand (the seen case): still the worker's.
+  EXPECT_EQ(attribute(strike, {{250, 0.18, -0.001}, {200, 0.15, 0.0}}), 0.0);
+
+  ContactAttribution press;  // the arm at 0.2 m/s meets a hand that stands still
+  EXPECT_DOUBLE_EQ(attribute(press, {{0, 0.2, 0.0004}, {0, 0.2, 0.0002}, {120, 0.2, 0.0}}), 120.0);
+  EXPECT_DOUBLE_EQ(press.share(), 1.0);
+  EXPECT_DOUBLE_EQ(press.max_onset_approach_mps(), 0.2);
+}
+
+TEST(ContactAttribution, BothClosingTheArmsShareIsItsPartOfTheClosingSpeed) {
+  // The arm braking at 0.24 m/s toward a hand that closes the gap at 2.4 m/s in all
+  // (the 60 s sweep's seed 109683140): a tenth of each force of that contact is the arm's.
+  ContactAttribution c;
+  EXPECT_NEAR(attribute(c, {{0, 0.24, 0.0048}, {0, 0.24, 0.0024}, {335.5, 0.15, 0.0}}), 33.55,
+              1e-9);
+  EXPECT_NEAR(c.share(), 0.1, 1e-12);
+  EXPECT_NEAR(attribute(c, {{100, 0.3, 0.0}}), 10.0, 1e-9);  // held for the contact
+  EXPECT_NEAR(c.max_force_n(), 33.55, 1e-9);
+  // The hand retreating as the arm meets it: all the arm's (never above 1).
+  ContactAttribution r;
+  EXPECT_DOUBLE_EQ(attribute(r, {{0, 0.2, 0.001}, {0, 0.2, 0.0012}, {50, 0.2, 0.0}}), 50.0);
+}
+
+TEST(ContactAttribution, AnArmDrivenIntoTheHandDuringAContactOwnsItAndANewContactStartsAnew) {
+  ContactAttribution c;
+  attribute(c, {{0, 0, 0.002}, {0, 0, 0.0}, {80, 0, 0.0}});  // the worker's press
+  EXPECT_EQ(c.share(), 0.0);
+  EXPECT_EQ(c.update(80, 0.03, 0.0, true, kDt), 0.0);    // driven but creeping: not yet
+  EXPECT_EQ(c.update(90, 0.10, 0.0, true, kDt), 90.0);   // driven toward the hand
+  EXPECT_EQ(c.update(95, 0.0, 0.0, false, kDt), 95.0);   // and it stays the arm's contact
+  EXPECT_EQ(c.update(0, 0.0, 0.01, false, kDt), 0.0);    // apart
+  EXPECT_EQ(c.share(), 0.0);
+  EXPECT_EQ(attribute(c, {{0, 0.0, 0.005}, {60, 0.0, 0.0}}), 0.0);  // struck again: a new onset
+  EXPECT_EQ(c.contacts(), 2);
+  EXPECT_THROW(c.update(1, 0, 0, false, 0.0), InputError);
+  EXPECT_THROW(c.update(1, 0, 0, false, NAN), InputError);
+}
+
 TEST(ArmProximity, DistanceToTheForearmIsSurfaceToSurface) {
   const ScaraParams arm;
   const SafetyParams p;

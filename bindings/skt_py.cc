@@ -145,24 +145,45 @@ void init_skt(py::module_ m) {
           "distance (ties to the lower index).");
 
   py::class_<TrackerParams>(m, "TrackerParams", "Parameters of the access tracker.")
-      .def(py::init([](double hysteresis, double min_dwell_s, double max_gap_s) {
+      .def(py::init([](double hysteresis, double min_dwell_s, double max_gap_s,
+                       double exit_speed_mps, double speed_window_s) {
              TrackerParams p;
              p.hysteresis = hysteresis;
              p.min_dwell_s = min_dwell_s;
              p.max_gap_s = max_gap_s;
+             p.exit_speed_mps = exit_speed_mps;
+             p.speed_window_s = speed_window_s;
              return p;
            }),
            py::arg("hysteresis") = TrackerParams().hysteresis,
            py::arg("min_dwell_s") = TrackerParams().min_dwell_s,
-           py::arg("max_gap_s") = TrackerParams().max_gap_s)
+           py::arg("max_gap_s") = TrackerParams().max_gap_s,
+           py::arg("exit_speed_mps") = TrackerParams().exit_speed_mps,
+           py::arg("speed_window_s") = TrackerParams().speed_window_s)
       .def_readwrite("hysteresis", &TrackerParams::hysteresis,
                      "Exit beyond access_radius * (1 + hysteresis) [-].")
       .def_readwrite("min_dwell_s", &TrackerParams::min_dwell_s,
                      "Shorter accesses are discarded [s].")
       .def_readwrite("max_gap_s", &TrackerParams::max_gap_s,
                      "Longer runs of missing samples end an access [s].")
+      .def_readwrite("exit_speed_mps", &TrackerParams::exit_speed_mps,
+                     "No access while the windowed wrist speed exceeds it [m/s]; inf: off "
+                     "(the paper's access by region alone).")
+      .def_readwrite("speed_window_s", &TrackerParams::speed_window_s,
+                     "Trailing window of that speed [s].")
       .def("validate", &TrackerParams::validate)
       .def("__repr__", &TrackerParams::to_string);
+
+  m.def(
+      "wrist_speeds",
+      [](const Eigen::Ref<const Eigen::VectorX<int64_t>>& utimes,
+         const Eigen::Ref<const skt::RowMatrixX3d>& points, double window_s, double max_gap_s) {
+        return skt::wrist_speeds(utimes, points, window_s, max_gap_s);
+      },
+      py::arg("utimes"), py::arg("points"), py::arg("window_s") = TrackerParams().speed_window_s,
+      py::arg("max_gap_s") = TrackerParams().max_gap_s,
+      "The speeds the tracker's exit gate sees [m/s], (N,): two-frame differences averaged "
+      "over a trailing window; NaN rows get NaN.");
 
   py::class_<AccessEvent> event(m, "AccessEvent",
                                 "ENTER or EXIT of one SKT (read-only).");

@@ -19,6 +19,8 @@ from pathlib import Path
 import numpy as np
 
 DWELL_GOAL, TRANSIT_GOAL = 0.70, 0.40
+#: The exit gate at the 80th percentile of the demonstration's wrist speed (past the paper).
+EXIT_SPEED_QUANTILE = 0.8
 
 
 @dataclass
@@ -54,7 +56,7 @@ def transfer_rows(data_dir: str | Path, fps: float = 30.0, **fitter_kw) -> list[
                 dr, tr, _ = coverage(model, tb)
                 try:
                     reg = register_trajectory(tb, model, SktFitter(**fitter_kw))
-                    d, t, _ = coverage(model, reg.apply_trajectory(tb))
+                    d, t, _ = coverage(model, reg.apply_trajectory(tb), skts=reg.skt_set(model))
                     res, ang = reg.residual_m * 1e3, reg.angle_deg
                 except ModelError:
                     d, t, res, ang = dr, tr, float("nan"), float("nan")
@@ -93,8 +95,16 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help="SktFitter.access_probability (default: the fitter's)",
     )
+    p.add_argument(
+        "--exit-speed-quantile",
+        type=lambda v: None if v.lower() == "none" else float(v),
+        default=EXIT_SPEED_QUANTILE,
+        help="SktFitter.exit_speed_quantile, past the paper; 'none' for the paper's access "
+        f"by region alone (default {EXIT_SPEED_QUANTILE})",
+    )
     args = p.parse_args(argv)
     kw = {} if args.access_probability is None else {"access_probability": args.access_probability}
+    kw["exit_speed_quantile"] = args.exit_speed_quantile
     rows = transfer_rows(args.data, fps=args.fps, **kw)
     print(to_markdown(rows))
     d = np.mean([r.dwell_in for r in rows])

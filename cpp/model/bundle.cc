@@ -165,6 +165,14 @@ void CellModel::validate() const {
     fail("tracker.max_gap_s", "is " + fmt(max_gap_s) + ", must be in (0, " +
                                   fmt(kMaxTrackerS) + ") s");
   }
+  if (!(tracker.exit_speed_mps > 0.0)) {
+    fail("tracker.exit_speed_mps", "is " + fmt(tracker.exit_speed_mps) +
+                                       ", must be > 0 m/s (leave it out for no exit gate)");
+  }
+  if (!(tracker.speed_window_s >= 0.0 && tracker.speed_window_s < 60.0)) {
+    fail("tracker.speed_window_s", "is " + fmt(tracker.speed_window_s) +
+                                       ", must be in [0, 60) s");
+  }
   // The first edge is the human-error threshold (paper 000 §III.C): at least two classes.
   if (markov_num_classes < 2) fail("markov.num_classes", "must be >= 2");
   if (static_cast<int>(work_time_edges.size()) != k) {
@@ -289,6 +297,13 @@ CellModel parse_cell_model(const std::string& json_text) {
   m.tracker.hysteresis = number(need(tr, "hysteresis", "tracker."), "tracker.hysteresis");
   m.tracker.min_dwell_s = number(need(tr, "min_dwell_s", "tracker."), "tracker.min_dwell_s");
   m.tracker.max_gap_s = number(need(tr, "max_gap_s", "tracker."), "tracker.max_gap_s");
+  // Optional (past the paper): absent or null is no exit gate.
+  if (tr.contains("exit_speed_mps") && !tr["exit_speed_mps"].is_null()) {
+    m.tracker.exit_speed_mps = number(tr["exit_speed_mps"], "tracker.exit_speed_mps");
+  }
+  if (tr.contains("speed_window_s")) {
+    m.tracker.speed_window_s = number(tr["speed_window_s"], "tracker.speed_window_s");
+  }
 
   const auto& mk = need(j, "markov", "");
   const auto& nc = need(mk, "num_classes", "markov.");

@@ -30,17 +30,75 @@ void TrackerParams::validate() const {
           "min_dwell_s", min_dwell_s, "finite seconds in [0, 1e6) (e.g. 0.2)");
   require(std::isfinite(max_gap_s) && max_gap_s > 0.0 && max_gap_s < 1e6, "max_gap_s",
           max_gap_s, "finite seconds in (0, 1e6) (e.g. 0.5)");
+  require(exit_speed_mps > 0.0, "exit_speed_mps", exit_speed_mps,
+          "> 0 m/s, or infinity for no exit gate (the paper's access)");
+  require(std::isfinite(speed_window_s) && speed_window_s >= 0.0 && speed_window_s < 60.0,
+          "speed_window_s", speed_window_s, "finite seconds in [0, 60) (e.g. 0.2)");
 }
 
 std::string TrackerParams::to_string() const {
   std::ostringstream s;
   s << "TrackerParams(hysteresis=" << hysteresis << ", min_dwell_s=" << min_dwell_s
-    << ", max_gap_s=" << max_gap_s << ")";
+    << ", max_gap_s=" << max_gap_s;
+  if (std::isfinite(exit_speed_mps)) {
+    s << ", exit_speed_mps=" << exit_speed_mps << ", speed_window_s=" << speed_window_s;
+  }
+  s << ")";
   return s.str();
 }
 
+WristSpeed::WristSpeed(double window_s, double max_gap_s)
+    : window_us_(to_us(window_s)), max_gap_us_(to_us(max_gap_s)) {}
+
+double WristSpeed::update(int64_t utime, const Eigen::Vector3d& wrist) {
+  if (!last_.empty() && utime - last_.back().first > max_gap_us_) {
+    last_.clear();
+    speeds_.clear();
+    sum_ = 0.0;
+  }
+  if (last_.size() == 2) {
+    const auto& [t0, p0] = last_.front();
+    const double v = (wrist - p0).norm() / (1e-6 * static_cast<double>(utime - t0));
+    speeds_.emplace_back(utime, v);
+    sum_ += v;
+    last_.pop_front();
+  }
+  last_.emplace_back(utime, wrist);
+  while (speeds_.size() > 1 && speeds_.front().first < utime - window_us_) {
+    sum_ -= speeds_.front().second;
+    speeds_.pop_front();
+  }
+  return speeds_.empty() ? 0.0 : sum_ / static_cast<double>(speeds_.size());
+}
+
+Eigen::VectorXd wrist_speeds(const Eigen::Ref<const Eigen::VectorX<int64_t>>& utimes,
+                             const Eigen::Ref<const RowMatrixX3d>& points, double window_s,
+                             double max_gap_s) {
+  if (utimes.size() != points.rows()) {
+    throw InputError("wrist_speeds: " + std::to_string(utimes.size()) + " utimes but " +
+                     std::to_string(points.rows()) + " points; pass one utime per row");
+  }
+  TrackerParams check;
+  check.speed_window_s = window_s;
+  check.max_gap_s = max_gap_s;
+  check.validate();
+  WristSpeed speed(window_s, max_gap_s);
+  Eigen::VectorXd out(points.rows());
+  for (Eigen::Index i = 0; i < points.rows(); ++i) {
+    if (i > 0 && utimes[i] <= utimes[i - 1]) {
+      throw InputError("wrist_speeds: timestamps must increase (row " + std::to_string(i) +
+                       "); sort the samples by utime and drop duplicates");
+    }
+    const Eigen::Vector3d p = points.row(i).transpose();
+    out[i] = p.allFinite() ? speed.update(utimes[i], p) : NAN;
+  }
+  return out;
+}
+
 AccessTracker::AccessTracker(SktSet skts, TrackerParams params)
-    : skts_(std::move(skts)), params_(params) {
+    : skts_(std::move(skts)),
+      params_(params),
+      speed_(params.speed_window_s, params.max_gap_s) {
   params_.validate();
   min_dwell_us_ = to_us(params_.min_dwell_s);
   max_gap_us_ = to_us(params_.max_gap_s);
@@ -82,6 +140,7 @@ std::vector<AccessEvent> AccessTracker::update(int64_t utime,
     return events;
   }
 
+  const bool fast = speed_.update(utime, wrist) > params_.exit_speed_mps;
   skts_.squared_mahalanobis(wrist, d2_);
   int nearest = -1;
   double best = std::numeric_limits<double>::infinity();
@@ -92,12 +151,13 @@ std::vector<AccessEvent> AccessTracker::update(int64_t utime,
       nearest = k;
     }
   }
+  if (fast) nearest = -1;  // passing through: inside no SKT
   if (active_ < 0) {
     if (nearest >= 0) start(nearest, utime, wrist, d2_[nearest]);
   } else if (nearest >= 0 && nearest != active_ && d2_[nearest] < d2_[active_]) {
     end(utime, wrist, events);
     start(nearest, utime, wrist, d2_[nearest]);
-  } else if (d2_[active_] > outer2_[active_]) {
+  } else if (fast || d2_[active_] > outer2_[active_]) {
     end(utime, wrist, events);
     if (nearest >= 0) start(nearest, utime, wrist, d2_[nearest]);
   }

@@ -5,7 +5,10 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <deque>
+#include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "skt/skt.h"
@@ -21,10 +24,17 @@ struct TrackerParams {
   double min_dwell_s = 0.2;
   /// Longest run of missing samples an access survives [s]. > 0.
   double max_gap_s = 0.5;
+  /// Past the paper (whose access is by region alone): no access while the wrist's speed,
+  /// averaged over speed_window_s (WristSpeed), exceeds this [m/s] — a wrist that fast is
+  /// passing through a work area, not working in it. > 0; infinity (the default) is off.
+  double exit_speed_mps = std::numeric_limits<double>::infinity();
+  /// Trailing window of that speed [s]. >= 0.
+  double speed_window_s = 0.2;
 
   /// Throws hrc::ModelError naming the bad field and its valid range.
   void validate() const;
-  /// E.g. "TrackerParams(hysteresis=0.15, min_dwell_s=0.2, max_gap_s=0.5)".
+  /// E.g. "TrackerParams(hysteresis=0.15, min_dwell_s=0.2, max_gap_s=0.5)" (and the
+  /// exit speed when it is on).
   std::string to_string() const;
 };
 
@@ -46,6 +56,29 @@ struct AccessEvent {
   /// Mahalanobis distance of that position to the SKT [-].
   double mahalanobis = 0.0;
 };
+
+/// The wrist's speed for the exit gate, causal: two-frame differences |p_i − p_(i−2)| /
+/// (t_i − t_(i−2)) (a centred difference one frame late, so camera jitter weighs as in
+/// the fitter's speeds) averaged over a trailing window. 0 until three samples have come;
+/// a gap longer than max_gap_s starts it over.
+class WristSpeed {
+ public:
+  WristSpeed(double window_s, double max_gap_s);
+  /// Feeds a valid sample (utime increasing) and returns the speed there [m/s].
+  double update(int64_t utime, const Eigen::Vector3d& wrist);
+
+ private:
+  int64_t window_us_, max_gap_us_;
+  std::deque<std::pair<int64_t, Eigen::Vector3d>> last_;  // up to the last two samples
+  std::deque<std::pair<int64_t, double>> speeds_;         // within the window
+  double sum_ = 0.0;
+};
+
+/// WristSpeed over a whole recording (NaN rows are skipped and get NaN): the speeds the
+/// tracker's exit gate sees, for choosing its threshold.
+Eigen::VectorXd wrist_speeds(const Eigen::Ref<const Eigen::VectorX<int64_t>>& utimes,
+                             const Eigen::Ref<const RowMatrixX3d>& points, double window_s,
+                             double max_gap_s);
 
 /// One completed access of one SKT: an entry of the work log (paper 000 §III.B). Between
 /// an SKT's intervals the SKT was not accessed.
@@ -127,6 +160,7 @@ class AccessTracker {
 
   std::vector<AccessInterval> work_log_;
   int64_t skipped_ = 0;
+  WristSpeed speed_;
 };
 
 /// Batch tracking of a whole recording (for `hrc worklog`): update() for every row, then

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 
@@ -9,6 +10,8 @@ import numpy as np
 import pytest
 from conftest import CENTRES, REPO, shared_data_dir, synth_wrist, task_order
 from hrc_cpp import ModelError
+from hrc_cpp._core import skt as _skt
+from hrc_cpp.bundle.model import CellModel
 from hrc_cpp.fitting.fit import (
     BANDWIDTH_PER_NOISE,
     FLOOR_PER_NOISE,
@@ -186,16 +189,46 @@ def test_transfer_between_trials_of_one_person():
     sys.path.insert(0, str(REPO / "scripts"))
     import transfer
 
-    rows = transfer.transfer_rows(DATA)
+    rows = transfer.transfer_rows(DATA, exit_speed_quantile=transfer.EXIT_SPEED_QUANTILE)
     print(transfer.to_markdown(rows))
     assert len(rows) == 4  # two people, both directions
     dwell = np.mean([r.dwell_in for r in rows])
     transit = np.mean([r.transit_in for r in rows])
     raw = np.mean([r.dwell_raw for r in rows])
-    # Measured level (the goal, 70 % / 40 %, is not reached: docs/cell_model.md).
-    assert dwell >= 0.48 and transit <= 0.25, (dwell, transit)
-    assert dwell > raw + 0.15  # registration moves Human2's trials onto each other
+    # The goal, with the exit gate (past the paper) and the SKTs widened by the residual.
+    assert dwell >= 0.70 and transit <= 0.40, (dwell, transit)
+    assert dwell > raw + 0.4  # registration moves Human2's trials onto each other
     assert all(r.residual_mm < 30.0 for r in rows)
+    # The paper's access by region alone reaches the dwell but passes too many transit
+    # frames through (docs/cell_model.md): the gate, not the widening, keeps them out.
+    paper = transfer.transfer_rows(DATA)
+    assert np.mean([r.dwell_in for r in paper]) >= 0.70
+    assert np.mean([r.transit_in for r in paper]) > 0.40
+
+
+def test_the_exit_speed_is_fitted_kept_in_the_bundle_and_checked(demo_trajectories, tmp_path):
+    plain = fit_cell_model(demo_trajectories, progress=False)
+    assert "exit_speed_mps" not in plain.to_json()["tracker"]  # the paper's tracker
+    assert math.isinf(plain.tracker_params().exit_speed_mps)
+    gated = fit_cell_model(
+        demo_trajectories, skt_fitter=SktFitter(exit_speed_quantile=0.8), progress=False
+    )
+    v = gated.tracker["exit_speed_mps"]
+    speeds = np.concatenate(
+        [
+            _skt.wrist_speeds(np.round(tr.t * 1e6).astype(np.int64), tr.wrist)
+            for tr in demo_trajectories
+        ]
+    )
+    assert v == pytest.approx(np.nanquantile(speeds, 0.8))
+    back = CellModel.load(gated.save(tmp_path / "m"))
+    assert back.tracker_params().exit_speed_mps == pytest.approx(v)
+    doc = gated.to_json()
+    doc["tracker"]["exit_speed_mps"] = -1.0
+    with pytest.raises(ModelError, match="tracker.exit_speed_mps"):
+        CellModel.from_json(doc)
+    with pytest.raises(ModelError, match="exit_speed_quantile"):
+        SktFitter(exit_speed_quantile=1.5).fit(demo_trajectories)
 
 
 # -- scikit-learn's estimator checks -----------------------------------------------------

@@ -47,8 +47,11 @@ __all__ = [
 SCHEMA_VERSION: int = _model.SCHEMA_VERSION
 #: Access-tracker defaults, as hrc::skt::TrackerParams sets them.
 DEFAULT_TRACKER: dict[str, float] = {
-    k: getattr(_skt.TrackerParams(), k) for k in ("hysteresis", "min_dwell_s", "max_gap_s")
+    k: getattr(_skt.TrackerParams(), k)
+    for k in ("hysteresis", "min_dwell_s", "max_gap_s", "exit_speed_mps", "speed_window_s")
 }
+#: Tracker fields a bundle may leave out (the paper's tracker has no exit gate).
+OPTIONAL_TRACKER = ("exit_speed_mps", "speed_window_s")
 JSON_NAME = "cell_model.json"
 ARRAYS_NAME = "arrays.npz"
 #: Largest cell_model.json read [bytes] (a 20-SKT bundle is ~1 MB).
@@ -84,7 +87,8 @@ class CellModel:
     skts : list of SktParams
         K SKTs.
     tracker : dict
-        Access tracker parameters ``hysteresis`` [-], ``min_dwell_s`` [s], ``max_gap_s`` [s].
+        Access tracker parameters ``hysteresis`` [-], ``min_dwell_s`` [s], ``max_gap_s`` [s],
+        and optionally the exit gate's ``exit_speed_mps`` [m/s] and ``speed_window_s`` [s].
     work_time_edges : list of list of float
         Per SKT, ascending class boundaries [s]; the first is the human-error threshold.
     work_time_hmm : list of dict or None
@@ -142,9 +146,7 @@ class CellModel:
     def tracker_params(self) -> _skt.TrackerParams:
         """The tracker parameters as a C++ ``hrc_cpp._core.skt.TrackerParams``."""
         return _skt.TrackerParams(
-            hysteresis=float(self.tracker["hysteresis"]),
-            min_dwell_s=float(self.tracker["min_dwell_s"]),
-            max_gap_s=float(self.tracker["max_gap_s"]),
+            **{k: float(self.tracker.get(k, v)) for k, v in DEFAULT_TRACKER.items()}
         )
 
     def work_time_classes(self) -> _est.WorkTimeClasses:
@@ -184,7 +186,12 @@ class CellModel:
                     }
                     for s in self.skts
                 ],
-                "tracker": {k: _num(self.tracker[k]) for k in DEFAULT_TRACKER if k in self.tracker},
+                "tracker": {
+                    k: _num(self.tracker[k])
+                    for k in DEFAULT_TRACKER
+                    if k in self.tracker
+                    and not (k in OPTIONAL_TRACKER and self.tracker[k] == math.inf)  # no gate
+                },
                 "work_time": {
                     "edges": _num(self.work_time_edges),
                     "hmm": [_hmm_doc(h) for h in self.work_time_hmm],
@@ -225,7 +232,11 @@ class CellModel:
                 )
                 for s in doc["skts"]
             ],
-            tracker={k: float(doc["tracker"][k]) for k in DEFAULT_TRACKER},
+            tracker={
+                k: float(doc["tracker"][k])
+                for k in DEFAULT_TRACKER
+                if k not in OPTIONAL_TRACKER or doc["tracker"].get(k) is not None
+            },
             work_time_edges=[[float(v) for v in e] for e in wt["edges"]],
             work_time_hmm=[
                 None if h is None else {k: h[k] for k in ("startprob", "transmat", "means", "vars")}

@@ -104,6 +104,11 @@ FITTER_OPTIONS: dict[str, tuple[str, Any, str]] = {
         "floor of every SKT axis' sd [m], or auto: a multiple of the noise sd",
     ),
     "access_probability": ("SktFitter", float, "Gaussian mass inside an SKT's access radius"),
+    "exit_speed_quantile": (
+        "SktFitter",
+        float,
+        "past the paper: no access while the wrist is faster than this speed quantile",
+    ),
     "num_classes": ("WorkTimeFitter", int, "work-time classes per SKT"),
     "error_fraction": (
         "WorkTimeFitter",
@@ -299,7 +304,8 @@ def cmd_worklog(args: argparse.Namespace) -> int:
             f"m, RMS residual {reg.residual_m * 1e3:.1f} mm (limit {limit * 1e3:.1f} mm)"
         )
         traj = reg.apply_trajectory(traj)
-    log = track_trajectory(model.skt_set(), model.tracker_params(), traj)
+    skts = reg.skt_set(model) if args.register else model.skt_set()
+    log = track_trajectory(skts, model.tracker_params(), traj)
     buf = _io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["skt", "start_s", "end_s", "duration_s"])

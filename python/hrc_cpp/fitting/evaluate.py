@@ -84,10 +84,14 @@ def dwell_transit_shares(
     return float(inside[speed <= lo].mean()), float(inside[speed >= hi].mean())
 
 
-def coverage(model: CellModel, traj: Trajectory, smooth_s: float = 0.0) -> tuple[float, float, int]:
-    """(dwell share, transit share, accesses) of ``traj`` under ``model``'s SKTs
-    (:func:`dwell_transit_shares` of its work log)."""
-    log = track_trajectory(model.skt_set(), model.tracker_params(), traj)
+def coverage(
+    model: CellModel, traj: Trajectory, smooth_s: float = 0.0, skts=None
+) -> tuple[float, float, int]:
+    """(dwell share, transit share, accesses) of ``traj`` under ``model``'s SKTs, or
+    ``skts`` (e.g. a registration's widened ones) with the model's tracker
+    (:func:`dwell_transit_shares` of the work log)."""
+    skts = model.skt_set() if skts is None else skts
+    log = track_trajectory(skts, model.tracker_params(), traj)
     return (*dwell_transit_shares(traj, log, smooth_s), len(log))
 
 

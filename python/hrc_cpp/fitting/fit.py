@@ -28,7 +28,7 @@ from hrc_cpp import InputError, ModelError
 from hrc_cpp._core import estimation as _est
 from hrc_cpp._core import model as _model
 from hrc_cpp._core import skt as _skt
-from hrc_cpp.bundle.model import DEFAULT_TRACKER, CellModel, SktParams
+from hrc_cpp.bundle.model import DEFAULT_TRACKER, OPTIONAL_TRACKER, CellModel, SktParams
 from hrc_cpp.recordings.io import Trajectory
 
 __all__ = [
@@ -222,11 +222,18 @@ class SktFitter(BaseEstimator):
         ``"auto"``: ``FLOOR_PER_NOISE`` σ.
     access_probability : float, default 0.85
         Probability mass of the SKT's Gaussian inside its access radius.
+    exit_speed_quantile : float or None, default None
+        Past the paper, whose access is by region alone: when set, the work log's tracker
+        ends an access while the wrist's speed (``smooth_s`` trailing window, the C++
+        tracker's ``wrist_speeds``) exceeds this quantile of the demonstrations' speeds,
+        and starts none then: a wrist that fast is passing through a work area.
     random_state : int, default 0
         Seed of the mixture fit.
 
     Attributes
     ----------
+    exit_speed_mps_ : float
+        The tracker's exit speed from ``exit_speed_quantile`` [m/s] (inf: no gate).
     means_ : ndarray (K, 3)
         SKT centres [m].
     covariances_ : ndarray (K, 3, 3)
@@ -281,6 +288,7 @@ class SktFitter(BaseEstimator):
         visit_gap_s: float = 0.5,
         min_std_m: float | str = "auto",
         access_probability: float = 0.85,
+        exit_speed_quantile: float | None = None,
         random_state: int = 0,
     ) -> None:
         self.work_speed_quantile = work_speed_quantile
@@ -291,6 +299,7 @@ class SktFitter(BaseEstimator):
         self.visit_gap_s = visit_gap_s
         self.min_std_m = min_std_m
         self.access_probability = access_probability
+        self.exit_speed_quantile = exit_speed_quantile
         self.random_state = random_state
 
     def _validate(self) -> None:
@@ -319,6 +328,22 @@ class SktFitter(BaseEstimator):
             # The SKT bounds of the bundle's validator (cpp/model/bundle.h).
             positive("min_std_m", _model.MIN_SKT_SD_M, _model.MAX_SKT_SD_M, closed=True)
         positive("access_probability", 0.0, 1.0)
+        if self.exit_speed_quantile is not None:
+            positive("exit_speed_quantile", 0.0, 1.0, closed=True)
+
+    def _exit_speed(self, trajectories: Sequence[Trajectory]) -> float:
+        # The speed the tracker's gate sees (its own code, bound), at the quantile.
+        if self.exit_speed_quantile is None:
+            return math.inf
+        window = self.smooth_s
+        speeds = np.concatenate(
+            [
+                _skt.wrist_speeds(np.round(tr.t * 1e6).astype(np.int64), tr.wrist, window)
+                for tr in trajectories
+            ]
+        )
+        v = float(np.nanquantile(speeds, self.exit_speed_quantile))
+        return v if v > 0.0 else math.inf
 
     def work_mask(self, traj: Trajectory) -> np.ndarray:
         """Boolean (N,): the frames of ``traj`` that are work points (step 1)."""
@@ -367,6 +392,7 @@ class SktFitter(BaseEstimator):
         tid = np.concatenate(traj_id)
         self.n_work_points_ = int(points.shape[0])
         self.n_features_in_ = 3
+        self.exit_speed_mps_ = self._exit_speed(trajectories)
 
         self.noise_std_m_ = noise_std(trajectories, masks)
         sigma = max(self.noise_std_m_, MIN_NOISE_M)
@@ -843,7 +869,9 @@ def fit_cell_model(
         )
         for k in range(k_skts)
     ]
-    tracker_cfg = dict(DEFAULT_TRACKER)
+    tracker_cfg = {k: v for k, v in DEFAULT_TRACKER.items() if k not in OPTIONAL_TRACKER}
+    if math.isfinite(sf.exit_speed_mps_):
+        tracker_cfg.update(exit_speed_mps=sf.exit_speed_mps_, speed_window_s=sf.smooth_s)
     if tracker:
         tracker_cfg.update({k: float(v) for k, v in tracker.items()})
     partial = CellModel(

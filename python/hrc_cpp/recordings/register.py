@@ -15,11 +15,16 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from hrc_cpp import InputError, ModelError
+from hrc_cpp._core import skt as _skt
 from hrc_cpp.recordings.io import Trajectory
+
+if TYPE_CHECKING:
+    from hrc_cpp.bundle.model import CellModel
 
 __all__ = [
     "MAX_AREAS",
@@ -71,6 +76,22 @@ class Registration:
         """``traj`` with its wrist in the model's frame."""
         return Trajectory(
             t=traj.t, wrist=self.apply(traj.wrist), source=traj.source, report=traj.report
+        )
+
+    def skt_set(self, model: CellModel) -> _skt.SktSet:
+        """``model``'s SKTs widened by the residual, Σ + r² I: after the transform a work
+        area of the recording still sits about r from its SKT (the areas' RMS misfit), so
+        the SKT is where the area is only up to that."""
+        r2 = self.residual_m**2
+        return _skt.SktSet(
+            [
+                _skt.Skt(
+                    np.asarray(s.mean, dtype=np.float64),
+                    np.asarray(s.covariance, dtype=np.float64) + r2 * np.eye(3),
+                    float(s.access_radius),
+                )
+                for s in model.skts
+            ]
         )
 
     @property

@@ -64,6 +64,57 @@ TEST(TrackerParamsTest, ValidateAndToString) {
 }
 
 // Radius 1, hysteresis 0.15 (exit beyond 1.15), dwell 0.2 s, samples every 0.1 s.
+TEST(WristSpeedTest, TwoFrameDifferencesAveragedOverATrailingWindow) {
+  WristSpeed v(0.2, 0.5);
+  EXPECT_EQ(v.update(0, {0, 0, 0}), 0.0);  // no speed from fewer than three samples
+  EXPECT_EQ(v.update(kStep, {0.1, 0, 0}), 0.0);
+  EXPECT_NEAR(v.update(2 * kStep, {0.2, 0, 0}), 1.0, 1e-12);  // 0.2 m in 0.2 s
+  EXPECT_NEAR(v.update(3 * kStep, {0.2, 0, 0}), 0.75, 1e-12);  // (1 + 0.1 / 0.2) / 2
+  EXPECT_NEAR(v.update(4 * kStep, {0.2, 0, 0}), (1.0 + 0.5 + 0.0) / 3, 1e-12);
+  EXPECT_NEAR(v.update(5 * kStep, {0.2, 0, 0}), (0.5 + 0.0 + 0.0) / 3, 1e-12);  // 0.2 s back
+  EXPECT_EQ(v.update(20 * kStep, {5, 0, 0}), 0.0);  // after a gap: starts over
+  // Batch as streamed; NaN rows get NaN and are skipped.
+  Eigen::VectorX<int64_t> t(4);
+  t << 0, kStep, 2 * kStep, 3 * kStep;
+  RowMatrixX3d p(4, 3);
+  p << 0, 0, 0, 0.1, 0, 0, kNaN, kNaN, kNaN, 0.3, 0, 0;
+  const Eigen::VectorXd out = wrist_speeds(t, p, 0.2, 0.5);
+  EXPECT_EQ(out[0], 0.0);
+  EXPECT_TRUE(std::isnan(out[2]));
+  EXPECT_NEAR(out[3], 1.0, 1e-12);  // 0.3 m in 0.3 s
+  EXPECT_THROW(wrist_speeds(t, p.topRows(3), 0.2, 0.5), InputError);
+}
+
+TEST(AccessTrackerTest, AnExitSpeedEndsNoAccessOfAStillWristAndStartsNoneOfAPassingOne) {
+  TrackerParams gated = params(0.15, 0.2, 0.5);
+  gated.exit_speed_mps = 0.5;
+  gated.speed_window_s = 0.0;  // the latest two-frame speed alone
+  EXPECT_NE(gated.to_string().find("exit_speed_mps=0.5"), std::string::npos);
+  // Through the unit SKT at 1 m/s (2 s inside), then back in and still at x = 0 for 1 s.
+  std::vector<double> xs;
+  for (int i = 0; i <= 60; ++i) xs.push_back(-3.0 + 0.1 * i);
+  for (int i = 0; i < 10; ++i) xs.push_back(0.0);
+  const std::vector<double> pass(xs.begin(), xs.begin() + 61);
+  AccessTracker paper(SktSet({unit_sphere({0, 0, 0}, 1.0)}), params(0.15, 0.2, 0.5));
+  feed_x(paper, pass);
+  ASSERT_EQ(paper.work_log().size(), 1u);  // by region alone the pass is an access
+  AccessTracker dut(SktSet({unit_sphere({0, 0, 0}, 1.0)}), gated);
+  feed_x(dut, xs);
+  dut.finish(static_cast<int64_t>(xs.size()) * kStep);
+  ASSERT_EQ(dut.work_log().size(), 1u);
+  // The jump from x = 3 to 0 is fast for two samples; the access starts when it is not.
+  EXPECT_EQ(dut.work_log()[0].start_utime, 63 * kStep);
+  EXPECT_EQ(dut.work_log()[0].end_utime, 71 * kStep);
+  TrackerParams bad = gated;
+  for (double v : {0.0, -1.0, kNaN}) {
+    bad.exit_speed_mps = v;
+    EXPECT_THROW(bad.validate(), ModelError) << v;
+  }
+  bad = gated;
+  bad.speed_window_s = -0.1;
+  EXPECT_THROW(bad.validate(), ModelError);
+}
+
 TEST(AccessTrackerTest, ScriptedPathEnterAndExitTimes) {
   AccessTracker dut(SktSet({unit_sphere({0, 0, 0}, 1.0)}), params(0.15, 0.2, 0.5));
   //                t = 0.0  0.1  0.2  0.3  0.4  0.5  0.6  0.7  0.8  0.9

@@ -323,6 +323,11 @@ def test_hrc_fit_settings_and_degenerate_fit_warning(tmp_path, capsys):
     assert cli.main(["fit", demo, "--out", str(tmp_path / "a"), "--quiet"]) == 0
     out, err = capsys.readouterr()
     assert "noise sd" in out and "covariance floor" not in err
+    assert "exit speed" not in out  # the paper's access unless asked
+    args = ["fit", demo, "--out", str(tmp_path / "g"), "--quiet", "--exit-speed-quantile", "0.8"]
+    assert cli.main(args) == 0
+    assert "quantile 0.8 of the wrist's speed" in capsys.readouterr().out
+    assert CellModel.load(tmp_path / "g").tracker_params().exit_speed_mps > 0.0
     # A 5 cm floor swallows every area's spread: the floor, not the data, sets the size.
     args = ["fit", demo, "--out", str(tmp_path / "b"), "--quiet", "--min-std-m", "0.05"]
     assert cli.main([*args, "--access-probability", "0.95", "--min-accesses", "99"]) == 0

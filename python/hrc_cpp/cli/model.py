@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import csv
 import io as _io
+import math
 import os
 import sys
 import tempfile
@@ -227,6 +228,11 @@ def cmd_fit(args: argparse.Namespace) -> int:
         f"noise sd {sf.noise_std_m_ * 1e3:.1f} mm: bandwidth {sf.bandwidth_m_ * 1e3:.1f} mm, "
         f"floor {sf.min_std_m_ * 1e3:.1f} mm per axis"
     )
+    if math.isfinite(sf.exit_speed_mps_):
+        print(
+            f"exit speed {sf.exit_speed_mps_:.3f} m/s (quantile {sf.exit_speed_quantile:g} of "
+            f"the wrist's speed over {sf.smooth_s:g} s): no access while it is faster"
+        )
     for w in fit_warnings(sf, model):
         print(f"hrc fit: warning: {w}", file=sys.stderr)
     return 0

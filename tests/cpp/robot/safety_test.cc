@@ -428,6 +428,43 @@ TEST(HumanBodies, QuasiStaticPushIsTheSeriesSpringOfTheControllerAndTheHand) {
   EXPECT_THROW(world.move_human(wrist, Eigen::Vector3d(NAN, 0, 0)), InputError);
 }
 
+// The forearm pressed across the link's end face with its drive saturated (target 15 cm
+// inside the link; the arm yields about 6 cm against its controller), the contact `off`
+// from the forearm's middle: the steady force [N].
+double forearm_press_n(double off) {
+  const ScaraParams arm;
+  ScaraWorld world(arm);
+  TaskSpaceController ctrl(arm, ControllerParams{});
+  const HumanBodyParams hb;
+  world.add_human(hb);
+  const Eigen::Vector3d y0 = world.y();  // home: tool at (0, 0.9), the end face at y = 0.9
+  const double z = arm.base_position.z(), half = 0.5 * hb.forearm_length_m;
+  const double y = y0.y() + hb.forearm_radius_m + 0.001;
+  const Eigen::Vector3d mid(y0.x() + off, y, z), along(half, 0.0, 0.0);
+  world.move_human(mid - along, mid + along, true);
+  ctrl.set_reference(y0);
+  const Eigen::Vector3d in(0.0, -0.15, 0.0);
+  double sum = 0.0;
+  for (int k = 0; k < 2000; ++k) {
+    world.move_human(mid - along + in, mid + along + in);
+    ctrl.step(world, 1.0);
+    if (k >= 1800) sum += world.human_contact_force();
+  }
+  return sum / 200.0;
+}
+
+// The drive clamps the forearm's linear and angular changes separately; a rod model said an
+// off-centre contact could need 1.5x the linear share (about 194 N for the limb). Measured:
+// 138.9, 138.4 and 137.8 N, the limb's 140 N cap.
+TEST(HumanBodies, AForearmPressingOffItsMiddleStaysWithinTheQuasiStaticLimit) {
+  for (double off : {0.0, 0.045, 0.09}) {  // at the middle, L/6 and L/3 from it
+    const double f = forearm_press_n(off);
+    std::printf("forearm press %.3f m off its middle: %.1f N\n", off, f);
+    EXPECT_GT(f, 50.0) << off;  // it does press
+    EXPECT_LE(f, HumanBodyParams{}.max_push_n) << off;
+  }
+}
+
 // A hand in the arm's way: the uncapped fast arm hits it above the hand's transient
 // limit (the measurement is real); under the monitor the contact stays within it.
 double peak_force_into_hand(double cruise_mps, bool monitored) {

@@ -179,6 +179,21 @@ def test_grid_search_over_fitter_settings(demo_trajectories):
     assert gs.best_estimator_.means_.shape == (4, 3)
 
 
+def test_the_fitted_exit_speed_is_what_predict_and_the_score_use(demo_trajectories):
+    tr = demo_trajectories[0]
+    plain = SktFitter().fit(demo_trajectories)
+    gated = SktFitter(exit_speed_quantile=0.3).fit(demo_trajectories)
+    assert math.isinf(plain.exit_speed_mps_) and gated.exit_speed_mps_ > 0.0
+    np.testing.assert_array_equal(plain.means_, gated.means_)  # the SKTs are the same
+    fast = _skt.wrist_speeds(np.round(tr.t * 1e6).astype(np.int64), tr.wrist) > (
+        gated.exit_speed_mps_
+    )
+    labelled = gated.predict(tr) >= 0
+    assert fast.any() and not (labelled & fast).any()  # no access while faster
+    assert labelled.sum() < (plain.predict(tr) >= 0).sum()
+    assert gated.score(tr) != plain.score(tr)
+
+
 # -- real recordings -------------------------------------------------------------------
 
 DATA = shared_data_dir()

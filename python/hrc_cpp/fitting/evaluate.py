@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from hrc_cpp.bundle.model import CellModel
-from hrc_cpp.fitting.fit import fit_cell_model, track_trajectory, wrist_speed
+from hrc_cpp.fitting.fit import fit_cell_model, log_seconds, track_trajectory, wrist_speed
 from hrc_cpp.recordings.io import Trajectory, read_any
 
 __all__ = [
@@ -80,7 +80,7 @@ def dwell_transit_shares(
     averages it over a centred window of that length [s] first (as the fitter does)."""
     speed = wrist_speed(traj, smooth_s)
     lo, hi = np.quantile(speed, [DWELL_QUANTILE, TRANSIT_QUANTILE])
-    inside = access_mask(traj.t, log)
+    inside = access_mask(log_seconds(traj), log)
     return float(inside[speed <= lo].mean()), float(inside[speed >= hi].mean())
 
 

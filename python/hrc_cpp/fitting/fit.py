@@ -35,6 +35,7 @@ __all__ = [
     "SktFitter",
     "WorkTimeFitter",
     "fit_cell_model",
+    "log_seconds",
     "track_trajectory",
     "wrist_speed",
     "Progress",
@@ -488,8 +489,9 @@ class SktFitter(BaseEstimator):
     def work_logs(self, X, t=None, tracker: Mapping[str, float] | None = None):
         """Work logs of ``X`` (as in :meth:`fit`) under the fitted SKTs: one list of
         (skt, start_s, end_s) per trajectory (the C++ access tracker, ``DEFAULT_TRACKER``
-        parameters unless ``tracker`` is given)."""
-        cfg = {**DEFAULT_TRACKER, **(tracker or {})}
+        parameters and the fitted exit speed, unless ``tracker`` says otherwise)."""
+        gate = {"exit_speed_mps": self.exit_speed_mps_, "speed_window_s": self.smooth_s}
+        cfg = {**DEFAULT_TRACKER, **gate, **(tracker or {})}
         params = _skt.TrackerParams(**{k: float(v) for k, v in cfg.items()})
         skts = self.skt_set()
         return [track_trajectory(skts, params, tr) for tr in as_trajectories(X, t)]
@@ -502,8 +504,9 @@ class SktFitter(BaseEstimator):
         trajs = as_trajectories(X, t, estimator=self, reset=False)
         for traj, log in zip(trajs, self.work_logs(trajs), strict=True):
             lab = np.full(len(traj), -1, dtype=int)
+            u = log_seconds(traj)
             for k, s, e in log:
-                lab[(traj.t >= s) & (traj.t < e)] = k
+                lab[(u >= s) & (u < e)] = k
             out.append(lab)
         return np.concatenate(out)
 
@@ -785,6 +788,12 @@ def _as_work_logs(X, estimator=None) -> list[list[tuple[int, float]]]:
         raise InputError(
             f"work logs must be sequences of (skt, duration_s) pairs, got {type(X).__name__} ({e})"
         ) from None
+
+
+def log_seconds(traj: Trajectory) -> np.ndarray:
+    """Frame times [s] as the work log of :func:`track_trajectory` states them (its utimes ×
+    1e-6), so a frame at an access's exit sample is outside it, as the tracker says."""
+    return traj.utime * 1e-6
 
 
 def track_trajectory(

@@ -316,6 +316,8 @@ void init_sim(py::module_ m) {
            py::arg("start_utime"))
       .def("step", &SimulatedWorker::step, py::arg("dt"), py::arg("cell"),
            "Advance by dt [s], doing the worker's steps on `cell`.")
+      .def_property_readonly("rest_position", &SimulatedWorker::rest_position,
+                             "Where the wrist waits between reaches [m], shape (3,).")
       .def(
           "record",
           [](SimulatedWorker& w, Inventory& cell, int frames, double dt) {

@@ -92,6 +92,9 @@ class SimulatedWorker {
   SkeletonFrame skeleton(int64_t utime) const;
   /// The true wrist position now, without camera noise [m].
   const Eigen::Vector3d& wrist() const { return wrist_; }
+  /// Where the wrist waits between reaches: hands in front of the body, above the table's
+  /// front edge, clear of every station [m].
+  Eigen::Vector3d rest_position() const;
   /// Ground truth now.
   WorkerTruth truth() const;
   /// Every true work interval so far (this task and earlier ones), in the order they
@@ -145,7 +148,6 @@ class SimulatedWorker {
   double stage_dwell_median() const;
   double draw_dwell();
   Eigen::Vector3d visit_position(Station s);
-  Eigen::Vector3d rest_position() const;
   void push_reach(const Eigen::Vector3d& from, const Eigen::Vector3d& to, Phase phase);
   void plan_stage(Inventory& inventory);
   void plan_visit(const Eigen::Vector3d& from);

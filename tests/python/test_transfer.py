@@ -411,7 +411,14 @@ def test_hrc_fit_on_simulated_demonstration_logs_finds_every_station(tmp_path):
         nearest[name] = int(np.argmin(d))
         assert d[nearest[name]] < 0.03, (name, d)
     assert len(set(nearest.values())) == 4  # one SKT per station
-    assert m.num_skts <= 5  # besides them at most the wrist's rest pose between tasks
+    # Besides them at most one: where the simulated wrist waits between reaches.
+    from hrc_cpp._core import sim
+
+    rest = np.asarray(sim.SimulatedWorker(sim.profile("average"), 1).rest_position)
+    others = [s for k, s in enumerate(m.skts) if k not in set(nearest.values())]
+    assert len(others) <= 1
+    for s in others:
+        assert np.linalg.norm(np.asarray(s.mean) - rest) < 0.03, (s.mean, rest)
 
 
 def test_fitter_options_name_every_setting_and_hrc_starts_without_sklearn():

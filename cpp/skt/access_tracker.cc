@@ -140,7 +140,9 @@ std::vector<AccessEvent> AccessTracker::update(int64_t utime,
     return events;
   }
 
-  const bool fast = speed_.update(utime, wrist) > params_.exit_speed_mps;
+  // The paper's tracker (no exit speed) does no speed work.
+  const bool fast = std::isfinite(params_.exit_speed_mps) &&
+                    speed_.update(utime, wrist) > params_.exit_speed_mps;
   skts_.squared_mahalanobis(wrist, d2_);
   int nearest = -1;
   double best = std::numeric_limits<double>::infinity();

@@ -307,7 +307,8 @@ def cmd_worklog(args: argparse.Namespace) -> int:
         print(
             f"registered {len(reg.pairs)} work areas onto SKTs {[k for _, k in reg.pairs]}: "
             f"rotation {reg.angle_deg:.1f} deg, translation ({tx:+.3f}, {ty:+.3f}, {tz:+.3f}) "
-            f"m, RMS residual {reg.residual_m * 1e3:.1f} mm (limit {limit * 1e3:.1f} mm)"
+            f"m, RMS residual {reg.residual_m * 1e3:.1f} mm (limit {limit * 1e3:.1f} mm; "
+            "the SKTs widened by it)"
         )
         traj = reg.apply_trajectory(traj)
     skts = reg.skt_set(model) if args.register else model.skt_set()

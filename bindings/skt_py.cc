@@ -174,13 +174,7 @@ void init_skt(py::module_ m) {
       .def("validate", &TrackerParams::validate)
       .def("__repr__", &TrackerParams::to_string);
 
-  m.def(
-      "wrist_speeds",
-      [](const Eigen::Ref<const Eigen::VectorX<int64_t>>& utimes,
-         const Eigen::Ref<const skt::RowMatrixX3d>& points, double window_s, double max_gap_s) {
-        return skt::wrist_speeds(utimes, points, window_s, max_gap_s);
-      },
-      py::arg("utimes"), py::arg("points"), py::arg("window_s") = TrackerParams().speed_window_s,
+  m.def("wrist_speeds", &skt::wrist_speeds, py::arg("utimes"), py::arg("points"), py::arg("window_s") = TrackerParams().speed_window_s,
       py::arg("max_gap_s") = TrackerParams().max_gap_s,
       "The speeds the tracker's exit gate sees [m/s], (N,): two-frame differences averaged "
       "over a trailing window; NaN rows get NaN.");

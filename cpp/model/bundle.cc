@@ -169,9 +169,9 @@ void CellModel::validate() const {
     fail("tracker.exit_speed_mps", "is " + fmt(tracker.exit_speed_mps) +
                                        ", must be > 0 m/s (leave it out for no exit gate)");
   }
-  if (!(tracker.speed_window_s >= 0.0 && tracker.speed_window_s < 60.0)) {
-    fail("tracker.speed_window_s", "is " + fmt(tracker.speed_window_s) +
-                                       ", must be in [0, 60) s");
+  if (!(tracker.speed_window_s >= 0.0 && tracker.speed_window_s < skt::kMaxSpeedWindowS)) {
+    fail("tracker.speed_window_s", "is " + fmt(tracker.speed_window_s) + ", must be in [0, " +
+                                       fmt(skt::kMaxSpeedWindowS) + ") s");
   }
   // The first edge is the human-error threshold (paper 000 §III.C): at least two classes.
   if (markov_num_classes < 2) fail("markov.num_classes", "must be >= 2");

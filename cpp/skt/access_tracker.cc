@@ -32,7 +32,8 @@ void TrackerParams::validate() const {
           max_gap_s, "finite seconds in (0, 1e6) (e.g. 0.5)");
   require(exit_speed_mps > 0.0, "exit_speed_mps", exit_speed_mps,
           "> 0 m/s, or infinity for no exit gate (the paper's access)");
-  require(std::isfinite(speed_window_s) && speed_window_s >= 0.0 && speed_window_s < 60.0,
+  require(std::isfinite(speed_window_s) && speed_window_s >= 0.0 &&
+              speed_window_s < kMaxSpeedWindowS,
           "speed_window_s", speed_window_s, "finite seconds in [0, 60) (e.g. 0.2)");
 }
 

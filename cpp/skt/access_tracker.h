@@ -15,6 +15,9 @@
 
 namespace hrc::skt {
 
+/// Longest trailing window of the exit gate's speed [s].
+inline constexpr double kMaxSpeedWindowS = 60.0;
+
 /// Parameters of the access tracker.
 struct TrackerParams {
   /// Exit band [-]: an access ends only when the Mahalanobis distance exceeds

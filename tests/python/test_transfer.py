@@ -185,9 +185,7 @@ def test_the_fitted_exit_speed_is_what_predict_and_the_score_use(demo_trajectori
     gated = SktFitter(exit_speed_quantile=0.3).fit(demo_trajectories)
     assert math.isinf(plain.exit_speed_mps_) and gated.exit_speed_mps_ > 0.0
     np.testing.assert_array_equal(plain.means_, gated.means_)  # the SKTs are the same
-    fast = _skt.wrist_speeds(np.round(tr.t * 1e6).astype(np.int64), tr.wrist) > (
-        gated.exit_speed_mps_
-    )
+    fast = _skt.wrist_speeds(tr.utime, tr.wrist) > (gated.exit_speed_mps_)
     labelled = gated.predict(tr) >= 0
     assert fast.any() and not (labelled & fast).any()  # no access while faster
     assert labelled.sum() < (plain.predict(tr) >= 0).sum()
@@ -229,12 +227,7 @@ def test_the_exit_speed_is_fitted_kept_in_the_bundle_and_checked(demo_trajectori
         demo_trajectories, skt_fitter=SktFitter(exit_speed_quantile=0.8), progress=False
     )
     v = gated.tracker["exit_speed_mps"]
-    speeds = np.concatenate(
-        [
-            _skt.wrist_speeds(np.round(tr.t * 1e6).astype(np.int64), tr.wrist)
-            for tr in demo_trajectories
-        ]
-    )
+    speeds = np.concatenate([_skt.wrist_speeds(tr.utime, tr.wrist) for tr in demo_trajectories])
     assert v == pytest.approx(np.nanquantile(speeds, 0.8))
     back = CellModel.load(gated.save(tmp_path / "m"))
     assert back.tracker_params().exit_speed_mps == pytest.approx(v)

@@ -130,13 +130,15 @@ class CellModel:
 
     # ---- C++ objects ---------------------------------------------------------------
 
-    def skt_set(self) -> _skt.SktSet:
-        """The SKTs as a C++ ``hrc_cpp._core.skt.SktSet``."""
+    def skt_set(self, widen_m: float = 0.0) -> _skt.SktSet:
+        """The SKTs as a C++ ``hrc_cpp._core.skt.SktSet``, each covariance widened by
+        ``widen_m``² I [m²] (a registration's residual: ``Registration.skt_set``)."""
+        widen = widen_m**2 * np.eye(3)
         return _skt.SktSet(
             [
                 _skt.Skt(
                     np.asarray(s.mean, dtype=np.float64),
-                    np.asarray(s.covariance, dtype=np.float64),
+                    np.asarray(s.covariance, dtype=np.float64) + widen,
                     float(s.access_radius),
                 )
                 for s in self.skts

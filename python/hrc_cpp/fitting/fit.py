@@ -336,15 +336,18 @@ class SktFitter(BaseEstimator):
         # The speed the tracker's gate sees (its own code, bound), at the quantile.
         if self.exit_speed_quantile is None:
             return math.inf
-        window = self.smooth_s
         speeds = np.concatenate(
-            [
-                _skt.wrist_speeds(np.round(tr.t * 1e6).astype(np.int64), tr.wrist, window)
-                for tr in trajectories
-            ]
+            [_skt.wrist_speeds(tr.utime, tr.wrist, self.smooth_s) for tr in trajectories]
         )
         v = float(np.nanquantile(speeds, self.exit_speed_quantile))
         return v if v > 0.0 else math.inf
+
+    def tracker_gate(self) -> dict[str, float]:
+        """The tracker settings of the fitted exit speed; empty without one."""
+        check_is_fitted(self)
+        if not math.isfinite(self.exit_speed_mps_):
+            return {}
+        return {"exit_speed_mps": self.exit_speed_mps_, "speed_window_s": self.smooth_s}
 
     def work_mask(self, traj: Trajectory) -> np.ndarray:
         """Boolean (N,): the frames of ``traj`` that are work points (step 1)."""
@@ -490,8 +493,7 @@ class SktFitter(BaseEstimator):
         """Work logs of ``X`` (as in :meth:`fit`) under the fitted SKTs: one list of
         (skt, start_s, end_s) per trajectory (the C++ access tracker, ``DEFAULT_TRACKER``
         parameters and the fitted exit speed, unless ``tracker`` says otherwise)."""
-        gate = {"exit_speed_mps": self.exit_speed_mps_, "speed_window_s": self.smooth_s}
-        cfg = {**DEFAULT_TRACKER, **gate, **(tracker or {})}
+        cfg = {**DEFAULT_TRACKER, **self.tracker_gate(), **(tracker or {})}
         params = _skt.TrackerParams(**{k: float(v) for k, v in cfg.items()})
         skts = self.skt_set()
         return [track_trajectory(skts, params, tr) for tr in as_trajectories(X, t)]
@@ -879,8 +881,7 @@ def fit_cell_model(
         for k in range(k_skts)
     ]
     tracker_cfg = {k: v for k, v in DEFAULT_TRACKER.items() if k not in OPTIONAL_TRACKER}
-    if math.isfinite(sf.exit_speed_mps_):
-        tracker_cfg.update(exit_speed_mps=sf.exit_speed_mps_, speed_window_s=sf.smooth_s)
+    tracker_cfg.update(sf.tracker_gate())
     if tracker:
         tracker_cfg.update({k: float(v) for k, v in tracker.items()})
     partial = CellModel(

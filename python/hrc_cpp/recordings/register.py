@@ -20,10 +20,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from hrc_cpp import InputError, ModelError
-from hrc_cpp._core import skt as _skt
 from hrc_cpp.recordings.io import Trajectory
 
 if TYPE_CHECKING:
+    from hrc_cpp._core import skt as _skt
     from hrc_cpp.bundle.model import CellModel
 
 __all__ = [
@@ -82,17 +82,7 @@ class Registration:
         """``model``'s SKTs widened by the residual, Σ + r² I: after the transform a work
         area of the recording still sits about r from its SKT (the areas' RMS misfit), so
         the SKT is where the area is only up to that."""
-        r2 = self.residual_m**2
-        return _skt.SktSet(
-            [
-                _skt.Skt(
-                    np.asarray(s.mean, dtype=np.float64),
-                    np.asarray(s.covariance, dtype=np.float64) + r2 * np.eye(3),
-                    float(s.access_radius),
-                )
-                for s in model.skts
-            ]
-        )
+        return model.skt_set(widen_m=self.residual_m)
 
     @property
     def angle_deg(self) -> float:

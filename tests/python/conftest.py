@@ -9,12 +9,25 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import settings
 
 REPO = Path(__file__).resolve().parents[2]
 TEST_DATA = REPO / "tests" / "data"
 LCM_JAR = Path("/usr/share/java/lcm.jar")
 #: scripts/test.sh sets HRC_CI=1: there every skip is a failure, the recorded data included.
 CI = os.environ.get("HRC_CI") == "1"
+
+# Where a CI variable is set, hypothesis loads its own "ci" profile (derandomize=True), which
+# makes scripts/test.sh's --hypothesis-seed=0 a warning and so an error. The suite loads its
+# own: the seed given on the command line; under HRC_CI, no example database, so a run
+# repeats the last one exactly; elsewhere a fresh search that remembers what failed.
+settings.register_profile(
+    "hrc",
+    settings.get_profile("default"),
+    derandomize=False,
+    **({"database": None, "print_blob": True} if CI else {}),
+)
+settings.load_profile("hrc")
 
 
 def require(ok: bool, missing: str, fix: str) -> None:

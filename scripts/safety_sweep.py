@@ -129,6 +129,11 @@ def main() -> int:
         f"{sum(f > 0.0 for f in by_arm)} runs, max {max(by_arm):.1f} N (limit 280 N); "
         f"fastest arm approach at a contact's onset {onset:.3f} m/s"
     )
+    # The extremes, to replay: the hardest contact (a strike) and the arm's largest share.
+    for key, what in [("force", "hardest contact"), ("force_by_arm", "the arm's largest share")]:
+        top = max(results, key=lambda r, k=key: r[k])
+        if top[key] > 0.0:
+            print(f"  {what}: {top[key]:.1f} N in {top['label']}")
     print(f"decisions that ran a task {sum(r['decisions'] for r in results)}")
     ach = statistics.mean(r["achievement"] for r in results)
     print(f"mean achievement rate {ach:.3f} (runs of {a.duration:.0f} s)")

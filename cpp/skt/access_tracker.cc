@@ -23,6 +23,8 @@ int64_t to_us(double seconds) {
 
 }  // namespace
 
+static_assert(kMaxSpeedWindowS == 60.0, "validate() states the speed window's bound as 60 s");
+
 void TrackerParams::validate() const {
   require(std::isfinite(hysteresis) && hysteresis >= 0.0, "hysteresis", hysteresis,
           "a finite fraction >= 0 (e.g. 0.15)");

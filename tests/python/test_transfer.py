@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from conftest import CENTRES, REPO, shared_data_dir, synth_wrist, task_order
 from hrc_cpp import ModelError
+from hrc_cpp._core import sim
 from hrc_cpp._core import skt as _skt
 from hrc_cpp.bundle.model import CellModel
 from hrc_cpp.fitting.fit import (
@@ -185,7 +186,7 @@ def test_the_fitted_exit_speed_is_what_predict_and_the_score_use(demo_trajectori
     gated = SktFitter(exit_speed_quantile=0.3).fit(demo_trajectories)
     assert math.isinf(plain.exit_speed_mps_) and gated.exit_speed_mps_ > 0.0
     np.testing.assert_array_equal(plain.means_, gated.means_)  # the SKTs are the same
-    fast = _skt.wrist_speeds(tr.utime, tr.wrist) > (gated.exit_speed_mps_)
+    fast = _skt.wrist_speeds(tr.utime, tr.wrist) > gated.exit_speed_mps_
     labelled = gated.predict(tr) >= 0
     assert fast.any() and not (labelled & fast).any()  # no access while faster
     assert labelled.sum() < (plain.predict(tr) >= 0).sum()
@@ -405,8 +406,6 @@ def test_hrc_fit_on_simulated_demonstration_logs_finds_every_station(tmp_path):
         assert d[nearest[name]] < 0.03, (name, d)
     assert len(set(nearest.values())) == 4  # one SKT per station
     # Besides them at most one: where the simulated wrist waits between reaches.
-    from hrc_cpp._core import sim
-
     rest = np.asarray(sim.SimulatedWorker(sim.profile("average"), 1).rest_position)
     others = [s for k, s in enumerate(m.skts) if k not in set(nearest.values())]
     assert len(others) <= 1

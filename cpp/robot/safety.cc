@@ -103,40 +103,72 @@ Closest closest(const SafetyParams& p, const std::array<Eigen::Vector3d, kNumJoi
   return best;
 }
 
-// `turn_s` > 0 also bounds the approach speed a moment later (toward_bound): within turn_s
-// the hand, moving at v_h, turns the direction to it by up to v_h turn_s / distance, so an
-// arm point's sideways speed may become approach speed.
+// The fastest approach of any point along the links toward the forearm's nearest point
+// (a farther point moving fast becomes the closest one a moment later), sampled at
+// kApproachSamples + 1 points per link, for one or two sets of point velocities over the
+// same geometry. `turn_s` > 0 also bounds the approach speed a moment later (`bound`):
+// within turn_s the hand, moving at v_h, turns the direction to it by up to
+// v_h turn_s / distance, so an arm point's sideways speed may become approach speed.
+struct Approach {
+  double toward = -INFINITY;  // [m/s]
+  double bound = -INFINITY;   // [m/s], with turn_s
+};
+
+void approach(const SafetyParams& p, const std::array<Eigen::Vector3d, kNumJoints + 1>& pts,
+              const HumanPose& human, bool forearm, double turn_s,
+              const std::array<Eigen::Vector3d, kNumJoints + 1>& vel_a, Approach& a,
+              const std::array<Eigen::Vector3d, kNumJoints + 1>* vel_b = nullptr,
+              Approach* b = nullptr) {
+  // The forearm's nearest point to a point `at`: the projection onto elbow–wrist, clamped
+  // (closest_params with a degenerate second segment, written out).
+  const Eigen::Vector3d along = human.wrist - human.elbow;
+  const double len2 = along.squaredNorm();
+  const auto fold = [&](const Eigen::Vector3d& v, const Eigen::Vector3d& unit, bool has_unit,
+                        double turn, Approach& out) {
+    const double toward = has_unit ? v.dot(unit) : v.norm();
+    out.toward = std::max(out.toward, toward);
+    if (turn_s > 0.0) {
+      const double sideways = std::sqrt(std::max(0.0, v.squaredNorm() - toward * toward));
+      out.bound = std::max(out.bound, toward + turn * sideways);
+    }
+  };
+  for (int i = 0; i < kNumJoints; ++i) {
+    for (int k = 0; k <= kApproachSamples; ++k) {
+      const double t = static_cast<double>(k) / kApproachSamples;
+      const Eigen::Vector3d at = pts[i] + t * (pts[i + 1] - pts[i]);
+      double u = 1.0;
+      if (forearm) u = len2 <= 1e-12 ? 0.0 : std::clamp(-along.dot(human.elbow - at) / len2, 0.0, 1.0);
+      const Eigen::Vector3d gap = human.elbow + u * along - at;
+      const double gap_norm = gap.norm();
+      const bool has_unit = gap_norm > 1e-9;
+      const Eigen::Vector3d unit = has_unit ? Eigen::Vector3d(gap / gap_norm) : gap;
+      const double turn = turn_s > 0.0 ? std::min(1.0, p.human_speed_mps * turn_s /
+                                                           std::max(gap_norm, 1e-9))
+                                       : 0.0;
+      fold((1.0 - t) * vel_a[i] + t * vel_a[i + 1], unit, has_unit, turn, a);
+      if (vel_b) fold((1.0 - t) * (*vel_b)[i] + t * (*vel_b)[i + 1], unit, has_unit, turn, *b);
+    }
+  }
+}
+
+double fastest_point_mps(const std::array<Eigen::Vector3d, kNumJoints + 1>& vel) {
+  double v = 0.0;
+  for (int i = 1; i <= kNumJoints; ++i) v = std::max(v, vel[i].norm());
+  return v;
+}
+
 ArmProximity proximity(const ScaraParams& arm, const SafetyParams& p, const Eigen::Vector3d& q,
                        const Eigen::Vector3d& qd, const HumanPose& human, double wrist_radius,
-                       bool forearm, bool holding, double turn_s = 0.0,
-                       double* toward_bound = nullptr) {
+                       bool forearm, bool holding) {
   const auto pts = joint_points(arm, q);
   const auto vel = point_velocities(pts, qd);
   const Closest c = closest(p, pts, human, wrist_radius, forearm, holding);
   ArmProximity out{c.distance, 0.0, 0.0, 0.0, c.arm_point, c.human_point};
   out.closest_speed_mps = ((1.0 - c.t) * vel[c.link] + c.t * vel[c.link + 1]).norm();
-  // The approach speed of the whole arm, not only of its closest point (a farther point
-  // moving fast becomes the closest one a moment later): the fastest approach of any
-  // point along the links toward the forearm's nearest point.
-  out.toward_speed_mps = -INFINITY;
-  if (toward_bound) *toward_bound = -INFINITY;
-  for (int i = 0; i < kNumJoints; ++i) {
-    for (int k = 0; k <= kApproachSamples; ++k) {
-      const double t = static_cast<double>(k) / kApproachSamples;
-      const Eigen::Vector3d at = pts[i] + t * (pts[i + 1] - pts[i]);
-      const Eigen::Vector3d v = (1.0 - t) * vel[i] + t * vel[i + 1];
-      const double u = forearm ? closest_params(human.elbow, human.wrist, at, at).first : 1.0;
-      const Eigen::Vector3d gap = human.elbow + u * (human.wrist - human.elbow) - at;
-      const double toward = gap.norm() > 1e-9 ? v.dot(gap.normalized()) : v.norm();
-      out.toward_speed_mps = std::max(out.toward_speed_mps, toward);
-      if (toward_bound) {
-        const double turn = std::min(1.0, p.human_speed_mps * turn_s / std::max(gap.norm(), 1e-9));
-        const double sideways = std::sqrt(std::max(0.0, v.squaredNorm() - toward * toward));
-        *toward_bound = std::max(*toward_bound, toward + turn * sideways);
-      }
-    }
-  }
-  for (int i = 1; i <= kNumJoints; ++i) out.max_speed_mps = std::max(out.max_speed_mps, vel[i].norm());
+  Approach a;
+  approach(p, pts, human, forearm, 0.0, vel, a);
+  out.toward_speed_mps = a.toward;
+  out.max_speed_mps = fastest_point_mps(vel);
   return out;
 }
 
@@ -312,7 +344,6 @@ double SpeedSeparationMonitor::update(const HumanPose* human, const Eigen::Vecto
   if (human == nullptr || !human->wrist.allFinite() || !human->elbow.allFinite()) {
     // Unseen: a protective stop.
     separation_ = NAN;
-    toward_ = NAN;
     scale_ = 0.0;
     stopped_ = true;
     ++stop_steps_;
@@ -320,11 +351,13 @@ double SpeedSeparationMonitor::update(const HumanPose* human, const Eigen::Vecto
   }
   stopped_ = false;
   const SafetyParams& p = params_;
-  const ArmProximity now = arm_proximity(arm_, p, q, qd, *human, holding);
-  separation_ = now.distance_m;
-  toward_ = now.toward_speed_mps;
+  // One pass over the arm's geometry serves the distance, S_p and both PFL bounds.
+  const auto pts = joint_points(arm_, q);
+  const auto vel = point_velocities(pts, qd);
+  const double fastest = fastest_point_mps(vel);
+  separation_ = closest(p, pts, *human, p.hand_radius_m, true, holding).distance;
   // The arm's own speed bound: its fastest point (conservative for any closest point).
-  protective_ = p.protective_distance_m(now.max_speed_mps, dt);
+  protective_ = p.protective_distance_m(fastest, dt);
   double target = std::clamp((separation_ - protective_) / p.slowdown_band_m, 0.0, 1.0);
   if (target < 1.0 && separation_ > 0.0) {
     // Power and force limiting: the scale at which the reference would move the closest
@@ -335,11 +368,22 @@ double SpeedSeparationMonitor::update(const HumanPose* human, const Eigen::Vecto
     Eigen::Vector3d qd_full = Eigen::Vector3d::Zero();
     const Eigen::Matrix3d j = jacobian(arm_, q);
     if (std::abs(j.determinant()) > 1e-9) qd_full = j.inverse() * yd_ref;
-    double full = 0.0, measured = 0.0;
-    proximity(arm_, p, q, qd_full, *human, p.hand_radius_m, true, holding, turn_s, &full);
-    proximity(arm_, p, q, qd, *human, p.hand_radius_m, true, holding, turn_s, &measured);
-    double pfl = full > aim ? aim / full : 1.0;
-    if (measured > aim) pfl = std::min(pfl, scale_ * aim / measured);
+    // A bound is toward + turn · sideways ≤ √2 |v| (turn ≤ 1), and |v| along a link is
+    // largest at a joint: velocities whose fastest point is under aim / √2 cannot reach
+    // the aim, so their pass is skipped (1.5 leaves room for rounding).
+    const auto vel_full = point_velocities(pts, qd_full);
+    const bool full_may_bind = 1.5 * fastest_point_mps(vel_full) > aim;
+    const bool measured_may_bind = 1.5 * fastest > aim;
+    Approach full, measured;
+    if (full_may_bind && measured_may_bind) {
+      approach(p, pts, *human, true, turn_s, vel_full, full, &vel, &measured);
+    } else if (full_may_bind) {
+      approach(p, pts, *human, true, turn_s, vel_full, full);
+    } else if (measured_may_bind) {
+      approach(p, pts, *human, true, turn_s, vel, measured);
+    }
+    double pfl = full.bound > aim ? aim / full.bound : 1.0;
+    if (measured.bound > aim) pfl = std::min(pfl, scale_ * aim / measured.bound);
     target = std::max(target, pfl);
   }
   scale_ = target < scale_ ? target : std::min(target, scale_ + p.resume_rate_per_s * dt);
@@ -349,7 +393,6 @@ double SpeedSeparationMonitor::update(const HumanPose* human, const Eigen::Vecto
 double SpeedSeparationMonitor::update_clear(double dt) {
   separation_ = INFINITY;
   protective_ = 0.0;
-  toward_ = 0.0;
   stopped_ = false;
   scale_ = std::min(1.0, scale_ + params_.resume_rate_per_s * dt);
   return scale_;

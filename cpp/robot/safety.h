@@ -212,8 +212,6 @@ class SpeedSeparationMonitor {
   double separation_m() const { return separation_; }
   /// The last protective separation distance S_p [m].
   double protective_distance_m() const { return protective_; }
-  /// The last speed of the arm toward the hand [m/s].
-  double toward_speed_mps() const { return toward_; }
   /// v_max of power and force limiting [m/s].
   double pfl_speed_limit_mps() const { return v_pfl_; }
   /// True while in a protective stop (the worker unseen).
@@ -229,7 +227,6 @@ class SpeedSeparationMonitor {
   double scale_ = 0.0;  // nothing seen yet: the arm does not move
   double separation_ = INFINITY;
   double protective_ = 0.0;
-  double toward_ = 0.0;
   bool stopped_ = false;
   int64_t stop_steps_ = 0;
 };

@@ -90,6 +90,10 @@ struct ScaraWorld::Impl {
   std::array<btTransform, 2> human_target, human_last_target;
   std::array<double, 2> human_dv_max{0.0, 0.0}, human_dw_max{0.0, 0.0};  // per step
   double human_v_max = 0.0;  // [m/s]
+  // arm_box() of the arm's state after physics step `box_step` at revision `box_revision`:
+  // asked several times a control period, and q, q̇ change only with those two.
+  int64_t box_step = -1, box_revision = -1;
+  std::pair<Eigen::Vector3d, Eigen::Vector3d> box;
 
   // Drives each human body toward its target within its force cap: the target's own
   // velocity plus the speed from which the body can still stop on the target, each
@@ -363,9 +367,11 @@ void ScaraWorld::set_joint_torque(const Eigen::Vector3d& tau) {
 }
 
 std::pair<Eigen::Vector3d, Eigen::Vector3d> ScaraWorld::arm_box() const {
+  Impl& w = *impl_;
+  if (w.box_step == physics_steps_ && w.box_revision == revision_) return w.box;
   // The arm's box grown by how far it can move in a step plus a 2 cm margin.
   const auto pts = joint_points(arm_, q());
-  const btMultiBody& mb = *impl_->arm;
+  const btMultiBody& mb = *w.arm;
   const double reach = arm_.link_length.sum();
   double speed = 0.0;
   for (int i = 0; i < kNumJoints; ++i) speed += std::abs(mb.getJointVel(i));
@@ -378,7 +384,10 @@ std::pair<Eigen::Vector3d, Eigen::Vector3d> ScaraWorld::arm_box() const {
   }
   lo.array() -= grow;
   hi.array() += grow;
-  return {lo, hi};
+  w.box_step = physics_steps_;
+  w.box_revision = revision_;
+  w.box = {lo, hi};
+  return w.box;
 }
 
 namespace {

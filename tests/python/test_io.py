@@ -167,3 +167,78 @@ def test_clean_random_defects_are_all_found(seed):
     assert r.dropouts == len(spikes)
     assert len(tr) == n - len(nans) - len(reps) - len(spikes)
     assert np.all(np.isfinite(tr.wrist))
+
+
+def _reference_wrist_frames(path, person_id=0, min_confidence=0.3):
+    """What read_lcm_log must find before cleaning, by lcm-gen's own decoder one message
+    at a time (independent of the reader's array decoding)."""
+    import lcm
+    from hrc_cpp.msg import skeleton_t
+
+    utimes, xyz, errors, others = [], [], 0, 0
+    for ev in lcm.EventLog(str(path), "r"):
+        if ev.channel != "HRC_SKELETON":
+            continue
+        try:
+            m = skeleton_t.decode(ev.data)
+        except Exception:  # lcm-gen raises ValueError, struct.error, ...
+            errors += 1
+            continue
+        if m.person_id != person_id:
+            others += 1
+            continue
+        if m.num_joints <= io.RIGHT_WRIST:
+            utimes.append(None)
+            xyz.append(None)
+            continue
+        utimes.append(m.utime)
+        c = m.confidence[io.RIGHT_WRIST]
+        xyz.append(m.position[io.RIGHT_WRIST] if c >= min_confidence else [math.nan] * 3)
+    return utimes, xyz, errors, others
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_lcm_log_reader_matches_lcm_gen_decoding_of_mixed_frames(tmp_path, seed):
+    """Seeded sweep: skeletons of several sizes (some without a right wrist), other
+    persons, low confidences, foreign and cut payloads on the channel, other channels
+    between; the wrist frames read equal lcm-gen's decoding message by message."""
+    import lcm
+    from hrc_cpp.msg import feedback_t, skeleton_t
+
+    rng = np.random.default_rng(seed)
+    path = tmp_path / "mixed.lcmlog"
+    log = lcm.EventLog(str(path), "w", overwrite=True)
+    utime = 1_000_000
+    for _ in range(400):
+        utime += int(rng.integers(1, 40_000))
+        kind = rng.random()
+        if kind < 0.05:
+            fb = feedback_t()
+            fb.utime = utime
+            log.write_event(utime, "HRC_SKELETON", fb.encode())  # a foreign type
+            continue
+        if kind < 0.1:
+            log.write_event(utime, "HRC_FEEDBACK", b"\x00" * 9)  # another channel
+            continue
+        m = skeleton_t()
+        m.utime, m.frame = utime, utime // 1000
+        m.person_id = int(rng.random() < 0.1)
+        m.num_joints = int(rng.choice([18, 18, 18, 25, 3]))
+        m.position = rng.normal(0.0, 0.5, (m.num_joints, 3)).tolist()
+        m.confidence = rng.uniform(0.0, 1.0, m.num_joints).astype(np.float32).tolist()
+        data = m.encode()
+        if kind < 0.13:
+            data = data[: int(rng.integers(1, len(data)))]  # cut short
+        log.write_event(utime, "HRC_SKELETON", data)
+    log.close()
+    utimes, xyz, errors, others = _reference_wrist_frames(path)
+    tr = io.read_lcm_log(path, spike_m=1e9)
+    r = tr.report
+    assert r.decode_errors == errors
+    assert r.frames_read == errors + len(utimes)  # other persons are not frames of this one
+    seen = [(u, p) for u, p in zip(utimes, xyz, strict=True) if u is not None]
+    kept = [(u, p) for u, p in seen if np.all(np.isfinite(p))]
+    assert r.nan_rows == len(utimes) - len(kept)
+    np.testing.assert_array_equal(tr.utime, [u for u, _ in kept])
+    np.testing.assert_array_equal(tr.wrist, np.array([p for _, p in kept]).reshape(-1, 3))
+    assert others > 0 and errors > 0

@@ -23,7 +23,6 @@ from __future__ import annotations
 import csv
 import io as _io
 import math
-from array import array
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -591,54 +590,107 @@ def read_lcm_log(
         Times are the messages' ``utime`` in seconds.
     """
     # Lazy: the log reader and its lcm types would add ~25 ms to every `import hrc_cpp`.
-    from hrc_cpp.analysis import logs
     from hrc_cpp.recordings import lcmlog
 
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such LCM log file")
-    types = logs.message_types()
     report = ReadReport()
-    utimes = array("q")
-    xyz = array("d")
     with lcmlog.EventReader(path) as events:
-        for event in events:
-            if event.channel != channel:
-                continue
-            report.frames_read += 1
-            try:
-                msg = logs.decode(event.data, channel, types)
-            except InputError:
-                msg = None
-            if type(msg).__name__ != "skeleton_t":
-                report.decode_errors += 1
-                continue
-            if msg.person_id != person_id:
-                report.frames_read -= 1
-                continue
-            if msg.num_joints <= RIGHT_WRIST:
-                report.nan_rows += 1
-                continue
-            if utimes and msg.utime <= utimes[-1]:
-                raise InputError(
-                    f"{path}: utime {msg.utime} us on {channel} is not after the previous "
-                    f"frame's {utimes[-1]} us; the log is out of order"
-                )
-            utimes.append(msg.utime)
-            if msg.confidence[RIGHT_WRIST] < min_confidence:
-                xyz.extend((math.nan,) * 3)
-            else:
-                xyz.extend(msg.position[RIGHT_WRIST])
+        payloads = [e.data for e in events if e.channel == channel]
         if events.damage is not None:
             report.damage = str(events.damage)
+    report.frames_read = len(payloads)
     if report.frames_read == 0:
         why = f" before the {report.damage}" if report.damage else ""
         raise InputError(f"{path}: no messages on channel {channel!r}{why}; nothing to read")
-    if not utimes:
+    frames = _skeleton_fields(payloads, channel)
+    report.decode_errors = int(np.count_nonzero(~frames["ok"]))
+    mine = frames["ok"] & (frames["person_id"] == person_id)
+    report.frames_read -= int(np.count_nonzero(frames["ok"] & ~mine))
+    with_wrist = mine & (frames["num_joints"] > RIGHT_WRIST)
+    report.nan_rows += int(np.count_nonzero(mine & ~with_wrist))
+    utime = frames["utime"][with_wrist]
+    back = np.flatnonzero(np.diff(utime) <= 0)
+    if back.size:
+        i = int(back[0])
+        raise InputError(
+            f"{path}: utime {utime[i + 1]} us on {channel} is not after the previous "
+            f"frame's {utime[i]} us; the log is out of order"
+        )
+    if not utime.size:
         raise InputError(f"{path}: no usable wrist frames ({report.summary()})")
-    t = np.frombuffer(utimes, dtype=np.int64) * 1e-6
-    wrist = to_metres(np.frombuffer(xyz, dtype=np.float64).reshape(-1, 3), units, str(path))
+    xyz = frames["wrist"][with_wrist]
+    xyz[frames["confidence"][with_wrist] < min_confidence] = math.nan
+    t = utime * 1e-6
+    wrist = to_metres(xyz, units, str(path))
     return clean_wrist(t, wrist, report, source=str(path), **clean_kw)
+
+
+def _skeleton_fields(payloads: list[bytes], channel: str) -> dict[str, np.ndarray]:
+    """Per payload: whether it is a whole skeleton_t (``ok``), and its utime, person_id,
+    num_joints and right wrist (position, confidence). Payloads of lcm-gen's exact
+    encoding (fingerprint, then the fields big-endian: 32 bytes of head, 24 per joint
+    position, 4 per confidence) are read as one numpy array per size; anything else goes
+    through the strict per-message decoder, which names it a decode error or not."""
+    n = len(payloads)
+    out = {
+        "ok": np.zeros(n, dtype=bool),
+        "utime": np.zeros(n, dtype=np.int64),
+        "person_id": np.zeros(n, dtype=np.int64),
+        "num_joints": np.zeros(n, dtype=np.int64),
+        "wrist": np.full((n, 3), math.nan),
+        "confidence": np.zeros(n),
+    }
+    from hrc_cpp.analysis import logs
+    from hrc_cpp.msg import skeleton_t
+
+    fingerprint = skeleton_t._get_packed_fingerprint()
+    sizes = np.fromiter(map(len, payloads), dtype=np.int64, count=n)
+    slow = np.ones(n, dtype=bool)
+    for size in np.unique(sizes):
+        joints = (int(size) - 32) // 28
+        if joints < 0 or 32 + 28 * joints != size:
+            continue
+        rows = np.flatnonzero(sizes == size)
+        dtype = np.dtype(
+            [
+                ("fingerprint", "V8"),
+                ("utime", ">i8"),
+                ("frame", ">i8"),
+                ("person_id", ">i4"),
+                ("num_joints", ">i4"),
+                ("position", ">f8", (joints, 3)),
+                ("confidence", ">f4", (joints,)),
+            ]
+        )
+        rec = np.frombuffer(b"".join(payloads[i] for i in rows), dtype=dtype)
+        whole = (rec["fingerprint"] == np.void(fingerprint)) & (rec["num_joints"] == joints)
+        rows, rec = rows[whole], rec[whole]
+        slow[rows] = False
+        out["ok"][rows] = True
+        out["utime"][rows] = rec["utime"]
+        out["person_id"][rows] = rec["person_id"]
+        out["num_joints"][rows] = joints
+        if joints > RIGHT_WRIST:
+            out["wrist"][rows] = rec["position"][:, RIGHT_WRIST]
+            out["confidence"][rows] = rec["confidence"][:, RIGHT_WRIST]
+    types = logs.message_types()
+    for i in np.flatnonzero(slow):
+        try:
+            msg = logs.decode(payloads[i], channel, types)
+        except InputError:
+            continue
+        if type(msg).__name__ != "skeleton_t":
+            continue
+        out["ok"][i] = True
+        out["utime"][i] = msg.utime
+        out["person_id"][i] = msg.person_id
+        out["num_joints"][i] = msg.num_joints
+        if msg.num_joints > RIGHT_WRIST:
+            out["wrist"][i] = msg.position[RIGHT_WRIST]
+            out["confidence"][i] = msg.confidence[RIGHT_WRIST]
+    return out
 
 
 def read_any(path: str | Path, fps: float = 30.0, **kw) -> Trajectory:

@@ -16,8 +16,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from threadpoolctl import threadpool_limits
-
 from hrc_cpp import InputError, ModelError
 from hrc_cpp._core import runtime
 from hrc_cpp._repr import short_repr
@@ -203,32 +201,30 @@ def run_subject(
     (sdir / "learning.journal").unlink(missing_ok=True)  # a rerun starts untaught
     rows: list[TaskRow] = []
     model_dir: Path | None = None
-    # One BLAS thread: the fit gives the same bits in any process, and J subjects use J cores.
-    with threadpool_limits(1):
-        for phase, mode in PHASES:
-            if phase == "after" and rows[-1].journal_steps == 0:
-                # Nothing was taught, so there is no after-learning MDP (the runtime refuses
-                # an empty journal): the robot still has only the rule.
-                mode = "rule_based"
-            logs = []
-            for j in range(protocol.tasks_per_phase):
-                log = sdir / "operator" / f"task_{j:02d}.lcmlog" if phase == "operator" else None
-                if log is not None:
-                    log.parent.mkdir(parents=True, exist_ok=True)
-                    logs.append(log)
-                with hold():
-                    rows.append(run_task(protocol, subject, phase, j, sdir, model_dir, log, mode))
-                    if on_task is not None:
-                        on_task(rows[-1])
-            if phase == "operator":
-                model_dir = sdir / "model"
-                try:
-                    study._fit_from_logs(logs, model_dir, quiet=True)
-                except ModelError as e:
-                    return SubjectResult(subject.name, rows, f"cell model fit failed: {e}")
-                finally:
-                    if not protocol.keep_logs:
-                        for log in logs:
-                            log.unlink()
-                        (sdir / "operator").rmdir()
+    for phase, mode in PHASES:
+        if phase == "after" and rows[-1].journal_steps == 0:
+            # Nothing was taught, so there is no after-learning MDP (the runtime refuses
+            # an empty journal): the robot still has only the rule.
+            mode = "rule_based"
+        logs = []
+        for j in range(protocol.tasks_per_phase):
+            log = sdir / "operator" / f"task_{j:02d}.lcmlog" if phase == "operator" else None
+            if log is not None:
+                log.parent.mkdir(parents=True, exist_ok=True)
+                logs.append(log)
+            with hold():
+                rows.append(run_task(protocol, subject, phase, j, sdir, model_dir, log, mode))
+                if on_task is not None:
+                    on_task(rows[-1])
+        if phase == "operator":
+            model_dir = sdir / "model"
+            try:
+                study._fit_from_logs(logs, model_dir, quiet=True)
+            except ModelError as e:
+                return SubjectResult(subject.name, rows, f"cell model fit failed: {e}")
+            finally:
+                if not protocol.keep_logs:
+                    for log in logs:
+                        log.unlink()
+                    (sdir / "operator").rmdir()
     return SubjectResult(subject.name, rows)

@@ -200,10 +200,16 @@ def _fit_from_logs(log_paths: Sequence[Path], model_dir: Path, quiet: bool) -> A
     """Fit SKTs and thresholds from the demonstration logs' skeletons (§III.B-C)."""
     # Lazy: hrc_cpp.fitting.fit imports scikit-learn (seconds); `hrc` imports this module for every
     # command.
+    from threadpoolctl import threadpool_limits
+
     from hrc_cpp.fitting import fit
 
     trajs = [io.read_lcm_log(p) for p in log_paths]
-    model = fit.fit_cell_model(trajs, station_layout=STATIONS, fps=30.0, progress=not quiet)
+    # One BLAS and OpenMP thread, limited after scikit-learn is loaded (threadpoolctl limits
+    # only the pools loaded when it is called): the same bits in any process, and J
+    # subjects on J cores without each fit spinning up a pool per core (2.0 -> 0.7 s).
+    with threadpool_limits(1):
+        model = fit.fit_cell_model(trajs, station_layout=STATIONS, fps=30.0, progress=not quiet)
     model.save(model_dir)
     return model
 

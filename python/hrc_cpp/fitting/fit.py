@@ -612,6 +612,43 @@ def _strictly_ascending(values: Sequence[float]) -> list[float]:
     return out
 
 
+#: How far a fitted distribution may sum from 1 and still be one: hmmlearn's normalisation
+#: is off by a few ulps, a state never left by a whole 1 (the bundle's validator allows 1e-6).
+HMM_SUM_TOLERANCE = 1e-9
+
+
+def _hmm_defect(
+    startprob: np.ndarray, transmat: np.ndarray, means: np.ndarray, variances: np.ndarray
+) -> str | None:
+    """Why a fitted HMM is not a valid chain over all its states, or None if it is.
+
+    Parameters
+    ----------
+    startprob : ndarray (S,)
+    transmat : ndarray (S, S)
+    means, variances : ndarray (S,)
+        Per state, of the one feature.
+
+    Returns
+    -------
+    str or None
+    """
+    arrays = (startprob, transmat, means, variances)
+    if not all(np.all(np.isfinite(a)) for a in arrays) or np.any(variances <= 0.0):
+        return "a state with no data (its mean or variance is not a finite number)"
+    if np.any(startprob < 0.0) or abs(startprob.sum() - 1.0) > HMM_SUM_TOLERANCE:
+        return "a start distribution that does not sum to 1"
+    stuck = np.abs(transmat.sum(axis=1) - 1.0) > HMM_SUM_TOLERANCE
+    if np.any(transmat < 0.0) or stuck.any():
+        return f"{int(stuck.sum())} state(s) no sequence leaves (an all-zero transmat row)"
+    reached = startprob > 0.0
+    for _ in range(reached.size):
+        reached = reached | ((reached.astype(float) @ (transmat > 0.0)) > 0.0)
+    if not reached.all():
+        return f"{int((~reached).sum())} state(s) no sequence reaches"
+    return None
+
+
 class WorkTimeFitter(BaseEstimator):
     """Fit per-SKT work-time classes and HMMs of log work time (paper 000 §III.C).
 
@@ -621,6 +658,17 @@ class WorkTimeFitter(BaseEstimator):
     0 is under the threshold (human error: the task process does not advance); the
     remaining ``num_classes - 1`` classes split the normal work times at their quantiles.
 
+    Each SKT's work times, one sequence per demonstration, are fitted by a Gaussian HMM of
+    log work time (paper 000 §III.C; hmmlearn's ``GaussianHMM``). EM can end with a state
+    that no sequence leaves — one seen only at the last access of each demonstration, such
+    as the long second stay of an SKT visited short-then-long — whose transmat row hmmlearn
+    returns as all zeros, which is no Markov chain (the bundle's validator refuses it); or
+    with a state that no sequence reaches, which models none of the data. The data say
+    nothing about where such a state goes, so rather than smoothing every fit towards
+    transitions never seen, that SKT's HMM is refitted with one state fewer until every
+    state is left and reached (one state always is: transmat ``[[1]]``). An HMM that needs
+    no pruning is hmmlearn's fit unchanged.
+
     Parameters
     ----------
     num_classes : int, default 3
@@ -628,7 +676,7 @@ class WorkTimeFitter(BaseEstimator):
     error_fraction : float, default 0.5
         Threshold = error_fraction × median work time of the SKT.
     n_states : int, default 2
-        Hidden states of each SKT's Gaussian HMM.
+        Hidden states of each SKT's Gaussian HMM, at most (see ``n_states_``).
     min_accesses : int, default 6
         Fewest accesses of an SKT to fit its HMM (otherwise ``None``); never fewer than
         the HMM's free parameters + 1.
@@ -646,6 +694,9 @@ class WorkTimeFitter(BaseEstimator):
     hmms_ : list of dict or None
         Per SKT ``{"startprob", "transmat", "means", "vars"}`` of log work time [log s], or
         None.
+    n_states_ : ndarray (K,) of int
+        Per SKT, the states its HMM kept: ``n_states``, fewer when the data have fewer
+        distinct work times or a state had to be pruned (above), 0 without an HMM.
     durations_ : list of ndarray
         The work times seen per SKT [s].
     """
@@ -687,9 +738,6 @@ class WorkTimeFitter(BaseEstimator):
         -------
         self
         """
-        # Lazy: hmmlearn loads scikit-learn (seconds); `import hrc_cpp` stays fast.
-        from hmmlearn.hmm import GaussianHMM
-
         work_logs = _as_work_logs(X, self)
         self.n_features_in_ = 2
         if num_skts is None:
@@ -729,6 +777,7 @@ class WorkTimeFitter(BaseEstimator):
         self.durations_ = [np.array([d for s in seqs for d in s]) for seqs in per_skt]
         self.edges_: list[list[float]] = []
         self.hmms_: list[dict[str, Any] | None] = []
+        self.n_states_ = np.zeros(num_skts, dtype=int)
         levels = np.arange(1, self.num_classes - 1) / (self.num_classes - 1)
         for k in range(num_skts):
             d = self.durations_[k] if self.durations_[k].size else pooled
@@ -744,9 +793,22 @@ class WorkTimeFitter(BaseEstimator):
             if self.durations_[k].size < max(self.min_accesses, n_free + 1):
                 self.hmms_.append(None)
                 continue
-            seqs = per_skt[k]
-            x = np.log(np.concatenate([np.asarray(s) for s in seqs]))[:, None]
-            n_states = min(self.n_states, int(np.unique(x).size))
+            hmm, kept = self._fit_hmm(per_skt[k], k)
+            self.hmms_.append(hmm)
+            self.n_states_[k] = kept
+        self.thresholds_ = np.array([e[0] for e in self.edges_])
+        return self
+
+    def _fit_hmm(self, seqs: list[list[float]], skt: int) -> tuple[dict[str, Any] | None, int]:
+        """The HMM of log work time of one SKT's sequences (paper 000 §III.C), pruned to
+        the most states, at most ``n_states``, that make a valid chain; and its states
+        (0: none)."""
+        # Lazy: hmmlearn loads scikit-learn (seconds); `import hrc_cpp` stays fast.
+        from hmmlearn.hmm import GaussianHMM
+
+        x = np.log(np.concatenate([np.asarray(s) for s in seqs]))[:, None]
+        lengths = [len(s) for s in seqs]
+        for n_states in range(min(self.n_states, int(np.unique(x).size)), 0, -1):
             hmm = GaussianHMM(
                 n_components=n_states,
                 covariance_type="diag",
@@ -754,18 +816,32 @@ class WorkTimeFitter(BaseEstimator):
                 min_covar=1e-3,
                 random_state=self.random_state,
             )
-            hmm.fit(x, lengths=[len(s) for s in seqs])
-            order = np.argsort(hmm.means_[:, 0])
-            self.hmms_.append(
-                {
-                    "startprob": [float(v) for v in hmm.startprob_[order]],
-                    "transmat": [[float(v) for v in row[order]] for row in hmm.transmat_[order]],
+            # A state that is given no data gets 0 / 0 for its mean in hmmlearn's M-step:
+            # judged by _hmm_defect below, not a warning.
+            with np.errstate(divide="ignore", invalid="ignore"):
+                hmm.fit(x, lengths=lengths)
+            start, trans = hmm.startprob_, hmm.transmat_
+            if n_states == 1:
+                # Without a transition (one access per demonstration) hmmlearn's 1 x 1
+                # transmat stays [[0]]; one state's only chain is [[1]].
+                start, trans = np.ones(1), np.ones((1, 1))
+            # hmmlearn 0.3.3 leaves a row of a state no sequence leaves at zero: utils.normalize
+            # divides a zero sum by 1, and BaseHMM._do_mstep keeps a zero entry zero in every
+            # later iteration (BaseHMM.fit only logs "Some rows of transmat_ have zero sum").
+            why = _hmm_defect(start, trans, hmm.means_[:, 0], hmm.covars_[:, 0, 0])
+            if why is None:
+                order = np.argsort(hmm.means_[:, 0])
+                return {
+                    "startprob": [float(v) for v in start[order]],
+                    "transmat": [[float(v) for v in row[order]] for row in trans[order]],
                     "means": [float(v) for v in hmm.means_[order, 0]],
                     "vars": [float(v) for v in hmm.covars_[order, 0, 0]],
-                }
-            )
-        self.thresholds_ = np.array([e[0] for e in self.edges_])
-        return self
+                }, n_states
+            logger.debug(
+                "SKT %d: the %d-state work-time HMM has %s; refitting with %d",
+                skt, n_states, why, n_states - 1,
+            )  # fmt: skip
+        return None, 0
 
 
 def _as_work_logs(X, estimator=None) -> list[list[tuple[int, float]]]:

@@ -183,14 +183,14 @@ def test_a_subject_without_a_cell_model_is_excluded_and_named(tmp_path, monkeypa
     from hrc_cpp import ModelError
     from hrc_cpp.runs import study
 
-    real_fit = study._fit_from_logs
+    real_fit = study.fit_from_logs
 
     def fit(logs, model_dir, quiet):
         if model_dir.parent.name == "S02":  # as fit_cell_model did for an HMM without exits
             raise ModelError("work_time.hmm[2].transmat rows must be probabilities summing to 1")
         return real_fit(logs, model_dir, quiet)
 
-    monkeypatch.setattr(study, "_fit_from_logs", fit)
+    monkeypatch.setattr(study, "fit_from_logs", fit)
     protocol = Protocol(seed=SEED, tasks_per_phase=1, duration_s=20.0)
     result = run_study(3, tmp_path, protocol, progress=False)
     assert list(result.excluded) == ["S02"] and "transmat" in result.excluded["S02"]

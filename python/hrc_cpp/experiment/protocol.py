@@ -12,12 +12,12 @@ from __future__ import annotations
 
 import contextlib
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 from hrc_cpp import InputError, ModelError
-from hrc_cpp._core import runtime
 from hrc_cpp._repr import short_repr
 from hrc_cpp.experiment.population import Subject
 from hrc_cpp.runs import config, study
@@ -94,7 +94,7 @@ class Protocol:
     def task_seed(self, subject: Subject, task_index: int) -> int:
         """The seed of one task: the same derivation as ``hrc run``
         (config.RunConfig.task_seed), the subject's index as the profile index."""
-        return config.RunConfig(profiles=(), seed=self.seed).task_seed(subject.index, task_index)
+        return config.task_seed(self.seed, subject.index, task_index)
 
 
 #: The TaskRow fields that come from a task's summary, by the C++ summary JSON's names.
@@ -149,19 +149,20 @@ def run_task(
     the learning modes' settings); ``mode`` overrides the phase's."""
     phase_index = [p for p, _ in PHASES].index(phase)
     task_index = phase_index * protocol.tasks_per_phase + task
-    rc = runtime.RunConfig()
-    rc.profile = subject.profile_kv(demo_tasks=protocol.tasks_per_phase)
-    rc.seed = protocol.task_seed(subject, task_index)
-    rc.task_index = task_index
-    rc.mode = mode or dict(PHASES)[phase]
-    rc.learning_path = str(subject_dir / "learning.journal")
-    rc.reteach = protocol.reteach
-    rc.ask_margin = protocol.ask_margin
-    rc.lcm_url = protocol.lcm_url
-    rc.duration_s = protocol.duration_s
-    rc.model_dir = str(model_dir) if model_dir is not None else ""
-    rc.log_path = str(log_path) if log_path is not None else ""
-    summary = study.summary_fields(runtime.EmbeddedRun(rc).run())
+    rc = study.task_config(
+        profile=subject.profile_kv(demo_tasks=protocol.tasks_per_phase),
+        seed=protocol.task_seed(subject, task_index),
+        task_index=task_index,
+        mode=mode or dict(PHASES)[phase],
+        duration_s=protocol.duration_s,
+        lcm_url=protocol.lcm_url,
+        model_dir=model_dir,
+        log_path=log_path,
+        learning_path=subject_dir / "learning.journal",
+        reteach=protocol.reteach,
+        ask_margin=protocol.ask_margin,
+    )
+    summary = study.run_task_config(rc)
     return TaskRow(
         subject=subject.name,
         phase=phase,
@@ -181,6 +182,7 @@ class SubjectResult:
     name: str
     rows: list[TaskRow]
     excluded: str = ""  # non-empty: no cell model could be fitted from its demonstrations
+    fit_s: float = 0.0  # wall time of the fit from the operator logs, reading them included [s]
 
 
 def run_subject(
@@ -201,6 +203,7 @@ def run_subject(
     (sdir / "learning.journal").unlink(missing_ok=True)  # a rerun starts untaught
     rows: list[TaskRow] = []
     model_dir: Path | None = None
+    fit_s = 0.0
     for phase, mode in PHASES:
         if phase == "after" and rows[-1].journal_steps == 0:
             # Nothing was taught, so there is no after-learning MDP (the runtime refuses
@@ -218,8 +221,9 @@ def run_subject(
                     on_task(rows[-1])
         if phase == "operator":
             model_dir = sdir / "model"
+            t0 = time.perf_counter()
             try:
-                study._fit_from_logs(logs, model_dir, quiet=True)
+                study.fit_from_logs(logs, model_dir, quiet=True)
             except ModelError as e:
                 return SubjectResult(subject.name, rows, f"cell model fit failed: {e}")
             finally:
@@ -227,4 +231,5 @@ def run_subject(
                     for log in logs:
                         log.unlink()
                     (sdir / "operator").rmdir()
-    return SubjectResult(subject.name, rows)
+            fit_s = time.perf_counter() - t0
+    return SubjectResult(subject.name, rows, fit_s=fit_s)

@@ -118,6 +118,13 @@ class ProfileSpec:
         return kv
 
 
+def task_seed(seed: int, profile_index: int, task_index: int) -> int:
+    """The seed of one task of one worker (a profile of ``hrc run``, a subject of the
+    study): distinct for every (worker, task), fixed by the run's ``seed``. (The worker's
+    parameters are the person; the seed only picks the random draws of that task.)"""
+    return (seed * 1_000_003 + profile_index * 10_007 + task_index) % (2**63)
+
+
 @dataclass(frozen=True)
 class RunConfig:
     """What ``hrc run`` does; see the module docstring for the TOML form.
@@ -171,10 +178,8 @@ class RunConfig:
     runtime: dict[str, Any] = field(default_factory=dict)
 
     def task_seed(self, profile_index: int, task_index: int) -> int:
-        """The seed of one task of one profile's worker: distinct for every (profile, task),
-        fixed by ``seed``. (The profile's parameters are the person; the seed only picks
-        the random draws of that task.)"""
-        return (self.seed * 1_000_003 + profile_index * 10_007 + task_index) % (2**63)
+        """The seed of one task of one profile's worker (:func:`task_seed`)."""
+        return task_seed(self.seed, profile_index, task_index)
 
     def journal(self, profile: str, out_dir: Path | None = None) -> Path:
         """The teaching journal of one profile's worker."""

@@ -128,6 +128,55 @@ def summary_fields(summary: Any) -> dict[str, Any]:
     return value(json.loads(summary.to_json()))
 
 
+def task_config(
+    *,
+    profile: dict[str, str],
+    seed: int,
+    task_index: int,
+    mode: str,
+    duration_s: float,
+    lcm_url: str = "memq://",
+    model_dir: Path | None = None,
+    log_path: Path | None = None,
+    learning_path: Path | None = None,
+    reteach: bool = False,
+    ask_margin: float = 0.0,
+    runtime_fields: dict[str, Any] | None = None,
+) -> runtime.RunConfig:
+    """The C++ RunConfig of one task: the one place ``hrc run`` and ``hrc study`` fill
+    it. ``profile`` is the worker (``sim.parse_profile``'s table), ``seed`` the task's own
+    (:func:`config.task_seed`), ``task_index`` the sim's (indices from the profile's
+    ``demo_tasks`` on are after the demonstrations, §VI.B); ``learning_path`` is used in
+    the learning modes only; ``runtime_fields`` are further RunConfig fields by name (the
+    TOML's passthrough keys)."""
+    rc = runtime.RunConfig()
+    for k, v in (runtime_fields or {}).items():
+        setattr(rc, k, v)
+    rc.profile = profile
+    rc.seed = seed
+    rc.task_index = task_index
+    rc.mode = mode
+    rc.lcm_url = lcm_url
+    rc.duration_s = duration_s
+    rc.model_dir = str(model_dir) if model_dir is not None else ""
+    rc.log_path = str(log_path) if log_path is not None else ""
+    if mode in _selection.LEARNING_MODES and learning_path is not None:
+        rc.learning_path = str(learning_path)
+        rc.reteach = reteach
+        rc.ask_margin = ask_margin
+    return rc
+
+
+def run_task_config(rc: runtime.RunConfig) -> dict[str, Any]:
+    """Runs one task (EmbeddedRun: every component on the run's LCM URL, simulated clock)
+    and returns its summary's fields (:func:`summary_fields`)."""
+    if rc.learning_path:
+        Path(rc.learning_path).parent.mkdir(parents=True, exist_ok=True)
+    if rc.log_path:
+        Path(rc.log_path).parent.mkdir(parents=True, exist_ok=True)
+    return summary_fields(runtime.EmbeddedRun(rc).run())
+
+
 def task_run_config(
     cfg: Any,
     spec: Any,
@@ -137,29 +186,27 @@ def task_run_config(
     model_dir: Path | None,
     log_path: Path,
     sim_task_index: int | None = None,
-) -> Any:
-    """The C++ RunConfig of one task (config.STUDY_RUN_FIELDS says where each field comes
-    from; the others are the TOML's own keys, ``cfg.runtime``)."""
+) -> runtime.RunConfig:
+    """The C++ RunConfig of one task of ``hrc run`` (config.STUDY_RUN_FIELDS says where
+    each field comes from; the others are the TOML's own keys, ``cfg.runtime``)."""
     kv = spec.as_kv()
     # The sim treats task indices >= demo_tasks as after the demonstrations (§VI.B).
     kv.setdefault("demo_tasks", str(cfg.demonstration_tasks))
     sim_index = task_index if sim_task_index is None else sim_task_index
-    rc = runtime.RunConfig()
-    for k, v in getattr(cfg, "runtime", {}).items():  # set by their TOML keys
-        setattr(rc, k, v)
-    rc.profile = kv
-    rc.seed = cfg.task_seed(profile_index, sim_index)
-    rc.task_index = sim_index
-    rc.mode = mode
-    rc.lcm_url = cfg.lcm_url
-    rc.duration_s = cfg.task_time_limit_s
-    rc.model_dir = str(model_dir) if model_dir is not None else ""
-    rc.log_path = str(log_path)
-    if mode in _selection.LEARNING_MODES:
-        rc.learning_path = str(cfg.journal(spec.name, log_path.parents[2]))
-        rc.reteach = cfg.reteach
-        rc.ask_margin = cfg.ask_margin
-    return rc
+    return task_config(
+        profile=kv,
+        seed=cfg.task_seed(profile_index, sim_index),
+        task_index=sim_index,
+        mode=mode,
+        duration_s=cfg.task_time_limit_s,
+        lcm_url=cfg.lcm_url,
+        model_dir=model_dir,
+        log_path=log_path,
+        learning_path=cfg.journal(spec.name, log_path.parents[2]),
+        reteach=cfg.reteach,
+        ask_margin=cfg.ask_margin,
+        runtime_fields=getattr(cfg, "runtime", {}),
+    )
 
 
 def run_task(
@@ -176,14 +223,11 @@ def run_task(
     """One task on the C++ runtime (EmbeddedRun: every component on the run's LCM URL,
     simulated clock) writing its LCM log. ``task_index`` counts within the phase;
     ``sim_task_index`` (default ``task_index``) is the sim's, which seeds the task."""
-    log_path.parent.mkdir(parents=True, exist_ok=True)
     rc = task_run_config(
         cfg, spec, profile_index, task_index, mode, model_dir, log_path, sim_task_index
     )
     sim_index = rc.task_index
-    if rc.learning_path:
-        Path(rc.learning_path).parent.mkdir(parents=True, exist_ok=True)
-    summary = summary_fields(runtime.EmbeddedRun(rc).run())
+    summary = run_task_config(rc)
     return TaskResult(
         profile=spec.name,
         phase=phase,
@@ -196,7 +240,7 @@ def run_task(
     )
 
 
-def _fit_from_logs(log_paths: Sequence[Path], model_dir: Path, quiet: bool) -> Any:
+def fit_from_logs(log_paths: Sequence[Path], model_dir: Path, quiet: bool) -> Any:
     """Fit SKTs and thresholds from the demonstration logs' skeletons (§III.B-C)."""
     # Lazy: hrc_cpp.fitting.fit imports scikit-learn (seconds); `hrc` imports this module for every
     # command.
@@ -329,7 +373,7 @@ def run(
                 on_task(t)
 
         stack = contextlib.ExitStack()
-        hold = stack.enter_context(_stop_signals())
+        hold = stack.enter_context(stop_signals())
         try:
             for pi, spec in enumerate(cfg.profiles):
                 pdir = out / spec.name
@@ -361,7 +405,7 @@ def run(
                     finished(t)
                 if cfg.model_dir is None and demo_logs:
                     res.model_dir = pdir / "model"
-                    model = _fit_from_logs(demo_logs, res.model_dir, quiet)
+                    model = fit_from_logs(demo_logs, res.model_dir, quiet)
                     if pictures:
                         _add_trajectory_picture(model, demo_logs, res.model_dir)
                     say(
@@ -452,7 +496,7 @@ def format_results(results: Sequence[ProfileResult], out_dir: str | os.PathLike)
 
 
 @contextlib.contextmanager
-def _stop_signals() -> Iterator[Callable[[], contextlib.AbstractContextManager[None]]]:
+def stop_signals() -> Iterator[Callable[[], contextlib.AbstractContextManager[None]]]:
     """SIGINT and SIGTERM end the run as KeyboardInterrupt (in the main thread). Yields
     ``hold``: within ``with hold():`` (a task on the C++ runtime, which cannot be stopped
     midway) a signal is kept and raised as the block ends, so the finished task is

@@ -139,3 +139,33 @@ def test_paired_test_random_sweep_matches_permutation_test():
         ]
         tail = sum(min(s, ranks.sum() - s) <= obs for s in sums) / 2**8
         assert t.p_value == pytest.approx(min(1.0, tail), abs=1e-12)
+
+
+def test_rank_biserial_and_the_smallest_attainable_p_by_hand():
+    """Differences +1, +2, +3, -4 (ranks 1, 2, 3, 4): r = (1 + 2 + 3 - 4) / 10 = 0.2; four
+    non-zero pairs allow at best p = 2 / 2^4 = 0.125 (all of one sign)."""
+    t = stats.paired_test([0, 0, 0, 4, 5], [1, 2, 3, 0, 5])
+    assert t.effect_size == pytest.approx(0.2, abs=1e-12)
+    assert t.min_p == pytest.approx(0.125, abs=1e-12)
+    up = stats.paired_test([0.0] * 4, [0.25, 0.5, 0.75, 1.0])
+    assert up.effect_size == 1.0 and up.p_value == pytest.approx(up.min_p, abs=1e-12)
+    down = stats.paired_test([0.25, 0.5, 0.75, 1.0], [0.0] * 4)
+    assert down.effect_size == -1.0
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_rank_biserial_equals_its_definition_from_scipys_rank_sums(seed):
+    """Seeded sweep with ties: r = (T+ - T-) / (T+ + T-), with T+ the statistic scipy's
+    one-sided signed-rank test reports and T+ + T- = m (m + 1) / 2 for m non-zero pairs."""
+    from scipy import stats as sps
+
+    rng = np.random.default_rng(seed)
+    b = rng.integers(0, 9, 30) / 8
+    a = np.clip(b + rng.integers(-3, 5, 30) / 8, 0, 1)
+    t = stats.paired_test(b, a)
+    m = int(np.count_nonzero(a != b))
+    total = m * (m + 1) / 2
+    t_plus = sps.wilcoxon(a, b, zero_method="wilcox", alternative="greater").statistic
+    assert t.statistic == pytest.approx(min(t_plus, total - t_plus))
+    assert t.effect_size == pytest.approx((2 * t_plus - total) / total, abs=1e-12)
+    assert t.min_p == pytest.approx(2.0 * 0.5**m, rel=1e-12)

@@ -80,7 +80,8 @@ def cmd_study(args: argparse.Namespace) -> int:
     for t in result.tests:
         print(
             f"{t['group']:<5} {t['metric']:<17} n={t['n']:<4} before {t['before_mean']:.3f} "
-            f"after {t['after_mean']:.3f} p={t['p_value']:.3g} {report.stars(t['p_value'])}"
+            f"after {t['after_mean']:.3f} p={t['p_value']:.3g} {report.stars(t['p_value'])} "
+            f"r={t['effect_size']:+.2f}{report.reach(t)}"
         )
     logger.info(
         "hrc study: %d tasks in %.1f s; report -> %s, %s", len(result.rows), result.wall_s, page, md

@@ -70,6 +70,15 @@ def stars(p: float) -> str:
     return "***" if p < 0.001 else "**" if p < 0.01 else "*" if p < 0.05 else "n.s."
 
 
+def reach(t: dict) -> str:
+    """A note when the test could not have reached p < 0.05 with its pairs: its "n.s."
+    then says nothing about the effect."""
+    min_p = t.get("min_p", math.nan)
+    if not (min_p == min_p) or min_p < 0.05:
+        return ""
+    return f"; {t['n']} pairs cannot reach p < {min_p:.3g}"
+
+
 def _members(result: StudyResult, group: str) -> list[str]:
     return [s.name for s in result.included if group == "all" or result.groups[s.name] == group]
 
@@ -169,7 +178,8 @@ def _sections(result: StudyResult, figs: dict[str, str]) -> list[tuple[str, Any]
             f"reteach {'on' if p.reteach else 'off'}, ask margin {p.ask_margin:g}. "
             f"{len(result.rows)} tasks in {result.wall_s:.0f} s wall time; the tasks' runs took "
             f"{sum(r.cpu_s for r in result.rows):.0f} s CPU time, "
-            f"{sum(r.cpu_s for r in result.rows) / len(result.rows):.2f} s per task.",
+            f"{sum(r.cpu_s for r in result.rows) / len(result.rows):.2f} s per task; the "
+            f"fits {result.fit_s:.0f} s (reading the operator logs included).",
         )
     )
     blocks.append(("h2", "Subjects and groups"))
@@ -259,7 +269,8 @@ def _sections(result: StudyResult, figs: dict[str, str]) -> list[tuple[str, Any]
                 f"{METRIC_NAMES[m]}: before {_num(t['before_mean'], '.3f')}, after "
                 f"{_num(t['after_mean'], '.3f')}, Wilcoxon signed-rank over {t['n']} task pairs "
                 f"W = {_num(t['statistic'], '.1f')}, p = {_num(t['p_value'], '.3g')} "
-                f"({stars(t['p_value'])}); paper: {PAPER_FINDINGS[(group, m)]}."
+                f"({stars(t['p_value'])}{reach(t)}), rank-biserial r = "
+                f"{_num(t['effect_size'], '+.2f')}; paper: {PAPER_FINDINGS[(group, m)]}."
             )
         blocks.append(("ul", lines))
     blocks.append(("h2", "Paired tests (tests.csv)"))
@@ -267,7 +278,19 @@ def _sections(result: StudyResult, figs: dict[str, str]) -> list[tuple[str, Any]
         (
             "table",
             (
-                ["group", "metric", "pairs", "before", "after", "W", "p", "", "paper"],
+                [
+                    "group",
+                    "metric",
+                    "pairs",
+                    "before",
+                    "after",
+                    "W",
+                    "p",
+                    "",
+                    "r",
+                    "min p",
+                    "paper",
+                ],
                 [
                     [
                         t["group"],
@@ -278,6 +301,8 @@ def _sections(result: StudyResult, figs: dict[str, str]) -> list[tuple[str, Any]
                         _num(t["statistic"], ".1f"),
                         _num(t["p_value"], ".3g"),
                         stars(t["p_value"]),
+                        _num(t["effect_size"], "+.2f"),
+                        _num(t["min_p"], ".3g"),
                         PAPER_FINDINGS[(t["group"], t["metric"])],
                     ]
                     for t in result.tests

@@ -16,6 +16,7 @@ import queue
 import signal
 import threading
 import time
+import uuid
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -61,6 +62,7 @@ class StudyResult:
     wall_s: float
     protocol: Protocol
     excluded: dict[str, str]  # subject -> why it is out of the analysis
+    fit_s: float = 0.0  # the subjects' fits, reading the operator logs included, summed [s]
 
     @property
     def included(self) -> list[population.Subject]:
@@ -140,25 +142,84 @@ def _run_local(
     return results
 
 
+#: Reruns of a subject whose job raised on a Dask worker (an error of a shared file system,
+#: say) before the study fails. A subject whose worker died is rerun by the scheduler
+#: instead, on another worker, up to its ``distributed.scheduler.allowed-failures`` (3).
+DASK_RETRIES = 2
+
+
 def _run_dask(
     protocol: Protocol,
     subjects: Sequence[population.Subject],
     out_dir: Path,
     scheduler: str,
-    bar: tqdm,
+    finished: Callable[[TaskRow], None],
 ) -> list[SubjectResult]:
+    """Run each subject as one task on the Dask cluster at ``scheduler``.
+
+    Parameters
+    ----------
+    protocol : Protocol
+        The study's protocol.
+    subjects : sequence of population.Subject
+        The subjects, in study order.
+    out_dir : Path
+        ``OUT``; each worker writes ``OUT/subjects/NAME/`` at this path (made absolute).
+    scheduler : str
+        The scheduler's address, e.g. ``tcp://127.0.0.1:8786``.
+    finished : callable
+        Called with each task row of a subject as the subject finishes.
+
+    Returns
+    -------
+    list of SubjectResult
+        In the order of ``subjects``, however the cluster ran them.
+
+    Raises
+    ------
+    hrc_cpp.HrcError
+        The scheduler cannot be reached, or a subject failed after its retries (the
+        message names the subject and gives the last error).
+    """
     # Lazy: Dask is the optional `cluster` extra, and takes a second to load.
     from dask.distributed import Client, as_completed
 
-    per_subject = protocol.tasks_per_phase * len(PHASES)
-    with Client(scheduler) as client:
-        futures = [
-            client.submit(_subject_job, protocol, s, str(out_dir), key=f"hrc-study-{s.name}")
+    # A worker resolves a relative path against its own working folder, elsewhere.
+    where = str(out_dir.resolve())
+    # Keys unique to this study: the scheduler hands a key it already holds to whoever
+    # asks, so two studies on one cluster must not share "S01".
+    run = uuid.uuid4().hex[:8]
+    try:
+        client = Client(scheduler)
+    except (OSError, ValueError) as e:
+        raise HrcError(f"--scheduler {scheduler}: cannot reach the Dask scheduler: {e}") from e
+    with client:
+        futures = {
+            client.submit(
+                _subject_job,
+                protocol,
+                s,
+                where,
+                key=f"hrc-study-{s.name}-{run}",
+                retries=DASK_RETRIES,
+            ): s.name
             for s in subjects
-        ]
-        for _ in as_completed(futures):
-            bar.update(per_subject)
-        return client.gather(futures)
+        }
+        results: dict[str, SubjectResult] = {}
+        for future in as_completed(futures):
+            name = futures[future]
+            try:
+                # Fetched as each ends, so a worker lost later holds no finished subject.
+                results[name] = future.result()
+            except Exception as e:
+                raise HrcError(
+                    f"subject {name} failed on the Dask cluster {scheduler} "
+                    f"(retries exhausted): {type(e).__name__}: {e}"
+                ) from e
+            future.release()
+            for row in results[name].rows:
+                finished(row)
+    return [results[s.name] for s in subjects]
 
 
 def run_study(
@@ -178,9 +239,10 @@ def run_study(
     is byte-identical however they were spread.
 
     Ctrl-C (or SIGTERM) stops the study after the running task (with ``jobs`` > 1, the
-    workers' running tasks are abandoned): ``OUT/tasks.csv`` then holds the tasks finished
-    so far (group empty), ``OUT/PARTIAL`` marks the study partial, and the outputs of a
-    whole study (tests, subjects, report) are not written; KeyboardInterrupt is raised.
+    workers' running tasks are abandoned; with ``scheduler``, the subjects still on the
+    cluster): ``OUT/tasks.csv`` then holds the tasks finished so far (group empty),
+    ``OUT/PARTIAL`` marks the study partial, and the outputs of a whole study (tests,
+    subjects, report) are not written; KeyboardInterrupt is raised.
     """
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise InputError(f"--jobs must be an integer >= 1, got {jobs!r}")
@@ -201,10 +263,10 @@ def run_study(
         done.append(row)
         bar.update(1)
 
-    with bar, study._stop_signals() as hold:
+    with bar, study.stop_signals() as hold:
         try:
             if scheduler:
-                per_subject = _run_dask(protocol, subjects, out, scheduler, bar)
+                per_subject = _run_dask(protocol, subjects, out, scheduler, finished)
             else:
                 per_subject = _run_local(protocol, subjects, out, jobs, finished, hold)
         except KeyboardInterrupt as e:
@@ -236,6 +298,7 @@ def run_study(
         wall_s=time.perf_counter() - t0,
         protocol=protocol,
         excluded=excluded,
+        fit_s=sum(r.fit_s for r in per_subject),
     )
 
 
@@ -276,7 +339,10 @@ def assign_groups(
 
 GROUPS = ("all", "high", "low")
 METRICS = ("achievement_rate", "access_accuracy")
-TEST_COLUMNS = ("group", "metric", "n", "before_mean", "after_mean", "test", "statistic", "p_value")
+TEST_COLUMNS = (
+    *("group", "metric", "n", "before_mean", "after_mean", "test", "statistic", "p_value"),
+    *("effect_size", "min_p"),
+)
 
 
 def run_tests(rows: Sequence[TaskRow]) -> list[dict[str, Any]]:

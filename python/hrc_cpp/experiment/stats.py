@@ -13,6 +13,11 @@
   treatment, scipy's default). scipy then takes the exact null distribution without ties or
   zeros (n <= 50), the exact sign-flip distribution of the tied ranks for n <= 13, else the
   normal approximation with the tie correction (no continuity correction).
+- Effect size: the matched-pairs rank-biserial correlation r = (T+ − T−) / (T+ + T−) over
+  the ranks of the non-zero |differences| (Kerby 2014, the simple difference formula; +1:
+  every pair rose, −1: every pair fell), beside the smallest p the exact test could give
+  with that many non-zero pairs m, 2 / 2^m: 4 pairs cannot reach p < 0.125, so "n.s." there
+  says nothing about the effect.
 - Tables: mean and sample standard deviation (ddof = 1) per subject of the counts summed
   over the training tasks.
 """
@@ -64,6 +69,8 @@ class PairedTest:
     test: str
     statistic: float
     p_value: float
+    effect_size: float = math.nan  # matched-pairs rank-biserial r in [-1, 1]: after vs before
+    min_p: float = math.nan  # the smallest p the exact test allows with these non-zero pairs
 
 
 def paired_test(before: Sequence[float], after: Sequence[float]) -> PairedTest:
@@ -84,13 +91,23 @@ def paired_test(before: Sequence[float], after: Sequence[float]) -> PairedTest:
     if n == 0:
         return PairedTest(0, math.nan, math.nan, TEST_NAME, math.nan, math.nan)
     if not np.any(a != b):
-        return PairedTest(n, float(b.mean()), float(a.mean()), TEST_NAME, 0.0, 1.0)
+        return PairedTest(n, float(b.mean()), float(a.mean()), TEST_NAME, 0.0, 1.0, 0.0, 1.0)
     # Lazy: SciPy takes seconds to load; `hrc` imports this module for every command.
     from scipy import stats
 
     r = stats.wilcoxon(a, b, zero_method="wilcox", alternative="two-sided")
+    d = (a - b)[a != b]
+    ranks = stats.rankdata(np.abs(d))
+    effect = float((ranks[d > 0].sum() - ranks[d < 0].sum()) / ranks.sum())
     return PairedTest(
-        n, float(b.mean()), float(a.mean()), TEST_NAME, float(r.statistic), float(r.pvalue)
+        n,
+        float(b.mean()),
+        float(a.mean()),
+        TEST_NAME,
+        float(r.statistic),
+        float(r.pvalue),
+        effect,
+        min(1.0, 2.0 * 0.5 ** int(d.size)),
     )
 
 

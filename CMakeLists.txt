@@ -29,8 +29,17 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 pkg_check_modules(BULLET REQUIRED IMPORTED_TARGET bullet-float64)
 pkg_check_modules(LCM REQUIRED IMPORTED_TARGET lcm)
 find_program(LCM_GEN lcm-gen REQUIRED)
-find_package(Java 11 COMPONENTS Development REQUIRED)
-find_file(LCM_JAR lcm.jar PATHS /usr/share/java /usr/local/share/java REQUIRED)
+# Java only for hrc_types.jar, which lets lcm-spy decode our channels (hrc spy); the cell,
+# the study and the Python package build without it.
+find_package(Java 11 COMPONENTS Development)
+find_file(LCM_JAR lcm.jar PATHS /usr/share/java /usr/local/share/java)
+if(Java_JAVAC_EXECUTABLE AND LCM_JAR)
+  set(HRC_JAVA_TYPES ON)
+else()
+  set(HRC_JAVA_TYPES OFF)
+  message(STATUS "hrc: no JDK or lcm.jar (Debian default-jdk-headless, liblcm-java): "
+                 "hrc_types.jar for lcm-spy is not built")
+endif()
 
 add_library(hrc_options INTERFACE)
 target_compile_options(hrc_options INTERFACE -Wall -Wextra -Wpedantic

@@ -21,18 +21,23 @@ add_custom_command(
   DEPENDS ${_lcm_files}
   COMMENT "lcm-gen: C++, Python and Java message types")
 
-set(_java_sources ${_outputs})
-list(FILTER _java_sources INCLUDE REGEX "\\.java$")
-add_custom_command(
-  OUTPUT ${_gen}/hrc_types.jar
-  COMMAND ${CMAKE_COMMAND} -E make_directory ${_gen}/classes
-  COMMAND ${Java_JAVAC_EXECUTABLE} -nowarn -source 8 -target 8 -cp ${LCM_JAR}
-          -d ${_gen}/classes ${_java_sources}
-  COMMAND ${Java_JAR_EXECUTABLE} cf ${_gen}/hrc_types.jar -C ${_gen}/classes .
-  DEPENDS ${_outputs}
-  COMMENT "javac + jar: hrc_types.jar for lcm-spy")
-
-add_custom_target(hrc_lcmtypes_gen ALL DEPENDS ${_outputs} ${_gen}/hrc_types.jar)
+if(HRC_JAVA_TYPES)
+  set(_java_sources ${_outputs})
+  list(FILTER _java_sources INCLUDE REGEX "\\.java$")
+  add_custom_command(
+    OUTPUT ${_gen}/hrc_types.jar
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${_gen}/classes
+    COMMAND ${Java_JAVAC_EXECUTABLE} -nowarn -source 8 -target 8 -cp ${LCM_JAR}
+            -d ${_gen}/classes ${_java_sources}
+    COMMAND ${Java_JAR_EXECUTABLE} cf ${_gen}/hrc_types.jar -C ${_gen}/classes .
+    DEPENDS ${_outputs}
+    COMMENT "javac + jar: hrc_types.jar for lcm-spy")
+  add_custom_target(hrc_lcmtypes_gen ALL DEPENDS ${_outputs} ${_gen}/hrc_types.jar)
+  set(HRC_LCMTYPES_JAR ${_gen}/hrc_types.jar PARENT_SCOPE)
+else()
+  add_custom_target(hrc_lcmtypes_gen ALL DEPENDS ${_outputs})
+  set(HRC_LCMTYPES_JAR "" PARENT_SCOPE)
+endif()
 add_library(hrc_lcmtypes INTERFACE)
 add_library(hrc::lcmtypes ALIAS hrc_lcmtypes)
 add_dependencies(hrc_lcmtypes hrc_lcmtypes_gen)
@@ -40,4 +45,3 @@ target_include_directories(hrc_lcmtypes INTERFACE ${_gen}/cpp)
 target_link_libraries(hrc_lcmtypes INTERFACE PkgConfig::LCM)
 
 set(HRC_LCMTYPES_PYTHON_DIR ${_gen}/python/hrc PARENT_SCOPE)
-set(HRC_LCMTYPES_JAR ${_gen}/hrc_types.jar PARENT_SCOPE)

@@ -3,7 +3,7 @@
 # AddressSanitizer + UndefinedBehaviorSanitizer, and pytest on the installed package.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/setup.sh
+bash scripts/setup.sh --tests
 
 echo "== include graph"
 .venv/bin/python scripts/check_includes.py
@@ -13,8 +13,9 @@ ctest --test-dir build/py --output-on-failure -j2
 
 echo "== ctest (address,undefined sanitizers)"
 # -O1 -g1: the sanitizers' reports keep line numbers; the build stays short on 2 cores.
+export CCACHE_DIR="${CCACHE_DIR:-$HOME/.cache/ccache}" CCACHE_BASEDIR="$PWD" CCACHE_NOHASHDIR=1
 cmake -S . -B build/asan -G Ninja -DCMAKE_BUILD_TYPE=None "-DCMAKE_CXX_FLAGS=-O1 -g1" \
-  -DHRC_BUILD_PYTHON=OFF -DHRC_BUILD_TESTS=ON -DHRC_WERROR=ON \
+  -DHRC_BUILD_PYTHON=OFF -DHRC_BUILD_TESTS=ON -DHRC_WERROR=ON -DCMAKE_CXX_COMPILER_LAUNCHER=ccache \
   -DHRC_SANITIZE=address,undefined > /dev/null
 cmake --build build/asan -j2
 ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \

@@ -192,7 +192,10 @@ def spy_classpath() -> list[Path]:
     if lcm_jar is None:
         missing.append("lcm.jar (Debian package liblcm-java)")
     if not ours.is_file():
-        missing.append(f"{ours} (built with hrc: rebuild or reinstall the package)")
+        missing.append(
+            f"{ours} (built with hrc where a JDK is installed: apt-get install "
+            "default-jdk-headless liblcm-java, then bash scripts/setup.sh --tests)"
+        )
     if chart is None:
         missing.append("jchart2d.jar (Debian package libjchart2d-java)")
     if missing:

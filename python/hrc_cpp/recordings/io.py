@@ -642,6 +642,7 @@ def _skeleton_fields(payloads: list[bytes], channel: str) -> dict[str, np.ndarra
         "wrist": np.full((n, 3), math.nan),
         "confidence": np.zeros(n),
     }
+    # Lazy: the lcm types and the log decoder would add ~25 ms to every `import hrc_cpp`.
     from hrc_cpp.analysis import logs
     from hrc_cpp.msg import skeleton_t
 

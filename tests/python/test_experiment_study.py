@@ -279,3 +279,23 @@ def test_ctrl_c_with_worker_processes_ends_them_without_tracebacks(tmp_path):
     assert [list(r) for r in rows[:1]] in ([], [list(TASK_COLUMNS)])
     time.sleep(1.0)  # the workers are gone: no task of theirs lands after the parent's exit
     assert not list(out.glob("subjects/S0*/operator/task_01.lcmlog"))
+
+
+@pytest.mark.slow
+def test_a_study_without_chromium_keeps_its_report_and_says_the_picture_is_missing(
+    tmp_path, monkeypatch, caplog
+):
+    """The main job's set-up installs no browser: the tables and the report are written,
+    the screenshot is skipped with a warning naming the package."""
+    from hrc_cpp import HrcError
+
+    def no_browser() -> str:
+        raise HrcError("no chromium on PATH: install it (apt-get install -y chromium)")
+
+    monkeypatch.setattr(report, "browser", no_browser)
+    out = tmp_path / "s"
+    args = ["--subjects", "2", "--seed", str(SEED), "--tasks-per-phase", "1", "--duration", "20"]
+    assert cli.main(["study", *args, "--out", str(out)]) == 0
+    assert (out / "report.html").is_file() and (out / "tasks.csv").is_file()
+    assert not (out / "report.png").exists()
+    assert "report.png not taken: no chromium on PATH" in caplog.text

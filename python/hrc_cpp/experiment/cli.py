@@ -6,6 +6,7 @@ import argparse
 import logging
 from pathlib import Path
 
+from hrc_cpp import HrcError
 from hrc_cpp.experiment import report
 from hrc_cpp.experiment.protocol import Protocol
 from hrc_cpp.experiment.runner import run_study
@@ -76,7 +77,12 @@ def cmd_study(args: argparse.Namespace) -> int:
         logger.warning("hrc study: %s excluded from the analysis: %s", name, why)
     md, page = report.write_report(result)
     if not args.no_screenshot:
-        report.screenshot(page, args.out / "report.png")
+        try:
+            report.browser()
+        except HrcError as e:  # the tables and the report are written; only the picture is not
+            logger.warning("hrc study: report.png not taken: %s", e)
+        else:
+            report.screenshot(page, args.out / "report.png")
     for t in result.tests:
         print(
             f"{t['group']:<5} {t['metric']:<17} n={t['n']:<4} before {t['before_mean']:.3f} "

@@ -33,7 +33,7 @@ find_program(LCM_GEN lcm-gen REQUIRED)
 # the study and the Python package build without it.
 find_package(Java 11 COMPONENTS Development)
 find_file(LCM_JAR lcm.jar PATHS /usr/share/java /usr/local/share/java)
-if(Java_JAVAC_EXECUTABLE AND LCM_JAR)
+if(Java_FOUND AND Java_JAR_EXECUTABLE AND LCM_JAR)
   set(HRC_JAVA_TYPES ON)
 else()
   set(HRC_JAVA_TYPES OFF)

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Development build in build/<name> (default: dev), with tests and the Python module, staged
-# as an importable package in build/<name>/stage. Needs scripts/setup.sh to have run once.
+# as an importable package in build/<name>/stage. Needs scripts/setup.sh --tests to
+# have run once (GoogleTest, the test packages).
 #   scripts/dev-build.sh NAME [cmake --build args, e.g. --target skt_test]
 #   PYTHONPATH=build/NAME/stage .venv/bin/python -m pytest tests/python/...
 set -euo pipefail

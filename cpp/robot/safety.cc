@@ -130,6 +130,8 @@ void approach(const SafetyParams& p, const std::array<Eigen::Vector3d, kNumJoint
     if (turn_s > 0.0) {
       const double sideways = std::sqrt(std::max(0.0, v.squaredNorm() - toward * toward));
       out.bound = std::max(out.bound, toward + turn * sideways);
+    } else {
+      out.bound = out.toward;  // no time to turn: the bound is the approach itself
     }
   };
   for (int i = 0; i < kNumJoints; ++i) {

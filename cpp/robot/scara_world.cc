@@ -780,6 +780,10 @@ std::vector<int> ScaraWorld::walls_touched(const Eigen::Vector3d& q, double marg
                                            const std::optional<ToolLoad>& load) const {
   require_finite(q, "joint angles q [rad]");
   if (!std::isfinite(margin)) throw InputError("collision margin [m] is not finite");
+  if (load) {  // checked before the arm is moved to q, so a throw leaves it where it was
+    require_finite(load->half_extents, "tool load half extents [m]");
+    require_finite(load->offset, "tool load offset [m]");
+  }
   Impl& w = *impl_;
   btMultiBody& mb = *w.arm;
   const Eigen::Vector3d q_was = this->q();
@@ -794,8 +798,6 @@ std::vector<int> ScaraWorld::walls_touched(const Eigen::Vector3d& q, double marg
                        w.link_colliders[i]->getWorldTransform());
   }
   if (load) {
-    require_finite(load->half_extents, "tool load half extents [m]");
-    require_finite(load->offset, "tool load offset [m]");
     const Eigen::Vector3d tool = forward_kinematics(arm_, q);
     const btTransform tool_frame(btQuaternion(btVector3(0, 0, 1), tool.z()),
                                  btVector3(tool.x(), tool.y(), arm_.base_position.z()));

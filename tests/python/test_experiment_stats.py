@@ -156,7 +156,8 @@ def test_rank_biserial_and_the_smallest_attainable_p_by_hand():
 @pytest.mark.parametrize("seed", range(5))
 def test_rank_biserial_equals_its_definition_from_scipys_rank_sums(seed):
     """Seeded sweep with ties: r = (T+ - T-) / (T+ + T-), with T+ the statistic scipy's
-    one-sided signed-rank test reports and T+ + T- = m (m + 1) / 2 for m non-zero pairs."""
+    one-sided signed-rank test reports and T+ + T- = m (m + 1) / 2 for m non-zero pairs; no
+    p below the floor."""
     from scipy import stats as sps
 
     rng = np.random.default_rng(seed)
@@ -168,4 +169,28 @@ def test_rank_biserial_equals_its_definition_from_scipys_rank_sums(seed):
     t_plus = sps.wilcoxon(a, b, zero_method="wilcox", alternative="greater").statistic
     assert t.statistic == pytest.approx(min(t_plus, total - t_plus))
     assert t.effect_size == pytest.approx((2 * t_plus - total) / total, abs=1e-12)
-    assert t.min_p == pytest.approx(2.0 * 0.5**m, rel=1e-12)
+    assert t.nonzero == m and t.min_p <= t.p_value
+
+
+def test_the_smallest_attainable_p_on_scipys_normal_path_by_hand():
+    """60 distinct differences, one negative: scipy takes the normal approximation (n > 50),
+    so the floor is not 2 / 2^60 but the normal tail at the extreme statistic T = 0:
+    z = (60 * 61 / 4) / sqrt(60 * 61 * 121 / 24), min p = 2 (1 - Phi(z))."""
+    from scipy import stats as sps
+
+    d = np.arange(1.0, 61.0)
+    d[10] = -d[10]
+    t = stats.paired_test(np.zeros(60), d)
+    z = (60 * 61 / 4) / math.sqrt(60 * 61 * 121 / 24)
+    assert t.min_p == pytest.approx(2 * sps.norm.sf(z), rel=1e-9)
+    assert t.nonzero == 60 and t.min_p < t.p_value
+
+
+def test_a_significant_result_never_says_it_could_not_be():
+    """Seen: 20 pairs, 15 of them equal (scipy's normal path): p = 0.043 while the floor of
+    the exact path, 2 / 2^5 = 0.0625, was printed as unreachable."""
+    from hrc_cpp.experiment import report
+
+    t = stats.paired_test([0.0] * 20, [0.0] * 15 + [0.1, 0.2, 0.3, 0.4, 0.5])
+    assert t.p_value < 0.05 and t.min_p <= t.p_value
+    assert report.reach({"n": t.n, **t.__dict__}) == ""

@@ -152,7 +152,7 @@ def test_export_csv(tmp_path):
 
 
 def test_export_parquet(tmp_path):
-    import pyarrow.parquet as pq  # scripts/requirements.txt
+    import pyarrow.parquet as pq  # scripts/requirements-test.txt
 
     files = logs.export(FIXTURE, tmp_path, "parquet")
     assert len(files) == 8

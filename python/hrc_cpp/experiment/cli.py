@@ -55,6 +55,25 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-screenshot", action="store_true", help="skip the browser screenshot")
     p.set_defaults(func=cmd_study)
 
+    r = sub.add_parser(
+        "reproduce",
+        help="the papers' findings over seeds 1..N, with their spread",
+        description="For seeds 1..N (fixed in advance): the study of paper 000 §VI, the same "
+        "study without the worker's corrections (notice_prob 0), and Table 1 of paper 001 "
+        "§IV; each finding decided per seed, the share of seeds it holds on, every value as "
+        "mean and 95%% interval over the seeds. Writes OUT/seeds.csv, OUT/report.md, "
+        "OUT/report.html and each seed's studies in OUT/seed_K/. A full seed (10 subjects, 8 "
+        "tasks a phase, twice) takes about 7 minutes on 2 cores with --jobs 2; --quick (2 "
+        "tasks a phase) about 2.",
+    )
+    r.add_argument("--seeds", type=int, default=5, metavar="N", help="seeds 1..N")
+    r.add_argument("--quick", action="store_true", help="2 tasks a phase instead of 8")
+    r.add_argument("--subjects", type=int, default=10, metavar="N", help="subjects per study")
+    r.add_argument("--duration", type=float, default=300.0, metavar="S", help="task time limit [s]")
+    r.add_argument("--jobs", type=int, default=1, metavar="N", help="processes")
+    r.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
+    r.set_defaults(func=cmd_reproduce)
+
 
 def cmd_study(args: argparse.Namespace) -> int:
     protocol = Protocol(
@@ -80,6 +99,7 @@ def cmd_study(args: argparse.Namespace) -> int:
         try:
             report.browser()
         except HrcError as e:  # the tables and the report are written; only the picture is not
+            (args.out / "report.png").unlink(missing_ok=True)  # not an earlier study's
             logger.warning("hrc study: report.png not taken: %s", e)
         else:
             report.screenshot(page, args.out / "report.png")
@@ -92,4 +112,21 @@ def cmd_study(args: argparse.Namespace) -> int:
     logger.info(
         "hrc study: %d tasks in %.1f s; report -> %s, %s", len(result.rows), result.wall_s, page, md
     )
+    return 0
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    # Lazy: the space robot's modules load only for this command.
+    from hrc_cpp.experiment import reproduce
+
+    base = reproduce.QUICK if args.quick else reproduce.FULL
+    settings = reproduce.Settings(args.subjects, base.tasks_per_phase, args.duration)
+    results = reproduce.reproduce(
+        args.out, args.seeds, settings, jobs=args.jobs, progress=not args.quiet
+    )
+    n = len(results)
+    for f in reproduce.FINDINGS:
+        held = sum(r.holds[f.key] for r in results)
+        print(f"{f.key:<32} holds on {held} of {n} seeds   paper: {f.paper}")
+    print(f"report -> {args.out / 'report.html'}, {args.out / 'report.md'}")
     return 0

@@ -67,6 +67,9 @@ class Protocol:
     keep_logs : bool
         Keep the operator tasks' LCM logs (about 8 MB per 5-minute task) after the fit;
         the same seed writes them again.
+    subject_overrides : tuple of (str, float)
+        Worker-profile fields set to the same value for every subject, after the draw (an
+        ablation: ``(("notice_prob", 0.0),)`` is a worker who never corrects the robot).
     """
 
     seed: int = 1
@@ -76,6 +79,7 @@ class Protocol:
     ask_margin: float = 0.0
     lcm_url: str = "memq://"
     keep_logs: bool = False
+    subject_overrides: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self) -> None:
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
@@ -90,6 +94,18 @@ class Protocol:
         if not (math.isfinite(self.ask_margin) and self.ask_margin >= 0):
             raise InputError(f"the ask margin must be >= 0, got {self.ask_margin}")
         config.check_lcm_url(self.lcm_url, "study", "lcm_url")
+        for key, value in self.subject_overrides:
+            if not (isinstance(key, str) and isinstance(value, (int, float))):
+                raise InputError(
+                    f"a subject override is a (profile field, number) pair, got {(key, value)!r}"
+                )
+
+    def profile(self, subject: Subject) -> dict[str, str]:
+        """The worker profile of ``subject`` for this protocol's tasks (its overrides set);
+        the C++ profile parser names a field that does not exist."""
+        kv = subject.profile_kv(demo_tasks=self.tasks_per_phase)
+        kv.update({k: repr(float(v)) for k, v in self.subject_overrides})
+        return kv
 
     def task_seed(self, subject: Subject, task_index: int) -> int:
         """The seed of one task: the same derivation as ``hrc run``
@@ -150,7 +166,7 @@ def run_task(
     phase_index = [p for p, _ in PHASES].index(phase)
     task_index = phase_index * protocol.tasks_per_phase + task
     rc = study.task_config(
-        profile=subject.profile_kv(demo_tasks=protocol.tasks_per_phase),
+        profile=protocol.profile(subject),
         seed=protocol.task_seed(subject, task_index),
         task_index=task_index,
         mode=mode or dict(PHASES)[phase],

@@ -76,7 +76,7 @@ def reach(t: dict) -> str:
     min_p = t.get("min_p", math.nan)
     if not (min_p == min_p) or min_p < 0.05:
         return ""
-    return f"; {t['n']} pairs cannot reach p < {min_p:.3g}"
+    return f"; {t.get('nonzero', t['n'])} non-zero pairs cannot reach p < {min_p:.3g}"
 
 
 def _members(result: StudyResult, group: str) -> list[str]:
@@ -442,8 +442,8 @@ def browser() -> str:
         if path:
             return path
     raise HrcError(
-        "no chromium on PATH: install it (apt-get install -y chromium, in "
-        "scripts/setup.sh) to screenshot the report"
+        "no chromium on PATH: install it (apt-get install -y chromium, as "
+        "scripts/setup.sh --tests does) to screenshot the report"
     )
 
 

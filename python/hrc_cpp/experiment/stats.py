@@ -15,9 +15,10 @@
   normal approximation with the tie correction (no continuity correction).
 - Effect size: the matched-pairs rank-biserial correlation r = (T+ − T−) / (T+ + T−) over
   the ranks of the non-zero |differences| (Kerby 2014, the simple difference formula; +1:
-  every pair rose, −1: every pair fell), beside the smallest p the exact test could give
-  with that many non-zero pairs m, 2 / 2^m: 4 pairs cannot reach p < 0.125, so "n.s." there
-  says nothing about the effect.
+  every pair rose, −1: every pair fell), beside the smallest p the test could give with
+  these pairs (the same differences all of one sign; 2 / 2^m on the exact paths for m
+  non-zero pairs): 4 pairs cannot reach p < 0.125, so "n.s." there says nothing about the
+  effect.
 - Tables: mean and sample standard deviation (ddof = 1) per subject of the counts summed
   over the training tasks.
 """
@@ -70,7 +71,8 @@ class PairedTest:
     statistic: float
     p_value: float
     effect_size: float = math.nan  # matched-pairs rank-biserial r in [-1, 1]: after vs before
-    min_p: float = math.nan  # the smallest p the exact test allows with these non-zero pairs
+    min_p: float = math.nan  # the smallest p the test allows with these pairs (all one sign)
+    nonzero: int = 0  # pairs with a non-zero difference (the ones the test ranks)
 
 
 def paired_test(before: Sequence[float], after: Sequence[float]) -> PairedTest:
@@ -91,7 +93,7 @@ def paired_test(before: Sequence[float], after: Sequence[float]) -> PairedTest:
     if n == 0:
         return PairedTest(0, math.nan, math.nan, TEST_NAME, math.nan, math.nan)
     if not np.any(a != b):
-        return PairedTest(n, float(b.mean()), float(a.mean()), TEST_NAME, 0.0, 1.0, 0.0, 1.0)
+        return PairedTest(n, float(b.mean()), float(a.mean()), TEST_NAME, 0.0, 1.0, 0.0, 1.0, 0)
     # Lazy: SciPy takes seconds to load; `hrc` imports this module for every command.
     from scipy import stats
 
@@ -107,7 +109,10 @@ def paired_test(before: Sequence[float], after: Sequence[float]) -> PairedTest:
         float(r.statistic),
         float(r.pvalue),
         effect,
-        min(1.0, 2.0 * 0.5 ** int(d.size)),
+        # The same differences all of one sign: the most extreme statistic, through the
+        # same path of scipy's (exact, sign-flip or normal approximation with ties).
+        float(stats.wilcoxon(np.abs(a - b), zero_method="wilcox").pvalue),
+        int(d.size),
     )
 
 

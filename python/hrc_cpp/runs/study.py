@@ -240,6 +240,9 @@ def run_task(
     )
 
 
+_FIT_LOCK = threading.Lock()
+
+
 def fit_from_logs(log_paths: Sequence[Path], model_dir: Path, quiet: bool) -> Any:
     """Fit SKTs and thresholds from the demonstration logs' skeletons (§III.B-C)."""
     # Lazy: hrc_cpp.fitting.fit imports scikit-learn (seconds); `hrc` imports this module for every
@@ -251,8 +254,10 @@ def fit_from_logs(log_paths: Sequence[Path], model_dir: Path, quiet: bool) -> An
     trajs = [io.read_lcm_log(p) for p in log_paths]
     # One BLAS and OpenMP thread, limited after scikit-learn is loaded (threadpoolctl limits
     # only the pools loaded when it is called): the same bits in any process, and J
-    # subjects on J cores without each fit spinning up a pool per core (2.0 -> 0.7 s).
-    with threadpool_limits(1):
+    # subjects on J cores without each fit spinning up a pool per core (2.0 -> 0.7 s). The
+    # limit is process-wide, so fits in threads of one process (a Dask worker with several
+    # threads) take turns: one's end must not lift the limit under another.
+    with _FIT_LOCK, threadpool_limits(1):
         model = fit.fit_cell_model(trajs, station_layout=STATIONS, fps=30.0, progress=not quiet)
     model.save(model_dir)
     return model

@@ -82,7 +82,8 @@ def test_training_teaches_what_the_rule_cannot_do_and_after_learning_does_it(tmp
         return sum(getattr(s, attr) for s in xs) / len(xs)
 
     assert mean(after, "stored") > mean(before, "stored")
-    assert mean(after, "achievement_rate") >= mean(before, "achievement_rate")
+    # Strictly: the taught robot achieves more on the same tasks (0.6875 vs 0.625).
+    assert mean(after, "achievement_rate") > mean(before, "achievement_rate")
     assert all(s.journal_steps == len(journal_steps(journal)) for s in after)  # read only
 
 

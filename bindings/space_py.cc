@@ -10,7 +10,7 @@
 #include "common/error.h"
 #include "robot/kinematics.h"
 #include "robot/task_executor.h"
-#include "space/detour.h"
+#include "planning/detour.h"
 #include "space/replan.h"
 
 namespace py = pybind11;
@@ -187,28 +187,28 @@ void init_space(py::module_ m) {
   m.def("paper_table1", &space::paper_table1, py::arg("case_number"),
         "Paper 001 Table 1 (Pentium II 266 MHz) for case 1, 2 or 3.");
 
-  py::class_<space::DetourParams>(
+  py::class_<planning::DetourParams>(
       m, "DetourParams", "Lattice and learning budget of a detour in the cell (paper 001 §IV).")
       .def(py::init<>())
-      .def_readwrite("spacing_m", &space::DetourParams::spacing_m, "x, y spacing [m]")
-      .def_readwrite("spacing_rad", &space::DetourParams::spacing_rad, "θ spacing [rad]")
-      .def_readwrite("theta_cells", &space::DetourParams::theta_cells, "odd")
-      .def_readwrite("margin_m", &space::DetourParams::margin_m, "[m]")
-      .def_readwrite("clearance_m", &space::DetourParams::clearance_m, "[m]")
-      .def_readwrite("max_states", &space::DetourParams::max_states)
-      .def_readwrite("goal_reward", &space::DetourParams::goal_reward)
-      .def_readwrite("q", &space::DetourParams::q)
-      .def_readwrite("runner", &space::DetourParams::runner)
-      .def_readwrite("seed", &space::DetourParams::seed)
-      .def("validate", &space::DetourParams::validate)
-      .def("__repr__", &space::DetourParams::to_string);
+      .def_readwrite("spacing_m", &planning::DetourParams::spacing_m, "x, y spacing [m]")
+      .def_readwrite("spacing_rad", &planning::DetourParams::spacing_rad, "θ spacing [rad]")
+      .def_readwrite("theta_cells", &planning::DetourParams::theta_cells, "odd")
+      .def_readwrite("margin_m", &planning::DetourParams::margin_m, "[m]")
+      .def_readwrite("clearance_m", &planning::DetourParams::clearance_m, "[m]")
+      .def_readwrite("max_states", &planning::DetourParams::max_states)
+      .def_readwrite("goal_reward", &planning::DetourParams::goal_reward)
+      .def_readwrite("q", &planning::DetourParams::q)
+      .def_readwrite("runner", &planning::DetourParams::runner)
+      .def_readwrite("seed", &planning::DetourParams::seed)
+      .def("validate", &planning::DetourParams::validate)
+      .def("__repr__", &planning::DetourParams::to_string);
   m.def(
       "set_detour_planner",
-      [](robot::RobotTaskExecutor& executor, const space::DetourParams& params) {
-        executor.set_detour_planner(space::detour_planner(params));
+      [](robot::RobotTaskExecutor& executor, const planning::DetourParams& params) {
+        executor.set_detour_planner(planning::detour_planner(params));
       },
-      py::arg("executor"), py::arg("params") = space::DetourParams{},
-      "Makes a blocked motion of `executor` re-plan around the obstacle (space::plan_detour) "
+      py::arg("executor"), py::arg("params") = planning::DetourParams{},
+      "Makes a blocked motion of `executor` re-plan around the obstacle (planning::plan_detour) "
       "before its task fails.");
 }
 

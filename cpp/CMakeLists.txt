@@ -24,12 +24,15 @@ hrc_area(learning   DEPS hrc::common)
 hrc_area(selection  DEPS hrc::common hrc::learning)
 hrc_area(robot      DEPS hrc::common PkgConfig::BULLET)
 hrc_area(sim        DEPS hrc::common)
-hrc_area(space      DEPS hrc::learning hrc::robot)
+# planning/: the robot's own planning (lattices, the detour around an obstacle), which the
+# production cell uses; space/: the experiments of paper 001, which it never does.
+hrc_area(planning   DEPS hrc::learning hrc::robot)
+hrc_area(space      DEPS hrc::planning hrc::learning hrc::robot)
 hrc_area(bus        DEPS hrc::common hrc::lcmtypes)
 find_package(nlohmann_json 3 REQUIRED)  # Debian nlohmann-json3-dev: cell_model.json
 hrc_area(model      DEPS hrc::common hrc::skt nlohmann_json::nlohmann_json)
 hrc_area(cell       DEPS hrc::bus hrc::model hrc::skt hrc::estimation hrc::selection hrc::robot
-                         hrc::space)
+                         hrc::planning)
 hrc_area(world      DEPS hrc::bus hrc::cell hrc::sim)
 hrc_area(runs       DEPS hrc::bus hrc::model hrc::cell hrc::world hrc::selection hrc::sim
                          nlohmann_json::nlohmann_json)

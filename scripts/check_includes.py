@@ -4,6 +4,8 @@ The dependency graph is written once, in cpp/CMakeLists.txt (`hrc_area(NAME DEPS
 every area may use `common/`. An include "X/..." in cpp/AREA/ is allowed when X is AREA,
 common, or an area AREA depends on directly or through its dependencies; and the graph
 must be true: an area declared as a dependency that is never included is an error too.
+And production never reaches the simulation or the experiments: an area that would run in a
+real cell (PRODUCTION) may not depend, directly or through others, on one of NEVER.
     python3 scripts/check_includes.py        (exit 1 and one line per crossing)
 """
 
@@ -15,6 +17,13 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 CPP = ROOT / "cpp"
+
+
+#: The areas that run in a real cell, and those they must never reach: the simulated world,
+#: the papers' experiments and the runs that wire either (docs: STYLE habit 13).
+PRODUCTION = {"skt", "estimation", "learning", "selection", "robot", "planning", "bus", "model"}
+PRODUCTION |= {"cell"}
+NEVER = {"sim", "space", "world", "runs"}
 
 
 def graph() -> dict[str, set[str]]:
@@ -60,6 +69,12 @@ def main() -> int:
             bad.append(
                 f"cpp/CMakeLists.txt: {area} declares hrc::{d} but includes nothing of it; "
                 "drop the edge (the graph must be the real one)"
+            )
+    for area in sorted(PRODUCTION & areas):
+        for d in sorted(closure(deps, area) & NEVER):
+            bad.append(
+                f"cpp/CMakeLists.txt: production area {area} reaches {d}/, which a real cell "
+                "never runs; move what it needs out of it (as the detour planner is in planning/)"
             )
     print("\n".join(bad) if bad else f"include graph: {len(areas)} areas, every include declared")
     return 1 if bad else 0

@@ -4,7 +4,7 @@
 #include <cmath>
 
 #include "common/skeleton.h"
-#include "space/detour.h"
+#include "planning/detour.h"
 
 namespace hrc::cell {
 namespace {
@@ -51,7 +51,7 @@ RobotComponent::RobotComponent(const RobotParams& params, std::string name)
   executor_ = std::make_unique<robot::RobotTaskExecutor>(*world_, *controller_, params_.executor,
                                                          params_.layout);
   // A blocked motion re-plans around what blocks it (paper 001 §IV) before it fails.
-  executor_->set_detour_planner(space::detour_planner());
+  executor_->set_detour_planner(planning::detour_planner());
   dt_us_ = static_cast<int64_t>(std::llround(1e6 * params_.controller.dt()));
   state_period_us_ = static_cast<int64_t>(std::llround(1e6 / params_.state_rate_hz));
 }

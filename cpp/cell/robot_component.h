@@ -19,7 +19,7 @@
 /// arm's Bullet world, moved toward each new pose over one camera period, so a contact
 /// with them is measured from Bullet's manifolds (max_hand_force_n).
 ///
-/// A motion blocked by an obstacle is re-planned around it (space::plan_detour, paper 001
+/// A motion blocked by an obstacle is re-planned around it (planning::plan_detour, paper 001
 /// §IV) before the task fails; progress() counts the re-plans.
 ///
 /// Faults: a task running longer than task_timeout_s is ended as failed. Across processes

@@ -26,11 +26,19 @@
 #include <vector>
 
 #include "learning/environment.h"
+#include "planning/lattice.h"
 #include "learning/q_episodes.h"
 #include "robot/params.h"
 #include "robot/scara_world.h"
 
 namespace hrc::space {
+
+// The lattice the paper's cases are learned on is the planner's (planning/lattice.h).
+using planning::build_lattice_table;
+using planning::ReplanTable;
+using planning::StateClassifier;
+using planning::well_conditioned;
+
 
 /// A static box in the scene (cell frame, arm-plane height).
 struct SceneBox {
@@ -66,41 +74,10 @@ struct ReplanScene {
 /// sit at the true pose. Throws InputError for another case number or a negative error.
 ReplanScene make_scene(int case_number, uint64_t seed, double measurement_error_m = 0.002);
 
-/// The per-state table of a scene, computed once with Bullet.
-struct ReplanTable {
-  std::array<int, 3> shape{1, 1, 1};
-  std::vector<bool> blocked;          ///< unreachable or in collision
-  std::vector<bool> unreachable;      ///< no joint angles put the hand there
-  std::vector<bool> goal;             ///< component inserted (see the file comment)
-  /// states × 6: the straight move to the neighbour sweeps the arm or the component
-  /// through a body (poses at 1/4, 1/2, 3/4 of the way tested) or swings θ1 or θ2 by
-  /// more than 0.5 rad (the elbow flipping near the folded arm), so it stops
-  std::vector<bool> blocked_moves;
-  std::vector<Eigen::Vector3d> pose;  ///< hand pose per state [m, m, rad]
-  std::vector<Eigen::Vector3d> joints;///< joint angles per reachable state [rad]
-  double seconds = 0.0;               ///< time to build [s]
-};
-
 /// Builds the table of `scene` for `arm` (one ScaraWorld with the scene's boxes).
 /// Throws ModelError if no state is a goal.
 ReplanTable build_table(const ReplanScene& scene, const robot::ScaraParams& arm = {});
 
-/// The wrist keeps away from the folded (|l1 − l2| + 0.15 m) and stretched (l1 + l2 −
-/// 0.02 m) arm, where the Jacobian of eq. (2) loses rank and the arm cannot follow y_r.
-bool well_conditioned(const robot::ScaraParams& arm, const Eigen::Vector3d& pose);
-
-/// (blocked, goal) of the arm at joint angles q with the hand at `pose`.
-using StateClassifier =
-    std::function<std::pair<bool, bool>(const Eigen::Vector3d& q, const Eigen::Vector3d& pose)>;
-/// The table of any lattice, as build_table makes it: the hand pose of cell (ix, iy, iθ)
-/// is `pose_of(cell)`, its joint angles inverse kinematics on elbow branch `elbow_sign`
-/// (unreachable: out of reach or not well conditioned), each reachable state and each
-/// move between free neighbours (poses at 1/4, 1/2, 3/4, joint swings) classified by
-/// `classify`. No goal is not an error here.
-ReplanTable build_lattice_table(
-    const std::array<int, 3>& shape,
-    const std::function<Eigen::Vector3d(const std::array<int, 3>&)>& pose_of,
-    const robot::ScaraParams& arm, const StateClassifier& classify, int elbow_sign = 1);
 
 /// A learning run on one case.
 struct ReplanResult {

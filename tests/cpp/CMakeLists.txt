@@ -2,7 +2,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # One test executable per area: tests/cpp/<area>/*_test.cc, labelled with the area.
-foreach(area skt estimation learning selection robot sim space bus model cell world runs)
+foreach(area skt estimation learning selection robot sim planning space bus model cell world runs)
   file(GLOB _tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/*_test.cc)
   if(_tests)
     add_executable(${area}_test ${_tests})

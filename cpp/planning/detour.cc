@@ -1,4 +1,4 @@
-#include "space/detour.h"
+#include "planning/detour.h"
 
 #include <algorithm>
 #include <chrono>
@@ -10,9 +10,9 @@
 #include "common/error.h"
 #include "learning/environment.h"
 #include "robot/kinematics.h"
-#include "space/replan.h"
+#include "planning/lattice.h"
 
-namespace hrc::space {
+namespace hrc::planning {
 namespace {
 
 void require(bool ok, const std::string& what) {
@@ -222,4 +222,4 @@ robot::DetourPlanner detour_planner(const DetourParams& params) {
   };
 }
 
-}  // namespace hrc::space
+}  // namespace hrc::planning

@@ -1,6 +1,6 @@
 // Re-planning in the cell: a robot task whose motion is blocked by an obstacle re-plans
 // around it with the paper 001 §IV Q-learning re-planner and finishes.
-#include "space/detour.h"
+#include "planning/detour.h"
 
 #include <gtest/gtest.h>
 
@@ -15,7 +15,7 @@
 #include "robot/scara_world.h"
 #include "robot/task_executor.h"
 
-namespace hrc::space {
+namespace hrc::planning {
 namespace {
 
 using robot::ExecStatus;
@@ -208,4 +208,4 @@ TEST(CellReplan, BadParametersThrowModelError) {
 }
 
 }  // namespace
-}  // namespace hrc::space
+}  // namespace hrc::planning

@@ -9,7 +9,7 @@
 /// base, as the cell's motions hold it. A state is blocked where the arm's links, or the
 /// held object, grown by a clearance touch one of the world's walls
 /// (robot::ScaraWorld::walls_touched), or where eq. (2) cannot follow it
-/// (space::build_lattice_table). Q-learning then runs in C++ with the paper's α, γ, ε
+/// (planning::build_lattice_table). Q-learning then runs in C++ with the paper's α, γ, ε
 /// and r (learning::run_q_learning) until it converges or the episode budget ends, and the
 /// greedy path from the free state nearest the arm becomes the detour, shortened where a
 /// straight line between two of its states is clear too (same tests every 1 cm), the
@@ -24,7 +24,7 @@
 #include "robot/scara_world.h"
 #include "robot/task_executor.h"
 
-namespace hrc::space {
+namespace hrc::planning {
 
 /// The lattice and the learning budget of a detour.
 struct DetourParams {
@@ -53,4 +53,4 @@ robot::Detour plan_detour(const robot::ScaraWorld& world, const robot::BlockedMo
 /// plan_detour as the executor's planner (parameters checked now).
 robot::DetourPlanner detour_planner(const DetourParams& params = {});
 
-}  // namespace hrc::space
+}  // namespace hrc::planning

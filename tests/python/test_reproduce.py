@@ -22,6 +22,11 @@ def test_interval_is_students_t_interval_of_scipy(seed):
     assert mean == pytest.approx(x.mean()) and (lo, hi) == pytest.approx(ref)
 
 
+def test_interval_is_clipped_to_the_values_range():
+    mean, lo, hi = reproduce.interval([0.001, 0.9, 0.002], (0.0, 1.0))
+    assert lo == 0.0 and hi == 1.0 and mean == pytest.approx(0.301)
+
+
 def test_interval_of_one_value_has_no_width_and_nan_is_left_out():
     assert reproduce.interval([2.0])[0] == 2.0 and math.isnan(reproduce.interval([2.0])[1])
     assert reproduce.interval([1.0, math.nan, 3.0])[0] == 2.0

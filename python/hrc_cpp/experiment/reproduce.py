@@ -7,8 +7,8 @@ the robot it was wrong, beyond the paper), and Table 1 of paper 001 §IV (the th
 re-planning cases, :func:`hrc_cpp.space.replan.run_case`). A finding is a yes/no statement
 of a paper, tested on each seed on its own; a value (a mean, a p-value, a count) is reported
 as its mean and 95 % interval over the seeds (Student's t on the per-seed values, N − 1
-degrees of freedom). Nothing here is tuned on these seeds: the population, the protocol
-and the tests are the study's own.
+degrees of freedom, clipped to the value's range). Nothing here is tuned on these seeds:
+the population, the protocol and the tests are the study's own.
 """
 
 from __future__ import annotations
@@ -231,9 +231,12 @@ def run_seed(seed: int, out: Path, settings: Settings, jobs: int, progress: bool
     return SeedResult(seed, values, holds, time.perf_counter() - t0)
 
 
-def interval(values: Sequence[float]) -> tuple[float, float, float]:
-    """Mean and 95 % interval (Student's t, N − 1 degrees of freedom) of the finite values;
-    the interval is NaN for fewer than two."""
+def interval(
+    values: Sequence[float], bounds: tuple[float, float] = (-math.inf, math.inf)
+) -> tuple[float, float, float]:
+    """Mean and 95 % interval (Student's t, N − 1 degrees of freedom) of the finite values,
+    the interval clipped to ``bounds`` (a p-value's [0, 1]: t knows no bounds); NaN for
+    fewer than two values."""
     x = [float(a) for a in values if math.isfinite(a)]
     if not x:
         return math.nan, math.nan, math.nan
@@ -245,7 +248,17 @@ def interval(values: Sequence[float]) -> tuple[float, float, float]:
 
     sd = math.sqrt(sum((a - mean) ** 2 for a in x) / (len(x) - 1))
     half = float(stats.t.ppf(0.975, len(x) - 1)) * sd / math.sqrt(len(x))
-    return mean, mean - half, mean + half
+    return mean, max(bounds[0], mean - half), min(bounds[1], mean + half)
+
+
+def _bounds(key: str) -> tuple[float, float]:
+    """The range a value can take: p-values in [0, 1], rank-biserial r in [-1, 1], counts,
+    rates and steps >= 0."""
+    if key.endswith("_p"):
+        return 0.0, 1.0
+    if key.endswith("_r"):
+        return -1.0, 1.0
+    return 0.0, math.inf
 
 
 def reproduce(
@@ -325,7 +338,7 @@ def blocks(results: Sequence[SeedResult], settings: Settings) -> list[tuple[str,
     rows = []
     for key, (what, paper) in VALUES.items():
         vals = [r.values.get(key, math.nan) for r in results]
-        mean, lo, hi = interval(vals)
+        mean, lo, hi = interval(vals, _bounds(key))
         rows.append(
             [
                 what,

@@ -35,4 +35,6 @@ echo "== pytest"
 # property tests search anew on a developer's machine, and scripts/safety_sweep.py and
 # scripts/fuzz_decoders.sh sweep far more cases than the suite.
 # HRC_CI=1: a test that skips fails (tests/python/conftest.py): the set-up installs all it needs.
-HRC_CI=1 .venv/bin/python -m pytest -q --hypothesis-seed=0
+# The findings over seeds (-m reproduce, about 8 minutes) run by hand: README, "On seeds
+# nobody chose".
+HRC_CI=1 .venv/bin/python -m pytest -q --hypothesis-seed=0 -m "not reproduce"

@@ -185,3 +185,21 @@ def test_the_fit_always_gives_valid_hmms_or_none(logs, n_states):
             assert_valid_hmm(h)
             assert 1 <= kept <= n_states and len(h["startprob"]) == kept
     cell_model(wf).validate()  # and the bundle's validator agrees
+
+
+def test_hmmlearns_warnings_during_the_fit_go_to_debug(caplog):
+    """Seen in `hrc reproduce -q`: hmmlearn's "Model is not converging" (a log-likelihood
+    that fell by 9e-7, EM's rounding at the covariance floor) printed between the results.
+    During the fit they go to this module's logger at DEBUG; outside it hmmlearn's stay."""
+    import logging
+
+    from hrc_cpp.fitting import fit
+
+    caplog.set_level(logging.DEBUG)
+    with fit._hmmlearn_warnings_at_debug():
+        logging.getLogger("hmmlearn.base").warning("Model is not converging.")
+    logging.getLogger("hmmlearn.base").warning("after the fit")
+    got = [(r.name, r.levelname, r.getMessage()) for r in caplog.records]
+    assert ("hrc_cpp.fitting.fit", "DEBUG", "hmmlearn: Model is not converging.") in got
+    assert ("hmmlearn.base", "WARNING", "Model is not converging.") not in got
+    assert ("hmmlearn.base", "WARNING", "after the fit") in got

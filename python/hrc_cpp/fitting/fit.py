@@ -14,10 +14,11 @@ conditional Markov model over the resulting (SKT, work-time class) sequences.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -649,6 +650,25 @@ def _hmm_defect(
     return None
 
 
+class _ToDebug(logging.Filter):
+    """Passes hmmlearn's warnings on to this module's logger at DEBUG, instead of stderr."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        logger.debug("hmmlearn: %s", record.getMessage())
+        return False
+
+
+@contextlib.contextmanager
+def _hmmlearn_warnings_at_debug() -> Iterator[None]:
+    log = logging.getLogger("hmmlearn.base")
+    f = _ToDebug()
+    log.addFilter(f)
+    try:
+        yield
+    finally:
+        log.removeFilter(f)
+
+
 class WorkTimeFitter(BaseEstimator):
     """Fit per-SKT work-time classes and HMMs of log work time (paper 000 §III.C).
 
@@ -817,8 +837,10 @@ class WorkTimeFitter(BaseEstimator):
                 random_state=self.random_state,
             )
             # A state that is given no data gets 0 / 0 for its mean in hmmlearn's M-step:
-            # judged by _hmm_defect below, not a warning.
-            with np.errstate(divide="ignore", invalid="ignore"):
+            # judged by _hmm_defect below, not a warning; so are hmmlearn's own warnings of
+            # a zero transmat row and of a log-likelihood that fell by more than √eps
+            # (EM's rounding at the covariance floor), kept at DEBUG here.
+            with np.errstate(divide="ignore", invalid="ignore"), _hmmlearn_warnings_at_debug():
                 hmm.fit(x, lengths=lengths)
             start, trans = hmm.startprob_, hmm.transmat_
             if n_states == 1:

@@ -149,6 +149,9 @@ def test_report_opens_in_a_headless_browser(runs):
     md = (out / "report.md").read_text()
     assert "5.6 ± 4.84" in md and "9.6 ± 4.8" in md  # the paper's Tables I and III beside ours
     assert "![Fig. 6: access accuracy, all subjects](fig6.png)" in md
+    assert not (out / "PARTIAL").exists()
+    # Written in a work folder beside OUT and moved into place whole: nothing left beside.
+    assert sorted(p.name for p in out.parent.iterdir()) == ["dask", "jobs1", "jobs2"]
     shot = out / "report.png"  # written by the CLI through chromium
     import matplotlib.image
 
@@ -227,30 +230,46 @@ def test_stars_follow_the_papers_marks():
     ]
 
 
-# -- Ctrl-C -------------------------------------------------------------------------------
+# -- Ctrl-C, kill -9, an earlier study in OUT ---------------------------------------------
+
+HRC = Path(sys.executable).parent / "hrc"  # the venv's, beside this Python
+EARLIER = {"tasks.csv": "subject,group\nS01,high\n", "report.md": "an earlier, whole study\n"}
+
+
+def _earlier_study(out: Path) -> dict[str, bytes]:
+    """Make ``out`` look like an earlier study's output; returns its files' bytes."""
+    out.mkdir()
+    for name, text in EARLIER.items():
+        (out / name).write_text(text)
+    return _files(out)
+
+
+def _files(out: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(out)): p.read_bytes() for p in out.rglob("*") if p.is_file()}
 
 
 def _interrupted_study(tmp_path, jobs: int) -> tuple[subprocess.CompletedProcess, Path]:
-    """``hrc study`` sent SIGINT (to its process group, as a terminal's Ctrl-C is) while the
-    first subject's first task runs."""
+    """``hrc study --force`` over an earlier study, sent SIGINT (to its process group, as a
+    terminal's Ctrl-C is) while the first subject's first task runs."""
     out = tmp_path / "out"
-    out.mkdir()
-    (out / "report.md").write_text("an earlier, whole study\n")
+    before = _earlier_study(out)
     args = ["--subjects", "2", "--seed", "5", "--tasks-per-phase", "2", "--duration", "300"]
     child = subprocess.Popen(
         [sys.executable, "-m", "hrc_cpp.cli.main", "study", *args, "--jobs", str(jobs)]
-        + ["--keep-logs", "--no-screenshot", "--out", str(out)],
+        + ["--keep-logs", "--no-screenshot", "--force", "--out", str(out)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
         start_new_session=True,
     )
     deadline = time.monotonic() + 90
-    while not list(out.glob("subjects/S0*/operator/task_00.lcmlog")):
+    while not list(tmp_path.glob(".out.tmp-*/subjects/S0*/operator/task_00.lcmlog")):
         assert time.monotonic() < deadline and child.poll() is None, child.stderr.read()
         time.sleep(0.02)
     os.killpg(child.pid, signal.SIGINT)
     stdout, err = child.communicate(timeout=90)
+    assert _files(out) == before  # OUT is only ever replaced by a whole study
+    assert not list(tmp_path.glob(".out.*"))  # no work folder, no lock left
     return subprocess.CompletedProcess(child.args, child.returncode, stdout, err), out
 
 
@@ -258,27 +277,112 @@ def test_ctrl_c_keeps_the_finished_tasks_and_marks_the_study_partial(tmp_path):
     r, out = _interrupted_study(tmp_path, jobs=1)
     assert r.returncode == 130, r.stderr
     assert "Traceback" not in r.stderr and "hrc study: interrupted" in r.stderr
-    assert "the 1 finished task(s) are in" in r.stderr
-    assert (out / "PARTIAL").is_file()
-    with open(out / "tasks.csv") as fh:
+    assert f"{out} is unchanged, the 1 finished task(s) are in" in r.stderr
+    partial = tmp_path / "out.partial"
+    assert (partial / "PARTIAL").is_file()
+    with open(partial / "tasks.csv") as fh:
         (row,) = csv.DictReader(fh)  # the running task finished and kept; no other began
     assert (row["subject"], row["phase"], row["task"], row["group"]) == ("S01", "operator", "0", "")
     assert 0.0 <= float(row["achievement_rate"]) <= 1.0
-    assert not (out / "subjects" / "S01" / "operator" / "task_01.lcmlog").exists()
+    assert (partial / "subjects" / "S01" / "operator" / "task_00.lcmlog").is_file()
+    assert not (partial / "subjects" / "S01" / "operator" / "task_01.lcmlog").exists()
     for name in ("tests.csv", "subjects.csv", "report.md"):  # of a whole study only
-        assert not (out / name).exists()
+        assert not (partial / name).exists()
 
 
 def test_ctrl_c_with_worker_processes_ends_them_without_tracebacks(tmp_path):
     r, out = _interrupted_study(tmp_path, jobs=2)
     assert r.returncode == 130, r.stderr
     assert "Traceback" not in r.stderr and "hrc study: interrupted" in r.stderr
-    assert (out / "PARTIAL").is_file()
-    with open(out / "tasks.csv") as fh:
+    partial = tmp_path / "out.partial"
+    assert (partial / "PARTIAL").is_file()
+    with open(partial / "tasks.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert [list(r) for r in rows[:1]] in ([], [list(TASK_COLUMNS)])
     time.sleep(1.0)  # the workers are gone: no task of theirs lands after the parent's exit
-    assert not list(out.glob("subjects/S0*/operator/task_01.lcmlog"))
+    assert not list(tmp_path.glob("*/subjects/S0*/operator/task_01.lcmlog"))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "out.partial"]
+
+
+def test_a_killed_study_leaves_out_alone_and_a_rerun_needs_force(tmp_path, capsys):
+    out = tmp_path / "out"
+    args = ["--subjects", "2", "--tasks-per-phase", "1", "--duration", "20", "--seed", "3"]
+    args += ["--no-screenshot", "--quiet"]
+    child = subprocess.Popen(
+        [str(HRC), "study", *args, "--out", str(out)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        deadline = time.monotonic() + 90
+        # The first subject's folder, wherever the study writes it (OUT before the fix).
+        while not list(tmp_path.glob("*/subjects/S0*")):
+            assert time.monotonic() < deadline and child.poll() is None, child.stderr.read()
+            time.sleep(0.02)
+    finally:
+        child.kill()  # SIGKILL: nothing of the study runs after this
+        child.communicate()
+    assert not out.exists()  # OUT is only ever a whole study
+    (work,) = tmp_path.glob(".out.tmp-*")
+    assert (work / "PARTIAL").is_file() and (work / "subjects" / "S01").is_dir()
+
+    before = _earlier_study(out)
+    assert cli.main(["study", *args, "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith(f"hrc study: error: --out {out} is not empty")
+    assert "pass --force to replace it once this study is complete" in err
+    assert _files(out) == before
+    # The next study into OUT took its lock and removed the killed one's work folder.
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+    notes = tmp_path / "notes"
+    notes.mkdir()
+    (notes / "todo.txt").write_text("mine")
+    assert cli.main(["study", *args, "--force", "--out", str(notes)]) == 1
+    err = capsys.readouterr().err
+    assert "holds files but no tasks.csv: it is not an earlier study's output" in err
+    assert (notes / "todo.txt").read_text() == "mine"
+    (tmp_path / "file").write_text("x")
+    assert cli.main(["study", *args, "--out", str(tmp_path / "file")]) == 1
+    assert "is a file; give a folder" in capsys.readouterr().err
+
+
+def test_a_study_stopped_by_an_error_in_its_report_keeps_out_and_its_tasks(tmp_path, monkeypatch):
+    from hrc_cpp import HrcError
+    from hrc_cpp.experiment import runner
+    from hrc_cpp.experiment.protocol import SubjectResult, TaskRow
+
+    def run_subject(protocol, subject, out_dir, on_task=None, hold=None):
+        rows = []
+        for k, (phase, _) in enumerate(PHASES):
+            rate = 0.25 * int(subject.name[1:])  # S01 low, S02 high
+            rows.append(TaskRow(subject.name, phase, 0, k, rate, 0.5, 0, 0, 0, 1.0))
+            on_task(rows[-1])
+        return SubjectResult(subject.name, rows)
+
+    def finish(result):
+        assert result.out_dir.name.startswith(".out.tmp-")  # the work folder, not OUT
+        assert (result.out_dir / "tests.csv").is_file()
+        raise HrcError("the report broke")
+
+    monkeypatch.setattr(runner, "run_subject", run_subject)
+    out = tmp_path / "out"
+    before = _earlier_study(out)
+    protocol = Protocol(seed=SEED, tasks_per_phase=1, duration_s=20.0)
+    with pytest.raises(HrcError, match="the report broke"):
+        run_study(2, out, protocol, progress=False, force=True, finish=finish)
+    assert _files(out) == before
+    partial = tmp_path / "out.partial"
+    assert sorted(p.name for p in partial.iterdir()) == ["PARTIAL", "tasks.csv"]
+    with open(partial / "tasks.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r["subject"] for r in rows] == ["S01"] * 4 + ["S02"] * 4
+    assert {r["group"] for r in rows} == {""}  # groups are a whole study's
+    result = run_study(2, out, protocol, progress=False, force=True)
+    assert result.out_dir == out and (out / "tests.csv").is_file()
+    assert not (out / "PARTIAL").exists() and not (out / "report.md").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "out.partial"]
 
 
 @pytest.mark.slow
@@ -294,8 +398,12 @@ def test_a_study_without_chromium_keeps_its_report_and_says_the_picture_is_missi
 
     monkeypatch.setattr(report, "browser", no_browser)
     out = tmp_path / "s"
+    _earlier_study(out)
+    (out / "report.png").write_bytes(b"the earlier study's picture")
     args = ["--subjects", "2", "--seed", str(SEED), "--tasks-per-phase", "1", "--duration", "20"]
-    assert cli.main(["study", *args, "--out", str(out)]) == 0
+    assert cli.main(["study", *args, "--force", "--out", str(out)]) == 0
     assert (out / "report.html").is_file() and (out / "tasks.csv").is_file()
-    assert not (out / "report.png").exists()
+    assert (out / "tasks.csv").read_text() != EARLIER["tasks.csv"]  # replaced whole
+    assert not (out / "report.png").exists()  # not the earlier study's either
     assert "report.png not taken: no chromium on PATH" in caplog.text
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s"]

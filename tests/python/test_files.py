@@ -115,6 +115,8 @@ def test_hrc_log_on_a_crafted_header_does_not_crash(tmp_path, command):
     assert "Traceback" not in p.stderr
     if command == "summary":
         assert p.returncode == 0 and "3 events" in p.stdout and "cut short" in p.stdout
+    if command == "export":  # a damaged log is refused (test_export_of_a_log_cut_...)
+        assert p.returncode == 1 and "corrupt event at byte 129" in p.stderr
     if command == "timeline":  # HRC_X is not a channel a timeline is drawn from
         assert p.stderr.startswith("hrc log timeline: error: ")
 
@@ -152,6 +154,37 @@ def test_a_log_cut_at_any_byte_yields_exactly_the_whole_events(tmp_path):
             n = len(list(r))
         assert n == sum(e <= cut for e in ends)
         assert (r.damage is None) == (cut in (0, *ends))
+
+
+def test_export_of_a_log_cut_inside_an_event_is_refused_unless_allow_partial(tmp_path, capsys):
+    data = FIXTURE.read_bytes()
+    with lcmlog.EventReader(FIXTURE) as r:
+        events = list(r)
+    cut_event = events[40]
+    assert len(cut_event.data) > 1
+    cut = cut_event.offset + 28 + len(cut_event.channel) + len(cut_event.data) // 2
+    path = tmp_path / "cut.lcmlog"
+    path.write_bytes(data[:cut])  # as a logger killed while writing event 40 leaves it
+    out = tmp_path / "x"
+    assert main(["log", "export", str(path), "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith(
+        f"hrc log export: error: {path}: corrupt event at byte {cut_event.offset}: "
+    )
+    assert "nothing exported: pass --allow-partial to export the 40 whole event(s)" in err
+    assert not out.exists()  # no tables that look whole
+
+    assert main(["log", "export", str(path), "--out", str(out), "--allow-partial"]) == 0
+    captured = capsys.readouterr()
+    assert f"warning: {path}: corrupt event at byte {cut_event.offset}: " in captured.err
+    assert "exported the 40 whole event(s) before byte" in captured.err
+    whole = tmp_path / "whole.lcmlog"
+    whole.write_bytes(data[: cut_event.offset])  # the events before the damage, undamaged
+    assert main(["log", "export", str(whole), "--out", str(tmp_path / "ref")]) == 0
+    assert capsys.readouterr().err.count("warning") == 0
+    got = {f.name: f.read_bytes() for f in out.iterdir()}
+    assert got and got == {f.name: f.read_bytes() for f in (tmp_path / "ref").iterdir()}
+    assert sorted(captured.out.split()) == sorted(str(out / name) for name in got)
 
 
 def skeleton_log(path: Path, seed: int = 0) -> tuple[Path, int]:

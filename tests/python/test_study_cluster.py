@@ -179,7 +179,9 @@ def test_a_study_on_a_dask_cluster_gives_the_tables_of_one_process(cluster, tmp_
     out = tmp_path / "dask"
     assert cli.main(_args(3, 30.0, out, "--scheduler", cluster.address)) == 0
     _assert_same_tables(out, tmp_path / "jobs1")
-    # One machine, so the workers' subject folders are under the same OUT.
+    # One machine, so the workers' subject folders are under the same OUT: they wrote
+    # them into the study's work folder beside OUT, which then became OUT.
+    assert not list(tmp_path.glob(".dask.*"))
     names = [s.name for s in population.draw(3, SEED)]
     assert sorted(p.name for p in (out / "subjects").iterdir()) == names
     for name in names:

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import io
 import json
+import logging
 import os
 import struct
 import tempfile
@@ -55,6 +56,8 @@ CELL = _runtime.CHANNEL_CELL
 SIM_CLOCK = _runtime.CHANNEL_SIM_CLOCK
 
 EXPORT_FORMATS = ("csv", "parquet")
+
+logger = logging.getLogger(__name__)
 
 
 # The type each channel carries. LCM hashes field names and types, not the type name, so
@@ -636,7 +639,13 @@ def format_summary(s: LogSummary) -> str:
 # -- export ----------------------------------------------------------------------------
 
 
-def export(path: str | os.PathLike, out_dir: str | os.PathLike, format: str = "csv") -> list[Path]:
+def export(
+    path: str | os.PathLike,
+    out_dir: str | os.PathLike,
+    format: str = "csv",
+    *,
+    allow_partial: bool = False,
+) -> list[Path]:
     """Write the :func:`frames` of a log, one file per channel.
 
     Parameters
@@ -651,12 +660,22 @@ def export(path: str | os.PathLike, out_dir: str | os.PathLike, format: str = "c
         the frame back equal; each field's unit is also in its pyarrow field metadata
         (``unit``). CSV holds the category labels as text and its units go to
         ``units.json`` beside the tables (channel to column to unit).
+    allow_partial : bool
+        A damaged log (one that stops being a log before its end, :attr:`Log.damage`)
+        is refused unless this is set; then the events before the damage are exported
+        and a warning names the byte offset and the reason.
 
     Returns
     -------
     list of Path
         The files written: the tables sorted by channel, then ``units.json`` for CSV.
         Channels with no decodable message get no file.
+
+    Raises
+    ------
+    InputError
+        The log is damaged and ``allow_partial`` is not set (nothing is written), the
+        file is not an LCM log, or the format is unknown or needs a missing package.
     """
     if format not in EXPORT_FORMATS:
         raise InputError(
@@ -669,7 +688,20 @@ def export(path: str | os.PathLike, out_dir: str | os.PathLike, format: str = "c
             raise InputError(
                 "parquet export needs pyarrow: pip install pyarrow, or use --format csv"
             ) from e
-    tables = frames(path)
+    log = read(path)
+    if log.damage is not None:
+        # Tables cut at the damage look like a whole log once written: say so, loudly.
+        whole = f"the {log.events} whole event(s) before byte {log.damage.offset}"
+        if not allow_partial:
+            raise InputError(
+                f"{log.path}: {log.damage}; nothing exported: pass --allow-partial to export "
+                f"{whole}, or export an undamaged copy of the log"
+            )
+        logger.warning(
+            "%s: %s; exported %s only, the rest of the file is not in the tables",
+            log.path, log.damage, whole,
+        )  # fmt: skip
+    tables = log.frames()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []

@@ -101,11 +101,18 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Write one table per channel: t [s] from the log's first message, "
         "named columns (r_wrist_x, y_alpha, executable_refill_blocks), task numbers and "
         "modes as their names. Parquet keeps dtypes, categories and units; CSV writes the "
-        "units to units.json.",
+        "units to units.json. A damaged log (cut short, or a corrupt event) is refused "
+        "with the byte offset and the reason, and nothing is written, unless "
+        "--allow-partial.",
     )
     q.add_argument("file", type=Path, metavar="LOG", help="an .lcmlog file")
     q.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
     q.add_argument("--format", choices=("csv", "parquet"), default="csv", help="table format")
+    q.add_argument(
+        "--allow-partial",
+        action="store_true",
+        help="of a damaged log, export the events before the damage (with a warning)",
+    )
     q.set_defaults(func=cmd_log_export)
     q = lsub.add_parser(
         "timeline",
@@ -152,7 +159,7 @@ def cmd_log_summary(args: argparse.Namespace) -> int:
 
 
 def cmd_log_export(args: argparse.Namespace) -> int:
-    files = logs.export(args.file, args.out, args.format)
+    files = logs.export(args.file, args.out, args.format, allow_partial=args.allow_partial)
     for f in files:
         print(f)
     logger.info("hrc log export: %d files in %s", len(files), args.out)

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import argparse
 import logging
+import subprocess
 from pathlib import Path
 
 from hrc_cpp import HrcError
 from hrc_cpp.experiment import report
 from hrc_cpp.experiment.protocol import Protocol
-from hrc_cpp.experiment.runner import run_study
+from hrc_cpp.experiment.runner import StudyResult, run_study
 
 logger = logging.getLogger(__name__)
 
@@ -23,12 +24,18 @@ def register(sub: argparse._SubParsersAction) -> None:
         "from their logs, tasks before learning, training tasks with feedback, tasks after "
         "learning; k-means groups, paired Wilcoxon tests, Figs 6-9 and Tables I-III beside "
         "the paper's. Writes tasks.csv, tests.csv, subjects.csv, report.md, report.html. "
-        "Ctrl-C (or SIGTERM) stops it after the running task: tasks.csv keeps the finished "
-        "tasks and OUT/PARTIAL marks the study partial.",
+        "The study is written beside --out and moved into place when its report is written; "
+        "Ctrl-C (or SIGTERM) stops it after the running task and leaves OUT as it was, the "
+        "finished tasks in OUT.partial/tasks.csv, marked PARTIAL.",
     )
     p.add_argument("--subjects", type=int, default=10, metavar="N", help="subjects")
     p.add_argument("--seed", type=int, default=1, help="seed of the population and every task")
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="replace an earlier study in --out (only once the new study is complete)",
+    )
     p.add_argument("--jobs", type=int, default=1, metavar="N", help="processes")
     p.add_argument(
         "--scheduler",
@@ -84,6 +91,20 @@ def cmd_study(args: argparse.Namespace) -> int:
         ask_margin=args.ask_margin,
         keep_logs=args.keep_logs,
     )
+
+    def finish(result: StudyResult) -> None:
+        # In the study's work folder (result.out_dir): OUT gets the report with the tables.
+        for name, why in result.excluded.items():
+            logger.warning("hrc study: %s excluded from the analysis: %s", name, why)
+        _, page = report.write_report(result)
+        if args.no_screenshot:
+            return
+        try:
+            report.screenshot(page, result.out_dir / "report.png")
+        except (HrcError, OSError, subprocess.SubprocessError) as e:
+            # The tables and the report are whole; a missing picture must not cost the study.
+            logger.warning("hrc study: report.png not taken: %s", e)
+
     result = run_study(
         args.subjects,
         args.out,
@@ -91,18 +112,9 @@ def cmd_study(args: argparse.Namespace) -> int:
         jobs=args.jobs,
         scheduler=args.scheduler,
         progress=not args.quiet,
+        force=args.force,
+        finish=finish,
     )
-    for name, why in result.excluded.items():
-        logger.warning("hrc study: %s excluded from the analysis: %s", name, why)
-    md, page = report.write_report(result)
-    if not args.no_screenshot:
-        try:
-            report.browser()
-        except HrcError as e:  # the tables and the report are written; only the picture is not
-            (args.out / "report.png").unlink(missing_ok=True)  # not an earlier study's
-            logger.warning("hrc study: report.png not taken: %s", e)
-        else:
-            report.screenshot(page, args.out / "report.png")
     for t in result.tests:
         print(
             f"{t['group']:<5} {t['metric']:<17} n={t['n']:<4} before {t['before_mean']:.3f} "
@@ -110,8 +122,10 @@ def cmd_study(args: argparse.Namespace) -> int:
             f"r={t['effect_size']:+.2f}{report.reach(t)}"
         )
     logger.info(
-        "hrc study: %d tasks in %.1f s; report -> %s, %s", len(result.rows), result.wall_s, page, md
-    )
+        "hrc study: %d tasks in %.1f s; report -> %s, %s",
+        len(result.rows), result.wall_s, result.out_dir / "report.html",
+        result.out_dir / "report.md",
+    )  # fmt: skip
     return 0
 
 

@@ -14,6 +14,7 @@ the population, the protocol and the tests are the study's own.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -208,7 +209,7 @@ def replan_values(seed: int) -> dict[str, float]:
 
     v: dict[str, float] = {}
     for case in (1, 2, 3):
-        row = replan.run_case(case, seed).row
+        row: dict[str, Any] = replan.run_case(case, seed).row
         v[f"case{case}_steps"] = float(row["steps"])
         v[f"case{case}_episodes"] = float(row["episodes"])
         v[f"case{case}_steps_ratio"] = float(row["steps"]) / float(row["paper_steps"])
@@ -218,13 +219,24 @@ def replan_values(seed: int) -> dict[str, float]:
 def run_seed(seed: int, out: Path, settings: Settings, jobs: int, progress: bool) -> SeedResult:
     """Every experiment on one seed; the studies' outputs in ``OUT/seed_K/``."""
     t0 = time.perf_counter()
-    common = {"seed": seed, "tasks_per_phase": settings.tasks_per_phase}
-    protocol = Protocol(**common, duration_s=settings.duration_s)
-    ablated = Protocol(**common, duration_s=settings.duration_s, subject_overrides=ABLATION)
+    protocol = Protocol(
+        seed=seed, tasks_per_phase=settings.tasks_per_phase, duration_s=settings.duration_s
+    )
+    ablated = dataclasses.replace(protocol, subject_overrides=ABLATION)
     where = out / f"seed_{seed}"
-    study = run_study(settings.subjects, where / "study", protocol, jobs=jobs, progress=progress)
-    ablation = run_study(
-        settings.subjects, where / "ablation", ablated, jobs=jobs, progress=progress
+    # force: a rerun into the same OUT replaces its own earlier seed studies (and only
+    # those: a folder without a tasks.csv is still refused). Each study gets its report.
+    study, ablation = (
+        run_study(
+            settings.subjects,
+            where / name,
+            p,
+            jobs=jobs,
+            progress=progress,
+            force=True,
+            finish=report.write_report,
+        )
+        for name, p in (("study", protocol), ("ablation", ablated))
     )
     values = {**study_values(study, ablation), **replan_values(seed)}
     holds = {f.key: bool(f.holds(values)) for f in FINDINGS}

@@ -13,13 +13,15 @@ import logging
 import multiprocessing as mp
 import os
 import queue
+import shutil
 import signal
+import tempfile
 import threading
 import time
 import uuid
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +29,7 @@ from tqdm import tqdm
 
 from hrc_cpp import HrcError, InputError
 from hrc_cpp._repr import short_repr
+from hrc_cpp.bundle.model import made_public, move_into_place, output_lock
 from hrc_cpp.experiment import population, stats
 from hrc_cpp.experiment.protocol import (
     PHASES,
@@ -41,7 +44,9 @@ from hrc_cpp.runs import study
 logger = logging.getLogger(__name__)
 #: The marker of a study that stopped before its last task.
 PARTIAL = "PARTIAL"
-#: Outputs of a whole study only; a partial one removes those of an earlier run in OUT.
+#: What PARTIAL says while a study runs (a killed one keeps it in its ``.OUT.tmp-*``).
+UNFINISHED = "This study did not finish: it was stopped or killed while it ran.\n"
+#: Outputs of a whole study only: a partial one has none of them.
 WHOLE_STUDY_FILES = (
     *("tests.csv", "subjects.csv", "report.md", "report.html", "report.png", "subjects.png"),
     *(f"fig{k}.png" for k in range(6, 10)),
@@ -230,53 +235,148 @@ def run_study(
     jobs: int = 1,
     scheduler: str | None = None,
     progress: bool = True,
+    force: bool = False,
+    finish: Callable[[StudyResult], object] | None = None,
 ) -> StudyResult:
     """Draw ``n_subjects`` subjects, run the protocol for each, group them, test, and
     write ``OUT/tasks.csv``, ``OUT/tests.csv`` and ``OUT/subjects.csv``.
 
-    ``jobs`` > 1 runs subjects on that many processes; ``scheduler`` (a Dask scheduler
-    address, e.g. ``tcp://127.0.0.1:8786``) runs them on that cluster instead. The output
-    is byte-identical however they were spread.
+    The study writes into a new folder beside OUT (``.OUT.tmp-*``, holding a ``PARTIAL``
+    marker from the start) and renames it to OUT only when everything is written, so OUT
+    is always a whole study (docs/files.md), as with ``hrc run``.
 
+    Parameters
+    ----------
+    n_subjects : int
+        Subjects to draw (:func:`population.draw`).
+    out_dir : path-like
+        OUT. A non-empty OUT is refused unless ``force``; even then it must be an earlier
+        study's output (it has a ``tasks.csv``), and it is replaced only by a whole study.
+    protocol : Protocol
+        The tasks, seeds and settings of every subject.
+    jobs : int
+        Processes to run subjects on (> 1: a pool of fresh interpreters).
+    scheduler : str, optional
+        A Dask scheduler address (e.g. ``tcp://127.0.0.1:8786``) to run the subjects on
+        instead. The output is byte-identical however they were spread.
+    progress : bool
+        A progress bar on a terminal.
+    force : bool
+        Replace a non-empty OUT that holds an earlier study.
+    finish : callable, optional
+        Called with the result once the tables are written, before the study is moved
+        into place; its ``out_dir`` is then the work folder, so whatever ``finish`` writes
+        there (the report: ``hrc study`` passes one) moves into OUT with the tables. An
+        error in it stops the study as any other does.
+
+    Returns
+    -------
+    StudyResult
+        Its ``out_dir`` is OUT.
+
+    Raises
+    ------
+    hrc_cpp.InputError
+        ``jobs`` is not an integer >= 1.
+    hrc_cpp.HrcError
+        OUT cannot be replaced (see ``out_dir``), another process is writing it, every
+        subject is excluded, or the cluster failed.
+    KeyboardInterrupt
+        Ctrl-C or SIGTERM stopped the study (see Notes).
+
+    Notes
+    -----
     Ctrl-C (or SIGTERM) stops the study after the running task (with ``jobs`` > 1, the
     workers' running tasks are abandoned; with ``scheduler``, the subjects still on the
-    cluster): ``OUT/tasks.csv`` then holds the tasks finished so far (group empty),
-    ``OUT/PARTIAL`` marks the study partial, and the outputs of a whole study (tests,
-    subjects, report) are not written; KeyboardInterrupt is raised.
+    cluster). That, or an error, leaves OUT as it was and the finished work in
+    ``OUT.partial/``: ``tasks.csv`` holds the tasks finished so far (group empty),
+    ``PARTIAL`` marks the study partial, and the outputs of a whole study (tests,
+    subjects, report) are not there. A killed study leaves its ``.OUT.tmp-*``, removed by
+    the next study into OUT.
     """
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise InputError(f"--jobs must be an integer >= 1, got {jobs!r}")
     t0 = time.perf_counter()
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    final = Path(out_dir)
     subjects = population.draw(n_subjects, protocol.seed)
     total = len(subjects) * protocol.tasks_per_phase * len(PHASES)
     where = f"dask {scheduler}" if scheduler else f"{jobs} process{'es' * (jobs > 1)}"
-    # On a terminal only (disable=None), so that a log file gets no bar.
-    bar = tqdm(
-        total=total, unit="task", desc=f"study ({where})", disable=None if progress else True
-    )
-    (out / PARTIAL).unlink(missing_ok=True)
-    done: list[TaskRow] = []
+    with output_lock(final):
+        _check_replaceable(final, force)
+        # Beside OUT, so that the final rename stays on one file system; and the path the
+        # subjects get, so that Dask workers write their folders into it too.
+        top = final.resolve()
+        out = made_public(tempfile.mkdtemp(prefix=f".{top.name}.tmp-", dir=top.parent))
+        (out / PARTIAL).write_text(UNFINISHED)
+        done: list[TaskRow] = []
+        # On a terminal only (disable=None), so that a log file gets no bar.
+        bar = tqdm(
+            total=total, unit="task", desc=f"study ({where})", disable=None if progress else True
+        )
 
-    def finished(row: TaskRow) -> None:
-        done.append(row)
-        bar.update(1)
+        def finished(row: TaskRow) -> None:
+            done.append(row)
+            bar.update(1)
 
-    with bar, study.stop_signals() as hold:
-        try:
-            if scheduler:
-                per_subject = _run_dask(protocol, subjects, out, scheduler, finished)
-            else:
-                per_subject = _run_local(protocol, subjects, out, jobs, finished, hold)
-        except KeyboardInterrupt as e:
-            with hold():  # a second Ctrl-C does not cut the partial study short
-                _write_partial(out, subjects, done)
-            logger.warning(
-                "hrc study: stopped (%s); the %d finished task(s) are in %s, marked %s",
-                e or "interrupted", len(done), out / "tasks.csv", out / PARTIAL,
-            )  # fmt: skip
-            raise
+        with study.stop_signals() as hold:
+            try:
+                with bar:
+                    if scheduler:
+                        per_subject = _run_dask(protocol, subjects, out, scheduler, finished)
+                    else:
+                        per_subject = _run_local(protocol, subjects, out, jobs, finished, hold)
+                result = _analyse(protocol, subjects, per_subject, out)
+                result.wall_s = time.perf_counter() - t0  # the study's, not its report's
+                if finish is not None:
+                    finish(result)
+                (out / PARTIAL).unlink()
+            except BaseException as e:
+                partial = final.with_name(final.name + ".partial")
+                with hold():  # a second Ctrl-C does not cut the partial study short
+                    _write_partial(out, subjects, done)
+                    if partial.is_dir() and not partial.is_symlink():
+                        shutil.rmtree(partial)
+                    os.replace(out, partial)
+                if isinstance(e, KeyboardInterrupt):
+                    why = str(e) or "interrupted"
+                else:
+                    why = f"{type(e).__name__}: {e}"
+                logger.warning(
+                    "hrc study: stopped (%s); %s is unchanged, the %d finished task(s) are in "
+                    "%s, marked %s",
+                    why, final, len(done), partial / "tasks.csv", partial / PARTIAL,
+                )  # fmt: skip
+                raise
+        move_into_place(out, final)  # crash-safe on its own: the old study or the new one
+    result.out_dir = final
+    return result
+
+
+def _check_replaceable(final: Path, force: bool) -> None:
+    """Raise HrcError unless the study may write ``final``: missing or empty, or (with
+    ``force``) an earlier study's output."""
+    if final.exists() and not final.is_dir():
+        raise HrcError(f"--out {final} is a file; give a folder for the study's output")
+    if final.is_dir() and any(final.iterdir()):
+        if not force:
+            raise HrcError(
+                f"--out {final} is not empty (an earlier study?); pass --force to replace "
+                "it once this study is complete, or choose another --out"
+            )
+        if not (final / "tasks.csv").is_file():
+            raise HrcError(
+                f"--out {final} holds files but no tasks.csv: it is not an earlier study's "
+                "output, so not even --force replaces it; choose another --out"
+            )
+
+
+def _analyse(
+    protocol: Protocol,
+    subjects: Sequence[population.Subject],
+    per_subject: Sequence[SubjectResult],
+    out: Path,
+) -> StudyResult:
+    """Groups and tests of the finished subjects; writes the three tables into ``out``."""
     excluded = {r.name: r.excluded for r in per_subject if r.excluded}
     if len(excluded) == len(subjects):
         raise HrcError(f"every subject is excluded: {excluded[subjects[0].name]}")
@@ -295,7 +395,7 @@ def run_study(
         groups=groups,
         tests=tests,
         out_dir=out,
-        wall_s=time.perf_counter() - t0,
+        wall_s=0.0,  # set by run_study
         protocol=protocol,
         excluded=excluded,
         fit_s=sum(r.fit_s for r in per_subject),
@@ -305,10 +405,15 @@ def run_study(
 def _write_partial(
     out: Path, subjects: Sequence[population.Subject], rows: Sequence[TaskRow]
 ) -> None:
-    """tasks.csv of the finished tasks in study order, and the PARTIAL marker."""
+    """tasks.csv of the finished tasks in study order, and the PARTIAL marker; the
+    outputs of a whole study, should the stop come after they were written, go."""
     who = {s.name: i for i, s in enumerate(subjects)}
     phase = {name: i for i, (name, _) in enumerate(PHASES)}
-    rows = sorted(rows, key=lambda r: (who[r.subject], phase[r.phase], r.task))
+    # No group: groups belong to a whole study (the grouping may have run before the stop).
+    rows = sorted(
+        (replace(r, group="") for r in rows),
+        key=lambda r: (who[r.subject], phase[r.phase], r.task),
+    )
     for name in WHOLE_STUDY_FILES:
         (out / name).unlink(missing_ok=True)
     write_tasks(out / "tasks.csv", rows)

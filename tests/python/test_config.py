@@ -191,6 +191,11 @@ def test_rule_based_needs_model_or_demonstrations():
         "memq://",
         "tcpq://127.0.0.1:7700",
         "file:///tmp/x.lcmlog?mode=w",
+        "file:///tmp/x.lcmlog?mode=r",
+        "udpm://239.255.76.67:7667",  # LCM's default ttl, 0
+        "udpm://239.255.76.67:7667?ttl=0",
+        "udpm://239.255.76.67:7667?ttl=1&recv_buf_size=2097152",
+        "mpudpm://239.255.76.67:7667?ttl=0,nports=4",
     ],
 )
 def test_good_urls(url):
@@ -209,11 +214,53 @@ def test_good_urls(url):
         "tcpq://127.0.0.1:70000",
         "file://",
         "",
+        "udpm://239.255.76.67",
+        "mpudpm://:7667?ttl=0",
     ],
 )
 def test_bad_urls(url):
     msg = _err(f'profiles = ["skilled"]\nlcm_url = "{url}"')
     assert msg.startswith("cfg.toml: lcm_url: ")
+
+
+@pytest.mark.parametrize("url", ["http://127.0.0.1:80", "udp://239.255.76.67:7667", "memq"])
+def test_a_url_of_no_lcm_provider_lists_them(url):
+    msg = _err(f'profiles = ["skilled"]\nlcm_url = "{url}"')
+    assert "udpm://, mpudpm://, file://" in msg and "memq://, tcpq://" in msg, msg
+
+
+@pytest.mark.parametrize(
+    "url",
+    [
+        "udpm://239.255.76.67:7667?ttl=255",
+        "udpm://239.255.76.67:7667?ttl=2",
+        "udpm://239.255.76.67:7667?ttl=256",  # LCM stores a byte: 256 would wrap to 0
+        "udpm://239.255.76.67:7667?ttl=0&ttl=32",  # every ttl counts, not the first
+        "udpm://239.255.76.67:7667?recv_buf_size=1,ttl=64",
+        "mpudpm://239.255.76.67:7667?ttl=16",
+    ],
+)
+def test_multicast_beyond_the_local_network_refused(url):
+    msg = _err(f'profiles = ["skilled"]\nlcm_url = "{url}"')
+    assert msg.startswith(f"cfg.toml: lcm_url: {url!r}: ttl="), msg
+    assert "ttl=0 to keep packets on this host (LCM's default" in msg
+    assert "ttl=1 to keep them on the local network" in msg
+
+
+@pytest.mark.parametrize("ttl", ["-1", "0x2", "1a", "", " 1", "\u00b9"])
+def test_multicast_ttl_must_be_plain_digits(ttl):
+    # LCM's strtol reads "-1" as 255 (into a byte), "0x2" as 2 and "1a" as 1.
+    url = f"udpm://239.255.76.67:7667?ttl={ttl}"
+    with pytest.raises(config.ConfigError, match="is not a plain whole number: give ttl=0") as e:
+        config.check_lcm_url(url, "study", "lcm_url")
+    assert str(e.value).startswith(f"study: lcm_url: {url!r}: ttl={ttl} ")
+
+
+def test_lcm_url_message_without_source():
+    # A command-line option names itself: "hrc view: error: --lcm-url: ..."
+    with pytest.raises(config.ConfigError) as e:
+        config.check_lcm_url("udpm://239.255.76.67:7667?ttl=2", "", "--lcm-url")
+    assert str(e.value).startswith("--lcm-url: 'udpm://239.255.76.67:7667?ttl=2': ttl=2 ")
 
 
 def test_not_toml():

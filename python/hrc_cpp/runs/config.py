@@ -12,7 +12,7 @@ model the demonstration phase is skipped.
     reteach = false             # after_learning keeps learning from feedback
     ask_margin = 0.0            # after_learning asks the worker below this value margin
     seed = 7                    # every task's seed derives from it
-    lcm_url = "memq://"         # memq:// | tcpq://HOST:PORT | udpm://ADDR:PORT | file://PATH
+    lcm_url = "memq://"         # memq:// | tcpq://HOST:PORT | udpm://ADDR:PORT?ttl=0 | file://PATH
     task_time_limit_s = 300.0   # a task stops after this much simulated time [s]
     model_dir = ""              # a fitted cell model; empty: fit one from the demonstrations
     out_dir = "out/run"         # logs, pictures and the fitted model go here
@@ -57,7 +57,15 @@ from hrc_cpp._core import sim as _sim
 MODES: tuple[str, ...] = _selection.RUN_MODES  # selection::Mode, in the order the study runs them
 LEARNING_MODES: tuple[str, ...] = _selection.LEARNING_MODES
 JOURNAL_NAME = "teaching.journal"
-URL_SCHEMES = ("memq", "tcpq", "udpm", "file")
+#: LCM's providers: in-process queue, TCP hub, UDP multicast, multicast over a range of
+#: ports, log file.
+URL_SCHEMES = ("memq", "tcpq", "udpm", "mpudpm", "file")
+#: The providers that multicast: their ``ttl`` option says how far a packet goes.
+MULTICAST_SCHEMES = ("udpm", "mpudpm")
+#: The largest multicast TTL accepted: 0 keeps packets on the host (LCM's default), 1 on
+#: the local network; above that they cross routers to anyone who joins the group, and LCM
+#: has no authentication.
+MAX_MULTICAST_TTL = 1
 MAX_TASKS_PER_PHASE = 1000
 MAX_TASK_TIME_LIMIT_S = 24 * 3600.0
 #: Largest run configuration read [bytes]; /dev/zero is not one.
@@ -290,28 +298,76 @@ def _str(source: str, key: str, v: Any) -> str:
 
 
 def check_lcm_url(url: str, source: str = "<config>", key: str = "lcm_url") -> str:
-    """Return ``url`` if it is an LCM provider URL hrc can use, else raise ConfigError."""
+    """Check an LCM URL before anything opens it.
+
+    Parameters
+    ----------
+    url : str
+        ``PROVIDER://TARGET?OPTIONS`` (LCM's form): PROVIDER one of ``URL_SCHEMES``;
+        tcpq, udpm and mpudpm need TARGET ``HOST:PORT``, file a path; a multicast URL's
+        ``ttl`` option, if given, must be 0 or 1 (``MAX_MULTICAST_TTL``).
+    source, key : str
+        Where the URL came from, for the message (``SOURCE: KEY: what``); an empty
+        ``source`` leaves it out (a command-line option names itself).
+
+    Returns
+    -------
+    str
+        ``url``, unchanged.
+
+    Raises
+    ------
+    ConfigError
+        Saying what is wrong with ``url`` and what to give instead.
+    """
+
+    def fail(what: str) -> ConfigError:
+        return ConfigError(f"{source}: {key}: {what}" if source else f"{key}: {what}")
+
     scheme, sep, rest = url.partition("://")
     if not sep or scheme not in URL_SCHEMES:
-        raise _fail(
-            source,
-            key,
-            f"{url!r} is not an LCM URL: the scheme must be one of "
-            f"{', '.join(s + '://' for s in URL_SCHEMES)} (e.g. memq://)",
+        raise fail(
+            f"{url!r} is not an LCM URL: the scheme must be one of LCM's providers "
+            f"{', '.join(s + '://' for s in URL_SCHEMES)} (e.g. memq://)"
         )
-    target = rest.split("?", 1)[0]
-    if scheme in ("tcpq", "udpm"):
+    target, _, query = rest.partition("?")  # as LCM splits it: at the first "?"
+    if scheme in ("tcpq", *MULTICAST_SCHEMES):
         host, colon, port = target.rpartition(":")
         if not colon or not host or not port.isdigit() or not 0 < int(port) < 65536:
-            raise _fail(
-                source,
-                key,
-                f"{url!r}: {scheme}:// needs HOST:PORT with a port in "
-                f"1..65535, e.g. {scheme}://127.0.0.1:7700",
+            example = "127.0.0.1:7700" if scheme == "tcpq" else "239.255.76.67:7667?ttl=0"
+            raise fail(
+                f"{url!r}: {scheme}:// needs HOST:PORT with a port in 1..65535, "
+                f"e.g. {scheme}://{example}"
             )
     if scheme == "file" and not target:
-        raise _fail(source, key, f"{url!r}: file:// needs a path, e.g. file:///tmp/run.lcmlog")
+        raise fail(f"{url!r}: file:// needs a path, e.g. file:///tmp/run.lcmlog")
+    if scheme in MULTICAST_SCHEMES:
+        # Every ttl given, not just the last LCM keeps; LCM reads a ttl with strtol into a
+        # byte, so "256" would wrap to 0 and "-1" to 255: only plain digits are taken.
+        keep = (
+            "give ttl=0 to keep packets on this host (LCM's default, also when ttl is left "
+            "out) or ttl=1 to keep them on the local network"
+        )
+        for ttl in _url_options(query).get("ttl", []):
+            if not re.fullmatch(r"[0-9]+", ttl):
+                raise fail(f"{url!r}: ttl={ttl} is not a plain whole number: {keep}")
+            if int(ttl) > MAX_MULTICAST_TTL:
+                raise fail(
+                    f"{url!r}: ttl={ttl} sends the cell's messages through routers beyond "
+                    f"the local network, to anyone who joins the group: {keep}"
+                )
     return url
+
+
+def _url_options(query: str) -> dict[str, list[str]]:
+    """The options of an LCM URL's query (``a=1&b=2``, or with ","), each with every value
+    given, in order (lcm.c's ``lcm_parse_url``)."""
+    out: dict[str, list[str]] = {}
+    for item in re.split("[,&]", query):
+        name, _, value = item.partition("=")
+        if name:
+            out.setdefault(name, []).append(value)
+    return out
 
 
 def _flatten_profile(source: str, key: str, table: dict[str, Any]) -> dict[str, Any]:

@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import signal
 import sys
+import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 from hrc_cpp import InputError
@@ -16,12 +20,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "view",
         help="the cell in 3D in a web browser (meshcat): live from LCM or replayed from a log",
-        description="Serves a three.js page on 127.0.0.1 only. Replay: the log becomes an "
-        "animation with a time slider (Open Controls > Animations). Live: draws the bus.",
+        description="Serves a three.js page on 127.0.0.1 only (port 7000, or the next free "
+        "one). Replay: the log becomes an animation with a time slider (Open Controls > "
+        "Animations). Live: draws the bus. Ctrl-C or SIGTERM stops it.",
     )
     p.add_argument("log", nargs="?", type=Path, help="an LCM log to replay (omit for --lcm-url)")
     p.add_argument("--model", type=Path, help="cell model bundle: its SKTs are drawn")
-    p.add_argument("--lcm-url", help="view live from this LCM URL, e.g. tcpq://127.0.0.1:7700")
+    p.add_argument(
+        "--lcm-url",
+        help="view live from this LCM URL, e.g. tcpq://127.0.0.1:7700 or "
+        "udpm://239.255.76.67:7667?ttl=0",
+    )
     p.add_argument("--fps", type=float, default=10.0, help="replay frames per second")
     p.add_argument("--at", type=float, default=None, metavar="S", help="replay: state shown [s]")
     p.add_argument(
@@ -51,16 +60,22 @@ def _size(text: str) -> tuple[int, int]:
 def cmd_view(args: argparse.Namespace) -> int:
     # Lazy: meshcat and matplotlib take a second to load; `hrc` imports this module for every
     # command.
+    from hrc_cpp.runs.config import check_lcm_url
     from hrc_cpp.view import CellScene, Viewer, replay, screenshot
     from hrc_cpp.view.live import LiveView
+    from hrc_cpp.view.server import DEFAULT_PORT
 
     if (args.log is None) == (args.lcm_url is None):
         raise InputError("give either a LOG to replay or --lcm-url to view live, not both")
+    if args.lcm_url is not None:
+        check_lcm_url(args.lcm_url, "", "--lcm-url")
     size = _size(args.size)
     model = CellModel.load(args.model) if args.model else None
-    with Viewer() as v:
+    with _sigterm_as_ctrl_c(), Viewer() as v:
         scene = CellScene(model)
-        print(f"hrc view: open {v.url}", file=sys.stderr, flush=True)
+        # Said, so that a view left running elsewhere is not taken for this one.
+        taken = f" (port {DEFAULT_PORT} is in use)" if v.port != DEFAULT_PORT else ""
+        print(f"hrc view: open {v.url}{taken}", file=sys.stderr, flush=True)
         if args.log is not None:
             log = logs.read(args.log)
             if args.screenshot:  # of the state at --at, before the animation is sent
@@ -85,6 +100,28 @@ def cmd_view(args: argparse.Namespace) -> int:
                 print(screenshot(v.url, args.screenshot, size))
             print(f"hrc view: received {live.received}", file=sys.stderr)
     return 0
+
+
+@contextlib.contextmanager
+def _sigterm_as_ctrl_c() -> Iterator[None]:
+    """SIGTERM ends the view as Ctrl-C does: as KeyboardInterrupt in the main thread, so the
+    Viewer is closed and its server's ports are free once ``hrc view`` has exited.
+
+    Python's default for SIGTERM ends the process without unwinding; the server outlived
+    the view then (it now ends when its stdin pipe closes, but only after the view is gone).
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield  # signal handlers can only be set from the main thread
+        return
+
+    def on_sigterm(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    previous = signal.signal(signal.SIGTERM, on_sigterm)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _serve(duration_s: float | None) -> None:

@@ -3,22 +3,19 @@
 from __future__ import annotations
 
 import os
+import re
 import shutil
-import socket
 import subprocess
+import sys
 import tempfile
 from pathlib import Path
 
+import hrc_cpp
 from hrc_cpp import InputError
 from hrc_cpp.view._meshcat import meshcat
+from hrc_cpp.view._meshcat_server import DEFAULT_PORT as DEFAULT_PORT  # the first web port
 
 CHROMIUM_NAMES = ("chromium", "chromium-browser", "google-chrome")
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 class _Window(meshcat.visualizer.ViewerWindow):
@@ -31,32 +28,81 @@ class _Window(meshcat.visualizer.ViewerWindow):
         self.connect_zmq()
 
 
+def _server_env() -> dict[str, str]:
+    """The environment of the server child: this hrc_cpp first on its path, wherever it was
+    imported from (an installed package, a work tree on PYTHONPATH)."""
+    env = dict(os.environ)
+    root = str(Path(hrc_cpp.__file__).resolve().parents[1])
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
+    return env
+
+
 class Viewer:
-    """meshcat's ZMQ + web server as a child process, bound to 127.0.0.1 only, and a
-    Visualizer connected to it. Use as a context manager, or call close().
+    """meshcat's ZMQ + web server as a child process, every socket of it on 127.0.0.1 only
+    (:mod:`hrc_cpp.view._meshcat_server`), and a Visualizer connected to it. Use as a
+    context manager, or call close().
+
+    The server ends when :meth:`close` closes the pipe to its stdin, or when this process
+    ends in any way (even by SIGKILL), so it never outlives the view holding its port.
 
     Attributes
     ----------
     vis : meshcat.Visualizer
     url : str
-        The page to open in a browser (http://127.0.0.1:PORT/static/).
+        The page to open in a browser (http://127.0.0.1:PORT/static/): PORT is
+        ``DEFAULT_PORT`` (7000), or the next free one above it when that is taken.
+    port : int
+        PORT of ``url``.
     """
 
     def __init__(self) -> None:
-        # meshcat's web server listens on 127.0.0.1 by default; the ZMQ socket is given here.
-        self._proc, zmq_url, web_url = meshcat.servers.zmqserver.start_zmq_server_as_subprocess(
-            zmq_url=f"tcp://127.0.0.1:{_free_port()}"
+        self._proc = subprocess.Popen(
+            # -P: not the working directory first on the path (a source tree's hrc_cpp
+            # has no built _core)
+            [sys.executable, "-P", "-m", "hrc_cpp.view._meshcat_server"],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            env=_server_env(),
+            start_new_session=True,  # a Ctrl-C in the terminal is ours to handle, not its
         )
-        if not web_url.startswith("http://127.0.0.1:"):
+        try:
+            zmq_url, web_url = self._read_urls()
+            m = re.fullmatch(r"http://127\.0\.0\.1:(\d+)/static/", web_url)
+            if m is None:
+                raise RuntimeError(f"meshcat served on {web_url}, not on the loopback interface")
+            self.url, self.port = web_url, int(m[1])
+            self.vis = meshcat.Visualizer(window=_Window(zmq_url, web_url))
+        except BaseException:
             self.close()
-            raise RuntimeError(f"meshcat served on {web_url}, not on the loopback interface")
-        self.url = web_url
-        self.vis = meshcat.Visualizer(window=_Window(zmq_url, web_url))
+            raise
+
+    def _read_urls(self) -> tuple[str, str]:
+        urls: dict[str, str] = {}
+        assert self._proc.stdout is not None
+        while len(urls) < 2:
+            line = self._proc.stdout.readline()
+            if not line:  # end of file: the server did not start
+                assert self._proc.stderr is not None
+                err = self._proc.stderr.read().decode(errors="replace").strip()
+                raise RuntimeError(
+                    f"the meshcat server exited before serving (exit {self._proc.wait()}): "
+                    f"{err[-800:]}"
+                )
+            key, _, value = line.decode(errors="replace").strip().partition("=")
+            if key in ("zmq_url", "web_url"):
+                urls[key] = value
+        return urls["zmq_url"], urls["web_url"]
 
     def close(self) -> None:
+        """Stop the server and wait for it: its ports are free when this returns."""
         if hasattr(self, "vis"):
             self.vis.window.zmq_socket.close(linger=0)
-        if self._proc.poll() is None:
+        if self._proc.stdin is not None:
+            self._proc.stdin.close()  # end of file: the server stops
+        try:
+            self._proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:
             self._proc.kill()
             self._proc.wait()
         for pipe in (self._proc.stdout, self._proc.stderr):

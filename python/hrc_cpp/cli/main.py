@@ -4,9 +4,11 @@ its logs, and run paper 001's learning space robot."""
 from __future__ import annotations
 
 import argparse
+import difflib
 import logging
+import re
 import sys
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from typing import Any
 
 from hrc_cpp import HrcError, __version__, bridges, console
@@ -45,6 +47,107 @@ class HelpFormatter(argparse.HelpFormatter):
         return f"{text} (default: {shown})" if text else f"default: {shown}"
 
 
+def _close(word: str, candidates: Iterable[object]) -> str | None:
+    """The one of ``candidates`` (strings among them) closest to ``word``, if any is close."""
+    words = [c for c in candidates if isinstance(c, str)]
+    match = difflib.get_close_matches(word, words, n=1)
+    return match[0] if match else None
+
+
+# A value such as -0.5 or -3 is not an option (argparse's own rule, for parsers that have
+# no option that looks like a negative number, as none of hrc's has).
+_NEGATIVE_NUMBER = re.compile(r"^-\d+$|^-\d*\.\d+$")
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse's parser, saying "did you mean ...?" for a misspelt option, subcommand or
+    choice (Python 3.11's argparse has no ``suggest_on_error``), with the suggestion drawn
+    from the options and subcommands of the parser that failed (exit status 2, as
+    argparse's own errors).
+
+    Options are not abbreviated (``allow_abbrev=False``): ``--subject`` is an error that
+    names ``--subjects``, not silently ``--subjects``, and no abbreviation in a script
+    changes meaning when an option is added.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
+
+    def add_subparsers(self, **kwargs: Any) -> Any:
+        # Each subcommand checks its own arguments: argparse would leave the leftovers to
+        # the top-level parser, which can only suggest from its own options.
+        kwargs.setdefault("parser_class", _SubcommandParser)
+        return super().add_subparsers(**kwargs)
+
+    def parse_args(self, args: Any = None, namespace: Any = None) -> Any:
+        ns, extras = self.parse_known_args(args, namespace)
+        if extras:
+            self._unrecognized(extras)
+        return ns
+
+    def _check_value(self, action: argparse.Action, value: Any) -> None:
+        try:
+            super()._check_value(action, value)
+        except argparse.ArgumentError as e:
+            match = _close(value, action.choices or ()) if isinstance(value, str) else None
+            if match is None:
+                raise
+            raise argparse.ArgumentError(action, f"{e.message}; did you mean {match}?") from None
+
+    def _unknown_options(self, args: list[str]) -> list[str]:
+        """The arguments argparse would take for options this parser does not have."""
+        unknown = []
+        for a in args:
+            if a == "--":
+                break
+            if len(a) < 2 or a[0] not in self.prefix_chars or " " in a:
+                continue
+            if _NEGATIVE_NUMBER.match(a):
+                continue
+            name = a.split("=", 1)[0] if a[1] in self.prefix_chars else a[:2]  # -qq, -n5
+            if name not in self._option_string_actions:
+                unknown.append(a)
+        return unknown
+
+    def _unrecognized(self, extras: list[str]) -> None:
+        """Exits (status 2) naming ``extras`` and the options they may have meant."""
+        options = [s for a in self._actions for s in a.option_strings]
+        hints = []
+        for a in extras:
+            if len(a) > 1 and a[0] in self.prefix_chars and not _NEGATIVE_NUMBER.match(a):
+                word = a.split("=", 1)[0]
+                match = _close(word, options)
+                if match is not None:
+                    hints.append((word, match))
+        message = f"unrecognized arguments: {' '.join(extras)}"
+        if len(hints) == 1:
+            message += f"; did you mean {hints[0][1]}?"
+        elif hints:
+            message += "; did you mean " + ", ".join(f"{m} for {w}" for w, m in hints) + "?"
+        else:
+            message += f"; see {self.prog} -h"
+        self.error(message)
+
+
+class _SubcommandParser(ArgumentParser):
+    """A subcommand's parser (``hrc study``): its own misspelt options are its errors."""
+
+    def parse_known_args(self, args: Any = None, namespace: Any = None) -> Any:
+        args = list(sys.argv[1:] if args is None else args)
+        help_asked = any(a in ("-h", "--help") for a in args)
+        if not help_asked and not _is_group(self):
+            # Before argparse parses: a misspelt option is the likelier fault than the
+            # required option it reports first (--ot DIR: "--out is required").
+            unknown = self._unknown_options(args)
+            if unknown:
+                self._unrecognized(unknown)
+        ns, extras = super().parse_known_args(args, namespace)
+        if extras:
+            self._unrecognized(extras)
+        return ns, extras
+
+
 def subparsers(
     parser: argparse.ArgumentParser, name: str = "hrc"
 ) -> Iterator[tuple[str, argparse.ArgumentParser]]:
@@ -77,7 +180,7 @@ def _add_verbosity(p: argparse.ArgumentParser, default: object) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="hrc", description=__doc__)
+    parser = ArgumentParser(prog="hrc", description=__doc__)
     parser.add_argument("--version", action="version", version=f"hrc {__version__}")
     _add_verbosity(parser, 0)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")

@@ -267,6 +267,20 @@ class SktFitter(BaseEstimator):
         Pairs of mixture components merged because each centre lay inside the other's
         access region.
 
+    Notes
+    -----
+    *Frame times.* The fit works in seconds (speed smoothing, visit gaps, dwell times), so
+    it needs each frame's time. A :class:`~hrc_cpp.recordings.io.Trajectory` carries its
+    own, with the gaps where its reader dropped frames (``report``: repeats, dropouts). An
+    (N, 3) array has none: pass them as ``t`` (``fit(traj.wrist, t=traj.t)`` is
+    ``fit(traj)``), or pass ``fps`` for frames evenly spaced at a known rate. Without either,
+    the array is taken as evenly spaced at ``DEFAULT_FPS`` and a warning is logged (logger
+    ``hrc_cpp.fitting.fit``): scikit-learn's contract, and its estimator checks, want
+    ``fit(X)`` to take a plain array, so it is not refused, but the guess is not silent. No
+    frame rate makes the array of a cleaned recording fit as the recording does, because
+    a rate cannot say where frames were dropped; only ``t`` can. ``t`` and ``fps`` are for
+    an array only: with a Trajectory they are an error, not ignored.
+
     Examples
     --------
     >>> import numpy as np
@@ -355,7 +369,7 @@ class SktFitter(BaseEstimator):
         speed = wrist_speed(traj, self.smooth_s)
         return speed <= np.quantile(speed, self.work_speed_quantile)
 
-    def fit(self, X, y=None, t=None) -> SktFitter:
+    def fit(self, X, y=None, t=None, fps=None) -> SktFitter:
         """Fit the SKTs.
 
         Parameters
@@ -365,7 +379,12 @@ class SktFitter(BaseEstimator):
             wrist positions [m].
         y : ignored
         t : array-like (N,), optional
-            Frame times [s] of an array ``X`` (default: ``DEFAULT_FPS`` frames a second).
+            Frame times [s] of an array ``X``: a recording's own (``traj.t``), so the fit
+            is the trajectory's.
+        fps : float, optional
+            Frame rate [Hz] of an array ``X`` whose frames are evenly spaced (frame i at
+            ``i / fps`` s). Without ``t`` or ``fps``: ``DEFAULT_FPS``, with a warning
+            (see Notes).
 
         Returns
         -------
@@ -377,7 +396,7 @@ class SktFitter(BaseEstimator):
         from sklearn.mixture import GaussianMixture
 
         self._validate()
-        trajectories = as_trajectories(X, t, estimator=self)
+        trajectories = as_trajectories(X, t, estimator=self, fps=fps)
         pts, dts, ts, traj_id, masks = [], [], [], [], []
         for i, traj in enumerate(trajectories):
             if len(traj) < 10:
@@ -490,21 +509,23 @@ class SktFitter(BaseEstimator):
             ]
         )
 
-    def work_logs(self, X, t=None, tracker: Mapping[str, float] | None = None):
-        """Work logs of ``X`` (as in :meth:`fit`) under the fitted SKTs: one list of
-        (skt, start_s, end_s) per trajectory (the C++ access tracker, ``DEFAULT_TRACKER``
-        parameters and the fitted exit speed, unless ``tracker`` says otherwise)."""
+    def work_logs(self, X, t=None, tracker: Mapping[str, float] | None = None, fps=None):
+        """Work logs of ``X`` (``t``, ``fps`` as in :meth:`fit`) under the fitted SKTs: one
+        list of (skt, start_s, end_s) per trajectory (the C++ access tracker,
+        ``DEFAULT_TRACKER`` parameters and the fitted exit speed, unless ``tracker`` says
+        otherwise)."""
         cfg = {**DEFAULT_TRACKER, **self.tracker_gate(), **(tracker or {})}
         params = _skt.TrackerParams(**{k: float(v) for k, v in cfg.items()})
         skts = self.skt_set()
-        return [track_trajectory(skts, params, tr) for tr in as_trajectories(X, t)]
+        return [track_trajectory(skts, params, tr) for tr in as_trajectories(X, t, fps=fps)]
 
-    def predict(self, X, t=None) -> np.ndarray:
-        """Per frame of ``X`` (one trajectory or several, concatenated): the SKT the work
-        log says is accessed, -1 outside every access interval."""
+    def predict(self, X, t=None, fps=None) -> np.ndarray:
+        """Per frame of ``X`` (one trajectory or several, concatenated; ``t``, ``fps`` as in
+        :meth:`fit`): the SKT the work log says is accessed, -1 outside every access
+        interval."""
         check_is_fitted(self)
         out = []
-        trajs = as_trajectories(X, t, estimator=self, reset=False)
+        trajs = as_trajectories(X, t, estimator=self, reset=False, fps=fps)
         for traj, log in zip(trajs, self.work_logs(trajs), strict=True):
             lab = np.full(len(traj), -1, dtype=int)
             u = log_seconds(traj)
@@ -513,10 +534,11 @@ class SktFitter(BaseEstimator):
             out.append(lab)
         return np.concatenate(out)
 
-    def score(self, X, y=None, t=None) -> float:
-        """:func:`access_score` of the fitted SKTs on ``X`` (higher is better)."""
+    def score(self, X, y=None, t=None, fps=None) -> float:
+        """:func:`access_score` of the fitted SKTs on ``X`` (``t``, ``fps`` as in
+        :meth:`fit`; higher is better)."""
         check_is_fitted(self)
-        return access_score(self, as_trajectories(X, t, estimator=self, reset=False))
+        return access_score(self, as_trajectories(X, t, estimator=self, reset=False, fps=fps))
 
     def _floored(self, covariances: np.ndarray) -> np.ndarray:
         """Covariances with eigenvalues floored at min_std_m_² (no SKT too thin)."""
@@ -551,15 +573,23 @@ def _is_trajectories(X) -> bool:
     return False
 
 
-def as_trajectories(X, t=None, estimator=None, reset: bool = True) -> list[Trajectory]:
+def as_trajectories(
+    X, t=None, estimator=None, reset: bool = True, fps: float | None = None
+) -> list[Trajectory]:
     """Demonstrations as a list of Trajectory: ``X`` a Trajectory, a sequence of them, or
-    an array (N, 3) of wrist positions [m] with frame times ``t`` [s] (default
-    ``DEFAULT_FPS`` frames a second). An array is checked by scikit-learn's
-    ``validate_data`` against ``estimator`` (``reset``: set its ``n_features_in_``)."""
-    if isinstance(X, Trajectory):
-        return [X]
-    if _is_trajectories(X):
-        return list(X)
+    an array (N, 3) of wrist positions [m] with frame times ``t`` [s] or an even frame rate
+    ``fps`` [Hz] (neither: ``DEFAULT_FPS``, with a warning; see :class:`SktFitter`). An
+    array is checked by scikit-learn's ``validate_data`` against ``estimator``
+    (``reset``: set its ``n_features_in_``)."""
+    if isinstance(X, Trajectory) or _is_trajectories(X):
+        if t is not None or fps is not None:
+            # Ignoring them would fit on other times than the caller meant.
+            given = " and ".join(n for n, v in (("t", t), ("fps", fps)) if v is not None)
+            raise InputError(
+                f"{given} given with Trajectory input: a Trajectory carries its own frame "
+                f"times; pass {given} only with an (N, 3) array of wrist positions"
+            )
+        return [X] if isinstance(X, Trajectory) else list(X)
     if isinstance(X, (list, tuple)) and not X:
         raise InputError("need at least one demonstration: a Trajectory, a list of them, or (N, 3)")
     if estimator is not None:
@@ -581,8 +611,34 @@ def as_trajectories(X, t=None, estimator=None, reset: bool = True) -> list[Traje
             f"X must be an (N, 3) array of wrist positions (x, y, z) [m] or Trajectory "
             f"objects, got shape {xyz.shape}: {n} feature(s)"
         )
-    times = np.arange(xyz.shape[0]) / DEFAULT_FPS if t is None else np.asarray(t, dtype=float)
-    return [Trajectory(t=times, wrist=xyz)]
+    n = xyz.shape[0]
+    if t is not None and fps is not None:
+        raise InputError(
+            "give the frame times t or the frame rate fps of X, not both: t for a "
+            "recording's own times (gaps included), fps for evenly spaced frames"
+        )
+    if t is not None:
+        times = np.asarray(t, dtype=np.float64)
+        if times.shape != (n,):
+            raise InputError(
+                f"t must hold one frame time [s] per row of X: shape ({n},), got {times.shape}"
+            )
+        return [Trajectory(t=times, wrist=xyz)]
+    if fps is None:
+        # Accepted, as scikit-learn wants of fit(X), but said: a recording's reader drops
+        # frames (repeats, dropouts), and evenly spaced times then fit other SKTs.
+        logger.warning(
+            "SktFitter: X is an array of %d wrist positions without frame times, taken as "
+            "evenly spaced at %g fps (DEFAULT_FPS). A recording's frames are not evenly "
+            "spaced once its repeats and dropouts are dropped: pass the Trajectory itself, "
+            "or its times as t=traj.t; for evenly spaced frames pass fps=RATE",
+            n, DEFAULT_FPS,
+        )  # fmt: skip
+        fps = DEFAULT_FPS
+    ok = isinstance(fps, (int, float, np.integer, np.floating)) and not isinstance(fps, bool)
+    if not (ok and math.isfinite(fps) and fps > 0):
+        raise InputError(f"fps must be a positive frame rate in Hz, got {fps!r}")
+    return [Trajectory(t=np.arange(n) / float(fps), wrist=xyz)]
 
 
 def access_score(estimator, X, y=None) -> float:

@@ -440,11 +440,20 @@ def run(
                             t.log, profile=spec.name, mode=cfg.mode, task=j, skt_labels=labels
                         )
                         t.picture = timeline.save(fig, t.log.with_suffix(".png"))
+                    # The counts as the C++ summary makes them (docs/frames.md, results.csv):
+                    # every decision published, one a decision period while the arm is idle,
+                    # so mostly waits; and those sim::Oracle::acceptable refuses. "N wrong"
+                    # beside a good achievement rate read as a broken run.
+                    period = getattr(cfg, "runtime", {}).get(
+                        "decision_period_s", runtime.RunConfig().decision_period_s
+                    )
                     say(
                         f"{spec.name}: {cfg.mode} task {j}: access accuracy "
                         f"{t.access_accuracy:.3f} ({t.visits} visits), achievement "
-                        f"{t.achievement_rate:.3f}, {t.decisions} decisions "
-                        f"({t.wrong_decisions} wrong), {t.wall_s:.1f} s wall"
+                        f"{t.achievement_rate:.3f}, {t.decisions} robot decisions (one per "
+                        f"{period:g} s while the arm is idle, waits included), "
+                        f"{t.wrong_decisions} of them ones the skilled operator would not "
+                        f"accept, {t.wall_s:.1f} s wall"
                     )
                     finished(t)
             relocate(final)

@@ -432,6 +432,25 @@ def _take_lock(lock: Path, directory: Path) -> int:
         os.close(fd)
 
 
+def check_output_dir(final: Path, force: bool, marker: str, what: str) -> None:
+    """Raise HrcError unless a ``what`` ("run", "study") may write the folder ``final``:
+    missing or empty, or (with ``force``) an earlier one's output, known by its ``marker``
+    file (results.csv, tasks.csv)."""
+    if final.exists() and not final.is_dir():
+        raise HrcError(f"--out {final} is a file; give a folder for the {what}'s output")
+    if final.is_dir() and any(final.iterdir()):
+        if not force:
+            raise HrcError(
+                f"--out {final} is not empty (an earlier {what}?); pass --force to replace "
+                f"it once this {what} is complete, or choose another --out"
+            )
+        if not (final / marker).is_file():
+            raise HrcError(
+                f"--out {final} holds files but no {marker}: it is not an earlier {what}'s "
+                "output, so not even --force replaces it; choose another --out"
+            )
+
+
 def made_public(path: str | Path) -> Path:
     """Give a file or folder from ``tempfile`` (created 0600 / 0700) the mode an ordinary
     ``open`` or ``mkdir`` would have (0666 / 0777 less the umask)."""

@@ -29,7 +29,7 @@ from tqdm import tqdm
 
 from hrc_cpp import HrcError, InputError
 from hrc_cpp._repr import short_repr
-from hrc_cpp.bundle.model import made_public, move_into_place, output_lock
+from hrc_cpp.bundle.model import check_output_dir, made_public, move_into_place, output_lock
 from hrc_cpp.experiment import population, stats
 from hrc_cpp.experiment.protocol import (
     PHASES,
@@ -302,7 +302,7 @@ def run_study(
     total = len(subjects) * protocol.tasks_per_phase * len(PHASES)
     where = f"dask {scheduler}" if scheduler else f"{jobs} process{'es' * (jobs > 1)}"
     with output_lock(final):
-        _check_replaceable(final, force)
+        check_output_dir(final, force, "tasks.csv", "study")
         # Beside OUT, so that the final rename stays on one file system; and the path the
         # subjects get, so that Dask workers write their folders into it too.
         top = final.resolve()
@@ -350,24 +350,6 @@ def run_study(
         move_into_place(out, final)  # crash-safe on its own: the old study or the new one
     result.out_dir = final
     return result
-
-
-def _check_replaceable(final: Path, force: bool) -> None:
-    """Raise HrcError unless the study may write ``final``: missing or empty, or (with
-    ``force``) an earlier study's output."""
-    if final.exists() and not final.is_dir():
-        raise HrcError(f"--out {final} is a file; give a folder for the study's output")
-    if final.is_dir() and any(final.iterdir()):
-        if not force:
-            raise HrcError(
-                f"--out {final} is not empty (an earlier study?); pass --force to replace "
-                "it once this study is complete, or choose another --out"
-            )
-        if not (final / "tasks.csv").is_file():
-            raise HrcError(
-                f"--out {final} holds files but no tasks.csv: it is not an earlier study's "
-                "output, so not even --force replaces it; choose another --out"
-            )
 
 
 def _analyse(

@@ -28,12 +28,19 @@ from typing import Any
 
 import numpy as np
 
-from hrc_cpp import HrcError, InputError
+from hrc_cpp import InputError
 from hrc_cpp._core import robot as _robot
 from hrc_cpp._core import runtime
 from hrc_cpp._core import selection as _selection
 from hrc_cpp._repr import short_repr
-from hrc_cpp.bundle.model import CellModel, add_file, made_public, move_into_place, output_lock
+from hrc_cpp.bundle.model import (
+    CellModel,
+    add_file,
+    check_output_dir,
+    made_public,
+    move_into_place,
+    output_lock,
+)
 from hrc_cpp.recordings import io
 from hrc_cpp.runs import config
 
@@ -342,19 +349,7 @@ def run(
     final = Path(out_dir) if out_dir is not None else cfg.out_dir
     results: list[ProfileResult] = []
     with output_lock(final):
-        if final.exists() and not final.is_dir():
-            raise HrcError(f"--out {final} is a file; give a folder for the run's output")
-        if final.is_dir() and any(final.iterdir()):
-            if not force:
-                raise HrcError(
-                    f"--out {final} is not empty (an earlier run?); pass --force to replace "
-                    "it once this run is complete, or choose another --out"
-                )
-            if not (final / "results.csv").is_file():
-                raise HrcError(
-                    f"--out {final} holds files but no results.csv: it is not an earlier "
-                    "run's output, so not even --force replaces it; choose another --out"
-                )
+        check_output_dir(final, force, "results.csv", "run")
         where = final.resolve()
         out = made_public(tempfile.mkdtemp(prefix=f".{where.name}.tmp-", dir=where.parent))
         marker = out / "PARTIAL"

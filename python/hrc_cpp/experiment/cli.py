@@ -70,8 +70,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "§IV; each finding decided per seed, the share of seeds it holds on, every value as "
         "mean and 95%% interval over the seeds. Writes OUT/seeds.csv, OUT/report.md, "
         "OUT/report.html and each seed's studies in OUT/seed_K/. A full seed (10 subjects, 8 "
-        "tasks a phase, twice) takes about 7 minutes on 2 cores with --jobs 2; --quick (2 "
-        "tasks a phase) about 2.",
+        "tasks a phase, twice) takes 7-9 minutes on 2 cores with --jobs 2; --quick (2 "
+        "tasks a phase) about 1.5.",
     )
     r.add_argument("--seeds", type=int, default=5, metavar="N", help="seeds 1..N")
     r.add_argument("--quick", action="store_true", help="2 tasks a phase instead of 8")

@@ -195,7 +195,8 @@ def test_hmmlearns_warnings_during_the_fit_go_to_debug(caplog):
 
     from hrc_cpp.fitting import fit
 
-    caplog.set_level(logging.DEBUG)
+    # Its own logger's level: an earlier test's `hrc -q` may have raised hrc_cpp's.
+    caplog.set_level(logging.DEBUG, logger="hrc_cpp.fitting.fit")
     with fit._hmmlearn_warnings_at_debug():
         logging.getLogger("hmmlearn.base").warning("Model is not converging.")
     logging.getLogger("hmmlearn.base").warning("after the fit")

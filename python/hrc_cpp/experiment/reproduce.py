@@ -153,6 +153,9 @@ VALUES = {
     "all_access_accuracy_before": ("all subjects, access accuracy before", ""),
     "all_access_accuracy_after": ("all subjects, access accuracy after", ""),
     "all_access_accuracy_p": ("all subjects, access accuracy p", "n.s."),
+    # The same fall without any teaching says what causes it: the workers, not the robot.
+    "ablation_all_access_accuracy_before": ("without corrections, access accuracy before", ""),
+    "ablation_all_access_accuracy_after": ("without corrections, access accuracy after", ""),
     "all_feedback_should_per_8": ("corrections that should be given per subject (8 tasks)", "5.6"),
     "all_feedback_given_per_8": ("corrections given per subject (8 tasks)", "4.6"),
     "high_feedback_should_per_8": ("higher group, should be given per subject", "2.8"),

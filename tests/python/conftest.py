@@ -31,7 +31,7 @@ settings.load_profile("hrc")
 
 
 def require(ok: bool, missing: str, fix: str) -> None:
-    """Fails the calling test (or module) when something scripts/setup.sh provides is
+    """Fails the calling test (or module) when something scripts/setup.sh --tests provides is
     missing, naming it and the set-up step: such a test never skips."""
     if not ok:
         pytest.fail(f"missing {missing}: {fix}", pytrace=False)
@@ -51,7 +51,7 @@ def require_lcm_tools() -> None:
     require(
         not gone,
         ", ".join(gone),
-        "scripts/setup.sh installs default-jdk-headless, liblcm-java and liblcm-bin",
+        "scripts/setup.sh --tests installs default-jdk-headless, liblcm-java and liblcm-bin",
     )
 
 

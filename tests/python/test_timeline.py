@@ -30,7 +30,7 @@ def logger_recording(tmp_path_factory):
     """A 10 s embedded run played by lcm-logplayer at 5x through LCM's TCP hub into
     lcm-logger: the recording's event times are the wall clock."""
     for tool in ("java", "lcm-logger", "lcm-logplayer"):
-        assert shutil.which(tool), f"scripts/setup.sh installs {tool}"
+        assert shutil.which(tool), f"scripts/setup.sh --tests installs {tool}"
     d = tmp_path_factory.mktemp("timeline")
     model = station_cell_model(d / "model")
     cfg = runtime.RunConfig()

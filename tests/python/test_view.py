@@ -186,7 +186,7 @@ def test_replay_says_what_is_wrong(tmp_path, recorded):
 
 @pytest.mark.slow
 def test_chromium_screenshot_of_replay_shows_arm_and_ellipsoids(recorded, tmp_path):
-    assert shutil.which("chromium"), "scripts/setup.sh installs Debian's chromium"
+    assert shutil.which("chromium"), "scripts/setup.sh --tests installs Debian's chromium"
     log_path, model_dir = recorded
     png = tmp_path / "replay.png"
     assert cli.main(["view", str(log_path), "--model", str(model_dir), "--at", "12",
@@ -242,7 +242,7 @@ def test_replay_without_animation_draws_only_the_state(recorded):
 
 @pytest.mark.slow
 def test_live_view_over_tcpq_draws_what_the_bus_says(tmp_path, recorded):
-    assert LCM_JAR.exists() and shutil.which("java"), "scripts/setup.sh installs liblcm-java"
+    assert LCM_JAR.exists() and shutil.which("java"), "scripts/setup.sh --tests installs liblcm-java"
     worker = logs.read(recorded[0]).messages(logs.SKELETON)[300]  # the simulated worker
     model = CellModel.load(station_cell_model(tmp_path / "m"))
     port = free_port()

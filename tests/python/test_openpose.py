@@ -219,7 +219,8 @@ def test_replay_on_memq_keeps_the_frame_rate_and_gaps(tmp_path):
 def test_cli_live_folder_over_tcpq(tmp_path):
     """`hrc bridge openpose DIR --live` through LCM's TCP hub while a writer adds frames,
     one of them written in two halves (a file being written is retried, not an error)."""
-    assert LCM_JAR.exists() and shutil.which("java"), "scripts/setup.sh --tests installs liblcm-java"
+    has_java = LCM_JAR.exists() and shutil.which("java")
+    assert has_java, "scripts/setup.sh --tests installs liblcm-java"
     cal = tmp_path / "cam.toml"
     cal.write_text(CAMERA_TOML)
     d = tmp_path / "json"

@@ -242,7 +242,8 @@ def test_replay_without_animation_draws_only_the_state(recorded):
 
 @pytest.mark.slow
 def test_live_view_over_tcpq_draws_what_the_bus_says(tmp_path, recorded):
-    assert LCM_JAR.exists() and shutil.which("java"), "scripts/setup.sh --tests installs liblcm-java"
+    has_java = LCM_JAR.exists() and shutil.which("java")
+    assert has_java, "scripts/setup.sh --tests installs liblcm-java"
     worker = logs.read(recorded[0]).messages(logs.SKELETON)[300]  # the simulated worker
     model = CellModel.load(station_cell_model(tmp_path / "m"))
     port = free_port()

@@ -7,6 +7,8 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include <unistd.h>
+
 #include "common/cell.h"
 
 namespace hrc::testing {
@@ -46,9 +48,14 @@ inline std::string write_station_model(const std::string& name, double sd = 0.05
          {"tracker", {{"hysteresis", 0.15}, {"min_dwell_s", 0.2}, {"max_gap_s", 0.5}}},
          {"work_time", {{"edges", {{1.0}, {5.0}, {0.8}, {0.8}}}, {"hmm", {nullptr, nullptr, nullptr, nullptr}}}},
          {"markov", {{"num_classes", c}, {"smoothing", 1.0}, {"counts", counts}}}};
-  const auto dir = std::filesystem::path(::testing::TempDir()) / name;
+  // One folder per process: ctest -j runs each test in its own process, and tests of one
+  // fixture writing one path raced (a reader saw a half-written cell_model.json).
+  const auto dir =
+      std::filesystem::path(::testing::TempDir()) / (name + "_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
-  std::ofstream(dir / "cell_model.json") << m.dump();
+  const auto tmp = dir / "cell_model.json.tmp";
+  std::ofstream(tmp) << m.dump();
+  std::filesystem::rename(tmp, dir / "cell_model.json");
   return dir.string();
 }
 

@@ -30,11 +30,14 @@ echo "== mypy"
 # from the installed package, generated when it was built.
 .venv/bin/mypy
 
-echo "== pytest"
-# CI draws one fixed hypothesis seed, so a failing run can be repeated as it was; the
-# property tests search anew on a developer's machine, and scripts/safety_sweep.py and
-# scripts/fuzz_decoders.sh sweep far more cases than the suite.
+# Each run draws a fresh hypothesis seed and prints it, so the property tests search anew
+# and a failure repeats with that seed (HYPOTHESIS_SEED=N bash scripts/test.sh, or pytest's
+# --hypothesis-seed=N); hypothesis also prints the failing example's blob
+# (tests/python/conftest.py). scripts/safety_sweep.py and scripts/fuzz_decoders.sh sweep
+# far more cases than the suite.
 # HRC_CI=1: a test that skips fails (tests/python/conftest.py): the set-up installs all it needs.
 # The findings over seeds (-m reproduce, about 8 minutes) run by hand: README, "On seeds
 # nobody chose".
-HRC_CI=1 .venv/bin/python -m pytest -q --hypothesis-seed=0 -m "not reproduce"
+seed=${HYPOTHESIS_SEED:-$(.venv/bin/python -c 'import secrets; print(secrets.randbelow(2**32))')}
+echo "== pytest: hypothesis seed $seed (repeat: HYPOTHESIS_SEED=$seed bash scripts/test.sh)"
+HRC_CI=1 .venv/bin/python -m pytest -q --hypothesis-seed="$seed" -m "not reproduce"

@@ -192,10 +192,6 @@ def test_rule_based_needs_model_or_demonstrations():
         "tcpq://127.0.0.1:7700",
         "file:///tmp/x.lcmlog?mode=w",
         "file:///tmp/x.lcmlog?mode=r",
-        "udpm://239.255.76.67:7667",  # LCM's default ttl, 0
-        "udpm://239.255.76.67:7667?ttl=0",
-        "udpm://239.255.76.67:7667?ttl=1&recv_buf_size=2097152",
-        "mpudpm://239.255.76.67:7667?ttl=0,nports=4",
     ],
 )
 def test_good_urls(url):
@@ -214,8 +210,6 @@ def test_good_urls(url):
         "tcpq://127.0.0.1:70000",
         "file://",
         "",
-        "udpm://239.255.76.67",
-        "mpudpm://:7667?ttl=0",
     ],
 )
 def test_bad_urls(url):
@@ -223,26 +217,32 @@ def test_bad_urls(url):
     assert msg.startswith("cfg.toml: lcm_url: ")
 
 
-@pytest.mark.parametrize("url", ["http://127.0.0.1:80", "udp://239.255.76.67:7667", "memq"])
+@pytest.mark.parametrize("url", ["http://127.0.0.1:80", "udp://127.0.0.1:7667", "memq"])
 def test_a_url_of_no_lcm_provider_lists_them(url):
     msg = _err(f'profiles = ["skilled"]\nlcm_url = "{url}"')
-    assert "udpm://, mpudpm://, file://" in msg and "memq://, tcpq://" in msg, msg
+    assert ", ".join(s + "://" for s in config.URL_SCHEMES) in msg, msg
+
+
+# The multicast providers' checks, without a multicast URL in the tests (house rule: tests
+# use memq://, file:// or tcpq:// on 127.0.0.1; these only parse strings, never open one).
+@pytest.mark.parametrize("query", ["", "ttl=0", "ttl=1&recv_buf_size=2097152", "ttl=0,nports=4"])
+def test_multicast_ttls_that_stay_on_the_host_or_network(query):
+    assert config.multicast_ttl_problem(query) is None
 
 
 @pytest.mark.parametrize(
-    "url",
+    "query",
     [
-        "udpm://239.255.76.67:7667?ttl=255",
-        "udpm://239.255.76.67:7667?ttl=2",
-        "udpm://239.255.76.67:7667?ttl=256",  # LCM stores a byte: 256 would wrap to 0
-        "udpm://239.255.76.67:7667?ttl=0&ttl=32",  # every ttl counts, not the first
-        "udpm://239.255.76.67:7667?recv_buf_size=1,ttl=64",
-        "mpudpm://239.255.76.67:7667?ttl=16",
+        "ttl=255",
+        "ttl=2",
+        "ttl=256",  # LCM stores a byte: 256 would wrap to 0
+        "ttl=0&ttl=32",  # every ttl counts, not the first
+        "recv_buf_size=1,ttl=64",
     ],
 )
-def test_multicast_beyond_the_local_network_refused(url):
-    msg = _err(f'profiles = ["skilled"]\nlcm_url = "{url}"')
-    assert msg.startswith(f"cfg.toml: lcm_url: {url!r}: ttl="), msg
+def test_multicast_beyond_the_local_network_refused(query):
+    msg = config.multicast_ttl_problem(query)
+    assert msg is not None and msg.startswith("ttl=") and "through routers" in msg
     assert "ttl=0 to keep packets on this host (LCM's default" in msg
     assert "ttl=1 to keep them on the local network" in msg
 
@@ -250,17 +250,24 @@ def test_multicast_beyond_the_local_network_refused(url):
 @pytest.mark.parametrize("ttl", ["-1", "0x2", "1a", "", " 1", "\u00b9"])
 def test_multicast_ttl_must_be_plain_digits(ttl):
     # LCM's strtol reads "-1" as 255 (into a byte), "0x2" as 2 and "1a" as 1.
-    url = f"udpm://239.255.76.67:7667?ttl={ttl}"
-    with pytest.raises(config.ConfigError, match="is not a plain whole number: give ttl=0") as e:
-        config.check_lcm_url(url, "study", "lcm_url")
-    assert str(e.value).startswith(f"study: lcm_url: {url!r}: ttl={ttl} ")
+    msg = config.multicast_ttl_problem(f"ttl={ttl}")
+    assert msg is not None and msg.startswith(f"ttl={ttl} is not a plain whole number: give ttl=0")
+
+
+@pytest.mark.parametrize("scheme", config.MULTICAST_SCHEMES)
+def test_every_multicast_provider_is_checked_for_its_ttl_and_address(scheme, monkeypatch):
+    monkeypatch.setattr(config, "multicast_ttl_problem", lambda q: f"seen {q}")
+    with pytest.raises(config.ConfigError, match=r"'.*\?ttl=9': seen ttl=9$"):
+        config.check_lcm_url(f"{scheme}://127.0.0.1:7667?ttl=9", "study", "lcm_url")
+    with pytest.raises(config.ConfigError, match="HOST:PORT"):
+        config.check_lcm_url(f"{scheme}://127.0.0.1", "study", "lcm_url")
 
 
 def test_lcm_url_message_without_source():
     # A command-line option names itself: "hrc view: error: --lcm-url: ..."
     with pytest.raises(config.ConfigError) as e:
-        config.check_lcm_url("udpm://239.255.76.67:7667?ttl=2", "", "--lcm-url")
-    assert str(e.value).startswith("--lcm-url: 'udpm://239.255.76.67:7667?ttl=2': ttl=2 ")
+        config.check_lcm_url("tcpq://127.0.0.1", "", "--lcm-url")
+    assert str(e.value).startswith("--lcm-url: 'tcpq://127.0.0.1': tcpq:// needs HOST:PORT")
 
 
 def test_not_toml():

@@ -18,6 +18,7 @@ import pytest
 from hrc_cpp import msg
 from hrc_cpp.analysis import logs
 from hrc_cpp.cli import main as cli
+from hrc_cpp.runs import config
 from hrc_cpp.view import server
 
 #: A live view of an empty in-process bus: it starts every server ``hrc view`` has, without
@@ -154,10 +155,13 @@ def test_a_view_says_when_its_port_was_taken(capsys):
     assert f"(port {server.DEFAULT_PORT} is in use)" in err
 
 
-@pytest.mark.parametrize("url", ["udpm://239.255.76.67:7667?ttl=255", "http://127.0.0.1:80"])
+# A multicast URL that reaches beyond the host, on loopback: refused before anything opens it.
+@pytest.mark.parametrize(
+    "url", [f"{config.MULTICAST_SCHEMES[0]}://127.0.0.1:7667?ttl=255", "http://127.0.0.1:80"]
+)
 def test_hrc_view_checks_its_lcm_url(url, capsys, monkeypatch):
     def must_not_open(*args, **kw):
-        # Opened, udpm's self-test would multicast with that ttl: refused before that.
+        # Opened, LCM's multicast self-test would send with that ttl: refused before that.
         raise AssertionError(f"{url} was opened")
 
     monkeypatch.setattr(lcm, "LCM", must_not_open)

@@ -342,21 +342,30 @@ def check_lcm_url(url: str, source: str = "<config>", key: str = "lcm_url") -> s
     if scheme == "file" and not target:
         raise fail(f"{url!r}: file:// needs a path, e.g. file:///tmp/run.lcmlog")
     if scheme in MULTICAST_SCHEMES:
-        # Every ttl given, not just the last LCM keeps; LCM reads a ttl with strtol into a
-        # byte, so "256" would wrap to 0 and "-1" to 255: only plain digits are taken.
-        keep = (
-            "give ttl=0 to keep packets on this host (LCM's default, also when ttl is left "
-            "out) or ttl=1 to keep them on the local network"
-        )
-        for ttl in _url_options(query).get("ttl", []):
-            if not re.fullmatch(r"[0-9]+", ttl):
-                raise fail(f"{url!r}: ttl={ttl} is not a plain whole number: {keep}")
-            if int(ttl) > MAX_MULTICAST_TTL:
-                raise fail(
-                    f"{url!r}: ttl={ttl} sends the cell's messages through routers beyond "
-                    f"the local network, to anyone who joins the group: {keep}"
-                )
+        problem = multicast_ttl_problem(query)
+        if problem:
+            raise fail(f"{url!r}: {problem}")
     return url
+
+
+def multicast_ttl_problem(query: str) -> str | None:
+    """What is wrong with the ``ttl`` options of a multicast LCM URL's query (the part after
+    "?"), or None: every ttl given counts, not just the last LCM keeps; LCM reads a ttl with
+    strtol into a byte, so "256" would wrap to 0 and "-1" to 255: only plain digits up to
+    ``MAX_MULTICAST_TTL`` are taken."""
+    keep = (
+        "give ttl=0 to keep packets on this host (LCM's default, also when ttl is left "
+        "out) or ttl=1 to keep them on the local network"
+    )
+    for ttl in _url_options(query).get("ttl", []):
+        if not re.fullmatch(r"[0-9]+", ttl):
+            return f"ttl={ttl} is not a plain whole number: {keep}"
+        if int(ttl) > MAX_MULTICAST_TTL:
+            return (
+                f"ttl={ttl} sends the cell's messages through routers beyond the local "
+                f"network, to anyone who joins the group: {keep}"
+            )
+    return None
 
 
 def _url_options(query: str) -> dict[str, list[str]]:
